@@ -1,3 +1,236 @@
-fn main() {
-    println!("Hello, world!");
+//! `caustics`: the command-line front end over the renderer library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::{Args, Parser, Subcommand};
+
+use caustics::output;
+use caustics::passes::{MAX_PLANES, Renderer, Settings};
+use caustics::scene::Scene;
+use caustics::vk::{Context, ContextDesc, SlabTest};
+
+/// Real-time refractive water caustics with colour and depth textures.
+///
+/// Each object under water is rendered into a depth texture and a diffuse map along its
+/// refracted viewing ray (the eye ray to it, bent at the water). Reference planes slice
+/// each object's box across that ray: a point belongs to the plane whose slab holds its
+/// depth. Sunlight through every water triangle forms a beam (illumination volume); its
+/// intersection triangle with each plane is added into the object's caustic map where
+/// the depth texture lies in that plane's slab. The eye then sees the objects through
+/// the moving water by marching refracted rays through the same planes.
+#[derive(Parser)]
+#[command(name = "caustics", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render one frame headless to a PNG and print the GPU time of each pass.
+    Render(RenderArgs),
+    /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
+    Export(ExportArgs),
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// Scene file (TOML); the embedded default scene (a pool and a teapot) if absent.
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Time in seconds: the water's waves are a deterministic function of it.
+    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
+    time: f32,
+    /// Number of reference planes N slicing each object along its refracted viewing ray.
+    #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    planes: u32,
+    /// Output size, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
+    size: [u32; 2],
+    /// Width and height of each object's depth texture, diffuse map and caustic map.
+    #[arg(long, value_name = "S", default_value_t = Settings::default().texture_size,
+          value_parser = clap::value_parser!(u32).range(8..=8192))]
+    texture_size: u32,
+    /// Water surface vertices per side (G x G vertices, 2 (G-1)^2 triangles, one beam each).
+    #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
+          value_parser = clap::value_parser!(u32).range(2..=2048))]
+    water_grid: u32,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Output PNG.
+    #[arg(long, short, value_name = "FILE", default_value = "frame.png")]
+    out: PathBuf,
+    /// Also write every object's depth texture, diffuse map, caustic map and shaded map
+    /// (PNG to look at, EXR floats to compute with) into this folder.
+    #[arg(long, value_name = "DIR")]
+    dump: Option<PathBuf>,
+    /// Use the Vulkan device whose name contains NAME (default: discrete > integrated > CPU).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+    /// Enable the Vulkan validation layers; exit non-zero if they report an error.
+    #[arg(long)]
+    validate: bool,
+    /// How the caustic pass tests fragments against a plane's slab.
+    #[arg(long, value_enum, default_value_t = SlabArg::Auto)]
+    slab_test: SlabArg,
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Folder for the OBJ files and frame.json.
+    #[arg(long, short, value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SlabArg {
+    /// Stencil where the device exports stencil from shaders, discard elsewhere.
+    Auto,
+    /// Stencil test against slab indices: rejected before the fragment shader.
+    Stencil,
+    /// The fragment shader reads the depth texture and discards.
+    Discard,
+}
+
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got \"{s}\""))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (1..=8192).contains(n))
+            .ok_or_else(|| format!("\"{v}\" is not a size within 1..=8192"))
+    };
+    Ok([parse(w)?, parse(h)?])
+}
+
+impl SceneArgs {
+    fn load(&self) -> anyhow::Result<(Scene, Settings)> {
+        let scene = match &self.scene {
+            Some(path) => Scene::load(path)?,
+            None => Scene::default_scene()?,
+        };
+        let settings = Settings {
+            planes: self.planes,
+            size: self.size,
+            texture_size: self.texture_size,
+            water_grid: self.water_grid,
+        };
+        settings.validate()?;
+        Ok((scene, settings))
+    }
+}
+
+fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    let (scene, settings) = args.scene.load()?;
+    let slab_test = match args.slab_test {
+        SlabArg::Auto => None,
+        SlabArg::Stencil => Some(SlabTest::Stencil),
+        SlabArg::Discard => Some(SlabTest::Discard),
+    };
+    let ctx = Context::new(&ContextDesc {
+        validate: args.validate,
+        device: args.device.clone(),
+        slab_test,
+    })?;
+    println!(
+        "device: {} ({}, Vulkan {}, driver {}), slab test: {:?}",
+        ctx.info.name,
+        ctx.info.kind,
+        ctx.info.api_version,
+        ctx.info.driver_version,
+        ctx.info.slab_test
+    );
+    let mut renderer = Renderer::new(&ctx, &scene, settings)?;
+    let result = render_frame(&ctx, &mut renderer, &scene, args, settings);
+    renderer.destroy(&ctx);
+    result?;
+    let errors = ctx.validation().errors();
+    if args.validate && errors > 0 {
+        anyhow::bail!("the validation layers reported {errors} error(s)");
+    }
+    Ok(())
+}
+
+fn render_frame(
+    ctx: &Context,
+    renderer: &mut Renderer,
+    scene: &Scene,
+    args: &RenderArgs,
+    settings: Settings,
+) -> anyhow::Result<()> {
+    let timings = renderer.render(ctx, scene, args.scene.time)?;
+    let frame = output::read_frame(ctx, renderer)?;
+    frame
+        .save(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    println!(
+        "frame t = {} s, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
+        args.scene.time,
+        settings.planes,
+        settings.size[0],
+        settings.size[1],
+        settings.texture_size,
+        settings.water_grid,
+        args.out.display()
+    );
+    let gpu: f64 = timings.passes.iter().map(|p| p.1).sum();
+    for (name, ms) in &timings.passes {
+        println!("  {name:<16} {ms:9.3} ms");
+    }
+    println!(
+        "  {:<16} {gpu:9.3} ms (GPU), {:.3} ms (CPU, whole frame)",
+        "total", timings.cpu_ms
+    );
+    if let Some(dir) = &args.dump {
+        let maps = output::read_object_maps(ctx, renderer)?;
+        let files = output::write_dump(dir, &maps)?;
+        println!("dumped {} files into {}", files.len(), dir.display());
+    }
+    Ok(())
+}
+
+fn export(args: &ExportArgs) -> anyhow::Result<()> {
+    let (scene, settings) = args.scene.load()?;
+    let files = output::export(&args.out, &scene, &settings, args.scene.time)?;
+    println!("wrote {}", files.join(", "));
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let level = match cli.verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
+        .format_timestamp(None)
+        .init();
+    let result = match &cli.command {
+        Command::Render(a) => render(a),
+        Command::Export(a) => export(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of causes, outermost first.
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

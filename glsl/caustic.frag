@@ -1,0 +1,21 @@
+#version 450
+// Caustic map: additive blending of every accepted fragment. A fragment is accepted
+// where the depth texture's value lies in plane k's slab: with SLAB_DISCARD by reading
+// the depth texture here, otherwise by the stencil test before this shader runs.
+#include "common.glsl"
+
+#ifndef SLAB_DISCARD
+layout(early_fragment_tests) in;
+#endif
+
+layout(location = 0) in float intensity;
+layout(location = 1) in float plane_irradiance;
+layout(location = 0) out vec2 caustic;
+
+void main() {
+#ifdef SLAB_DISCARD
+    float d = texelFetch(depth_textures[pc.indices.x], ivec2(gl_FragCoord.xy), 0).r;
+    if (slab_of(d, planes()) != pc.indices.y) discard;
+#endif
+    caustic = vec2(intensity, plane_irradiance);
+}

@@ -1,0 +1,59 @@
+#version 450
+// Caustic map, step 2: the intersection triangle of one water triangle's illumination
+// volume with reference plane k (pc.indices.y). Vertex 3t+i is corner i of water
+// triangle t; every corner computes the whole triangle so that all three agree on
+// whether it exists and on its area A_d.
+#include "common.glsl"
+
+layout(location = 0) out float intensity;         // I_c (paper eq. 3)
+layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
+
+// A triangle outside the clip volume: no fragments.
+const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
+
+void main() {
+    ObjectFrame f = objects[pc.indices.x];
+    uint tri = uint(gl_VertexIndex) / 3u;
+    uint corner = uint(gl_VertexIndex) % 3u;
+    vec3 L = frame.light.xyz;
+    float inv_eta = 1.0 / frame.water.x;
+    vec3 v = f.v.xyz;
+    float plane = f.v.w + plane_depth(pc.indices.y, planes()) * f.extent.z;
+
+    vec3 p[3];
+    vec3 q[3];
+    vec3 t[3];
+    float s[3];
+    bool ok = true;
+    for (int i = 0; i < 3; ++i) {
+        uint vi = water_indices[3u * tri + uint(i)];
+        p[i] = water_vertices[2u * vi].xyz;
+        t[i] = refract(L, water_vertices[2u * vi + 1u].xyz, inv_eta);
+        float d = dot(t[i], v);
+        ok = ok && abs(d) > 1e-6;
+        s[i] = (plane - dot(p[i], v)) / (abs(d) > 1e-6 ? d : 1.0);
+        // The plane must lie below the water along the ray.
+        ok = ok && s[i] >= 0.0;
+        q[i] = p[i] + s[i] * t[i];
+    }
+    vec3 w = cross(p[1] - p[0], p[2] - p[0]);
+    float area_w = 0.5 * length(w);
+    float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
+    // Beams folded to (almost) a point at a focus cover no sample: skip them rather
+    // than divide by zero. Beams folded past a focus keep |A_d| (no culling).
+    ok = ok && area_w > 0.0 && area_d > 1e-9 * area_w;
+    if (!ok) {
+        gl_Position = NOWHERE;
+        intensity = 0.0;
+        plane_irradiance = 0.0;
+        return;
+    }
+    float cos_w = abs(dot(w / (2.0 * area_w), L));
+    float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
+    float flux = frame.light.w * area_w * cos_w * transmit;
+    float absorbed = exp(-frame.water.y * s[corner]);
+    plane_irradiance = flux / area_d * absorbed;
+    intensity = plane_irradiance / abs(dot(t[corner], v));
+    vec3 tex = to_texture(f, q[corner]);
+    gl_Position = vec4(2.0 * tex.xy - 1.0, plane_depth(pc.indices.y, planes()), 1.0);
+}

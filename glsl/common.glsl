@@ -1,0 +1,81 @@
+// Shared math and bindings of every pass: the GPU twin of src/optics.rs.
+//
+// Conventions (DESIGN.md): y up, metres, water rest level y = 0, L the direction the
+// sunlight travels, v_r the object's refracted viewing ray. An object's texture frame
+// maps a world point p to (x', y', z') = ((p.a, p.b, p.v_r) - min) / extent; x', y' are
+// the texel coordinates of all of its textures, z' the normalised depth.
+
+#define MAX_OBJECTS 8
+
+layout(set = 0, binding = 0, std140) uniform Frame {
+    mat4 view_proj;
+    vec4 eye;      // xyz: eye position, w: time
+    vec4 light;    // xyz: L, w: E0
+    vec4 t_mean;   // xyz: refract(L, +y, 1/eta), w: ambient I_a relative to E0
+    vec4 water;    // x: eta, y: K, z: Fresnel on (1) or off (0), w: lowest water height (the highest is its negative)
+    vec4 sky;      // rgb: sky colour, w: exposure
+    vec4 deep;     // rgb: colour of water where no object is hit
+    uvec4 counts;  // x: planes N, y: objects, z: water triangles
+} frame;
+
+struct ObjectFrame {
+    vec4 a;        // xyz: axis a, w: a_min
+    vec4 b;        // xyz: axis b, w: b_min
+    vec4 v;        // xyz: v_r, w: z_min
+    vec4 extent;   // xyz: (a_ext, b_ext, z_ext)
+    vec4 albedo;   // rgb: albedo, w: 1 if tiled
+    vec4 tiles;    // x: tile size, y: grout width
+    vec4 grout;    // rgb: grout albedo
+};
+
+layout(set = 0, binding = 1, std430) readonly buffer Objects { ObjectFrame objects[]; };
+// Water vertices interleaved: position (xyz, 1), normal (xyz, 0).
+layout(set = 0, binding = 2, std430) readonly buffer WaterVertices { vec4 water_vertices[]; };
+layout(set = 0, binding = 3, std430) readonly buffer WaterIndices { uint water_indices[]; };
+layout(set = 0, binding = 4) uniform sampler2D depth_textures[MAX_OBJECTS];
+layout(set = 0, binding = 5) uniform sampler2D diffuse_maps[MAX_OBJECTS];
+layout(set = 0, binding = 6) uniform sampler2D caustic_maps[MAX_OBJECTS];
+layout(set = 0, binding = 7) uniform sampler2D shaded_maps[MAX_OBJECTS];
+
+// x: object index, y: reference plane k.
+layout(push_constant) uniform Push { uvec4 indices; } pc;
+
+uint planes() { return frame.counts.x; }
+
+vec3 to_texture(ObjectFrame f, vec3 p) {
+    return (vec3(dot(p, f.a.xyz), dot(p, f.b.xyz), dot(p, f.v.xyz)) - vec3(f.a.w, f.b.w, f.v.w))
+        / f.extent.xyz;
+}
+
+// z'_k: the middle of plane k's slab [k/N, (k+1)/N).
+float plane_depth(uint k, uint n) { return (float(k) + 0.5) / float(n); }
+
+// The slab holding normalised depth z; n (no slab) for z outside [0, 1).
+uint slab_of(float z, uint n) {
+    if (z < 0.0 || z >= 1.0) return n;
+    return min(uint(z * float(n)), n - 1u);
+}
+
+// Unpolarised Fresnel reflectance from index 1 into index eta.
+float fresnel_reflectance(float cos_i, float eta) {
+    cos_i = clamp(cos_i, 0.0, 1.0);
+    float sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
+    float cos_t = sqrt(max(0.0, 1.0 - sin_t2));
+    float rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    float rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    return 0.5 * (rs * rs + rp * rp);
+}
+
+// Albedo at world point p with normal n: constant, or tiles with grout lines on the two
+// axes tangent to the surface.
+vec3 albedo_at(ObjectFrame f, vec3 p, vec3 n) {
+    if (f.albedo.w < 0.5) return f.albedo.rgb;
+    vec3 an = abs(n);
+    vec2 uv = an.y > max(an.x, an.z) ? p.xz : (an.x > an.z ? p.zy : p.xy);
+    vec2 cell = fract(uv / f.tiles.x + 0.5);
+    vec2 edge = min(cell, 1.0 - cell) * f.tiles.x;
+    return min(edge.x, edge.y) < 0.5 * f.tiles.y ? f.grout.rgb : f.albedo.rgb;
+}
+
+// Linear radiance to the display's range (applied before the sRGB target encodes).
+vec3 tone_map(vec3 c) { return vec3(1.0) - exp(-frame.sky.w * c); }

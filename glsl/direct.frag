@@ -1,0 +1,17 @@
+#version 450
+// Camera pass: sunlit diffuse shading above the water. Below the lowest the water can
+// reach, the surface is seen only through the water (the water pass draws it).
+#include "common.glsl"
+
+layout(location = 0) in vec3 world;
+layout(location = 1) in vec3 world_normal;
+layout(location = 0) out vec4 colour;
+
+void main() {
+    if (world.y < frame.water.w) discard;
+    ObjectFrame f = objects[pc.indices.x];
+    vec3 n = normalize(world_normal);
+    vec3 albedo = albedo_at(f, world, n);
+    float lit = max(0.0, dot(n, -frame.light.xyz)) + frame.t_mean.w;
+    colour = vec4(tone_map(albedo * lit * frame.light.w), 1.0);
+}

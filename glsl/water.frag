@@ -1,0 +1,70 @@
+#version 450
+// Camera pass: each eye ray is refracted at the water with the interpolated normal and
+// marched through every object's reference planes front to back; the first plane whose
+// slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
+// The nearest hit over all objects gives the colour from that object's shaded map.
+#include "common.glsl"
+
+layout(location = 0) in vec3 world;
+layout(location = 1) in vec3 world_normal;
+layout(location = 0) out vec4 colour;
+
+// Distance along r to the hit in object o, or -1; its texel in uv.
+//
+// Plane k accepts the ray where the depth texture's value lies in its slab (DESIGN), or
+// where the ray crossed the surface since plane k-1: the surface was behind slab k-1
+// there and is now in front of slab k, by less than one plane spacing (the paper's
+// threshold). Without the second rule a ray running oblique to v_r steps over the
+// surface at slab boundaries ("late miss", paper Fig. 1) in a fixed fraction of cases
+// however many planes there are; with it, holes close as N grows.
+float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
+    ObjectFrame f = objects[o];
+    uint n = planes();
+    float spacing = 1.0 / float(n);
+    float dz = dot(r, f.v.xyz);
+    // Rays running along the planes, or back up towards the eye, meet none of them.
+    if (dz < 1e-4) return -1.0;
+    float z0 = dot(origin, f.v.xyz);
+    bool was_behind = false;
+    for (uint k = 0u; k < n; ++k) {
+        float s = (f.v.w + plane_depth(k, n) * f.extent.z - z0) / dz;
+        if (s < 0.0) continue;
+        vec3 t = to_texture(f, origin + s * r);
+        if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) {
+            was_behind = false;
+            continue;
+        }
+        float d = textureLod(depth_textures[o], t.xy, 0.0).r;
+        float slab_front = float(k) * spacing;
+        bool in_slab = slab_of(d, n) == k;
+        bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
+        if (in_slab || crossed) {
+            uv = t.xy;
+            return s;
+        }
+        was_behind = d >= slab_front + spacing;
+    }
+    return -1.0;
+}
+
+void main() {
+    vec3 n = normalize(world_normal);
+    vec3 i = normalize(world - frame.eye.xyz);
+    float eta = frame.water.x;
+    vec3 r = refract(i, n, 1.0 / eta);
+    vec3 seen = frame.deep.rgb;
+    float nearest = 1e30;
+    for (uint o = 0u; o < frame.counts.y; ++o) {
+        vec2 uv;
+        float s = march(o, world, r, uv);
+        if (s >= 0.0 && s < nearest) {
+            nearest = s;
+            seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
+        }
+    }
+    if (frame.water.z > 0.5) {
+        float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);
+        seen = mix(seen, frame.sky.rgb * frame.light.w, reflectance);
+    }
+    colour = vec4(tone_map(seen), 1.0);
+}

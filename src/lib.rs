@@ -1,0 +1,23 @@
+//! Refractive water caustics with colour and depth textures (Tipprasert and
+//! Kanongchaiyos): each underwater object becomes a depth texture and a diffuse map
+//! rendered along its refracted viewing ray, sunlight beams from every water triangle are
+//! accumulated into a caustic map through reference planes, and the eye sees the result
+//! through the moving water.
+//!
+//! - [`vk`]: the Vulkan layer (all `unsafe` lives there).
+//! - [`scene`]: scene files, meshes, the teapot, the water surface, the camera.
+//! - [`optics`]: the method's formulas on the CPU, twins of `glsl/common.glsl`.
+//! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
+//!   `record_frame` shows a frame in order.
+//! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
+
+pub mod optics;
+pub mod output;
+pub mod passes;
+pub mod scene;
+pub mod vk;
+
+/// SPIR-V of every shader, compiled from `glsl/` by `build.rs`.
+pub mod shaders {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+}

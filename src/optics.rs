@@ -1,0 +1,292 @@
+//! The method's formulas on the CPU, the twins of `glsl/common.glsl`.
+//!
+//! The GPU computes these per vertex and per fragment; the CPU computes them for each
+//! object's texture frame (once a frame), for `export`, and in tests that check the
+//! GPU against analytic values. Keep the two files in step: tests compare them.
+
+use glam::{Vec2, Vec3};
+use serde::Serialize;
+
+use crate::scene::Mesh;
+
+/// GLSL's `refract`: `i` the incident direction, `n` the normal facing against it,
+/// `eta` the ratio of indices (from / to). `None` on total internal reflection.
+pub fn refract(i: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
+    let cos = n.dot(i);
+    let k = 1.0 - eta * eta * (1.0 - cos * cos);
+    (k >= 0.0).then(|| eta * i - (eta * cos + k.sqrt()) * n)
+}
+
+/// Unpolarised Fresnel reflectance at an interface from index 1 to index `eta`, for a
+/// ray meeting it with `cos_i = |cos|` of the incidence angle.
+pub fn fresnel_reflectance(cos_i: f32, eta: f32) -> f32 {
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
+    let cos_t = (1.0 - sin_t2).max(0.0).sqrt();
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// The direction in which sunlight travels under flat water, `t_mean` in DESIGN: what
+/// the diffuse map's cosine is taken against.
+pub fn mean_transmitted(light: Vec3, eta: f32) -> Vec3 {
+    refract(light, Vec3::Y, 1.0 / eta).unwrap_or(light)
+}
+
+/// An object's texture frame (DESIGN "the object frame"): the orthonormal basis
+/// `(a, b, v_r)` with `a x b = v_r`, and the object's box in it. A texel `(x', y')` of
+/// any of the object's textures and a depth `z'` map to the world point
+/// `a (a_min + x' a_ext) + b (b_min + y' b_ext) + v_r (z_min + z' z_ext)`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TextureFrame {
+    pub a: Vec3,
+    pub b: Vec3,
+    /// The refracted viewing ray `v_r` the box is aligned to.
+    pub v: Vec3,
+    /// `(a_min, b_min, z_min)`: the box's corner, in the basis.
+    pub min: Vec3,
+    /// `(a_ext, b_ext, z_ext)`: the box's size, in the basis.
+    pub extent: Vec3,
+}
+
+impl TextureFrame {
+    /// The frame of the part of `mesh` below `clip_y` (the highest the water reaches:
+    /// what is above is seen directly, never through the water), seen from `eye` through
+    /// the rest plane of water with index `eta`.
+    pub fn of_mesh(eye: Vec3, mesh: &Mesh, clip_y: f32, eta: f32) -> TextureFrame {
+        let mut points: Vec<Vec3> = mesh
+            .positions
+            .iter()
+            .copied()
+            .filter(|p| p.y <= clip_y)
+            .collect();
+        for t in mesh.indices.chunks_exact(3) {
+            for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
+                if (p.y - clip_y) * (q.y - clip_y) < 0.0 {
+                    points.push(p + (q - p) * ((clip_y - p.y) / (q.y - p.y)));
+                }
+            }
+        }
+        if points.is_empty() {
+            points = mesh.positions.clone();
+        }
+        Self::new(eye, &points, eta)
+    }
+
+    /// The frame of an object with vertices `points`, seen from `eye` through the rest
+    /// plane of water with index `eta`.
+    pub fn new(eye: Vec3, points: &[Vec3], eta: f32) -> TextureFrame {
+        let (lo, hi) = points.iter().fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let centre = 0.5 * (lo + hi);
+        let view = (centre - eye).normalize_or(Vec3::NEG_Y);
+        // Eye rays to an object above the eye never cross the water: no refraction.
+        let v = if view.y < 0.0 {
+            refract(view, Vec3::Y, 1.0 / eta).unwrap_or(view)
+        } else {
+            view
+        };
+        let hint = if v.cross(Vec3::Y).length() < 1e-3 {
+            Vec3::NEG_Z
+        } else {
+            Vec3::Y
+        };
+        let a = v.cross(hint).normalize();
+        let b = v.cross(a);
+        let (mut min, mut max) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in points {
+            let q = Vec3::new(p.dot(a), p.dot(b), p.dot(v));
+            min = min.min(q);
+            max = max.max(q);
+        }
+        // A margin keeps surfaces off the box's faces, where z' = 0 or 1 would sit on a
+        // slab boundary and silhouettes on the texture's edge.
+        let margin = 0.01 * (max - min).max_element() + 1e-3;
+        let min = min - Vec3::splat(margin);
+        let extent = max - min + Vec3::splat(margin);
+        TextureFrame {
+            a,
+            b,
+            v,
+            min,
+            extent,
+        }
+    }
+
+    /// `(x', y', z')` of a world point.
+    pub fn to_texture(&self, p: Vec3) -> Vec3 {
+        (Vec3::new(p.dot(self.a), p.dot(self.b), p.dot(self.v)) - self.min) / self.extent
+    }
+
+    pub fn to_world(&self, t: Vec3) -> Vec3 {
+        let q = self.min + t * self.extent;
+        self.a * q.x + self.b * q.y + self.v * q.z
+    }
+
+    /// World area of one texel on a reference plane, for a `size` texture.
+    pub fn texel_area(&self, size: [u32; 2]) -> f32 {
+        self.extent.x / size[0] as f32 * self.extent.y / size[1] as f32
+    }
+}
+
+/// `z'_k` of reference plane `k` of `n`: the middle of its slab `[k/n, (k+1)/n)`.
+pub fn plane_depth(k: u32, n: u32) -> f32 {
+    (k as f32 + 0.5) / n as f32
+}
+
+/// The slab of `n` that holds normalised depth `z`, or `None` outside `[0, 1)`.
+pub fn slab_of(z: f32, n: u32) -> Option<u32> {
+    (0.0..1.0)
+        .contains(&z)
+        .then(|| ((z * n as f32) as u32).min(n - 1))
+}
+
+/// Sunlight entering the water through one triangle, the source of one beam.
+#[derive(Clone, Copy, Debug)]
+pub struct Beam {
+    pub corners: [Vec3; 3],
+    /// Refracted edge rays `t_i` (unit).
+    pub rays: [Vec3; 3],
+    /// Flux `Phi` through the water triangle.
+    pub flux: f32,
+}
+
+impl Beam {
+    /// The beam of water triangle `p` with vertex normals `n`, lit by irradiance `e0`
+    /// along `light`. `fresnel` multiplies in the transmittance (1 in the paper).
+    pub fn new(
+        p: [Vec3; 3],
+        n: [Vec3; 3],
+        light: Vec3,
+        e0: f32,
+        eta: f32,
+        fresnel: bool,
+    ) -> Option<Beam> {
+        let cross = (p[1] - p[0]).cross(p[2] - p[0]);
+        let area = 0.5 * cross.length();
+        if area <= 0.0 {
+            return None;
+        }
+        let cos = cross.normalize().dot(light).abs();
+        let t = if fresnel {
+            1.0 - fresnel_reflectance(cos, eta)
+        } else {
+            1.0
+        };
+        let rays = [0, 1, 2].map(|i| refract(light, n[i], 1.0 / eta));
+        Some(Beam {
+            corners: p,
+            rays: [rays[0]?, rays[1]?, rays[2]?],
+            flux: e0 * area * cos * t,
+        })
+    }
+
+    /// Where the beam meets the plane `dot(x, v) = depth`: the intersection triangle's
+    /// corners and their distances `s_i` along the rays. `None` where a ray runs parallel
+    /// to the plane or meets it above the water (DESIGN).
+    pub fn meet_plane(&self, v: Vec3, depth: f32) -> Option<([Vec3; 3], [f32; 3])> {
+        let mut q = [Vec3::ZERO; 3];
+        let mut s = [0.0; 3];
+        for i in 0..3 {
+            let d = self.rays[i].dot(v);
+            if d.abs() < 1e-6 {
+                return None;
+            }
+            s[i] = (depth - self.corners[i].dot(v)) / d;
+            if s[i] < 0.0 {
+                return None;
+            }
+            q[i] = self.corners[i] + s[i] * self.rays[i];
+        }
+        Some((q, s))
+    }
+
+    /// Paper eq. 3 at corner `i` of the intersection triangle `q` on a plane of normal `v`:
+    /// `I_c = Phi / (|A_d| |t_i . v|) exp(-K s_i)`.
+    pub fn intensity(&self, q: [Vec3; 3], s: [f32; 3], v: Vec3, absorption: f32, i: usize) -> f32 {
+        let area = 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).dot(v).abs();
+        self.flux / (area * self.rays[i].dot(v).abs()) * (-absorption * s[i]).exp()
+    }
+}
+
+/// Signed area of a 2D triangle, for rasterisation-free checks in tests.
+pub fn signed_area(a: Vec2, b: Vec2, c: Vec2) -> f32 {
+    0.5 * (b - a).perp_dot(c - a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refraction_obeys_snell() {
+        let eta = 1.333;
+        let i = Vec3::new(0.6, -0.8, 0.0);
+        let t = refract(i, Vec3::Y, 1.0 / eta).unwrap();
+        let sin_i = i.x;
+        let sin_t = t.x / t.length();
+        assert!((sin_i - eta * sin_t).abs() < 1e-5);
+        assert!((t.length() - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn fresnel_matches_normal_incidence_formula() {
+        let eta = 1.333_f32;
+        let r0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
+        assert!((fresnel_reflectance(1.0, eta) - r0).abs() < 1e-6);
+        assert!(fresnel_reflectance(0.0, eta) > 0.999);
+    }
+
+    #[test]
+    fn texture_frame_round_trips_and_is_right_handed() {
+        let pts = [
+            Vec3::new(-1.0, -2.0, -1.0),
+            Vec3::new(1.0, -1.0, 0.5),
+            Vec3::new(0.2, -1.5, 1.0),
+        ];
+        let f = TextureFrame::new(Vec3::new(0.0, 3.0, 4.0), &pts, 1.333);
+        assert!((f.a.cross(f.b) - f.v).length() < 1e-5);
+        for p in pts {
+            let t = f.to_texture(p);
+            assert!(t.min_element() > 0.0 && t.max_element() < 1.0, "{t}");
+            assert!((f.to_world(t) - p).length() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn flat_water_beam_intensity_is_the_analytic_value() {
+        let light = Vec3::new(0.3, -1.0, 0.2).normalize();
+        let eta = 1.333;
+        let p = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.1, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 0.1),
+        ];
+        let beam = Beam::new(p, [Vec3::Y; 3], light, 1.0, eta, false).unwrap();
+        let (q, s) = beam.meet_plane(Vec3::NEG_Y, 1.0).unwrap();
+        let t = mean_transmitted(light, eta);
+        let k = 0.2;
+        let expected = light.y.abs() / t.y.abs() * (-k * s[0]).exp();
+        let got = beam.intensity(q, s, Vec3::NEG_Y, k, 0);
+        assert!(
+            (got - expected).abs() < 1e-4 * expected,
+            "{got} vs {expected}"
+        );
+        assert!((s[0] - 1.0 / t.y.abs()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn slabs_partition_the_unit_interval() {
+        let n = 7;
+        for i in 0..1000 {
+            let z = i as f32 / 1000.0;
+            let k = slab_of(z, n).unwrap();
+            assert!(k as f32 / n as f32 <= z + 1e-6 && z < (k + 1) as f32 / n as f32 + 1e-6);
+        }
+        assert_eq!(slab_of(1.0, n), None);
+    }
+}

@@ -1,0 +1,138 @@
+//! Step 4 (paper 3.3, Fig. 5): the frame seen from the eye. Geometry above the water is
+//! drawn directly; the water surface's fragments refract the eye ray and march it
+//! through every object's reference planes (`glsl/water.frag`).
+
+use crate::vk::{
+    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
+};
+
+use super::{GpuMesh, Layout, Targets};
+
+pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// Where the frame waits after the pass: ready to be copied out.
+pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
+
+pub struct CameraPass {
+    render_pass: vk::RenderPass,
+    direct: vk::Pipeline,
+    water: vk::Pipeline,
+    pub frame: Image,
+    depth: Image,
+    framebuffer: vk::Framebuffer,
+}
+
+impl CameraPass {
+    pub fn new(ctx: &Context, layout: &Layout, size: [u32; 2]) -> vk::Result<Self> {
+        let render_pass = ctx.create_render_pass(
+            &[AttachmentDesc {
+                format: FRAME_FORMAT,
+                clear: true,
+                store: true,
+                initial: vk::ImageLayout::UNDEFINED,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                final_layout: FRAME_LAYOUT,
+            }],
+            Some(AttachmentDesc {
+                format: DEPTH_FORMAT,
+                clear: true,
+                store: false,
+                initial: vk::ImageLayout::UNDEFINED,
+                layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                final_layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+            }),
+            "camera pass: render pass",
+        )?;
+        let (dvs, dfs) = (
+            super::spirv(crate::shaders::DIRECT_VERT),
+            super::spirv(crate::shaders::DIRECT_FRAG),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "camera pass: above water",
+            &dvs,
+            &dfs,
+            render_pass,
+            layout.pipeline,
+        );
+        desc.vertex_input = Some(GpuMesh::VERTEX_INPUT);
+        desc.depth_test = true;
+        desc.depth_write = true;
+        let direct = ctx.create_graphics_pipeline(&desc)?;
+        let (wvs, wfs) = (
+            super::spirv(crate::shaders::WATER_VERT),
+            super::spirv(crate::shaders::WATER_FRAG),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "camera pass: water surface",
+            &wvs,
+            &wfs,
+            render_pass,
+            layout.pipeline,
+        );
+        desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
+        desc.depth_test = true;
+        desc.depth_write = true;
+        let water = ctx.create_graphics_pipeline(&desc)?;
+
+        let extent = vk::Extent2D {
+            width: size[0],
+            height: size[1],
+        };
+        let frame = ctx.create_image(ImageDesc::colour(FRAME_FORMAT, extent), "frame")?;
+        let depth = ctx.create_image(ImageDesc::depth(DEPTH_FORMAT, extent), "camera depth")?;
+        let framebuffer = ctx.create_framebuffer(
+            render_pass,
+            &[frame.view, depth.view],
+            extent,
+            "camera pass framebuffer",
+        )?;
+        Ok(Self {
+            render_pass,
+            direct,
+            water,
+            frame,
+            depth,
+            framebuffer,
+        })
+    }
+
+    pub fn record(
+        &self,
+        rec: &Recorder<'_>,
+        layout: &Layout,
+        meshes: &[GpuMesh],
+        water: &GpuMesh,
+        t: &Targets,
+    ) {
+        rec.begin_render_pass(
+            self.render_pass,
+            self.framebuffer,
+            self.frame.extent(),
+            &[Clear::Colour(t.sky), Clear::DepthStencil(1.0, 0)],
+        );
+        rec.ctx.begin_label(rec.cmd, "camera pass: above water");
+        rec.bind_pipeline(self.direct, layout.pipeline, layout.set);
+        for (o, mesh) in meshes.iter().enumerate() {
+            rec.push_constants(layout.pipeline, &[o as u32, 0, 0, 0]);
+            rec.bind_mesh(&mesh.vertices, &mesh.indices);
+            rec.draw_indexed(mesh.index_count);
+        }
+        rec.ctx.end_label(rec.cmd);
+        rec.ctx.begin_label(rec.cmd, "camera pass: water surface");
+        rec.bind_pipeline(self.water, layout.pipeline, layout.set);
+        rec.push_constants(layout.pipeline, &[0u32; 4]);
+        rec.bind_mesh(&water.vertices, &water.indices);
+        rec.draw_indexed(water.index_count);
+        rec.ctx.end_label(rec.cmd);
+        rec.end_render_pass();
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_framebuffer(self.framebuffer);
+        ctx.destroy_image(self.depth);
+        ctx.destroy_image(self.frame);
+        ctx.destroy_pipeline(self.water);
+        ctx.destroy_pipeline(self.direct);
+        ctx.destroy_render_pass(self.render_pass);
+    }
+}

@@ -1,0 +1,136 @@
+//! Step 2 (paper 3.2, Fig. 4a): the caustic map of each object.
+//!
+//! For every reference plane `k` one draw of `3 x (water triangles)` vertices: the
+//! vertex shader intersects each triangle's illumination volume with plane `k` and
+//! computes eq. 3 at the corners; fragments add into an `R32G32_SFLOAT` target (`r`:
+//! `I_c`, `g`: flux per unit plane area, which tests sum to check energy). The slab test
+//! keeps a fragment only where the depth texture lies in plane `k`'s slab. With
+//! [`SlabTest::Stencil`] it is the stencil test `== k` against the slab indices the
+//! object pass wrote, run before the fragment shader: the cost of a plane is then
+//! rasterisation alone, not shading.
+
+use crate::vk::{
+    self, AttachmentDesc, Blend, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
+    SlabTest,
+};
+
+use super::object_textures::ObjectTextures;
+use super::{Layout, Targets};
+
+pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
+
+pub struct CausticMap {
+    render_pass: vk::RenderPass,
+    pipeline: vk::Pipeline,
+    stencil: bool,
+    /// Per object: (caustic map, framebuffer).
+    pub targets: Vec<(Image, vk::Framebuffer)>,
+}
+
+impl CausticMap {
+    pub fn new(
+        ctx: &Context,
+        layout: &Layout,
+        names: &[String],
+        objects: &ObjectTextures,
+    ) -> vk::Result<Self> {
+        let stencil = ctx.info.slab_test == SlabTest::Stencil;
+        ctx.require_format(
+            CAUSTIC_FORMAT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND | vk::FormatFeatureFlags::SAMPLED_IMAGE,
+            "the caustic map's additive blending",
+        )?;
+        let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+        let render_pass = ctx.create_render_pass(
+            &[AttachmentDesc {
+                format: CAUSTIC_FORMAT,
+                clear: true,
+                store: true,
+                initial: vk::ImageLayout::UNDEFINED,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }],
+            // The depth texture, read-only: its stencil holds the slab indices.
+            Some(AttachmentDesc {
+                format: objects.depth_format,
+                clear: false,
+                store: true,
+                initial: read_only,
+                layout: read_only,
+                final_layout: read_only,
+            }),
+            "caustic map: render pass",
+        )?;
+        let fragment = if stencil {
+            crate::shaders::CAUSTIC_FRAG
+        } else {
+            crate::shaders::CAUSTIC_DISCARD_FRAG
+        };
+        let (vs, fs) = (
+            super::spirv(crate::shaders::CAUSTIC_VERT),
+            super::spirv(fragment),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "caustic map: pipeline",
+            &vs,
+            &fs,
+            render_pass,
+            layout.pipeline,
+        );
+        desc.blend = Blend::Additive;
+        desc.stencil_equal = stencil;
+        let pipeline = ctx.create_graphics_pipeline(&desc)?;
+        let mut targets = Vec::new();
+        for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
+            let map = ctx.create_image(
+                ImageDesc::colour(CAUSTIC_FORMAT, depth.extent()),
+                &format!("{name}: caustic map"),
+            )?;
+            let fb = ctx.create_framebuffer(
+                render_pass,
+                &[map.view, depth.view],
+                depth.extent(),
+                &format!("{name}: caustic map framebuffer"),
+            )?;
+            targets.push((map, fb));
+        }
+        Ok(Self {
+            render_pass,
+            pipeline,
+            stencil,
+            targets,
+        })
+    }
+
+    pub fn record(&self, rec: &Recorder<'_>, layout: &Layout, t: &Targets) {
+        for (o, (map, fb)) in self.targets.iter().enumerate() {
+            rec.ctx
+                .begin_label(rec.cmd, &format!("caustic map: {}", t.names[o]));
+            rec.begin_render_pass(
+                self.render_pass,
+                *fb,
+                map.extent(),
+                &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
+            );
+            rec.bind_pipeline(self.pipeline, layout.pipeline, layout.set);
+            for k in 0..t.planes {
+                rec.push_constants(layout.pipeline, &[o as u32, k, 0, 0]);
+                if self.stencil {
+                    rec.set_stencil_reference(k);
+                }
+                rec.draw(3 * t.water_triangles);
+            }
+            rec.end_render_pass();
+            rec.ctx.end_label(rec.cmd);
+        }
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        for (map, fb) in self.targets {
+            ctx.destroy_framebuffer(fb);
+            ctx.destroy_image(map);
+        }
+        ctx.destroy_pipeline(self.pipeline);
+        ctx.destroy_render_pass(self.render_pass);
+    }
+}

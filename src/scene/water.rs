@@ -1,0 +1,176 @@
+//! The animated water surface: a sum of directional sine waves, deterministic in time.
+//!
+//! `h(x, z, t) = sum_i A_i sin(k_i (d_i . (x, z)) - w_i t + phase_i)`, `k = 2 pi / lambda`,
+//! `w = k c`. Normals are analytic (`normalize(-dh/dx, 1, -dh/dz)`), so the caustic pass's
+//! edge rays see the true slope rather than a finite-difference estimate.
+
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use super::mesh::Mesh;
+
+/// Gravity, for the deep-water dispersion relation that gives a wave its default speed.
+const G: f32 = 9.81;
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wave {
+    /// Amplitude, metres.
+    pub amplitude: f32,
+    /// Wavelength, metres.
+    pub wavelength: f32,
+    /// Direction of travel in the xz plane (normalised on use).
+    pub direction: [f32; 2],
+    /// Phase speed, m/s; deep-water gravity waves (`sqrt(g lambda / 2 pi)`) if absent.
+    #[serde(default)]
+    pub speed: Option<f32>,
+    /// Phase offset, radians.
+    #[serde(default)]
+    pub phase: f32,
+}
+
+impl Wave {
+    fn wavenumber(&self) -> f32 {
+        std::f32::consts::TAU / self.wavelength
+    }
+
+    fn angular_speed(&self) -> f32 {
+        let c = self
+            .speed
+            .unwrap_or_else(|| (G * self.wavelength / std::f32::consts::TAU).sqrt());
+        self.wavenumber() * c
+    }
+}
+
+/// The water's surface over the pool's opening, `size` wide, centred on the origin.
+#[derive(Clone, Debug)]
+pub struct Surface {
+    pub size: [f32; 2],
+    pub waves: Vec<Wave>,
+}
+
+impl Surface {
+    /// Height and gradient `(dh/dx, dh/dz)` at `(x, z)` and time `t`.
+    pub fn height(&self, x: f32, z: f32, t: f32) -> (f32, Vec2) {
+        let p = Vec2::new(x, z);
+        let mut h = 0.0;
+        let mut grad = Vec2::ZERO;
+        for w in &self.waves {
+            let d = Vec2::from(w.direction).normalize_or(Vec2::X);
+            let k = w.wavenumber();
+            let arg = k * d.dot(p) - w.angular_speed() * t + w.phase;
+            h += w.amplitude * arg.sin();
+            grad += w.amplitude * k * arg.cos() * d;
+        }
+        (h, grad)
+    }
+
+    /// Lowest height the surface can reach: a bound for "below the water".
+    pub fn lowest(&self) -> f32 {
+        -self.waves.iter().map(|w| w.amplitude.abs()).sum::<f32>()
+    }
+
+    /// Highest height the surface can reach: what is above is never under water.
+    pub fn highest(&self) -> f32 {
+        -self.lowest()
+    }
+
+    /// The surface at time `t` as a `grid x grid` vertex mesh (two triangles a cell),
+    /// normals pointing up.
+    pub fn mesh(&self, grid: u32, t: f32) -> Mesh {
+        let grid = grid.max(2);
+        let cells = grid - 1;
+        let mut mesh = Mesh::default();
+        mesh.positions.reserve((grid * grid) as usize);
+        mesh.normals.reserve((grid * grid) as usize);
+        for j in 0..grid {
+            for i in 0..grid {
+                let x = (i as f32 / cells as f32 - 0.5) * self.size[0];
+                let z = (j as f32 / cells as f32 - 0.5) * self.size[1];
+                let (h, g) = self.height(x, z, t);
+                mesh.positions.push(Vec3::new(x, h, z));
+                mesh.normals.push(Vec3::new(-g.x, 1.0, -g.y).normalize());
+            }
+        }
+        mesh.indices.reserve((cells * cells * 6) as usize);
+        for j in 0..cells {
+            for i in 0..cells {
+                let a = j * grid + i;
+                // Counter-clockwise seen from above (+y): z grows towards the viewer.
+                mesh.indices.extend_from_slice(&[
+                    a,
+                    a + grid,
+                    a + grid + 1,
+                    a,
+                    a + grid + 1,
+                    a + 1,
+                ]);
+            }
+        }
+        mesh
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wavy() -> Surface {
+        Surface {
+            size: [2.0, 2.0],
+            waves: vec![
+                Wave {
+                    amplitude: 0.03,
+                    wavelength: 0.9,
+                    direction: [1.0, 0.2],
+                    speed: None,
+                    phase: 0.3,
+                },
+                Wave {
+                    amplitude: 0.02,
+                    wavelength: 0.5,
+                    direction: [-0.3, 1.0],
+                    speed: Some(0.5),
+                    phase: 0.0,
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn flat_water_is_flat_and_faces_up() {
+        let s = Surface {
+            size: [2.0, 2.0],
+            waves: vec![],
+        };
+        let m = s.mesh(8, 3.0);
+        assert!(m.positions.iter().all(|p| p.y == 0.0));
+        assert!(m.normals.iter().all(|n| *n == Vec3::Y));
+    }
+
+    #[test]
+    fn analytic_gradient_matches_finite_differences() {
+        let s = wavy();
+        let e = 1e-3;
+        for &(x, z, t) in &[(0.1, 0.2, 0.0), (-0.7, 0.4, 1.3), (0.9, -0.9, 7.0)] {
+            let (_, g) = s.height(x, z, t);
+            let gx = (s.height(x + e, z, t).0 - s.height(x - e, z, t).0) / (2.0 * e);
+            let gz = (s.height(x, z + e, t).0 - s.height(x, z - e, t).0) / (2.0 * e);
+            assert!(
+                (g.x - gx).abs() < 2e-3 && (g.y - gz).abs() < 2e-3,
+                "{g} vs ({gx}, {gz})"
+            );
+        }
+    }
+
+    #[test]
+    fn triangles_face_up_and_heights_stay_bounded() {
+        let s = wavy();
+        let m = s.mesh(16, 2.0);
+        for t in m.indices.chunks_exact(3) {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| m.positions[i as usize]);
+            assert!((b - a).cross(c - a).y > 0.0);
+        }
+        assert!(m.positions.iter().all(|p| p.y >= s.lowest() - 1e-6));
+    }
+}

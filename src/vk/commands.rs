@@ -1,0 +1,272 @@
+//! Safe recording of the commands the passes use, on a command buffer in the
+//! recording state.
+
+use ash::vk;
+
+use super::{Buffer, Context};
+
+/// A command buffer being recorded, with the context that owns it.
+#[derive(Clone, Copy)]
+pub struct Recorder<'a> {
+    pub ctx: &'a Context,
+    pub cmd: vk::CommandBuffer,
+}
+
+pub enum Clear {
+    Colour([f32; 4]),
+    DepthStencil(f32, u32),
+}
+
+impl<'a> Recorder<'a> {
+    pub fn new(ctx: &'a Context, cmd: vk::CommandBuffer) -> Self {
+        Self { ctx, cmd }
+    }
+
+    /// Begins a render pass covering the whole framebuffer, with viewport and scissor set
+    /// to match.
+    pub fn begin_render_pass(
+        &self,
+        render_pass: vk::RenderPass,
+        framebuffer: vk::Framebuffer,
+        extent: vk::Extent2D,
+        clears: &[Clear],
+    ) {
+        let values: Vec<vk::ClearValue> = clears
+            .iter()
+            .map(|c| match *c {
+                Clear::Colour(float32) => vk::ClearValue {
+                    color: vk::ClearColorValue { float32 },
+                },
+                Clear::DepthStencil(depth, stencil) => vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue { depth, stencil },
+                },
+            })
+            .collect();
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        };
+        let info = vk::RenderPassBeginInfo::default()
+            .render_pass(render_pass)
+            .framebuffer(framebuffer)
+            .render_area(area)
+            .clear_values(&values);
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: extent.width as f32,
+            height: extent.height as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        // SAFETY: the framebuffer matches the render pass; `cmd` is recording.
+        unsafe {
+            let d = &self.ctx.device;
+            d.cmd_begin_render_pass(self.cmd, &info, vk::SubpassContents::INLINE);
+            d.cmd_set_viewport(self.cmd, 0, &[viewport]);
+            d.cmd_set_scissor(self.cmd, 0, &[area]);
+        }
+    }
+
+    pub fn end_render_pass(&self) {
+        // SAFETY: pairs with `begin_render_pass`.
+        unsafe { self.ctx.device.cmd_end_render_pass(self.cmd) };
+    }
+
+    pub fn bind_pipeline(
+        &self,
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+    ) {
+        // SAFETY: the set was allocated with the layout the pipeline was built with.
+        unsafe {
+            let d = &self.ctx.device;
+            d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+            d.cmd_bind_descriptor_sets(
+                self.cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                layout,
+                0,
+                &[set],
+                &[],
+            );
+        }
+    }
+
+    pub fn push_constants<T: bytemuck::Pod>(&self, layout: vk::PipelineLayout, value: &T) {
+        // SAFETY: the layout's push-constant range covers `T` for both stages.
+        unsafe {
+            self.ctx.device.cmd_push_constants(
+                self.cmd,
+                layout,
+                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(value),
+            )
+        };
+    }
+
+    pub fn set_stencil_reference(&self, reference: u32) {
+        // SAFETY: the bound pipeline declares the stencil reference dynamic.
+        unsafe {
+            self.ctx.device.cmd_set_stencil_reference(
+                self.cmd,
+                vk::StencilFaceFlags::FRONT_AND_BACK,
+                reference,
+            )
+        };
+    }
+
+    pub fn bind_mesh(&self, vertices: &Buffer, indices: &Buffer) {
+        // SAFETY: both buffers are live and were created with the matching usage.
+        unsafe {
+            let d = &self.ctx.device;
+            d.cmd_bind_vertex_buffers(self.cmd, 0, &[vertices.raw], &[0]);
+            d.cmd_bind_index_buffer(self.cmd, indices.raw, 0, vk::IndexType::UINT32);
+        }
+    }
+
+    pub fn draw(&self, vertices: u32) {
+        // SAFETY: a pipeline is bound inside a render pass.
+        unsafe { self.ctx.device.cmd_draw(self.cmd, vertices, 1, 0, 0) };
+    }
+
+    pub fn draw_indexed(&self, indices: u32) {
+        // SAFETY: a pipeline and an index buffer are bound inside a render pass.
+        unsafe {
+            self.ctx
+                .device
+                .cmd_draw_indexed(self.cmd, indices, 1, 0, 0, 0)
+        };
+    }
+
+    /// Makes host writes to mapped buffers visible to the frame's shaders.
+    pub fn host_to_shaders_barrier(&self) {
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::HOST_WRITE)
+            .dst_access_mask(
+                vk::AccessFlags::SHADER_READ
+                    | vk::AccessFlags::UNIFORM_READ
+                    | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
+                    | vk::AccessFlags::INDEX_READ,
+            )];
+        // SAFETY: a global memory barrier outside any render pass.
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier(
+                self.cmd,
+                vk::PipelineStageFlags::HOST,
+                vk::PipelineStageFlags::VERTEX_INPUT
+                    | vk::PipelineStageFlags::VERTEX_SHADER
+                    | vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            )
+        };
+    }
+}
+
+/// One descriptor write, for [`Context::write_descriptors`].
+pub enum DescriptorWrite<'a> {
+    Uniform(u32, &'a Buffer),
+    Storage(u32, &'a Buffer),
+    /// Binding, sampler, then `(view, layout)` per array element.
+    Images(u32, vk::Sampler, Vec<(vk::ImageView, vk::ImageLayout)>),
+}
+
+impl Context {
+    pub fn write_descriptors(&self, set: vk::DescriptorSet, writes: &[DescriptorWrite<'_>]) {
+        let mut buffer_infos = Vec::new();
+        let mut image_infos = Vec::new();
+        for w in writes {
+            match w {
+                DescriptorWrite::Uniform(_, b) | DescriptorWrite::Storage(_, b) => {
+                    buffer_infos.push([vk::DescriptorBufferInfo {
+                        buffer: b.raw,
+                        offset: 0,
+                        range: vk::WHOLE_SIZE,
+                    }]);
+                }
+                DescriptorWrite::Images(_, sampler, views) => {
+                    image_infos.push(
+                        views
+                            .iter()
+                            .map(|&(view, layout)| vk::DescriptorImageInfo {
+                                sampler: *sampler,
+                                image_view: view,
+                                image_layout: layout,
+                            })
+                            .collect::<Vec<_>>(),
+                    );
+                }
+            }
+        }
+        let (mut bi, mut ii) = (0, 0);
+        let vk_writes: Vec<_> = writes
+            .iter()
+            .map(|w| {
+                let base = vk::WriteDescriptorSet::default().dst_set(set);
+                match w {
+                    DescriptorWrite::Uniform(binding, _) => {
+                        bi += 1;
+                        base.dst_binding(*binding)
+                            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                            .buffer_info(&buffer_infos[bi - 1])
+                    }
+                    DescriptorWrite::Storage(binding, _) => {
+                        bi += 1;
+                        base.dst_binding(*binding)
+                            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                            .buffer_info(&buffer_infos[bi - 1])
+                    }
+                    DescriptorWrite::Images(binding, _, _) => {
+                        ii += 1;
+                        base.dst_binding(*binding)
+                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                            .image_info(&image_infos[ii - 1])
+                    }
+                }
+            })
+            .collect();
+        // SAFETY: every buffer and view is live; the set is not in use by the GPU.
+        unsafe { self.device.update_descriptor_sets(&vk_writes, &[]) };
+    }
+
+    /// Destroys objects created through this module's `create_*` calls.
+    pub fn destroy_pipeline(&self, pipeline: vk::Pipeline) {
+        // SAFETY: the caller guarantees the GPU no longer uses it.
+        unsafe { self.device.destroy_pipeline(pipeline, None) };
+    }
+
+    pub fn destroy_render_pass(&self, rp: vk::RenderPass) {
+        // SAFETY: as above.
+        unsafe { self.device.destroy_render_pass(rp, None) };
+    }
+
+    pub fn destroy_framebuffer(&self, fb: vk::Framebuffer) {
+        // SAFETY: as above.
+        unsafe { self.device.destroy_framebuffer(fb, None) };
+    }
+
+    pub fn destroy_pipeline_layout(&self, layout: vk::PipelineLayout) {
+        // SAFETY: as above.
+        unsafe { self.device.destroy_pipeline_layout(layout, None) };
+    }
+
+    pub fn destroy_descriptor_set_layout(&self, layout: vk::DescriptorSetLayout) {
+        // SAFETY: as above.
+        unsafe { self.device.destroy_descriptor_set_layout(layout, None) };
+    }
+
+    pub fn destroy_descriptor_pool(&self, pool: vk::DescriptorPool) {
+        // SAFETY: as above; freeing the pool frees its sets.
+        unsafe { self.device.destroy_descriptor_pool(pool, None) };
+    }
+
+    pub fn destroy_sampler(&self, sampler: vk::Sampler) {
+        // SAFETY: as above.
+        unsafe { self.device.destroy_sampler(sampler, None) };
+    }
+}

@@ -1,0 +1,523 @@
+//! Instance, device choice, queue, allocator, and one-shot command submission.
+
+use std::ffi::{CStr, c_char};
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+use super::debug::{DebugUtils, ValidationReport, messenger_callback};
+use super::{Check, Error, Result};
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
+/// is kept where the depth texture's value lies in plane k's slab).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SlabTest {
+    /// The object pass writes each texel's slab index into stencil
+    /// (`VK_EXT_shader_stencil_export`), and the caustic pass draws plane k with
+    /// stencil test `== k`: rejected fragments never reach the fragment shader.
+    Stencil,
+    /// The caustic fragment shader reads the depth texture and discards (the paper's
+    /// formulation), for devices without stencil export.
+    Discard,
+}
+
+/// What the caller wants of the context.
+#[derive(Clone, Debug, Default)]
+pub struct ContextDesc {
+    /// Enable `VK_LAYER_KHRONOS_validation` and count its errors.
+    pub validate: bool,
+    /// Case-insensitive substring of the device name; `None` picks the best device.
+    pub device: Option<String>,
+    /// Force the slab test (`None`: stencil where supported).
+    pub slab_test: Option<SlabTest>,
+}
+
+/// What was chosen, for printing and for results files.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DeviceInfo {
+    pub name: String,
+    pub kind: String,
+    pub api_version: String,
+    pub driver_version: String,
+    pub driver_name: String,
+    pub timestamp_period_ns: f32,
+    pub timestamp_valid_bits: u32,
+    #[serde(skip)]
+    pub slab_test: SlabTest,
+}
+
+/// The device and everything created once per run.
+pub struct Context {
+    // Field order is not drop order: `Drop` below destroys explicitly.
+    pub(super) entry: ash::Entry,
+    pub(super) instance: ash::Instance,
+    pub(super) physical: vk::PhysicalDevice,
+    pub(super) device: ash::Device,
+    pub(super) queue: vk::Queue,
+    pub(super) queue_family: u32,
+    pub(super) allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub(super) debug: Option<DebugUtils>,
+    messenger: vk::DebugUtilsMessengerEXT,
+    validation: Arc<ValidationReport>,
+    command_pool: vk::CommandPool,
+    command_buffer: vk::CommandBuffer,
+    fence: vk::Fence,
+    pub info: DeviceInfo,
+}
+
+impl Context {
+    pub fn new(desc: &ContextDesc) -> Result<Self> {
+        // SAFETY: loading the system loader library; its entry points are trusted.
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoLoader(e.to_string()))?;
+
+        // SAFETY: plain enumeration calls on a loaded entry.
+        let layers = unsafe { entry.enumerate_instance_layer_properties() }
+            .check("vkEnumerateInstanceLayerProperties")?;
+        let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
+            .check("vkEnumerateInstanceExtensionProperties")?;
+        let has_layer = |name: &CStr| layers.iter().any(|l| l.layer_name_as_c_str() == Ok(name));
+        let has_ext = |name: &CStr| {
+            extensions
+                .iter()
+                .any(|e| e.extension_name_as_c_str() == Ok(name))
+        };
+        if desc.validate && !has_layer(VALIDATION_LAYER) {
+            return Err(Error::NoValidationLayer);
+        }
+        let debug_utils = has_ext(ash::ext::debug_utils::NAME);
+
+        let app = vk::ApplicationInfo::default()
+            .application_name(c"caustics")
+            .engine_name(c"caustics")
+            .api_version(vk::API_VERSION_1_2);
+        let layer_names: Vec<*const c_char> = if desc.validate {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            vec![]
+        };
+        let ext_names: Vec<*const c_char> = if debug_utils {
+            vec![ash::ext::debug_utils::NAME.as_ptr()]
+        } else {
+            vec![]
+        };
+
+        let validation = Arc::new(ValidationReport::default());
+        let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::INFO,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(messenger_callback))
+            .user_data(Arc::as_ptr(&validation) as *mut _);
+        let mut instance_info = vk::InstanceCreateInfo::default()
+            .application_info(&app)
+            .enabled_layer_names(&layer_names)
+            .enabled_extension_names(&ext_names);
+        if debug_utils && desc.validate {
+            // Also catches messages from instance creation itself.
+            instance_info = instance_info.push_next(&mut messenger_info);
+        }
+        // SAFETY: the create info and everything it points to outlive the call.
+        let instance =
+            unsafe { entry.create_instance(&instance_info, None) }.map_err(|r| match r {
+                vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice,
+                result => Error::Call {
+                    call: "vkCreateInstance",
+                    result,
+                },
+            })?;
+
+        let debug_instance =
+            debug_utils.then(|| ash::ext::debug_utils::Instance::new(&entry, &instance));
+        let messenger = match (&debug_instance, desc.validate) {
+            // SAFETY: the report the messenger points to is kept alive by `validation`.
+            (Some(d), true) => unsafe { d.create_debug_utils_messenger(&messenger_info, None) }
+                .check("vkCreateDebugUtilsMessengerEXT")?,
+            _ => vk::DebugUtilsMessengerEXT::null(),
+        };
+
+        let (physical, queue_family) = match pick_device(&instance, desc.device.as_deref()) {
+            Ok(p) => p,
+            Err(e) => {
+                // SAFETY: nothing else was created from the instance.
+                unsafe {
+                    if let Some(d) = &debug_instance {
+                        d.destroy_debug_utils_messenger(messenger, None);
+                    }
+                    instance.destroy_instance(None);
+                }
+                return Err(e);
+            }
+        };
+
+        // SAFETY: `physical` came from this instance.
+        let props = unsafe { instance.get_physical_device_properties(physical) };
+        let device_exts = unsafe { instance.enumerate_device_extension_properties(physical) }
+            .check("vkEnumerateDeviceExtensionProperties")?;
+        let has_stencil_export = device_exts
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::shader_stencil_export::NAME));
+        let slab_test = match desc.slab_test {
+            Some(SlabTest::Stencil) if !has_stencil_export => {
+                return Err(Error::Unsupported("VK_EXT_shader_stencil_export".into()));
+            }
+            Some(t) => t,
+            None if has_stencil_export => SlabTest::Stencil,
+            None => SlabTest::Discard,
+        };
+
+        let priorities = [1.0];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
+        let device_ext_names: Vec<*const c_char> = if slab_test == SlabTest::Stencil {
+            vec![ash::ext::shader_stencil_export::NAME.as_ptr()]
+        } else {
+            vec![]
+        };
+        let features = vk::PhysicalDeviceFeatures::default();
+        let device_info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_info)
+            .enabled_extension_names(&device_ext_names)
+            .enabled_features(&features);
+        // SAFETY: the create info outlives the call; the extension was checked above.
+        let device = unsafe { instance.create_device(physical, &device_info, None) }
+            .check("vkCreateDevice")?;
+        // SAFETY: queue 0 of the family requested above.
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            // The defaults log leaks on shutdown.
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|source| Error::Allocation {
+            name: "allocator".into(),
+            source,
+        })?;
+
+        let instance_handle = instance.clone();
+        let debug = debug_instance.map(|instance| DebugUtils {
+            device: ash::ext::debug_utils::Device::new(&instance_handle, &device),
+            instance,
+        });
+
+        // SAFETY: plain object creation on a live device.
+        let command_pool = unsafe {
+            device.create_command_pool(
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(queue_family)
+                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                None,
+            )
+        }
+        .check("vkCreateCommandPool")?;
+        let command_buffer = unsafe {
+            device.allocate_command_buffers(
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(command_pool)
+                    .level(vk::CommandBufferLevel::PRIMARY)
+                    .command_buffer_count(1),
+            )
+        }
+        .check("vkAllocateCommandBuffers")?[0];
+        let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
+            .check("vkCreateFence")?;
+
+        let info = device_info_of(&instance, physical, &props, queue_family, slab_test);
+        let ctx = Self {
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            queue_family,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            debug,
+            messenger,
+            validation,
+            command_pool,
+            command_buffer,
+            fence,
+            info,
+        };
+        ctx.name(ctx.device.handle(), "caustics device");
+        ctx.name(ctx.queue, "graphics queue");
+        ctx.name(command_pool, "frame command pool");
+        ctx.name(command_buffer, "frame command buffer");
+        ctx.name(fence, "frame fence");
+        Ok(ctx)
+    }
+
+    pub fn device(&self) -> &ash::Device {
+        &self.device
+    }
+
+    pub fn queue_family(&self) -> u32 {
+        self.queue_family
+    }
+
+    pub fn validation(&self) -> &ValidationReport {
+        &self.validation
+    }
+
+    pub(super) fn allocator(&self) -> MutexGuard<'_, Allocator> {
+        // A poisoned lock means a panic elsewhere already; the allocator itself is intact.
+        self.allocator.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Names a Vulkan object for validation messages and RenderDoc.
+    pub fn name<H: vk::Handle>(&self, handle: H, name: &str) {
+        if let Some(d) = &self.debug {
+            d.name(handle, name);
+        }
+    }
+
+    /// Opens a labelled region of a command buffer (a pass or a step inside it).
+    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+        if let Some(d) = &self.debug {
+            d.begin_label(cmd, name, label_colour(name));
+        }
+    }
+
+    pub fn end_label(&self, cmd: vk::CommandBuffer) {
+        if let Some(d) = &self.debug {
+            d.end_label(cmd);
+        }
+    }
+
+    /// Records commands with `record`, submits them and waits for the device: the
+    /// headless renderer's whole frame, and uploads and readbacks.
+    pub fn submit_and_wait<T>(
+        &self,
+        record: impl FnOnce(vk::CommandBuffer) -> Result<T>,
+    ) -> Result<T> {
+        let cmd = self.command_buffer;
+        // SAFETY: the command buffer is idle (every submission below is waited for).
+        unsafe {
+            self.device
+                .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
+                .check("vkResetCommandBuffer")?;
+            self.device
+                .begin_command_buffer(
+                    cmd,
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )
+                .check("vkBeginCommandBuffer")?;
+        }
+        let out = record(cmd)?;
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        // SAFETY: recording ended; the fence is unsignalled and reset after the wait.
+        unsafe {
+            self.device
+                .end_command_buffer(cmd)
+                .check("vkEndCommandBuffer")?;
+            self.device
+                .queue_submit(self.queue, &submit, self.fence)
+                .check("vkQueueSubmit")?;
+            self.device
+                .wait_for_fences(&[self.fence], true, u64::MAX)
+                .check("vkWaitForFences")?;
+            self.device
+                .reset_fences(&[self.fence])
+                .check("vkResetFences")?;
+        }
+        Ok(out)
+    }
+
+    /// Checks that `format` supports `features` with optimal tiling.
+    pub fn require_format(
+        &self,
+        format: vk::Format,
+        features: vk::FormatFeatureFlags,
+        what: &str,
+    ) -> Result<()> {
+        // SAFETY: a query on the chosen physical device.
+        let props = unsafe {
+            self.instance
+                .get_physical_device_format_properties(self.physical, format)
+        };
+        if props.optimal_tiling_features.contains(features) {
+            Ok(())
+        } else {
+            Err(Error::Unsupported(format!(
+                "{format:?} with {features:?} for {what}"
+            )))
+        }
+    }
+
+    /// Picks the first of `candidates` that supports `features` with optimal tiling.
+    pub fn pick_format(
+        &self,
+        candidates: &[vk::Format],
+        features: vk::FormatFeatureFlags,
+        what: &str,
+    ) -> Result<vk::Format> {
+        candidates
+            .iter()
+            .copied()
+            .find(|f| self.require_format(*f, features, what).is_ok())
+            .ok_or_else(|| Error::Unsupported(format!("a format among {candidates:?} for {what}")))
+    }
+
+    pub fn wait_idle(&self) -> Result<()> {
+        // SAFETY: no other thread submits to this device.
+        unsafe { self.device.device_wait_idle() }.check("vkDeviceWaitIdle")
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: owners destroyed their resources before dropping the context; the
+        // allocator goes before the device, the messenger before the instance.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.device.destroy_fence(self.fence, None);
+            self.device.destroy_command_pool(self.command_pool, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some(d) = &self.debug {
+                if self.messenger != vk::DebugUtilsMessengerEXT::null() {
+                    d.instance
+                        .destroy_debug_utils_messenger(self.messenger, None);
+                }
+            }
+            self.instance.destroy_instance(None);
+        }
+        let _ = &self.entry;
+    }
+}
+
+/// Discrete, then integrated, then virtual, then CPU; or the one `wanted` names.
+fn pick_device(
+    instance: &ash::Instance,
+    wanted: Option<&str>,
+) -> Result<(vk::PhysicalDevice, u32)> {
+    // SAFETY: enumeration on a live instance.
+    let devices =
+        unsafe { instance.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices")?;
+    let mut candidates: Vec<(vk::PhysicalDevice, u32, String, u32)> = Vec::new();
+    for pd in devices {
+        // SAFETY: `pd` came from this instance.
+        let props = unsafe { instance.get_physical_device_properties(pd) };
+        let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+        let Some(family) = families.iter().position(|f| {
+            f.queue_flags.contains(vk::QueueFlags::GRAPHICS) && f.timestamp_valid_bits > 0
+        }) else {
+            continue;
+        };
+        if props.api_version < vk::API_VERSION_1_2 {
+            continue;
+        }
+        let name = props
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let rank = match props.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+            vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+            vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+            vk::PhysicalDeviceType::CPU => 3,
+            _ => 4,
+        };
+        candidates.push((pd, family as u32, name, rank));
+    }
+    if candidates.is_empty() {
+        return Err(Error::NoDevice);
+    }
+    candidates.sort_by_key(|c| c.3);
+    match wanted {
+        None => Ok((candidates[0].0, candidates[0].1)),
+        Some(w) => candidates
+            .iter()
+            .find(|c| c.2.to_lowercase().contains(&w.to_lowercase()))
+            .map(|c| (c.0, c.1))
+            .ok_or_else(|| Error::UnknownDevice {
+                wanted: w.to_string(),
+                available: candidates
+                    .iter()
+                    .map(|c| format!("\"{}\"", c.2))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }),
+    }
+}
+
+fn device_info_of(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    props: &vk::PhysicalDeviceProperties,
+    family: u32,
+    slab_test: SlabTest,
+) -> DeviceInfo {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: Vulkan 1.2 query on a device that reports 1.2 or later.
+    unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+    let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+    let v = props.api_version;
+    let dv = props.driver_version;
+    let driver_name = driver
+        .driver_name_as_c_str()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let driver_info = driver
+        .driver_info_as_c_str()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    DeviceInfo {
+        name: props
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        kind: format!("{:?}", props.device_type),
+        api_version: format!(
+            "{}.{}.{}",
+            vk::api_version_major(v),
+            vk::api_version_minor(v),
+            vk::api_version_patch(v)
+        ),
+        driver_version: if driver_info.is_empty() {
+            format!(
+                "{}.{}.{}",
+                vk::api_version_major(dv),
+                vk::api_version_minor(dv),
+                vk::api_version_patch(dv)
+            )
+        } else {
+            driver_info
+        },
+        driver_name,
+        timestamp_period_ns: props.limits.timestamp_period,
+        timestamp_valid_bits: families[family as usize].timestamp_valid_bits,
+        slab_test,
+    }
+}
+
+/// A stable colour per label, so passes are easy to tell apart in RenderDoc.
+fn label_colour(name: &str) -> [f32; 4] {
+    let step = name.split(':').next().unwrap_or(name);
+    match step {
+        "object textures" => [0.2, 0.6, 1.0, 1.0],
+        "caustic map" => [1.0, 0.85, 0.2, 1.0],
+        "composite" => [0.4, 0.9, 0.4, 1.0],
+        "camera pass" => [0.9, 0.4, 0.8, 1.0],
+        _ => [0.7, 0.7, 0.7, 1.0],
+    }
+}

@@ -1,0 +1,371 @@
+//! Buffers and images, every one backed by gpu-allocator and named at creation.
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+
+use super::{Check, Context, Error, Result};
+
+pub struct Buffer {
+    pub raw: vk::Buffer,
+    pub size: u64,
+    allocation: Allocation,
+}
+
+impl Buffer {
+    /// The mapped bytes of a host-visible buffer.
+    pub fn mapped(&mut self) -> Option<&mut [u8]> {
+        self.allocation.mapped_slice_mut()
+    }
+
+    pub fn mapped_ref(&self) -> Option<&[u8]> {
+        self.allocation.mapped_slice()
+    }
+
+    /// Copies `data` to the start of a host-visible buffer.
+    pub fn write(&mut self, data: &[u8]) {
+        let dst = self
+            .mapped()
+            .expect("write() is only called on host-visible buffers");
+        dst[..data.len()].copy_from_slice(data);
+    }
+}
+
+/// What an image is, with named constructors for the renderer's kinds of target.
+#[derive(Clone, Copy, Debug)]
+pub struct ImageDesc {
+    pub format: vk::Format,
+    pub extent: vk::Extent2D,
+    pub usage: vk::ImageUsageFlags,
+    pub aspect: vk::ImageAspectFlags,
+}
+
+impl ImageDesc {
+    pub fn colour(format: vk::Format, extent: vk::Extent2D) -> Self {
+        Self {
+            format,
+            extent,
+            usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+            aspect: vk::ImageAspectFlags::COLOR,
+        }
+    }
+
+    /// A depth (and maybe stencil) target whose depth can also be sampled and read back.
+    pub fn depth(format: vk::Format, extent: vk::Extent2D) -> Self {
+        let aspect = if has_stencil(format) {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        } else {
+            vk::ImageAspectFlags::DEPTH
+        };
+        Self {
+            format,
+            extent,
+            usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                | vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+            aspect,
+        }
+    }
+}
+
+pub fn has_stencil(format: vk::Format) -> bool {
+    matches!(
+        format,
+        vk::Format::D32_SFLOAT_S8_UINT
+            | vk::Format::D24_UNORM_S8_UINT
+            | vk::Format::D16_UNORM_S8_UINT
+    )
+}
+
+pub struct Image {
+    pub raw: vk::Image,
+    /// All aspects: what render passes attach.
+    pub view: vk::ImageView,
+    /// Depth or colour aspect only: what shaders sample.
+    pub sampled_view: vk::ImageView,
+    pub desc: ImageDesc,
+    allocation: Allocation,
+}
+
+impl Image {
+    pub fn extent(&self) -> vk::Extent2D {
+        self.desc.extent
+    }
+
+    /// Bytes the image's memory takes, as gpu-allocator accounts it.
+    pub fn bytes(&self) -> u64 {
+        self.allocation.size()
+    }
+}
+
+impl Context {
+    pub fn create_buffer(
+        &self,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+        name: &str,
+    ) -> Result<Buffer> {
+        let info = vk::BufferCreateInfo::default()
+            .size(size.max(4))
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: valid create info on a live device.
+        let raw = unsafe { self.device.create_buffer(&info, None) }.check("vkCreateBuffer")?;
+        let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
+        let allocation = self
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|source| Error::Allocation {
+                name: name.into(),
+                source,
+            })?;
+        // SAFETY: fresh buffer and allocation sized by its requirements.
+        unsafe {
+            self.device
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+        }
+        .check("vkBindBufferMemory")?;
+        self.name(raw, name);
+        Ok(Buffer {
+            raw,
+            size,
+            allocation,
+        })
+    }
+
+    /// A device-local buffer filled with `data` through a staging copy.
+    pub fn create_buffer_with_data(
+        &self,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+        name: &str,
+    ) -> Result<Buffer> {
+        let size = data.len() as u64;
+        let buffer = self.create_buffer(
+            size,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            name,
+        )?;
+        let mut staging = self.create_buffer(
+            size,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+            &format!("{name} (staging)"),
+        )?;
+        staging.write(data);
+        let result = self.submit_and_wait(|cmd| {
+            let region = [vk::BufferCopy::default().size(size.max(4))];
+            // SAFETY: both buffers are live and at least `size` bytes.
+            unsafe {
+                self.device
+                    .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &region)
+            };
+            Ok(())
+        });
+        self.destroy_buffer(staging);
+        result.map(|_| buffer)
+    }
+
+    pub fn destroy_buffer(&self, buffer: Buffer) {
+        // SAFETY: the caller guarantees the GPU no longer uses the buffer.
+        unsafe { self.device.destroy_buffer(buffer.raw, None) };
+        let _ = self.allocator().free(buffer.allocation);
+    }
+
+    pub fn create_image(&self, desc: ImageDesc, name: &str) -> Result<Image> {
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(desc.format)
+            .extent(vk::Extent3D {
+                width: desc.extent.width,
+                height: desc.extent.height,
+                depth: 1,
+            })
+            .mip_levels(1)
+            .array_layers(1)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(desc.usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        // SAFETY: valid create info on a live device.
+        let raw = unsafe { self.device.create_image(&info, None) }.check("vkCreateImage")?;
+        let requirements = unsafe { self.device.get_image_memory_requirements(raw) };
+        let allocation = self
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location: MemoryLocation::GpuOnly,
+                linear: false,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|source| Error::Allocation {
+                name: name.into(),
+                source,
+            })?;
+        // SAFETY: fresh image and allocation sized by its requirements.
+        unsafe {
+            self.device
+                .bind_image_memory(raw, allocation.memory(), allocation.offset())
+        }
+        .check("vkBindImageMemory")?;
+        let view = self.create_view(raw, desc.format, desc.aspect, name)?;
+        let sampled_aspect = if desc.aspect.contains(vk::ImageAspectFlags::DEPTH) {
+            vk::ImageAspectFlags::DEPTH
+        } else {
+            desc.aspect
+        };
+        let sampled_view = self.create_view(
+            raw,
+            desc.format,
+            sampled_aspect,
+            &format!("{name} (sampled)"),
+        )?;
+        self.name(raw, name);
+        Ok(Image {
+            raw,
+            view,
+            sampled_view,
+            desc,
+            allocation,
+        })
+    }
+
+    fn create_view(
+        &self,
+        image: vk::Image,
+        format: vk::Format,
+        aspect: vk::ImageAspectFlags,
+        name: &str,
+    ) -> Result<vk::ImageView> {
+        let info = vk::ImageViewCreateInfo::default()
+            .image(image)
+            .view_type(vk::ImageViewType::TYPE_2D)
+            .format(format)
+            .subresource_range(subresource_range(aspect));
+        // SAFETY: `image` is live and was created with `format`.
+        let view =
+            unsafe { self.device.create_image_view(&info, None) }.check("vkCreateImageView")?;
+        self.name(view, name);
+        Ok(view)
+    }
+
+    pub fn destroy_image(&self, image: Image) {
+        // SAFETY: the caller guarantees the GPU no longer uses the image.
+        unsafe {
+            self.device.destroy_image_view(image.sampled_view, None);
+            self.device.destroy_image_view(image.view, None);
+            self.device.destroy_image(image.raw, None);
+        }
+        let _ = self.allocator().free(image.allocation);
+    }
+
+    /// Reads one aspect of an image back to the host, tightly packed, `texel_bytes` per
+    /// texel. The image must be in `layout`, to which it is returned.
+    pub fn read_image(
+        &self,
+        image: &Image,
+        aspect: vk::ImageAspectFlags,
+        layout: vk::ImageLayout,
+        texel_bytes: u64,
+    ) -> Result<Vec<u8>> {
+        let extent = image.extent();
+        let size = extent.width as u64 * extent.height as u64 * texel_bytes;
+        let buffer = self.create_buffer(
+            size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
+        let range = subresource_range(image.desc.aspect);
+        let result = self.submit_and_wait(|cmd| {
+            let to_src = [vk::ImageMemoryBarrier::default()
+                .image(image.raw)
+                .old_layout(layout)
+                .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+                .src_access_mask(vk::AccessFlags::MEMORY_WRITE)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)
+                .subresource_range(range)];
+            let back = [vk::ImageMemoryBarrier::default()
+                .image(image.raw)
+                .old_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+                .new_layout(layout)
+                .src_access_mask(vk::AccessFlags::TRANSFER_READ)
+                .dst_access_mask(vk::AccessFlags::MEMORY_READ)
+                .subresource_range(range)];
+            let region = [vk::BufferImageCopy::default()
+                .image_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: aspect,
+                    mip_level: 0,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })
+                .image_extent(vk::Extent3D {
+                    width: extent.width,
+                    height: extent.height,
+                    depth: 1,
+                })];
+            let host = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            // SAFETY: the image is in `layout` and the buffer holds the whole aspect.
+            unsafe {
+                self.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::ALL_COMMANDS,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &to_src,
+                );
+                self.device.cmd_copy_image_to_buffer(
+                    cmd,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    buffer.raw,
+                    &region,
+                );
+                self.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::ALL_COMMANDS | vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &host,
+                    &[],
+                    &back,
+                );
+            }
+            Ok(())
+        });
+        let bytes = result.map(|_| {
+            buffer
+                .mapped_ref()
+                .map(|m| m[..size as usize].to_vec())
+                .unwrap_or_default()
+        });
+        self.destroy_buffer(buffer);
+        bytes
+    }
+}
+
+pub(crate) fn subresource_range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange {
+        aspect_mask: aspect,
+        base_mip_level: 0,
+        level_count: 1,
+        base_array_layer: 0,
+        layer_count: 1,
+    }
+}

@@ -3,6 +3,11 @@
 // volume with reference plane k (pc.indices.y). Vertex 3t+i is corner i of water
 // triangle t; every corner computes the whole triangle so that all three agree on
 // whether it exists and on its area A_d.
+//
+// An intersection triangle smaller than a texel (near a focus) would be rasterised
+// hit-or-miss, and one below the rasteriser's sub-pixel precision not at all: its flux
+// would vanish. Such beams are drawn instead by the POINTS variant, one point per water
+// triangle at the centroid, carrying the beam's whole flux into exactly one texel.
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
@@ -13,8 +18,13 @@ const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 
 void main() {
     ObjectFrame f = objects[pc.indices.x];
+#ifdef POINTS
+    uint tri = uint(gl_VertexIndex);
+    gl_PointSize = 1.0;
+#else
     uint tri = uint(gl_VertexIndex) / 3u;
     uint corner = uint(gl_VertexIndex) % 3u;
+#endif
     vec3 L = frame.light.xyz;
     float inv_eta = 1.0 / frame.water.x;
     vec3 v = f.v.xyz;
@@ -39,9 +49,13 @@ void main() {
     vec3 w = cross(p[1] - p[0], p[2] - p[0]);
     float area_w = 0.5 * length(w);
     float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
-    // Beams folded to (almost) a point at a focus cover no sample: skip them rather
-    // than divide by zero. Beams folded past a focus keep |A_d| (no culling).
-    ok = ok && area_w > 0.0 && area_d > 1e-9 * area_w;
+    // Beams folded past a focus keep |A_d| (no culling).
+    float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
+#ifdef POINTS
+    ok = ok && area_w > 0.0 && area_d < texel_area;
+#else
+    ok = ok && area_w > 0.0 && area_d >= texel_area;
+#endif
     if (!ok) {
         gl_Position = NOWHERE;
         intensity = 0.0;
@@ -51,9 +65,17 @@ void main() {
     float cos_w = abs(dot(w / (2.0 * area_w), L));
     float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
     float flux = frame.light.w * area_w * cos_w * transmit;
+#ifdef POINTS
+    float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
+    plane_irradiance = flux / texel_area * absorbed;
+    intensity = plane_irradiance / abs(dot(normalize(t[0] + t[1] + t[2]), v));
+    vec3 tex = to_texture(f, (q[0] + q[1] + q[2]) / 3.0);
+#else
     float absorbed = exp(-frame.water.y * s[corner]);
     plane_irradiance = flux / area_d * absorbed;
     intensity = plane_irradiance / abs(dot(t[corner], v));
     vec3 tex = to_texture(f, q[corner]);
-    gl_Position = vec4(2.0 * tex.xy - 1.0, plane_depth(pc.indices.y, planes()), 1.0);
+#endif
+    // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
+    gl_Position = vec4(2.0 * tex.xy - 1.0, 1.0, 1.0);
 }

@@ -15,7 +15,7 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     vec4 water;    // x: eta, y: K, z: Fresnel on (1) or off (0), w: lowest water height (the highest is its negative)
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit
-    uvec4 counts;  // x: planes N, y: objects, z: water triangles
+    uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
 } frame;
 
 struct ObjectFrame {

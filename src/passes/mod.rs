@@ -119,7 +119,7 @@ pub struct GpuMesh {
 
 impl GpuMesh {
     /// Object meshes: position and normal, three floats each.
-    pub const VERTEX_INPUT: (u32, &'static [(u32, vk::Format, u32)]) = (
+    pub const VERTEX_INPUT: vk::VertexInput = (
         24,
         &[
             (0, vk::Format::R32G32B32_SFLOAT, 0),
@@ -157,7 +157,7 @@ impl GpuMesh {
 
 /// Water vertices: position and normal as `vec4`s, shared with the caustic pass's
 /// storage-buffer reads.
-pub const WATER_VERTEX_INPUT: (u32, &[(u32, vk::Format, u32)]) = (
+pub const WATER_VERTEX_INPUT: vk::VertexInput = (
     32,
     &[
         (0, vk::Format::R32G32B32A32_SFLOAT, 0),
@@ -433,7 +433,7 @@ impl Renderer {
                 s.planes,
                 self.names.len() as u32,
                 inputs.water.triangle_count() as u32,
-                0,
+                s.texture_size,
             ],
         };
         self.uniforms.write(bytemuck::bytes_of(&uniforms));

@@ -130,6 +130,11 @@ pub struct Tiles {
     pub grout: [f32; 3],
 }
 
+/// Finite and greater than zero (false for NaN).
+fn positive(x: f32) -> bool {
+    x.is_finite() && x > 0.0
+}
+
 fn default_fov() -> f32 {
     50.0
 }
@@ -210,20 +215,20 @@ impl Scene {
         if !l.is_finite() || l.length() < 1e-6 || l.normalize().y > -1e-3 {
             bail!("light.direction must point down into the water (negative y), got {l}");
         }
-        if !(desc.water.eta > 1.0) {
+        if !positive(desc.water.eta - 1.0) {
             bail!("water.eta must be greater than 1, got {}", desc.water.eta);
         }
         if desc.water.absorption < 0.0 {
             bail!("water.absorption must not be negative");
         }
-        if desc.water.size.iter().any(|s| !(*s > 0.0)) {
+        if desc.water.size.iter().any(|s| !positive(*s)) {
             bail!("water.size must be positive");
         }
         if desc
             .water
             .waves
             .iter()
-            .any(|w| !(w.wavelength > 0.0) || !w.amplitude.is_finite())
+            .any(|w| !positive(w.wavelength) || !w.amplitude.is_finite())
         {
             bail!("every wave needs a positive wavelength and a finite amplitude");
         }
@@ -254,13 +259,13 @@ impl Scene {
                     rim,
                     deck,
                 } => {
-                    if size.iter().any(|s| !(*s > 0.0)) || !(*depth > 0.0) {
+                    if size.iter().any(|s| !positive(*s)) || !positive(*depth) {
                         bail!("object {}: pool size and depth must be positive", o.name);
                     }
                     Mesh::pool(*size, *depth, *rim, *deck)
                 }
                 Shape::Plane { size } => {
-                    if size.iter().any(|s| !(*s > 0.0)) {
+                    if size.iter().any(|s| !positive(*s)) {
                         bail!("object {}: plane size must be positive", o.name);
                     }
                     Mesh::plane(*size, 8)

@@ -392,11 +392,11 @@ impl Drop for Context {
             self.device.destroy_command_pool(self.command_pool, None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
-            if let Some(d) = &self.debug {
-                if self.messenger != vk::DebugUtilsMessengerEXT::null() {
-                    d.instance
-                        .destroy_debug_utils_messenger(self.messenger, None);
-                }
+            if let Some(d) = &self.debug
+                && self.messenger != vk::DebugUtilsMessengerEXT::null()
+            {
+                d.instance
+                    .destroy_debug_utils_messenger(self.messenger, None);
             }
             self.instance.destroy_instance(None);
         }

@@ -73,10 +73,10 @@ pub(super) unsafe extern "system" fn messenger_callback(
 }
 
 fn keep(report: &ValidationReport, message: String) {
-    if let Ok(mut m) = report.messages.lock() {
-        if m.len() < KEPT_MESSAGES {
-            m.push(message);
-        }
+    if let Ok(mut m) = report.messages.lock()
+        && m.len() < KEPT_MESSAGES
+    {
+        m.push(message);
     }
 }
 

@@ -27,7 +27,7 @@ pub use commands::{Clear, DescriptorWrite, Recorder};
 pub use context::{Context, ContextDesc, DeviceInfo, SlabTest};
 pub use debug::ValidationReport;
 pub use gpu_allocator::MemoryLocation;
-pub use pipeline::{AttachmentDesc, Blend, GraphicsPipelineDesc};
+pub use pipeline::{AttachmentDesc, Blend, GraphicsPipelineDesc, VertexInput};
 pub use resources::{Buffer, Image, ImageDesc, has_stencil};
 pub use timestamps::TimestampPool;
 

@@ -32,16 +32,19 @@ pub enum Blend {
     Additive,
 }
 
+/// Stride and `(location, format, offset)` of one interleaved vertex buffer.
+pub type VertexInput = (u32, &'static [(u32, vk::Format, u32)]);
+
 /// A graphics pipeline, with defaults for everything a pass does not say.
 pub struct GraphicsPipelineDesc<'a> {
     pub name: &'a str,
     pub vertex: &'a [u32],
     pub fragment: &'a [u32],
-    /// Stride and `(location, format, offset)` of one interleaved vertex buffer.
-    pub vertex_input: Option<(u32, &'a [(u32, vk::Format, u32)])>,
+    pub vertex_input: Option<VertexInput>,
     pub cull: vk::CullModeFlags,
     pub depth_test: bool,
     pub depth_write: bool,
+    pub depth_compare: vk::CompareOp,
     /// Stencil test `== reference` with the reference set per draw, no writes.
     pub stencil_equal: bool,
     /// Stencil replaced by the fragment shader's exported value where depth passes.
@@ -49,6 +52,7 @@ pub struct GraphicsPipelineDesc<'a> {
     pub colour_attachments: u32,
     pub blend: Blend,
     pub polygon_mode: vk::PolygonMode,
+    pub topology: vk::PrimitiveTopology,
     pub render_pass: vk::RenderPass,
     pub layout: vk::PipelineLayout,
 }
@@ -69,11 +73,13 @@ impl<'a> GraphicsPipelineDesc<'a> {
             cull: vk::CullModeFlags::NONE,
             depth_test: false,
             depth_write: false,
+            depth_compare: vk::CompareOp::LESS,
             stencil_equal: false,
             stencil_export: false,
             colour_attachments: 1,
             blend: Blend::Opaque,
             polygon_mode: vk::PolygonMode::FILL,
+            topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             render_pass,
             layout,
         }
@@ -238,8 +244,7 @@ impl Context {
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
             .vertex_attribute_descriptions(&attributes);
-        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(desc.topology);
         let viewport = vk::PipelineViewportStateCreateInfo::default()
             .viewport_count(1)
             .scissor_count(1);
@@ -274,7 +279,7 @@ impl Context {
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(desc.depth_test)
             .depth_write_enable(desc.depth_write)
-            .depth_compare_op(vk::CompareOp::LESS)
+            .depth_compare_op(desc.depth_compare)
             .stencil_test_enable(desc.stencil_equal || desc.stencil_export)
             .front(stencil_op)
             .back(stencil_op);

@@ -1,0 +1,197 @@
+//! The command line as a user meets it: bad input gives one clear line and a non-zero
+//! exit, never a panic; good input writes what it says it writes.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn caustics(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_caustics"));
+    cmd.args(args).env("RUST_BACKTRACE", "1");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("the binary runs")
+}
+
+/// Fails unless the run failed with exactly one line on stderr starting with "error:"
+/// and containing `expected`.
+fn assert_clear_error(out: &Output, expected: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {stderr}");
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("backtrace"),
+        "panic: {stderr}"
+    );
+    let lines: Vec<_> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line expected, got:\n{stderr}");
+    assert!(lines[0].starts_with("error:"), "{stderr}");
+    assert!(
+        lines[0].contains(expected),
+        "expected \"{expected}\" in: {stderr}"
+    );
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn missing_scene_file() {
+    let out = caustics(&["render", "--scene", "/no/such/scene.toml"], &[]);
+    assert_clear_error(&out, "cannot read scene file /no/such/scene.toml");
+}
+
+#[test]
+fn malformed_toml_names_file_and_line() {
+    let dir = temp_dir("malformed-toml");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, "[camera]\neye = [0.0, 1.0\n").unwrap();
+    let out = caustics(&["render", "--scene", path.to_str().unwrap()], &[]);
+    assert_clear_error(&out, "line 2");
+    let text = caustics::scene::DEFAULT_SCENE.replace("[light]", "[light]\nbrightness = 3.0");
+    std::fs::write(&path, text).unwrap();
+    let out = caustics(&["render", "--scene", path.to_str().unwrap()], &[]);
+    assert_clear_error(&out, "unknown field `brightness`");
+}
+
+#[test]
+fn malformed_obj() {
+    let dir = temp_dir("malformed-obj");
+    std::fs::write(dir.join("rock.obj"), "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    std::fs::write(dir.join("empty.obj"), "# nothing\n").unwrap();
+    for (file, expected) in [
+        ("rock.obj", "rock.obj"),
+        ("empty.obj", "no triangles"),
+        ("missing.obj", "missing.obj"),
+    ] {
+        let scene = caustics::scene::DEFAULT_SCENE.replace(
+            "shape = { kind = \"teapot\", tessellation = 8 }",
+            &format!("shape = {{ kind = \"obj\", path = \"{file}\" }}"),
+        );
+        let path = dir.join("scene.toml");
+        std::fs::write(&path, scene).unwrap();
+        let out = caustics(&["render", "--scene", path.to_str().unwrap()], &[]);
+        assert_clear_error(&out, expected);
+    }
+}
+
+#[test]
+fn zero_planes() {
+    assert_clear_error(&caustics(&["render", "--planes", "0"], &[]), "--planes");
+    assert_clear_error(&caustics(&["render", "--planes", "257"], &[]), "--planes");
+}
+
+#[test]
+fn unknown_device_lists_the_available_ones() {
+    let out = caustics(&["render", "--device", "no-such-gpu"], &[]);
+    assert_clear_error(&out, "no Vulkan device matches \"no-such-gpu\"; available:");
+}
+
+#[test]
+fn no_vulkan_driver() {
+    let none = "/nonexistent/icd.json";
+    let out = caustics(
+        &["render"],
+        &[("VK_DRIVER_FILES", none), ("VK_ICD_FILENAMES", none)],
+    );
+    assert_clear_error(&out, "no Vulkan device found");
+}
+
+#[test]
+fn render_writes_the_frame_and_every_texture() {
+    let dir = temp_dir("render");
+    let png = dir.join("frame.png");
+    let dump = dir.join("dump");
+    let out = caustics(
+        &[
+            "render",
+            "--validate",
+            "--size",
+            "96x64",
+            "--texture-size",
+            "64",
+            "--water-grid",
+            "16",
+            "--planes",
+            "3",
+            "-o",
+            png.to_str().unwrap(),
+            "--dump",
+            dump.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for pass in ["object textures", "caustic map", "composite", "camera pass"] {
+        assert!(
+            stdout.contains(pass),
+            "per-pass time of {pass} missing:\n{stdout}"
+        );
+    }
+    assert_eq!(image::open(&png).unwrap().to_rgba8().dimensions(), (96, 64));
+    for object in ["pool", "teapot"] {
+        for map in ["depth", "diffuse", "caustic", "shaded"] {
+            let png = image::open(dump.join(format!("{object}-{map}.png"))).unwrap();
+            assert_eq!(png.width(), 64);
+            let exr = image::open(dump.join(format!("{object}-{map}.exr")))
+                .unwrap()
+                .to_rgba32f();
+            assert!(exr.pixels().all(|p| p.0.iter().all(|v| v.is_finite())));
+        }
+    }
+}
+
+#[test]
+fn export_writes_meshes_and_texture_frames() {
+    let dir = temp_dir("export");
+    let out = caustics(
+        &[
+            "export",
+            "--time",
+            "2.5",
+            "--water-grid",
+            "20",
+            "--planes",
+            "4",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("frame.json")).unwrap()).unwrap();
+    assert_eq!(json["time"], 2.5);
+    assert!((json["eta"].as_f64().unwrap() - 1.333).abs() < 1e-6);
+    assert!(json["light"]["direction"][1].as_f64().unwrap() < 0.0);
+    let objects = json["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 2);
+    for o in objects {
+        let f = &o["texture_frame"];
+        for key in ["a", "b", "v", "min", "extent"] {
+            assert_eq!(f[key].as_array().unwrap().len(), 3, "{key}");
+        }
+        assert_eq!(o["plane_depths"].as_array().unwrap().len(), 4);
+        let (models, _) = tobj::load_obj(
+            dir.join(o["obj"].as_str().unwrap()),
+            &tobj::GPU_LOAD_OPTIONS,
+        )
+        .unwrap();
+        assert!(!models[0].mesh.indices.is_empty());
+    }
+    let (water, _) = tobj::load_obj(dir.join("water.obj"), &tobj::GPU_LOAD_OPTIONS).unwrap();
+    assert_eq!(water[0].mesh.positions.len(), 3 * 20 * 20);
+    assert_eq!(water[0].mesh.normals.len(), 3 * 20 * 20);
+}

@@ -1,0 +1,97 @@
+//! Shared by the GPU tests: a validated context on the test machine's device (lavapipe
+//! in CI), one-frame renders with every texture read back, and small statistics.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use caustics::output::{self, ObjectMaps};
+use caustics::passes::{FrameInputs, Renderer, Settings};
+use caustics::scene::Scene;
+use caustics::vk::{Context, ContextDesc, SlabTest};
+
+/// A context with the validation layers on: every test that renders also proves the
+/// frame is free of validation errors.
+pub fn context() -> Context {
+    context_with(None)
+}
+
+pub fn context_with(slab_test: Option<SlabTest>) -> Context {
+    Context::new(&ContextDesc {
+        validate: true,
+        device: None,
+        slab_test,
+    })
+    .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"))
+}
+
+pub struct Frame {
+    pub image: image::RgbaImage,
+    pub maps: Vec<ObjectMaps>,
+    pub inputs: FrameInputs,
+}
+
+/// Renders the frame at `time` and reads back the picture and every object texture.
+pub fn render(ctx: &Context, scene: &Scene, settings: Settings, time: f32) -> Frame {
+    let mut renderer = Renderer::new(ctx, scene, settings).expect("renderer builds");
+    renderer.render(ctx, scene, time).expect("frame renders");
+    let image = output::read_frame(ctx, &renderer).expect("frame reads back");
+    let maps = output::read_object_maps(ctx, &renderer).expect("textures read back");
+    renderer.destroy(ctx);
+    assert_no_validation_errors(ctx);
+    Frame {
+        image,
+        maps,
+        inputs: FrameInputs::new(scene, &settings, time),
+    }
+}
+
+pub fn assert_no_validation_errors(ctx: &Context) {
+    let v = ctx.validation();
+    assert_eq!(
+        v.errors(),
+        0,
+        "validation errors:\n{}",
+        v.messages().join("\n")
+    );
+}
+
+pub fn scene(toml: &str) -> Scene {
+    Scene::from_toml(toml, Path::new("."), "test scene").expect("test scene parses")
+}
+
+/// The default scene with its waves replaced by `waves` (TOML `[[water.waves]]` tables).
+pub fn default_with_waves(waves: &str) -> Scene {
+    let text = caustics::scene::DEFAULT_SCENE;
+    let start = text
+        .find("[[water.waves]]")
+        .expect("default scene has waves");
+    let end = text.find("[[objects]]").expect("default scene has objects");
+    scene(&format!("{}{}\n{}", &text[..start], waves, &text[end..]))
+}
+
+/// Where tests write pictures for a person to look at when they fail.
+pub fn output_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("test-output");
+    std::fs::create_dir_all(&dir).expect("create test output folder");
+    dir
+}
+
+pub fn mean_and_cv(values: &[f32]) -> (f64, f64) {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().map(|v| *v as f64).sum::<f64>() / n;
+    let var = values
+        .iter()
+        .map(|v| (*v as f64 - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    (mean, var.sqrt() / mean.abs().max(1e-30))
+}
+
+pub fn map<'a>(frame: &'a Frame, name: &str) -> &'a ObjectMaps {
+    frame
+        .maps
+        .iter()
+        .find(|m| m.name == name)
+        .unwrap_or_else(|| panic!("no object {name}"))
+}

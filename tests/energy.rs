@@ -1,0 +1,189 @@
+//! Physics of the caustic map: flux is conserved and flat water gives the analytic
+//! irradiance.
+//!
+//! The receiver is a large flat floor 1 m under a 2 m x 2 m water surface, seen from
+//! straight above, so the refracted viewing ray is -y, every reference plane is
+//! parallel to the floor, and the floor lies in one slab. Every beam then lands on the
+//! floor, and the caustic map's second channel (flux per unit plane area, Phi
+//! exp(-K s) / A_d, additively blended) summed over texels times the texel area must
+//! equal the flux entering the water.
+
+mod common;
+
+use caustics::optics::{self, Beam};
+use caustics::passes::Settings;
+use caustics::scene::Scene;
+use glam::Vec3;
+
+const FLOOR_SCENE: &str = r#"
+[camera]
+eye = [0.0, 6.0, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 40.0
+
+[light]
+direction = [0.3, -1.0, 0.2]
+irradiance = 1.0
+ambient = 0.1
+
+[water]
+size = [2.0, 2.0]
+eta = 1.333
+absorption = 0.1
+fresnel = false
+WAVES
+
+[[objects]]
+name = "floor"
+shape = { kind = "plane", size = [8.0, 8.0] }
+position = [0.0, -1.0, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#;
+
+/// Two crossing waves steep enough that beams focus about 0.5 m down, above the floor.
+const FOCUSING_WAVES: &str = r#"
+[[water.waves]]
+amplitude = 0.03
+wavelength = 0.6
+direction = [1.0, 0.3]
+[[water.waves]]
+amplitude = 0.025
+wavelength = 0.45
+direction = [-0.4, 1.0]
+phase = 1.0
+"#;
+
+fn floor_scene(waves: &str) -> Scene {
+    common::scene(&FLOOR_SCENE.replace("WAVES", waves))
+}
+
+fn settings(planes: u32) -> Settings {
+    Settings {
+        planes,
+        size: [64, 64],
+        texture_size: 1024,
+        water_grid: 96,
+    }
+}
+
+/// Flux that enters the water, `sum Phi * exp(-K s)`, with `s` averaged over each beam's
+/// corners as the rasteriser's linear interpolation averages it; and how many beams fold
+/// over (reach the floor with flipped orientation) on the way.
+fn expected_flux(scene: &Scene, frame: &common::Frame, plane_depth: f32) -> (f64, usize) {
+    let water = &frame.inputs.water;
+    let v = frame.inputs.frames[0].v;
+    let light = scene.light_dir();
+    let (eta, k) = (scene.desc.water.eta, scene.desc.water.absorption);
+    let mut total = 0.0f64;
+    let mut folded = 0;
+    for t in water.indices.chunks_exact(3) {
+        let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
+        let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
+        let beam = Beam::new(p, n, light, 1.0, eta, false).expect("beam exists");
+        let (q, s) = beam
+            .meet_plane(v, plane_depth)
+            .expect("beam meets the floor");
+        let before = (p[1] - p[0]).cross(p[2] - p[0]).y;
+        let after = (q[1] - q[0]).cross(q[2] - q[0]).y;
+        if before * after < 0.0 {
+            folded += 1;
+        }
+        let absorbed = s.iter().map(|s| (-k * s).exp()).sum::<f32>() / 3.0;
+        total += (beam.flux * absorbed) as f64;
+    }
+    (total, folded)
+}
+
+fn deposited_flux(frame: &common::Frame) -> f64 {
+    let m = common::map(frame, "floor");
+    let area = frame.inputs.frames[0].texel_area([m.size, m.size]) as f64;
+    m.caustic.iter().map(|c| c[1] as f64).sum::<f64>() * area
+}
+
+fn check_flux(waves: &str, planes: u32, expect_folds: bool) {
+    let ctx = common::context();
+    let scene = floor_scene(waves);
+    let frame = common::render(&ctx, &scene, settings(planes), 0.7);
+    let f = frame.inputs.frames[0];
+    assert!(
+        (f.v - Vec3::NEG_Y).length() < 1e-5,
+        "the floor must be seen straight down"
+    );
+    // With an odd number of planes the middle plane lies exactly on the floor.
+    let floor_depth = f.min.z + optics::plane_depth(planes / 2, planes) * f.extent.z;
+    let (expected, folded) = expected_flux(&scene, &frame, floor_depth);
+    if expect_folds {
+        assert!(
+            folded > 100,
+            "the waves must focus above the floor ({folded} folded beams)"
+        );
+    }
+    let got = deposited_flux(&frame);
+    let error = (got - expected).abs() / expected;
+    println!(
+        "planes {planes}: deposited {got:.6}, entering {expected:.6}, error {:.3}%, {folded} folded",
+        100.0 * error
+    );
+    assert!(
+        error < 0.01,
+        "flux error {:.3}% (deposited {got}, entering {expected})",
+        100.0 * error
+    );
+}
+
+#[test]
+fn flat_water_conserves_flux() {
+    check_flux("", 1, false);
+}
+
+#[test]
+fn wavy_water_focusing_above_the_floor_conserves_flux() {
+    check_flux(FOCUSING_WAVES, 1, true);
+}
+
+#[test]
+fn wavy_water_conserves_flux_with_many_planes() {
+    check_flux(FOCUSING_WAVES, 5, true);
+}
+
+#[test]
+fn flat_water_gives_the_analytic_uniform_irradiance() {
+    let ctx = common::context();
+    let scene = floor_scene("");
+    let frame = common::render(&ctx, &scene, settings(1), 0.0);
+    let light = scene.light_dir();
+    let eta = scene.desc.water.eta;
+    let t = optics::mean_transmitted(light, eta);
+    let s = 1.0 / t.y.abs();
+    let k = scene.desc.water.absorption;
+    let analytic = light.y.abs() / t.y.abs() * (-k * s).exp();
+
+    // Texels well inside the lit footprint: lit, and so are all neighbours two away.
+    let m = common::map(&frame, "floor");
+    let n = m.size as usize;
+    let lit = |i: usize, j: usize| m.caustic[j * n + i][0] > 0.5 * analytic;
+    let mut inside = Vec::new();
+    for j in 2..n - 2 {
+        for i in 2..n - 2 {
+            if lit(i, j) && lit(i - 2, j) && lit(i + 2, j) && lit(i, j - 2) && lit(i, j + 2) {
+                inside.push(m.caustic[j * n + i][0]);
+            }
+        }
+    }
+    // The footprint is the 2 m x 2 m opening, 0.0064 m^2 per texel at this size.
+    assert!(
+        inside.len() > 40_000,
+        "lit footprint too small: {} texels",
+        inside.len()
+    );
+    let (mean, cv) = common::mean_and_cv(&inside);
+    println!("flat water: I_c mean {mean:.6}, analytic {analytic:.6}, std/mean {cv:.2e}");
+    assert!(
+        cv < 0.01,
+        "flat water must light the floor uniformly (std/mean {cv})"
+    );
+    assert!(
+        ((mean - analytic as f64) / analytic as f64).abs() < 0.01,
+        "I_c {mean} differs from the analytic E0 |L.y| / |t.y| exp(-K s) = {analytic}"
+    );
+}

@@ -1,0 +1,174 @@
+//! The picture: the default scene against a committed golden image, caustic contrast
+//! with waves and none without, and the two slab tests drawing the same caustic map.
+
+mod common;
+
+use caustics::passes::Settings;
+use caustics::vk::SlabTest;
+use image::{Rgba, RgbaImage};
+
+const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/default-256.png");
+
+fn golden_settings() -> Settings {
+    Settings {
+        size: [256, 256],
+        ..Settings::default()
+    }
+}
+
+/// The default scene at t = 1 s, 256x256, default settings, against the golden image.
+///
+/// Tolerance: lavapipe's rasteriser is exact fixed-point, but its shader math (exp,
+/// sqrt, refract in LLVM-compiled SIMD) may round differently on another CPU or Mesa
+/// build. One flipped rounding moves a slab decision or a beam's edge by a texel, which
+/// changes isolated pixels, not the picture. So: mean absolute error under 1.5/255 per
+/// channel and under 1% of pixels off by more than 24/255. A wrong pass (no caustics, a
+/// missing object, a wrong refraction) changes tens of per cent of the pixels by far more.
+/// `UPDATE_GOLDEN=1` rewrites the golden image.
+#[test]
+fn default_scene_matches_the_golden_image() {
+    let ctx = common::context();
+    let scene = caustics::scene::Scene::default_scene().unwrap();
+    let frame = common::render(&ctx, &scene, golden_settings(), 1.0);
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        frame.image.save(GOLDEN).unwrap();
+    }
+    let golden = image::open(GOLDEN)
+        .expect("tests/golden/default-256.png exists (UPDATE_GOLDEN=1 makes it)")
+        .to_rgba8();
+    assert_eq!(golden.dimensions(), frame.image.dimensions());
+    let mut diff = RgbaImage::new(256, 256);
+    let (mut sum, mut far) = (0u64, 0usize);
+    for (x, y, a) in frame.image.enumerate_pixels() {
+        let b = golden.get_pixel(x, y);
+        let d: Vec<u8> = (0..3).map(|c| a[c].abs_diff(b[c])).collect();
+        sum += d.iter().map(|v| *v as u64).sum::<u64>();
+        if d.iter().any(|v| *v > 24) {
+            far += 1;
+        }
+        diff.put_pixel(
+            x,
+            y,
+            Rgba([
+                d[0].saturating_mul(4),
+                d[1].saturating_mul(4),
+                d[2].saturating_mul(4),
+                255,
+            ]),
+        );
+    }
+    let mean = sum as f64 / (256.0 * 256.0 * 3.0);
+    let far_fraction = far as f64 / (256.0 * 256.0);
+    println!(
+        "golden: mean abs error {mean:.3}/255, {:.3}% of pixels off by > 24/255",
+        100.0 * far_fraction
+    );
+    if mean > 1.5 || far_fraction > 0.01 {
+        let dir = common::output_dir();
+        frame
+            .image
+            .save(dir.join("default-256-actual.png"))
+            .unwrap();
+        diff.save(dir.join("default-256-difference.png")).unwrap();
+        panic!(
+            "frame differs from the golden image (mean {mean:.3}/255, {:.2}% far); see {}",
+            100.0 * far_fraction,
+            dir.display()
+        );
+    }
+}
+
+/// Coefficient of variation of `I_c` over the texels of `object` that receive light.
+fn caustic_contrast(frame: &common::Frame, object: &str) -> f64 {
+    let m = common::map(frame, object);
+    let lit: Vec<f32> = m
+        .caustic
+        .iter()
+        .map(|c| c[0])
+        .filter(|i| *i > 0.0)
+        .collect();
+    assert!(
+        lit.len() > 1000,
+        "{object}: too few lit texels ({})",
+        lit.len()
+    );
+    common::mean_and_cv(&lit).1
+}
+
+#[test]
+fn waves_make_caustics_and_flat_water_none() {
+    let ctx = common::context();
+    let settings = Settings {
+        size: [64, 64],
+        texture_size: 256,
+        ..Settings::default()
+    };
+    // Without absorption, so that only focusing can vary I_c across a surface.
+    let clear = |scene: caustics::scene::Scene| {
+        let mut desc = scene.desc;
+        desc.water.absorption = 0.0;
+        caustics::scene::Scene::from_desc(desc, std::path::Path::new(".")).unwrap()
+    };
+    let wavy = common::render(
+        &ctx,
+        &clear(caustics::scene::Scene::default_scene().unwrap()),
+        settings,
+        1.0,
+    );
+    let flat = common::render(&ctx, &clear(common::default_with_waves("")), settings, 1.0);
+    for object in ["pool", "teapot"] {
+        let (w, f) = (
+            caustic_contrast(&wavy, object),
+            caustic_contrast(&flat, object),
+        );
+        println!("{object}: std/mean of I_c, wavy {w:.3}, flat {f:.2e}");
+        // Measured on lavapipe: pool 1.16, teapot 0.58 with waves; 2e-6 flat. The bounds
+        // sit far from both, so only a lost pattern or a spurious one fails.
+        assert!(
+            w > 0.15,
+            "{object}: waves should focus light into caustics (std/mean {w})"
+        );
+        assert!(
+            f < 0.01,
+            "{object}: flat water should light it evenly (std/mean {f})"
+        );
+    }
+}
+
+#[test]
+fn stencil_and_discard_slab_tests_draw_the_same_caustic_map() {
+    let settings = Settings {
+        size: [64, 64],
+        texture_size: 128,
+        water_grid: 48,
+        planes: 7,
+    };
+    let scene = caustics::scene::Scene::default_scene().unwrap();
+    let stencil_ctx = common::context_with(None);
+    if stencil_ctx.info.slab_test != SlabTest::Stencil {
+        eprintln!("skipped: {} has no stencil export", stencil_ctx.info.name);
+        return;
+    }
+    let a = common::render(&stencil_ctx, &scene, settings, 0.5);
+    drop(stencil_ctx);
+    let b = common::render(
+        &common::context_with(Some(SlabTest::Discard)),
+        &scene,
+        settings,
+        0.5,
+    );
+    for (ma, mb) in a.maps.iter().zip(&b.maps) {
+        let peak = ma.caustic.iter().map(|c| c[0]).fold(0.0f32, f32::max);
+        let worst = ma
+            .caustic
+            .iter()
+            .zip(&mb.caustic)
+            .map(|(x, y)| (x[0] - y[0]).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-5 * peak,
+            "{}: slab tests disagree by {worst} (peak {peak})",
+            ma.name
+        );
+    }
+}

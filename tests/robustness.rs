@@ -1,0 +1,65 @@
+//! Where such methods fail: one plane or 256, flat water, waves, and a steep wave that
+//! focuses inside the teapot. Every target must stay finite (no NaN, no Inf), and the
+//! caustic map must keep its flux finite and positive.
+
+mod common;
+
+use caustics::passes::Settings;
+
+const STEEP_WAVE: &str = r#"
+# One steep wave: curvature A k^2 = 3.6 /m focuses about 1.1 m down, inside the teapot.
+[[water.waves]]
+amplitude = 0.09
+wavelength = 1.0
+direction = [1.0, 0.2]
+"#;
+
+const WAVY: &str = r#"
+[[water.waves]]
+amplitude = 0.02
+wavelength = 0.9
+direction = [1.0, 0.35]
+[[water.waves]]
+amplitude = 0.012
+wavelength = 0.5
+direction = [-0.45, 1.0]
+phase = 1.3
+"#;
+
+#[test]
+fn every_target_stays_finite_for_any_plane_count_and_water() {
+    let ctx = common::context();
+    for (water, waves) in [("flat", ""), ("wavy", WAVY), ("steep", STEEP_WAVE)] {
+        let scene = common::default_with_waves(waves);
+        for planes in [1, 2, 5, 50, 256] {
+            let settings = Settings {
+                planes,
+                size: [64, 64],
+                texture_size: 96,
+                water_grid: 24,
+            };
+            let frame = common::render(&ctx, &scene, settings, 1.3);
+            for m in &frame.maps {
+                let what = format!("{water} water, {planes} planes, {}", m.name);
+                assert!(
+                    m.depth.iter().all(|d| d.is_finite()),
+                    "depth texture: {what}"
+                );
+                assert!(
+                    m.diffuse.iter().flatten().all(|v| v.is_finite()),
+                    "diffuse map: {what}"
+                );
+                assert!(
+                    m.caustic.iter().flatten().all(|v| v.is_finite()),
+                    "caustic map: {what}"
+                );
+                assert!(
+                    m.shaded.iter().flatten().all(|v| v.is_finite()),
+                    "shaded map: {what}"
+                );
+                let flux: f64 = m.caustic.iter().map(|c| c[1] as f64).sum();
+                assert!(flux > 0.0, "no light reached the {}: {what}", m.name);
+            }
+        }
+    }
+}

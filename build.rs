@@ -11,7 +11,6 @@ const SHADERS: &[(&str, &[&str], &str)] = &[
     ("object.frag", &[], "object.frag"),
     ("object.frag", &["STENCIL_EXPORT"], "object_stencil.frag"),
     ("caustic.vert", &[], "caustic.vert"),
-    ("caustic.vert", &["POINTS"], "caustic_points.vert"),
     ("caustic.frag", &[], "caustic.frag"),
     ("caustic.frag", &["SLAB_DISCARD"], "caustic_discard.frag"),
     ("fullscreen.vert", &[], "fullscreen.vert"),

@@ -6,8 +6,8 @@
 //
 // An intersection triangle smaller than a texel (near a focus) would be rasterised
 // hit-or-miss, and one below the rasteriser's sub-pixel precision not at all: its flux
-// would vanish. Such beams are drawn instead by the POINTS variant, one point per water
-// triangle at the centroid, carrying the beam's whole flux into exactly one texel.
+// would vanish. Such a beam is drawn instead as a small triangle that covers exactly
+// one sample, the texel centre nearest its centroid, carrying the beam's whole flux.
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
@@ -18,13 +18,8 @@ const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 
 void main() {
     ObjectFrame f = objects[pc.indices.x];
-#ifdef POINTS
-    uint tri = uint(gl_VertexIndex);
-    gl_PointSize = 1.0;
-#else
     uint tri = uint(gl_VertexIndex) / 3u;
     uint corner = uint(gl_VertexIndex) % 3u;
-#endif
     vec3 L = frame.light.xyz;
     float inv_eta = 1.0 / frame.water.x;
     vec3 v = f.v.xyz;
@@ -51,11 +46,7 @@ void main() {
     float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
     // Beams folded past a focus keep |A_d| (no culling).
     float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
-#ifdef POINTS
-    ok = ok && area_w > 0.0 && area_d < texel_area;
-#else
-    ok = ok && area_w > 0.0 && area_d >= texel_area;
-#endif
+    ok = ok && area_w > 0.0;
     if (!ok) {
         gl_Position = NOWHERE;
         intensity = 0.0;
@@ -65,17 +56,22 @@ void main() {
     float cos_w = abs(dot(w / (2.0 * area_w), L));
     float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
     float flux = frame.light.w * area_w * cos_w * transmit;
-#ifdef POINTS
-    float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
-    plane_irradiance = flux / texel_area * absorbed;
-    intensity = plane_irradiance / abs(dot(normalize(t[0] + t[1] + t[2]), v));
-    vec3 tex = to_texture(f, (q[0] + q[1] + q[2]) / 3.0);
-#else
-    float absorbed = exp(-frame.water.y * s[corner]);
-    plane_irradiance = flux / area_d * absorbed;
-    intensity = plane_irradiance / abs(dot(t[corner], v));
-    vec3 tex = to_texture(f, q[corner]);
-#endif
+    vec2 tex;
+    if (area_d >= texel_area) {
+        float absorbed = exp(-frame.water.y * s[corner]);
+        plane_irradiance = flux / area_d * absorbed;
+        intensity = plane_irradiance / abs(dot(t[corner], v));
+        tex = to_texture(f, q[corner]).xy;
+    } else {
+        float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
+        plane_irradiance = flux / texel_area * absorbed;
+        intensity = plane_irradiance / abs(dot(normalize(t[0] + t[1] + t[2]), v));
+        // Legs of 1.35 texels around the centre: it is inside, every other centre out.
+        const vec2 OFFSETS[3] = vec2[](vec2(-0.45, -0.45), vec2(0.9, -0.45), vec2(-0.45, 0.9));
+        float size = float(frame.counts.w);
+        vec2 centre = (floor(to_texture(f, (q[0] + q[1] + q[2]) / 3.0).xy * size) + 0.5) / size;
+        tex = centre + OFFSETS[corner] / size;
+    }
     // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
-    gl_Position = vec4(2.0 * tex.xy - 1.0, 1.0, 1.0);
+    gl_Position = vec4(2.0 * tex - 1.0, 1.0, 1.0);
 }

@@ -74,6 +74,9 @@ struct RenderArgs {
     /// (PNG to look at, EXR floats to compute with) into this folder.
     #[arg(long, value_name = "DIR")]
     dump: Option<PathBuf>,
+    /// Which files `--dump` writes.
+    #[arg(long, value_enum, default_value_t = DumpFormat::Both, requires = "dump")]
+    dump_format: DumpFormat,
     /// Use the Vulkan device whose name contains NAME (default: discrete > integrated > CPU).
     #[arg(long, value_name = "NAME")]
     device: Option<String>,
@@ -92,6 +95,13 @@ struct ExportArgs {
     /// Folder for the OBJ files and frame.json.
     #[arg(long, short, value_name = "DIR")]
     out: PathBuf,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum DumpFormat {
+    Png,
+    Exr,
+    Both,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -198,7 +208,12 @@ fn render_frame(
     );
     if let Some(dir) = &args.dump {
         let maps = output::read_object_maps(ctx, renderer)?;
-        let files = output::write_dump(dir, &maps)?;
+        let (png, exr) = match args.dump_format {
+            DumpFormat::Png => (true, false),
+            DumpFormat::Exr => (false, true),
+            DumpFormat::Both => (true, true),
+        };
+        let files = output::write_dump(dir, &maps, png, exr)?;
         println!("dumped {} files into {}", files.len(), dir.display());
     }
     Ok(())

@@ -114,43 +114,59 @@ fn write_exr(path: &Path, size: u32, texels: impl Iterator<Item = [f32; 4]>) -> 
 }
 
 /// Writes each object's depth texture, diffuse map, caustic map and shaded map as PNG
-/// (tone-mapped for the eye) and EXR (raw floats: depth in every channel; diffuse as
+/// (tone-mapped for the eye) and/or EXR (raw floats: depth in every channel; diffuse as
 /// albedo and cosine; caustic as `I_c`, plane irradiance, 0, 1; shaded as `I_o`).
-pub fn write_dump(dir: &Path, maps: &[ObjectMaps]) -> anyhow::Result<Vec<String>> {
+pub fn write_dump(
+    dir: &Path,
+    maps: &[ObjectMaps],
+    png: bool,
+    exr: bool,
+) -> anyhow::Result<Vec<String>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut written = Vec::new();
     for m in maps {
-        let stem = m
-            .name
-            .replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_");
-        let file = |what: &str, ext: &str| dir.join(format!("{stem}-{what}.{ext}"));
+        let stem = file_stem(&m.name);
         let size = m.size;
+        let mut save =
+            |what: &str, picture: Vec<Vec3>, floats: Vec<[f32; 4]>| -> anyhow::Result<()> {
+                if png {
+                    let path = dir.join(format!("{stem}-{what}.png"));
+                    write_png_rgb(&path, size, picture.into_iter())?;
+                    written.push(path.display().to_string());
+                }
+                if exr {
+                    let path = dir.join(format!("{stem}-{what}.exr"));
+                    write_exr(&path, size, floats.into_iter())?;
+                    written.push(path.display().to_string());
+                }
+                Ok(())
+            };
 
         // Depth: near is bright; no surface is black.
-        let covered: Vec<f32> = m.depth.iter().copied().filter(|d| *d < 1.0).collect();
-        let (lo, hi) = covered
+        let (lo, hi) = m
+            .depth
             .iter()
+            .filter(|d| **d < 1.0)
             .fold((1.0f32, 0.0f32), |(lo, hi), d| (lo.min(*d), hi.max(*d)));
         let span = (hi - lo).max(1e-6);
-        write_png_rgb(
-            &file("depth", "png"),
-            size,
-            m.depth.iter().map(|d| {
+        let depth_picture = m
+            .depth
+            .iter()
+            .map(|d| {
                 if *d >= 1.0 {
                     Vec3::ZERO
                 } else {
                     Vec3::splat(0.15 + 0.85 * (1.0 - (d - lo) / span)).powf(2.2)
                 }
-            }),
-        )?;
-        write_exr(
-            &file("depth", "exr"),
-            size,
-            m.depth.iter().map(|d| [*d, *d, *d, 1.0]),
+            })
+            .collect();
+        save(
+            "depth",
+            depth_picture,
+            m.depth.iter().map(|d| [*d, *d, *d, 1.0]).collect(),
         )?;
 
-        write_png_rgb(&file("diffuse", "png"), size, m.diffuse_term().into_iter())?;
-        write_exr(&file("diffuse", "exr"), size, m.diffuse.iter().copied())?;
+        save("diffuse", m.diffuse_term(), m.diffuse.clone())?;
 
         // Caustic map: I_c relative to its mean over lit texels, so patterns read the
         // same whatever the sun's strength.
@@ -160,35 +176,31 @@ pub fn write_dump(dir: &Path, maps: &[ObjectMaps]) -> anyhow::Result<Vec<String>
             .map(|c| c[0])
             .filter(|c| *c > 0.0)
             .collect();
-        let mean = lit.iter().sum::<f32>() / lit.len().max(1) as f32;
-        write_png_rgb(
-            &file("caustic", "png"),
-            size,
-            m.caustic
-                .iter()
-                .map(|c| Vec3::splat(1.0 - (-0.6 * c[0] / mean.max(1e-9)).exp())),
-        )?;
-        write_exr(
-            &file("caustic", "exr"),
-            size,
-            m.caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]),
+        let mean = (lit.iter().sum::<f32>() / lit.len().max(1) as f32).max(1e-9);
+        let caustic_picture = m
+            .caustic
+            .iter()
+            .map(|c| Vec3::splat(1.0 - (-0.6 * c[0] / mean).exp()))
+            .collect();
+        save(
+            "caustic",
+            caustic_picture,
+            m.caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]).collect(),
         )?;
 
-        write_png_rgb(
-            &file("shaded", "png"),
-            size,
-            m.shaded
-                .iter()
-                .map(|s| crate::passes::tone_map(Vec3::new(s[0], s[1], s[2]))),
-        )?;
-        write_exr(&file("shaded", "exr"), size, m.shaded.iter().copied())?;
-        for what in ["depth", "diffuse", "caustic", "shaded"] {
-            for ext in ["png", "exr"] {
-                written.push(file(what, ext).display().to_string());
-            }
-        }
+        let shaded_picture = m
+            .shaded
+            .iter()
+            .map(|s| crate::passes::tone_map(Vec3::new(s[0], s[1], s[2])))
+            .collect();
+        save("shaded", shaded_picture, m.shaded.clone())?;
     }
     Ok(written)
+}
+
+/// An object's name as a file name.
+fn file_stem(name: &str) -> String {
+    name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_")
 }
 
 /// What `export` writes beside the OBJ files: everything a program needs to put the

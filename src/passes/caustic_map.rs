@@ -8,8 +8,8 @@
 //! [`SlabTest::Stencil`] it is the stencil test `== k` against the slab indices the
 //! object pass wrote, run before the fragment shader: the cost of a plane is then
 //! rasterisation alone, not shading. Beams whose intersection triangle is smaller than
-//! a texel go through a second draw as single points (see `glsl/caustic.vert`), so that
-//! foci keep their flux instead of falling between samples.
+//! a texel are drawn into exactly one texel (see `glsl/caustic.vert`), so that foci keep
+//! their flux instead of falling between samples.
 
 use crate::vk::{
     self, AttachmentDesc, Blend, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
@@ -24,8 +24,6 @@ pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
 pub struct CausticMap {
     render_pass: vk::RenderPass,
     pipeline: vk::Pipeline,
-    /// Beams narrower than a texel, one point each.
-    points: vk::Pipeline,
     stencil: bool,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
@@ -88,11 +86,6 @@ impl CausticMap {
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
-        let pvs = super::spirv(crate::shaders::CAUSTIC_POINTS_VERT);
-        desc.name = "caustic map: sub-texel beams";
-        desc.vertex = &pvs;
-        desc.topology = vk::PrimitiveTopology::POINT_LIST;
-        let points = ctx.create_graphics_pipeline(&desc)?;
         let mut targets = Vec::new();
         for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
             let map = ctx.create_image(
@@ -110,7 +103,6 @@ impl CausticMap {
         Ok(Self {
             render_pass,
             pipeline,
-            points,
             stencil,
             targets,
         })
@@ -126,18 +118,13 @@ impl CausticMap {
                 map.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
-            for (pipeline, vertices) in [
-                (self.pipeline, 3 * t.water_triangles),
-                (self.points, t.water_triangles),
-            ] {
-                rec.bind_pipeline(pipeline, layout.pipeline, layout.set);
-                for k in 0..t.planes {
-                    rec.push_constants(layout.pipeline, &[o as u32, k, 0, 0]);
-                    if self.stencil {
-                        rec.set_stencil_reference(k);
-                    }
-                    rec.draw(vertices);
+            rec.bind_pipeline(self.pipeline, layout.pipeline, layout.set);
+            for k in 0..t.planes {
+                rec.push_constants(layout.pipeline, &[o as u32, k, 0, 0]);
+                if self.stencil {
+                    rec.set_stencil_reference(k);
                 }
+                rec.draw(3 * t.water_triangles);
             }
             rec.end_render_pass();
             rec.ctx.end_label(rec.cmd);
@@ -149,7 +136,6 @@ impl CausticMap {
             ctx.destroy_framebuffer(fb);
             ctx.destroy_image(map);
         }
-        ctx.destroy_pipeline(self.points);
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);
     }

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs what the renderer and its tests need on Debian or Ubuntu, if it is missing:
+# the Vulkan loader, Mesa's lavapipe (a software Vulkan driver, so no GPU is needed),
+# the validation layers, and shaderc/glslang/SPIRV-Tools to compile the shaders.
+set -euo pipefail
+
+PACKAGES=(
+  libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
+  libshaderc-dev glslang-dev spirv-tools
+)
+
+if ! command -v apt-get >/dev/null 2>&1 || ! command -v dpkg >/dev/null 2>&1; then
+  echo "tools/setup.sh installs packages with apt-get (Debian/Ubuntu). On this system, install:" >&2
+  echo "  the Vulkan loader, a Vulkan driver (Mesa's lavapipe works without a GPU)," >&2
+  echo "  the Khronos validation layers, and the static libraries of shaderc" >&2
+  echo "  (libshaderc_combined.a), glslang and SPIRV-Tools; set SHADERC_LIB_DIR to their folder." >&2
+  exit 1
+fi
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}" >&2
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "cargo not found: install Rust (https://rustup.rs, or apt-get install cargo on Debian 13+)" >&2
+  exit 1
+fi

@@ -10,7 +10,9 @@
 //! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
+//! - [`capture`]: RenderDoc frame captures.
 
+pub mod capture;
 pub mod optics;
 pub mod output;
 pub mod passes;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 
+use caustics::capture::FrameCapture;
 use caustics::output;
 use caustics::passes::{MAX_PLANES, Renderer, Settings};
 use caustics::scene::Scene;
@@ -86,6 +87,32 @@ struct RenderArgs {
     /// How the caustic pass tests fragments against a plane's slab.
     #[arg(long, value_enum, default_value_t = SlabArg::Auto)]
     slab_test: SlabArg,
+    #[command(flatten)]
+    capture: CaptureArgs,
+}
+
+#[derive(Args)]
+struct CaptureArgs {
+    /// Capture frame FRAME (0 is the first) with RenderDoc, if RenderDoc is installed.
+    #[arg(long, value_name = "FRAME")]
+    renderdoc_capture: Option<u32>,
+    /// Path template for RenderDoc captures (RenderDoc appends a frame suffix and .rdc).
+    #[arg(
+        long,
+        value_name = "PATH",
+        default_value = "captures/caustics",
+        requires = "renderdoc_capture"
+    )]
+    renderdoc_template: PathBuf,
+}
+
+impl CaptureArgs {
+    /// Loads RenderDoc when a capture is asked for; before any Vulkan object exists.
+    fn load(&self) -> anyhow::Result<Option<FrameCapture>> {
+        self.renderdoc_capture
+            .map(|_| FrameCapture::load(&self.renderdoc_template))
+            .transpose()
+    }
 }
 
 #[derive(Args)]
@@ -152,6 +179,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         SlabArg::Stencil => Some(SlabTest::Stencil),
         SlabArg::Discard => Some(SlabTest::Discard),
     };
+    let mut capture = args.capture.load()?;
     let ctx = Context::new(&ContextDesc {
         validate: args.validate,
         device: args.device.clone(),
@@ -166,7 +194,16 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         ctx.info.slab_test
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
+    if args.capture.renderdoc_capture.is_some_and(|f| f > 0) {
+        anyhow::bail!("render draws one frame: --renderdoc-capture must be 0");
+    }
+    if let Some(c) = capture.as_mut() {
+        c.start();
+    }
     let result = render_frame(&ctx, &mut renderer, &scene, args, settings);
+    if let Some(c) = capture.as_mut() {
+        println!("RenderDoc capture: {}", c.end()?.display());
+    }
     renderer.destroy(&ctx);
     result?;
     let errors = ctx.validation().errors();

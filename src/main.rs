@@ -179,6 +179,9 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         SlabArg::Stencil => Some(SlabTest::Stencil),
         SlabArg::Discard => Some(SlabTest::Discard),
     };
+    if args.capture.renderdoc_capture.is_some_and(|f| f > 0) {
+        anyhow::bail!("render draws one frame: --renderdoc-capture must be 0");
+    }
     let mut capture = args.capture.load()?;
     let ctx = Context::new(&ContextDesc {
         validate: args.validate,
@@ -194,9 +197,6 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         ctx.info.slab_test
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
-    if args.capture.renderdoc_capture.is_some_and(|f| f > 0) {
-        anyhow::bail!("render draws one frame: --renderdoc-capture must be 0");
-    }
     if let Some(c) = capture.as_mut() {
         c.start();
     }

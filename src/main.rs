@@ -220,7 +220,9 @@ fn render_frame(
     args: &RenderArgs,
     settings: Settings,
 ) -> anyhow::Result<()> {
+    let start = std::time::Instant::now();
     let timings = renderer.render(ctx, scene, args.scene.time)?;
+    let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
     let frame = output::read_frame(ctx, renderer)?;
     frame
         .save(&args.out)
@@ -235,13 +237,13 @@ fn render_frame(
         settings.water_grid,
         args.out.display()
     );
-    let gpu: f64 = timings.passes.iter().map(|p| p.1).sum();
-    for (name, ms) in &timings.passes {
+    for (name, ms) in timings.passes() {
         println!("  {name:<16} {ms:9.3} ms");
     }
     println!(
-        "  {:<16} {gpu:9.3} ms (GPU), {:.3} ms (CPU, whole frame)",
-        "total", timings.cpu_ms
+        "  {:<16} {:9.3} ms (GPU), {cpu_ms:.3} ms (CPU: inputs, recording, GPU, wait)",
+        "frame",
+        timings.frame_ms()
     );
     if let Some(dir) = &args.dump {
         let maps = output::read_object_maps(ctx, renderer)?;

@@ -3,10 +3,10 @@
 //! through every object's reference planes (`glsl/water.frag`).
 
 use crate::vk::{
-    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
+    self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
 };
 
-use super::{GpuMesh, Layout, Targets};
+use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
@@ -98,33 +98,31 @@ impl CameraPass {
 
     pub fn record(
         &self,
-        rec: &Recorder<'_>,
-        layout: &Layout,
+        f: &mut FrameRecorder<'_>,
         meshes: &[GpuMesh],
-        water: &GpuMesh,
-        t: &Targets,
+        water_vertices: &Buffer,
+        water_indices: &Buffer,
+        water_index_count: u32,
     ) {
-        rec.begin_render_pass(
+        f.rec.begin_render_pass(
             self.render_pass,
             self.framebuffer,
             self.frame.extent(),
-            &[Clear::Colour(t.sky), Clear::DepthStencil(1.0, 0)],
+            &[Clear::Colour(f.info.sky), Clear::DepthStencil(1.0, 0)],
         );
-        rec.ctx.begin_label(rec.cmd, "camera pass: above water");
-        rec.bind_pipeline(self.direct, layout.pipeline, layout.set);
+        f.begin("camera pass: above water", f.info.fine);
         for (o, mesh) in meshes.iter().enumerate() {
-            rec.push_constants(layout.pipeline, &[o as u32, 0, 0, 0]);
-            rec.bind_mesh(&mesh.vertices, &mesh.indices);
-            rec.draw_indexed(mesh.index_count);
+            f.bind(self.direct, o as u32, 0);
+            f.rec.bind_mesh(&mesh.vertices, &mesh.indices);
+            f.rec.draw_indexed(mesh.index_count);
         }
-        rec.ctx.end_label(rec.cmd);
-        rec.ctx.begin_label(rec.cmd, "camera pass: water surface");
-        rec.bind_pipeline(self.water, layout.pipeline, layout.set);
-        rec.push_constants(layout.pipeline, &[0u32; 4]);
-        rec.bind_mesh(&water.vertices, &water.indices);
-        rec.draw_indexed(water.index_count);
-        rec.ctx.end_label(rec.cmd);
-        rec.end_render_pass();
+        f.end();
+        f.begin("camera pass: water surface", f.info.fine);
+        f.bind(self.water, 0, 0);
+        f.rec.bind_mesh(water_vertices, water_indices);
+        f.rec.draw_indexed(water_index_count);
+        f.end();
+        f.rec.end_render_pass();
     }
 
     pub fn destroy(self, ctx: &Context) {

@@ -12,14 +12,16 @@
 //! their flux instead of falling between samples.
 
 use crate::vk::{
-    self, AttachmentDesc, Blend, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
-    SlabTest,
+    self, AttachmentDesc, Blend, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, SlabTest,
 };
 
 use super::object_textures::ObjectTextures;
-use super::{Layout, Targets};
+use super::{FrameRecorder, Layout};
 
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
+
+/// Planes per labelled (and, with `--fine`, timed) batch.
+pub const PLANE_BATCH: u32 = 8;
 
 pub struct CausticMap {
     render_pass: vk::RenderPass,
@@ -108,26 +110,32 @@ impl CausticMap {
         })
     }
 
-    pub fn record(&self, rec: &Recorder<'_>, layout: &Layout, t: &Targets) {
+    pub fn record(&self, f: &mut FrameRecorder<'_>) {
+        let planes = f.info.planes;
         for (o, (map, fb)) in self.targets.iter().enumerate() {
-            rec.ctx
-                .begin_label(rec.cmd, &format!("caustic map: {}", t.names[o]));
-            rec.begin_render_pass(
+            let object = format!("caustic map: {}", f.info.names[o]);
+            f.begin(&object, f.info.fine);
+            f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
                 map.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
-            rec.bind_pipeline(self.pipeline, layout.pipeline, layout.set);
-            for k in 0..t.planes {
-                rec.push_constants(layout.pipeline, &[o as u32, k, 0, 0]);
-                if self.stencil {
-                    rec.set_stencil_reference(k);
+            // Batches of planes, so that `--fine` timings give the cost of one plane.
+            for first in (0..planes).step_by(PLANE_BATCH as usize) {
+                let last = (first + PLANE_BATCH).min(planes) - 1;
+                f.begin(&format!("{object}: planes {first}-{last}"), f.info.fine);
+                for k in first..=last {
+                    f.bind(self.pipeline, o as u32, k);
+                    if self.stencil {
+                        f.rec.set_stencil_reference(k);
+                    }
+                    f.rec.draw(3 * f.info.water_triangles);
                 }
-                rec.draw(3 * t.water_triangles);
+                f.end();
             }
-            rec.end_render_pass();
-            rec.ctx.end_label(rec.cmd);
+            f.rec.end_render_pass();
+            f.end();
         }
     }
 

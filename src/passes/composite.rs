@@ -4,11 +4,9 @@
 //! and write the same texel without a feedback loop, so the result goes to a third
 //! texture per object, the shaded map, which the camera pass samples.
 
-use crate::vk::{
-    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
-};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc};
 
-use super::{Layout, Targets};
+use super::{FrameRecorder, Layout};
 
 pub const SHADED_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
@@ -71,21 +69,19 @@ impl Composite {
         })
     }
 
-    pub fn record(&self, rec: &Recorder<'_>, layout: &Layout, t: &Targets) {
+    pub fn record(&self, f: &mut FrameRecorder<'_>) {
         for (o, (map, fb)) in self.targets.iter().enumerate() {
-            rec.ctx
-                .begin_label(rec.cmd, &format!("composite: {}", t.names[o]));
-            rec.begin_render_pass(
+            f.begin(&format!("composite: {}", f.info.names[o]), f.info.fine);
+            f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
                 map.extent(),
                 &[Clear::Colour([0.0; 4])],
             );
-            rec.bind_pipeline(self.pipeline, layout.pipeline, layout.set);
-            rec.push_constants(layout.pipeline, &[o as u32, 0, 0, 0]);
-            rec.draw(3);
-            rec.end_render_pass();
-            rec.ctx.end_label(rec.cmd);
+            f.bind(self.pipeline, o as u32, 0);
+            f.rec.draw(3);
+            f.rec.end_render_pass();
+            f.end();
         }
     }
 

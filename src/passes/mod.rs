@@ -15,8 +15,6 @@ pub mod caustic_map;
 pub mod composite;
 pub mod object_textures;
 
-use std::time::Instant;
-
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec3, Vec4};
 
@@ -79,13 +77,16 @@ impl Settings {
     }
 }
 
-/// The shared descriptor set and pipeline layout.
+/// The bindings every pass shares (one descriptor set per frame in flight) and the
+/// pipeline layout built on them.
 pub struct Layout {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
-    pub set: vk::DescriptorSet,
     pub pipeline: vk::PipelineLayout,
 }
+
+/// Frames the CPU may record ahead of the GPU.
+pub const FRAMES_IN_FLIGHT: usize = 2;
 
 const BINDINGS: [(vk::DescriptorType, u32); 8] = [
     (vk::DescriptorType::UNIFORM_BUFFER, 1),
@@ -166,11 +167,40 @@ pub const WATER_VERTEX_INPUT: vk::VertexInput = (
 );
 
 /// Per-frame values every pass's recording needs.
-pub struct Targets {
+pub struct FrameInfo {
     pub names: Vec<String>,
     pub planes: u32,
     pub water_triangles: u32,
     pub sky: [f32; 4],
+    /// Time every object and batch of planes, not only the passes.
+    pub fine: bool,
+}
+
+/// What a pass records a frame with: the command buffer, the frame's bindings, and the
+/// scopes that label (and time) its work.
+pub struct FrameRecorder<'a> {
+    pub rec: Recorder<'a>,
+    pub info: &'a FrameInfo,
+    layout: vk::PipelineLayout,
+    set: vk::DescriptorSet,
+    scopes: &'a mut TimestampPool,
+}
+
+impl FrameRecorder<'_> {
+    /// Opens a labelled scope; `timed` also brackets it with timestamps.
+    pub fn begin(&mut self, name: &str, timed: bool) {
+        self.scopes.begin(self.rec.ctx, self.rec.cmd, name, timed);
+    }
+
+    pub fn end(&mut self) {
+        self.scopes.end(self.rec.ctx, self.rec.cmd);
+    }
+
+    /// Binds `pipeline` with the frame's bindings and selects object `object`, plane `plane`.
+    pub fn bind(&self, pipeline: vk::Pipeline, object: u32, plane: u32) {
+        self.rec.bind_pipeline(pipeline, self.layout, self.set);
+        self.rec.push_constants(self.layout, &[object, plane, 0, 0]);
+    }
 }
 
 #[repr(C)]
@@ -224,28 +254,67 @@ impl FrameInputs {
     }
 }
 
-/// GPU time of each step of one frame, and the CPU's wall time for the whole frame.
+/// GPU milliseconds of each timed scope of one frame: `frame`, then the four passes,
+/// then (with `fine`) objects and batches of planes, named `pass: object: planes a-b`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FrameTimings {
-    pub passes: Vec<(String, f64)>,
-    pub cpu_ms: f64,
+    pub time: f32,
+    pub scopes: Vec<(String, f64)>,
+}
+
+impl FrameTimings {
+    /// The whole frame on the GPU.
+    pub fn frame_ms(&self) -> f64 {
+        self.get("frame").unwrap_or_default()
+    }
+
+    pub fn get(&self, scope: &str) -> Option<f64> {
+        self.scopes.iter().find(|s| s.0 == scope).map(|s| s.1)
+    }
+
+    /// The four steps of the paper, in order.
+    pub fn passes(&self) -> Vec<(String, f64)> {
+        PASSES
+            .iter()
+            .map(|p| (p.to_string(), self.get(p).unwrap_or_default()))
+            .collect()
+    }
+}
+
+/// The paper's steps, as scopes and labels name them.
+pub const PASSES: [&str; 4] = ["object textures", "caustic map", "composite", "camera pass"];
+
+/// What one frame in flight owns: its commands, its fence, its timestamps, and the
+/// host-written buffers the CPU fills while the GPU still renders the other frame.
+struct FrameSlot {
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    timestamps: TimestampPool,
+    uniforms: Buffer,
+    object_frames: Buffer,
+    water_vertices: Buffer,
+    set: vk::DescriptorSet,
+    /// Scene time of the frame it holds, while that frame is on the GPU.
+    pending: Option<f32>,
 }
 
 /// Every pass and the buffers they share, for one scene and one set of settings.
 pub struct Renderer {
     pub settings: Settings,
+    /// Time every object and batch of planes too (see [`FrameTimings`]).
+    pub fine_timestamps: bool,
     layout: Layout,
     nearest: vk::Sampler,
     linear: vk::Sampler,
-    uniforms: Buffer,
-    object_frames: Buffer,
-    water: GpuMesh,
+    water_indices: Buffer,
+    water_index_count: u32,
     meshes: Vec<GpuMesh>,
     pub object_textures: ObjectTextures,
     pub caustic_map: CausticMap,
     pub composite: Composite,
     pub camera: CameraPass,
-    timestamps: TimestampPool,
+    slots: Vec<FrameSlot>,
+    next_slot: usize,
     names: Vec<String>,
 }
 
@@ -253,52 +322,40 @@ pub(crate) fn spirv(bytes: &[u8]) -> Vec<u32> {
     ash::util::read_spv(&mut std::io::Cursor::new(bytes)).expect("build.rs emits valid SPIR-V")
 }
 
+/// Timed scopes a frame may open: the frame, four passes, and per object one scope in
+/// each pass plus one per batch of planes.
+fn timestamp_scopes() -> u32 {
+    let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
+    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (4 + batches) + 2
+}
+
 impl Renderer {
     pub fn new(ctx: &Context, scene: &Scene, settings: Settings) -> anyhow::Result<Self> {
         settings.validate()?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
-        let (pool, sets) =
-            ctx.create_descriptor_sets(set_layout, &BINDINGS, 1, "frame bindings")?;
+        let (pool, sets) = ctx.create_descriptor_sets(
+            set_layout,
+            &BINDINGS,
+            FRAMES_IN_FLIGHT as u32,
+            "frame bindings",
+        )?;
         let pipeline = ctx.create_pipeline_layout(&[set_layout], 16, "frame pipeline layout")?;
         let layout = Layout {
             set_layout,
             pool,
-            set: sets[0],
             pipeline,
         };
         let nearest =
             ctx.create_sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
         let linear = ctx.create_sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
 
-        let uniforms = ctx.create_buffer(
-            std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-            "frame uniforms",
+        let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
+        let water_indices = ctx.create_buffer_with_data(
+            bytemuck::cast_slice(&water_mesh.indices),
+            vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+            "water surface: indices",
         )?;
-        let object_frames = ctx.create_buffer(
-            (std::mem::size_of::<GpuObjectFrame>() * names.len().max(1)) as u64,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-            "object texture frames",
-        )?;
-        let grid = settings.water_grid;
-        let water_mesh = scene.surface.mesh(grid, 0.0);
-        let water = GpuMesh {
-            vertices: ctx.create_buffer(
-                (water_mesh.positions.len() * 32) as u64,
-                vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
-                MemoryLocation::CpuToGpu,
-                "water surface: vertices",
-            )?,
-            indices: ctx.create_buffer_with_data(
-                bytemuck::cast_slice(&water_mesh.indices),
-                vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
-                "water surface: indices",
-            )?,
-            index_count: water_mesh.indices.len() as u32,
-        };
         let meshes = scene
             .objects
             .iter()
@@ -309,75 +366,95 @@ impl Renderer {
         let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures)?;
         let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
-        let timestamps = TimestampPool::new(ctx, 4, "pass timestamps")?;
+
+        let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
+        for (i, set) in sets.into_iter().enumerate() {
+            let host = MemoryLocation::CpuToGpu;
+            slots.push(FrameSlot {
+                cmd: ctx.allocate_command_buffer(&format!("frame {i}: commands"))?,
+                fence: ctx.create_fence(&format!("frame {i}: fence"))?,
+                timestamps: TimestampPool::new(
+                    ctx,
+                    timestamp_scopes(),
+                    &format!("frame {i}: timestamps"),
+                )?,
+                uniforms: ctx.create_buffer(
+                    std::mem::size_of::<FrameUniforms>() as u64,
+                    vk::BufferUsageFlags::UNIFORM_BUFFER,
+                    host,
+                    &format!("frame {i}: uniforms"),
+                )?,
+                object_frames: ctx.create_buffer(
+                    (std::mem::size_of::<GpuObjectFrame>() * names.len().max(1)) as u64,
+                    vk::BufferUsageFlags::STORAGE_BUFFER,
+                    host,
+                    &format!("frame {i}: object texture frames"),
+                )?,
+                water_vertices: ctx.create_buffer(
+                    (water_mesh.positions.len() * 32) as u64,
+                    vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+                    host,
+                    &format!("frame {i}: water surface vertices"),
+                )?,
+                set,
+                pending: None,
+            });
+        }
 
         let renderer = Self {
             settings,
+            fine_timestamps: false,
             layout,
             nearest,
             linear,
-            uniforms,
-            object_frames,
-            water,
+            water_indices,
+            water_index_count: water_mesh.indices.len() as u32,
             meshes,
             object_textures,
             caustic_map,
             composite,
             camera,
-            timestamps,
+            slots,
+            next_slot: 0,
             names,
         };
-        renderer.write_descriptors(ctx);
+        for slot in &renderer.slots {
+            renderer.write_descriptors(ctx, slot);
+        }
         Ok(renderer)
     }
 
-    fn write_descriptors(&self, ctx: &Context) {
+    fn write_descriptors(&self, ctx: &Context, slot: &FrameSlot) {
         let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
         let depth_read = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
-        // Unused array elements repeat the first object's views so every descriptor is
-        // valid; with no objects at all, the frame's own image stands in.
-        let fill = |views: Vec<vk::ImageView>, layout: vk::ImageLayout, fallback: vk::ImageView| {
+        // Unused array elements repeat the first object's views so that every
+        // descriptor is valid; a scene with no objects binds the frame image instead.
+        let frame_view = self.camera.frame.sampled_view;
+        let fill = |views: Vec<vk::ImageView>, layout: vk::ImageLayout| {
             (0..MAX_OBJECTS)
-                .map(|i| {
-                    (
-                        views.get(i).or(views.first()).copied().unwrap_or(fallback),
-                        layout,
-                    )
+                .map(|i| match views.get(i).or(views.first()) {
+                    Some(v) => (*v, layout),
+                    None => (frame_view, vk::ImageLayout::GENERAL),
                 })
                 .collect::<Vec<_>>()
         };
         let ot = &self.object_textures.targets;
-        let frame_view = self.camera.frame.sampled_view;
-        let (fallback_depth, fallback_layout) = (frame_view, vk::ImageLayout::GENERAL);
-        let depth_views = ot.iter().map(|t| t.0.sampled_view).collect::<Vec<_>>();
-        let depth_images = if depth_views.is_empty() {
-            fill(vec![], fallback_layout, fallback_depth)
-        } else {
-            fill(depth_views, depth_read, frame_view)
-        };
-        let fallback = |layout| {
-            if ot.is_empty() {
-                fallback_layout
-            } else {
-                layout
-            }
-        };
         ctx.write_descriptors(
-            self.layout.set,
+            slot.set,
             &[
-                DescriptorWrite::Uniform(0, &self.uniforms),
-                DescriptorWrite::Storage(1, &self.object_frames),
-                DescriptorWrite::Storage(2, &self.water.vertices),
-                DescriptorWrite::Storage(3, &self.water.indices),
-                DescriptorWrite::Images(4, self.nearest, depth_images),
+                DescriptorWrite::Uniform(0, &slot.uniforms),
+                DescriptorWrite::Storage(1, &slot.object_frames),
+                DescriptorWrite::Storage(2, &slot.water_vertices),
+                DescriptorWrite::Storage(3, &self.water_indices),
+                DescriptorWrite::Images(
+                    4,
+                    self.nearest,
+                    fill(ot.iter().map(|t| t.0.sampled_view).collect(), depth_read),
+                ),
                 DescriptorWrite::Images(
                     5,
                     self.nearest,
-                    fill(
-                        ot.iter().map(|t| t.1.sampled_view).collect(),
-                        fallback(read_only),
-                        frame_view,
-                    ),
+                    fill(ot.iter().map(|t| t.1.sampled_view).collect(), read_only),
                 ),
                 DescriptorWrite::Images(
                     6,
@@ -388,8 +465,7 @@ impl Renderer {
                             .iter()
                             .map(|t| t.0.sampled_view)
                             .collect(),
-                        fallback(read_only),
-                        frame_view,
+                        read_only,
                     ),
                 ),
                 DescriptorWrite::Images(
@@ -401,19 +477,17 @@ impl Renderer {
                             .iter()
                             .map(|t| t.0.sampled_view)
                             .collect(),
-                        fallback(read_only),
-                        frame_view,
+                        read_only,
                     ),
                 ),
             ],
         );
     }
 
-    /// Writes one frame's inputs into the buffers the passes read.
-    fn upload(&mut self, scene: &Scene, inputs: &FrameInputs) {
-        let s = &self.settings;
+    /// Writes one frame's inputs into the slot's host-visible buffers.
+    fn upload(slot: &mut FrameSlot, scene: &Scene, settings: &Settings, inputs: &FrameInputs) {
         let d = &scene.desc;
-        let camera = scene.camera(s.size[0], s.size[1]);
+        let camera = scene.camera(settings.size[0], settings.size[1]);
         let light = scene.light_dir();
         let t_mean = optics::mean_transmitted(light, d.water.eta);
         let uniforms = FrameUniforms {
@@ -430,13 +504,13 @@ impl Renderer {
             sky: Vec3::from(d.light.sky).extend(EXPOSURE).to_array(),
             deep: Vec3::from(d.water.deep).extend(0.0).to_array(),
             counts: [
-                s.planes,
-                self.names.len() as u32,
+                settings.planes,
+                scene.objects.len() as u32,
                 inputs.water.triangle_count() as u32,
-                s.texture_size,
+                settings.texture_size,
             ],
         };
-        self.uniforms.write(bytemuck::bytes_of(&uniforms));
+        slot.uniforms.write(bytemuck::bytes_of(&uniforms));
         let frames: Vec<GpuObjectFrame> = inputs
             .frames
             .iter()
@@ -463,7 +537,7 @@ impl Renderer {
             })
             .collect();
         if !frames.is_empty() {
-            self.object_frames.write(bytemuck::cast_slice(&frames));
+            slot.object_frames.write(bytemuck::cast_slice(&frames));
         }
         let vertices: Vec<[f32; 8]> = inputs
             .water
@@ -472,7 +546,70 @@ impl Renderer {
             .zip(&inputs.water.normals)
             .map(|(p, n)| [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, 0.0])
             .collect();
-        self.water.vertices.write(bytemuck::cast_slice(&vertices));
+        slot.water_vertices.write(bytemuck::cast_slice(&vertices));
+    }
+
+    /// Submits the frame at `time` without waiting for it, as a real-time renderer
+    /// does: the CPU prepares this frame while the GPU renders the previous one. Returns
+    /// the timings of the frame that last used this slot, now complete.
+    pub fn submit(
+        &mut self,
+        ctx: &Context,
+        scene: &Scene,
+        time: f32,
+    ) -> anyhow::Result<Option<FrameTimings>> {
+        let index = self.next_slot;
+        self.next_slot = (index + 1) % self.slots.len();
+        let finished = self.wait_slot(ctx, index)?;
+
+        let inputs = FrameInputs::new(scene, &self.settings, time);
+        let sky = tone_map(Vec3::from(scene.desc.light.sky) * scene.desc.light.irradiance);
+        let info = FrameInfo {
+            names: self.names.clone(),
+            planes: self.settings.planes,
+            water_triangles: inputs.water.triangle_count() as u32,
+            sky: [sky.x, sky.y, sky.z, 1.0],
+            fine: self.fine_timestamps,
+        };
+        // The slots leave `self` while one is recorded, so that the passes can be borrowed.
+        let mut slots = std::mem::take(&mut self.slots);
+        let slot = &mut slots[index];
+        Self::upload(slot, scene, &self.settings, &inputs);
+        let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
+            self.record_frame(ctx, slot, &info);
+            ctx.end_and_submit(slot.cmd, slot.fence)
+        });
+        if recorded.is_ok() {
+            slot.pending = Some(time);
+        }
+        self.slots = slots;
+        recorded?;
+        Ok(finished)
+    }
+
+    /// Waits for the frame in slot `index`, if any, and reads its timestamps.
+    fn wait_slot(&mut self, ctx: &Context, index: usize) -> anyhow::Result<Option<FrameTimings>> {
+        let slot = &mut self.slots[index];
+        let Some(time) = slot.pending.take() else {
+            return Ok(None);
+        };
+        ctx.wait_and_reset(slot.fence)?;
+        Ok(Some(FrameTimings {
+            time,
+            scopes: slot.timestamps.read(ctx)?,
+        }))
+    }
+
+    /// Waits for every frame in flight; their timings, oldest first.
+    pub fn finish(&mut self, ctx: &Context) -> anyhow::Result<Vec<FrameTimings>> {
+        let n = self.slots.len();
+        let mut done = Vec::new();
+        for i in 0..n {
+            if let Some(t) = self.wait_slot(ctx, (self.next_slot + i) % n)? {
+                done.push(t);
+            }
+        }
+        Ok(done)
     }
 
     /// Renders the frame at `time` and waits for it: what `render` and the tests run.
@@ -482,58 +619,94 @@ impl Renderer {
         scene: &Scene,
         time: f32,
     ) -> anyhow::Result<FrameTimings> {
-        let start = Instant::now();
-        let inputs = FrameInputs::new(scene, &self.settings, time);
-        self.upload(scene, &inputs);
-        let sky = tone_map(Vec3::from(scene.desc.light.sky) * scene.desc.light.irradiance);
-        let targets = Targets {
-            names: self.names.clone(),
-            planes: self.settings.planes,
-            water_triangles: inputs.water.triangle_count() as u32,
-            sky: [sky.x, sky.y, sky.z, 1.0],
-        };
-        ctx.submit_and_wait(|cmd| {
-            self.record_frame(&Recorder::new(ctx, cmd), &targets);
-            Ok(())
-        })?;
-        let passes = self.timestamps.read(ctx)?;
-        Ok(FrameTimings {
-            passes,
-            cpu_ms: start.elapsed().as_secs_f64() * 1e3,
-        })
+        self.finish(ctx)?;
+        self.submit(ctx, scene, time)?;
+        self.finish(ctx)?
+            .pop()
+            .ok_or_else(|| anyhow::anyhow!("the frame was not submitted"))
     }
 
     /// The whole frame, in the paper's order.
-    fn record_frame(&mut self, rec: &Recorder<'_>, t: &Targets) {
-        let ctx = rec.ctx;
-        self.timestamps.reset(ctx, rec.cmd);
+    fn record_frame(&self, ctx: &Context, slot: &mut FrameSlot, info: &FrameInfo) {
+        let FrameSlot {
+            cmd,
+            timestamps,
+            water_vertices,
+            set,
+            ..
+        } = slot;
+        let rec = Recorder::new(ctx, *cmd);
+        timestamps.reset(ctx, *cmd);
         rec.host_to_shaders_barrier();
+        let mut f = FrameRecorder {
+            rec,
+            info,
+            layout: self.layout.pipeline,
+            set: *set,
+            scopes: timestamps,
+        };
+        f.begin("frame", true);
 
-        let scope = self.timestamps.begin(ctx, rec.cmd, "object textures");
-        self.object_textures
-            .record(rec, &self.layout, &self.meshes, t);
-        self.timestamps.end(ctx, rec.cmd, scope);
+        f.begin("object textures", true);
+        self.object_textures.record(&mut f, &self.meshes);
+        f.end();
 
-        let scope = self.timestamps.begin(ctx, rec.cmd, "caustic map");
-        self.caustic_map.record(rec, &self.layout, t);
-        self.timestamps.end(ctx, rec.cmd, scope);
+        f.begin("caustic map", true);
+        self.caustic_map.record(&mut f);
+        f.end();
 
-        let scope = self.timestamps.begin(ctx, rec.cmd, "composite");
-        self.composite.record(rec, &self.layout, t);
-        self.timestamps.end(ctx, rec.cmd, scope);
+        f.begin("composite", true);
+        self.composite.record(&mut f);
+        f.end();
 
-        let scope = self.timestamps.begin(ctx, rec.cmd, "camera pass");
-        self.camera
-            .record(rec, &self.layout, &self.meshes, &self.water, t);
-        self.timestamps.end(ctx, rec.cmd, scope);
+        f.begin("camera pass", true);
+        self.camera.record(
+            &mut f,
+            &self.meshes,
+            water_vertices,
+            &self.water_indices,
+            self.water_index_count,
+        );
+        f.end();
+
+        f.end();
     }
 
     pub fn object_names(&self) -> &[String] {
         &self.names
     }
 
-    pub fn destroy(self, ctx: &Context) {
-        self.timestamps.destroy(ctx);
+    /// Bytes of GPU memory each object's textures hold, from gpu-allocator's report:
+    /// `(object, depth texture + diffuse map + caustic map + shaded map)`.
+    pub fn texture_bytes(&self, ctx: &Context) -> Vec<(String, u64)> {
+        let report = ctx.memory_report();
+        self.names
+            .iter()
+            .map(|name| {
+                let prefix = format!("{name}: ");
+                let bytes = report
+                    .iter()
+                    .filter(|(n, _)| {
+                        n.starts_with(&prefix) && TEXTURES.iter().any(|t| n.ends_with(t))
+                    })
+                    .map(|(_, b)| b)
+                    .sum();
+                (name.clone(), bytes)
+            })
+            .collect()
+    }
+
+    /// Waits for the GPU, then destroys everything in reverse order of creation.
+    pub fn destroy(mut self, ctx: &Context) {
+        let _ = self.finish(ctx);
+        for slot in self.slots {
+            ctx.destroy_buffer(slot.water_vertices);
+            ctx.destroy_buffer(slot.object_frames);
+            ctx.destroy_buffer(slot.uniforms);
+            slot.timestamps.destroy(ctx);
+            ctx.destroy_fence(slot.fence);
+            ctx.free_command_buffer(slot.cmd);
+        }
         self.camera.destroy(ctx);
         self.composite.destroy(ctx);
         self.caustic_map.destroy(ctx);
@@ -541,9 +714,7 @@ impl Renderer {
         for m in self.meshes {
             m.destroy(ctx);
         }
-        self.water.destroy(ctx);
-        ctx.destroy_buffer(self.object_frames);
-        ctx.destroy_buffer(self.uniforms);
+        ctx.destroy_buffer(self.water_indices);
         ctx.destroy_sampler(self.linear);
         ctx.destroy_sampler(self.nearest);
         ctx.destroy_pipeline_layout(self.layout.pipeline);
@@ -551,6 +722,9 @@ impl Renderer {
         ctx.destroy_descriptor_set_layout(self.layout.set_layout);
     }
 }
+
+/// The per-object textures, as their allocations are named.
+const TEXTURES: [&str; 4] = ["depth texture", "diffuse map", "caustic map", "shaded map"];
 
 /// The tone map of `glsl/common.glsl`, for the clear colour.
 pub fn tone_map(c: Vec3) -> Vec3 {

@@ -7,11 +7,10 @@
 //! the caustic pass reject fragments before shading.
 
 use crate::vk::{
-    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, Recorder,
-    SlabTest,
+    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, SlabTest,
 };
 
-use super::{GpuMesh, Layout, Targets};
+use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
@@ -115,22 +114,23 @@ impl ObjectTextures {
         })
     }
 
-    pub fn record(&self, rec: &Recorder<'_>, layout: &Layout, meshes: &[GpuMesh], t: &Targets) {
+    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh]) {
         for (o, ((_, diffuse, fb), mesh)) in self.targets.iter().zip(meshes).enumerate() {
-            rec.ctx
-                .begin_label(rec.cmd, &format!("object textures: {}", t.names[o]));
-            rec.begin_render_pass(
+            f.begin(
+                &format!("object textures: {}", f.info.names[o]),
+                f.info.fine,
+            );
+            f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
                 diffuse.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
-            rec.bind_pipeline(self.pipeline, layout.pipeline, layout.set);
-            rec.push_constants(layout.pipeline, &[o as u32, 0, 0, 0]);
-            rec.bind_mesh(&mesh.vertices, &mesh.indices);
-            rec.draw_indexed(mesh.index_count);
-            rec.end_render_pass();
-            rec.ctx.end_label(rec.cmd);
+            f.bind(self.pipeline, o as u32, 0);
+            f.rec.bind_mesh(&mesh.vertices, &mesh.indices);
+            f.rec.draw_indexed(mesh.index_count);
+            f.rec.end_render_pass();
+            f.end();
         }
     }
 

@@ -3,7 +3,7 @@
 
 use ash::vk;
 
-use super::{Buffer, Context};
+use super::{Buffer, Check, Context, Result};
 
 /// A command buffer being recorded, with the context that owns it.
 #[derive(Clone, Copy)]
@@ -268,5 +268,94 @@ impl Context {
     pub fn destroy_sampler(&self, sampler: vk::Sampler) {
         // SAFETY: as above.
         unsafe { self.device.destroy_sampler(sampler, None) };
+    }
+}
+
+/// Command buffers and fences for frames in flight.
+impl Context {
+    pub fn allocate_command_buffer(&self, name: &str) -> Result<vk::CommandBuffer> {
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.command_pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        // SAFETY: the pool is live and owned by this context.
+        let cmd = unsafe { self.device.allocate_command_buffers(&info) }
+            .check("vkAllocateCommandBuffers")?[0];
+        self.name(cmd, name);
+        Ok(cmd)
+    }
+
+    pub fn free_command_buffer(&self, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller waited for the buffer's last submission.
+        unsafe { self.device.free_command_buffers(self.command_pool, &[cmd]) };
+    }
+
+    pub fn create_fence(&self, name: &str) -> Result<vk::Fence> {
+        // SAFETY: plain object creation.
+        let fence = unsafe {
+            self.device
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+        }
+        .check("vkCreateFence")?;
+        self.name(fence, name);
+        Ok(fence)
+    }
+
+    pub fn destroy_fence(&self, fence: vk::Fence) {
+        // SAFETY: the caller waited for the fence's last submission.
+        unsafe { self.device.destroy_fence(fence, None) };
+    }
+
+    /// Resets `cmd` and begins recording it.
+    pub fn begin_commands(&self, cmd: vk::CommandBuffer) -> Result<()> {
+        // SAFETY: the caller waited for the buffer's last submission.
+        unsafe {
+            self.device
+                .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
+                .check("vkResetCommandBuffer")?;
+            self.device
+                .begin_command_buffer(
+                    cmd,
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )
+                .check("vkBeginCommandBuffer")
+        }
+    }
+
+    /// Ends `cmd` and submits it; `fence` signals when it completes.
+    pub fn end_and_submit(&self, cmd: vk::CommandBuffer, fence: vk::Fence) -> Result<()> {
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        // SAFETY: `cmd` is recording; the fence is unsignalled.
+        unsafe {
+            self.device
+                .end_command_buffer(cmd)
+                .check("vkEndCommandBuffer")?;
+            self.device
+                .queue_submit(self.queue, &submit, fence)
+                .check("vkQueueSubmit")
+        }
+    }
+
+    /// Waits for `fence` and resets it for the next submission.
+    pub fn wait_and_reset(&self, fence: vk::Fence) -> Result<()> {
+        // SAFETY: the fence belongs to this device and was submitted.
+        unsafe {
+            self.device
+                .wait_for_fences(&[fence], true, u64::MAX)
+                .check("vkWaitForFences")?;
+            self.device.reset_fences(&[fence]).check("vkResetFences")
+        }
+    }
+
+    /// Bytes held by each live allocation, by name, as gpu-allocator accounts them.
+    pub fn memory_report(&self) -> Vec<(String, u64)> {
+        self.allocator()
+            .generate_report()
+            .allocations
+            .into_iter()
+            .map(|a| (a.name, a.size))
+            .collect()
     }
 }

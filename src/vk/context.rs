@@ -63,7 +63,7 @@ pub struct Context {
     pub(super) debug: Option<DebugUtils>,
     messenger: vk::DebugUtilsMessengerEXT,
     validation: Arc<ValidationReport>,
-    command_pool: vk::CommandPool,
+    pub(super) command_pool: vk::CommandPool,
     command_buffer: vk::CommandBuffer,
     fence: vk::Fence,
     pub info: DeviceInfo,
@@ -306,38 +306,11 @@ impl Context {
         &self,
         record: impl FnOnce(vk::CommandBuffer) -> Result<T>,
     ) -> Result<T> {
-        let cmd = self.command_buffer;
-        // SAFETY: the command buffer is idle (every submission below is waited for).
-        unsafe {
-            self.device
-                .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
-                .check("vkResetCommandBuffer")?;
-            self.device
-                .begin_command_buffer(
-                    cmd,
-                    &vk::CommandBufferBeginInfo::default()
-                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                )
-                .check("vkBeginCommandBuffer")?;
-        }
-        let out = record(cmd)?;
-        let cmds = [cmd];
-        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-        // SAFETY: recording ended; the fence is unsignalled and reset after the wait.
-        unsafe {
-            self.device
-                .end_command_buffer(cmd)
-                .check("vkEndCommandBuffer")?;
-            self.device
-                .queue_submit(self.queue, &submit, self.fence)
-                .check("vkQueueSubmit")?;
-            self.device
-                .wait_for_fences(&[self.fence], true, u64::MAX)
-                .check("vkWaitForFences")?;
-            self.device
-                .reset_fences(&[self.fence])
-                .check("vkResetFences")?;
-        }
+        // Every submission of this command buffer is waited for, so it is idle here.
+        self.begin_commands(self.command_buffer)?;
+        let out = record(self.command_buffer)?;
+        self.end_and_submit(self.command_buffer, self.fence)?;
+        self.wait_and_reset(self.fence)?;
         Ok(out)
     }
 

@@ -1,14 +1,21 @@
-//! GPU timestamps: one pair of queries around each labelled scope of a frame.
+//! GPU timestamps around labelled scopes of a frame.
+//!
+//! Every scope opens a debug label (what RenderDoc and validation messages show); a
+//! timed scope also gets a pair of timestamp queries. Results are read once the frame's
+//! fence has signalled, masked by `timestampValidBits` and scaled by `timestampPeriod`.
 
 use ash::vk;
 
 use super::{Check, Context, Result};
 
-/// A query pool of `2 * scopes` timestamps, read after the frame's fence.
+/// A query pool for one frame in flight.
 pub struct TimestampPool {
     pub raw: vk::QueryPool,
     capacity: u32,
+    /// Names of the timed scopes, in the order they were opened.
     names: Vec<String>,
+    /// Open scopes: the query pair of each, or `None` when untimed.
+    open: Vec<Option<u32>>,
 }
 
 impl TimestampPool {
@@ -25,12 +32,14 @@ impl TimestampPool {
             raw,
             capacity,
             names: Vec::new(),
+            open: Vec::new(),
         })
     }
 
     /// Resets the pool at the start of a frame's command buffer.
     pub fn reset(&mut self, ctx: &Context, cmd: vk::CommandBuffer) {
         self.names.clear();
+        self.open.clear();
         // SAFETY: `cmd` is recording outside a render pass.
         unsafe {
             ctx.device
@@ -38,42 +47,43 @@ impl TimestampPool {
         };
     }
 
-    /// Opens the scope `name`: a label for RenderDoc and a timestamp for the profiler.
-    /// Returns the scope's index, to be passed to [`Self::end`].
-    pub fn begin(&mut self, ctx: &Context, cmd: vk::CommandBuffer, name: &str) -> usize {
-        let index = self.names.len();
-        assert!(
-            2 * index as u32 + 1 < self.capacity,
-            "more timestamp scopes than the pool holds"
-        );
-        self.names.push(name.to_string());
+    /// Opens the scope `name`; `timed` adds timestamps (if the pool has room left).
+    pub fn begin(&mut self, ctx: &Context, cmd: vk::CommandBuffer, name: &str, timed: bool) {
         ctx.begin_label(cmd, name);
-        // SAFETY: the query was reset this frame and is written once.
-        unsafe {
-            ctx.device.cmd_write_timestamp(
-                cmd,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-                self.raw,
-                2 * index as u32,
-            )
-        };
-        index
+        let first = 2 * self.names.len() as u32;
+        let slot = (timed && first + 1 < self.capacity).then_some(first);
+        if let Some(q) = slot {
+            self.names.push(name.to_string());
+            // SAFETY: the query was reset this frame and is written once.
+            unsafe {
+                ctx.device.cmd_write_timestamp(
+                    cmd,
+                    vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                    self.raw,
+                    q,
+                )
+            };
+        }
+        self.open.push(slot);
     }
 
-    pub fn end(&mut self, ctx: &Context, cmd: vk::CommandBuffer, index: usize) {
-        // SAFETY: as in `begin`.
-        unsafe {
-            ctx.device.cmd_write_timestamp(
-                cmd,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-                self.raw,
-                2 * index as u32 + 1,
-            )
-        };
+    /// Closes the innermost open scope.
+    pub fn end(&mut self, ctx: &Context, cmd: vk::CommandBuffer) {
+        if let Some(Some(q)) = self.open.pop() {
+            // SAFETY: as in `begin`.
+            unsafe {
+                ctx.device.cmd_write_timestamp(
+                    cmd,
+                    vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                    self.raw,
+                    q + 1,
+                )
+            };
+        }
         ctx.end_label(cmd);
     }
 
-    /// Each scope's name and GPU milliseconds, once the frame's fence has signalled.
+    /// Each timed scope's name and GPU milliseconds, once the frame's fence has signalled.
     pub fn read(&self, ctx: &Context) -> Result<Vec<(String, f64)>> {
         let n = 2 * self.names.len();
         if n == 0 {
@@ -103,7 +113,9 @@ impl TimestampPool {
             .enumerate()
             .map(|(i, name)| {
                 let (t0, t1) = (ticks[2 * i] & mask, ticks[2 * i + 1] & mask);
-                (name.clone(), t1.wrapping_sub(t0) as f64 * period * 1e-6)
+                // Wrap-around within the valid bits.
+                let elapsed = t1.wrapping_sub(t0) & mask;
+                (name.clone(), elapsed as f64 * period * 1e-6)
             })
             .collect())
     }

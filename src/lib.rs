@@ -11,7 +11,9 @@
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
 //! - [`capture`]: RenderDoc frame captures.
+//! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
 
+pub mod bench;
 pub mod capture;
 pub mod optics;
 pub mod output;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 
+use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::output;
 use caustics::passes::{MAX_PLANES, Renderer, Settings};
@@ -37,6 +38,59 @@ enum Command {
     Render(RenderArgs),
     /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
     Export(ExportArgs),
+    /// Sweep reference planes (and optionally sizes, textures, water grids, objects):
+    /// per-pass GPU times, frame rate and texture memory, as CSV, JSON and charts.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Scene file (TOML); the embedded default scene if absent.
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Plane counts to sweep.
+    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
+          default_value = "1,2,5,10,20,50,100,200",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    planes: Vec<u32>,
+    /// Output sizes to sweep, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH,..", value_delimiter = ',', default_value = "512x512", value_parser = parse_size)]
+    size: Vec<[u32; 2]>,
+    /// Object texture sizes to sweep.
+    #[arg(long, value_name = "S,..", value_delimiter = ',', default_value = "512",
+          value_parser = clap::value_parser!(u32).range(8..=8192))]
+    texture_size: Vec<u32>,
+    /// Water grids (vertices per side) to sweep.
+    #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "128",
+          value_parser = clap::value_parser!(u32).range(2..=2048))]
+    water_grid: Vec<u32>,
+    /// Object counts to sweep: the scene's objects, the last one repeated or dropped.
+    #[arg(long, value_name = "K,..", value_delimiter = ',', default_value = "2",
+          value_parser = clap::value_parser!(u32).range(1..=8))]
+    objects: Vec<u32>,
+    /// Frames rendered before measuring, at each point.
+    #[arg(long, value_name = "FRAMES", default_value_t = 3)]
+    warmup: u32,
+    /// Frames measured at each point.
+    #[arg(long, value_name = "FRAMES", default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..))]
+    frames: u32,
+    /// Measure each point for this many seconds instead of a frame count (at least 3 frames).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Also time every object and every batch of 8 planes inside each pass.
+    #[arg(long)]
+    fine: bool,
+    /// Folder for bench.csv, bench.json and the charts.
+    #[arg(long, short, value_name = "DIR", default_value = "bench")]
+    out: PathBuf,
+    /// Use the Vulkan device whose name contains NAME.
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+    /// Enable the Vulkan validation layers (slow; for checking, not for timing).
+    #[arg(long)]
+    validate: bool,
+    #[command(flatten)]
+    capture: CaptureArgs,
 }
 
 #[derive(Args)]
@@ -201,11 +255,12 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         c.start();
     }
     let result = render_frame(&ctx, &mut renderer, &scene, args, settings);
-    if let Some(c) = capture.as_mut() {
-        println!("RenderDoc capture: {}", c.end()?.display());
-    }
+    let captured = capture.as_mut().map(|c| c.end());
     renderer.destroy(&ctx);
     result?;
+    if let Some(path) = captured.transpose()? {
+        println!("RenderDoc capture: {}", path.display());
+    }
     let errors = ctx.validation().errors();
     if args.validate && errors > 0 {
         anyhow::bail!("the validation layers reported {errors} error(s)");
@@ -258,6 +313,119 @@ fn render_frame(
     Ok(())
 }
 
+fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    let scene = match &args.scene {
+        Some(path) => Scene::load(path)?,
+        None => Scene::default_scene()?,
+    };
+    if let Some(d) = args.duration {
+        anyhow::ensure!(
+            d > 0.0 && d.is_finite(),
+            "--duration must be a positive number of seconds"
+        );
+    }
+    let mut configs = Vec::new();
+    for &objects in &args.objects {
+        for &size in &args.size {
+            for &texture_size in &args.texture_size {
+                for &water_grid in &args.water_grid {
+                    for &planes in &args.planes {
+                        let settings = Settings {
+                            planes,
+                            size,
+                            texture_size,
+                            water_grid,
+                        };
+                        settings.validate()?;
+                        configs.push(bench::Config {
+                            settings,
+                            objects: objects as usize,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let run = bench::Run {
+        warmup: args.warmup,
+        frames: args.frames,
+        duration: args.duration.map(std::time::Duration::from_secs_f64),
+        fine: args.fine,
+        capture_frame: args.capture.renderdoc_capture.map(u64::from),
+    };
+    let mut capture = args.capture.load()?;
+    let ctx = Context::new(&ContextDesc {
+        validate: args.validate,
+        device: args.device.clone(),
+        slab_test: None,
+    })?;
+    let device = bench::DeviceRecord {
+        device: ctx.info.name.clone(),
+        driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
+        api_version: ctx.info.api_version.clone(),
+        slab_test: format!("{:?}", ctx.info.slab_test),
+    };
+    eprintln!(
+        "device: {} ({}), {} points",
+        device.device,
+        device.driver,
+        configs.len()
+    );
+    let per_point = u64::from(args.warmup) + u64::from(args.frames);
+    let progress = indicatif::ProgressBar::new(if args.duration.is_some() {
+        configs.len() as u64
+    } else {
+        per_point * configs.len() as u64
+    });
+    progress.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} {msg}")
+            .expect("valid progress template"),
+    );
+    let mut results = Vec::new();
+    let mut frame_counter = 0u64;
+    for config in &configs {
+        let s = config.settings;
+        progress.set_message(format!(
+            "{} planes, {}x{}, textures {}, water {}, {} objects",
+            s.planes, s.size[0], s.size[1], s.texture_size, s.water_grid, config.objects
+        ));
+        let by_frame = args.duration.is_none();
+        let m = bench::measure(
+            &ctx,
+            &scene,
+            *config,
+            &run,
+            &mut capture,
+            &mut frame_counter,
+            || {
+                if by_frame {
+                    progress.inc(1);
+                }
+            },
+        )?;
+        if !by_frame {
+            progress.inc(1);
+        }
+        results.push(m);
+    }
+    progress.finish_and_clear();
+    let errors = ctx.validation().errors();
+    anyhow::ensure!(
+        !args.validate || errors == 0,
+        "the validation layers reported {errors} error(s)"
+    );
+    bench::write_results(&args.out, &device, &results)?;
+    let charts = bench::charts::write_all(&args.out, &device.device, &results)?;
+    print!("{}", bench::summary(&results));
+    println!(
+        "wrote {}, {} and {} charts",
+        args.out.join("bench.csv").display(),
+        args.out.join("bench.json").display(),
+        charts.len()
+    );
+    Ok(())
+}
+
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
     let files = output::export(&args.out, &scene, &settings, args.scene.time)?;
@@ -288,6 +456,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Render(a) => render(a),
         Command::Export(a) => export(a),
+        Command::Bench(a) => bench(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

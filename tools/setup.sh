@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Installs what the renderer and its tests need on Debian or Ubuntu, if it is missing:
 # the Vulkan loader, Mesa's lavapipe (a software Vulkan driver, so no GPU is needed),
-# the validation layers, and shaderc/glslang/SPIRV-Tools to compile the shaders.
+# the validation layers, shaderc/glslang/SPIRV-Tools to compile the shaders, and RenderDoc's
+# library and Python module for --renderdoc-capture and tests/renderdoc.rs (no Qt GUI).
 set -euo pipefail
 
 PACKAGES=(
   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libshaderc-dev glslang-dev spirv-tools
+  librenderdoc python3-renderdoc
 )
 
 if ! command -v apt-get >/dev/null 2>&1 || ! command -v dpkg >/dev/null 2>&1; then

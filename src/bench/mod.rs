@@ -1,0 +1,459 @@
+//! The headless profiling harness behind `caustics bench`: frame rate and per-pass GPU
+//! time against the number of reference planes (the paper's study), and the memory the
+//! method holds against what the volumetric-slice method would hold.
+//!
+//! Frames run as a real-time renderer runs them: [`crate::passes::FRAMES_IN_FLIGHT`] in flight, each
+//! with its own query pool, whose results are read when its slot comes round again,
+//! never with a stall per frame. The water keeps moving (time advances by 1/60 s a
+//! frame), so every frame rebuilds every texture from new water.
+
+pub mod charts;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use serde::Serialize;
+
+use crate::capture::FrameCapture;
+use crate::passes::{FrameTimings, PASSES, Renderer, Settings};
+use crate::scene::{MAX_OBJECTS, Scene};
+use crate::vk::Context;
+
+/// The paper's measurements (section 4 and Fig. 6b): 512x512 on a GeForce 6800.
+pub const PAPER_FPS: [(u32, f64); 2] = [(5, 10.7), (50, 2.2)];
+
+/// One point of the sweep.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Config {
+    pub settings: Settings,
+    /// Objects in the scene (see [`with_objects`]).
+    pub objects: usize,
+}
+
+/// How long each point runs.
+#[derive(Clone, Copy, Debug)]
+pub struct Run {
+    pub warmup: u32,
+    /// Frames measured, unless `duration` ends the point first (at least 3 frames).
+    pub frames: u32,
+    pub duration: Option<Duration>,
+    pub fine: bool,
+    /// Global index (over the whole sweep) of the frame to capture with RenderDoc.
+    pub capture_frame: Option<u64>,
+}
+
+/// Median and spread of one quantity over the measured frames.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Stats {
+    pub median: f64,
+    pub p5: f64,
+    pub p95: f64,
+}
+
+impl Stats {
+    pub fn of(values: &[f64]) -> Stats {
+        if values.is_empty() {
+            return Stats::default();
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+        Stats {
+            median: at(0.5),
+            p5: at(0.05),
+            p95: at(0.95),
+        }
+    }
+}
+
+/// The device a result was measured on.
+#[derive(Clone, Debug, Serialize)]
+pub struct DeviceRecord {
+    pub device: String,
+    pub driver: String,
+    pub api_version: String,
+    pub slab_test: String,
+}
+
+/// Everything measured at one point of the sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct Measurement {
+    pub config: Config,
+    pub frames: usize,
+    /// Per pass of [`PASSES`], GPU ms.
+    pub passes: BTreeMap<String, Stats>,
+    pub gpu_frame_ms: Stats,
+    /// Wall time between consecutive submissions in the measured run.
+    pub cpu_frame_ms: Stats,
+    /// Frames per second of wall time over the measured run.
+    pub fps: f64,
+    /// Bytes each object's textures hold (gpu-allocator's report), summed over objects.
+    pub texture_bytes: u64,
+    /// What the volumetric-slice method would hold: one RGBA8 texture per plane, at the
+    /// same resolution, per object.
+    pub volumetric_bytes: u64,
+    /// With `--fine`: every timed scope, GPU ms.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub scopes: BTreeMap<String, Stats>,
+    /// Every measured frame: GPU ms of the frame and of each pass, in [`PASSES`] order.
+    pub per_frame: Vec<FrameRecord>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameRecord {
+    pub gpu_frame_ms: f64,
+    pub passes_ms: [f64; 4],
+    pub cpu_frame_ms: f64,
+}
+
+/// The flat row of `bench.csv` (the JSON holds the same and more).
+#[derive(Serialize)]
+struct CsvRow<'a> {
+    device: &'a str,
+    driver: &'a str,
+    api_version: &'a str,
+    slab_test: &'a str,
+    planes: u32,
+    width: u32,
+    height: u32,
+    texture_size: u32,
+    water_grid: u32,
+    objects: usize,
+    frames: usize,
+    object_textures_median_ms: f64,
+    object_textures_p5_ms: f64,
+    object_textures_p95_ms: f64,
+    caustic_map_median_ms: f64,
+    caustic_map_p5_ms: f64,
+    caustic_map_p95_ms: f64,
+    composite_median_ms: f64,
+    composite_p5_ms: f64,
+    composite_p95_ms: f64,
+    camera_pass_median_ms: f64,
+    camera_pass_p5_ms: f64,
+    camera_pass_p95_ms: f64,
+    gpu_frame_median_ms: f64,
+    gpu_frame_p5_ms: f64,
+    gpu_frame_p95_ms: f64,
+    cpu_frame_median_ms: f64,
+    cpu_frame_p5_ms: f64,
+    cpu_frame_p95_ms: f64,
+    fps: f64,
+    texture_bytes: u64,
+    volumetric_bytes: u64,
+}
+
+/// The scene with `count` objects: its own, with the last repeated (on a grid across
+/// the floor, 0.9 m apart) or dropped until there are `count`.
+pub fn with_objects(scene: &Scene, count: usize) -> anyhow::Result<Scene> {
+    anyhow::ensure!(
+        (1..=MAX_OBJECTS).contains(&count),
+        "the number of objects must be within 1..={MAX_OBJECTS}"
+    );
+    let mut desc = scene.desc.clone();
+    let last = desc
+        .objects
+        .last()
+        .cloned()
+        .context("the scene has no object to repeat")?;
+    desc.objects.truncate(count);
+    let offsets = [
+        (-0.9, 0.0),
+        (0.9, 0.0),
+        (0.0, -0.9),
+        (0.0, 0.9),
+        (-0.9, -0.9),
+        (0.9, 0.9),
+        (-0.9, 0.9),
+        (0.9, -0.9),
+    ];
+    for i in 0..count.saturating_sub(desc.objects.len()) {
+        let mut copy = last.clone();
+        let (dx, dz) = offsets[i % offsets.len()];
+        copy.name = format!("{} {}", last.name, i + 2);
+        copy.position[0] += dx;
+        copy.position[2] += dz;
+        desc.objects.push(copy);
+    }
+    Scene::from_desc(desc, Path::new("."))
+}
+
+/// Measures one point of the sweep. `frame_counter` counts frames over the sweep, for
+/// `capture_frame`; `tick` is called after every frame (the progress bar).
+pub fn measure(
+    ctx: &Context,
+    scene: &Scene,
+    config: Config,
+    run: &Run,
+    capture: &mut Option<FrameCapture>,
+    frame_counter: &mut u64,
+    mut tick: impl FnMut(),
+) -> anyhow::Result<Measurement> {
+    let scene = with_objects(scene, config.objects)?;
+    let mut renderer = Renderer::new(ctx, &scene, config.settings)?;
+    renderer.fine_timestamps = run.fine;
+    let result = run_frames(
+        ctx,
+        &scene,
+        &mut renderer,
+        run,
+        capture,
+        frame_counter,
+        &mut tick,
+    );
+    let texture_bytes: u64 = renderer.texture_bytes(ctx).iter().map(|t| t.1).sum();
+    renderer.destroy(ctx);
+    let (timings, cpu_ms, wall) = result?;
+
+    let frames = timings.len();
+    let gpu: Vec<f64> = timings.iter().map(FrameTimings::frame_ms).collect();
+    let mut passes = BTreeMap::new();
+    for p in PASSES {
+        let ms: Vec<f64> = timings
+            .iter()
+            .map(|t| t.get(p).unwrap_or_default())
+            .collect();
+        passes.insert(p.to_string(), Stats::of(&ms));
+    }
+    let mut scopes = BTreeMap::new();
+    if run.fine {
+        let mut by_name: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for t in &timings {
+            for (name, ms) in &t.scopes {
+                by_name.entry(name.clone()).or_default().push(*ms);
+            }
+        }
+        scopes = by_name
+            .into_iter()
+            .map(|(k, v)| (k, Stats::of(&v)))
+            .collect();
+    }
+    let per_frame = timings
+        .iter()
+        .zip(&cpu_ms)
+        .map(|(t, cpu)| {
+            let p = t.passes();
+            FrameRecord {
+                gpu_frame_ms: t.frame_ms(),
+                passes_ms: [p[0].1, p[1].1, p[2].1, p[3].1],
+                cpu_frame_ms: *cpu,
+            }
+        })
+        .collect();
+    let s = config.settings;
+    Ok(Measurement {
+        config,
+        frames,
+        passes,
+        gpu_frame_ms: Stats::of(&gpu),
+        cpu_frame_ms: Stats::of(&cpu_ms),
+        fps: frames as f64 / wall.as_secs_f64().max(1e-9),
+        texture_bytes,
+        volumetric_bytes: config.objects as u64
+            * s.planes as u64
+            * s.texture_size as u64
+            * s.texture_size as u64
+            * 4,
+        scopes,
+        per_frame,
+    })
+}
+
+/// Warm-up, then the measured frames; returns each measured frame's timings, the wall
+/// time between its submission and the previous one, and the run's total wall time.
+#[allow(clippy::type_complexity)]
+fn run_frames(
+    ctx: &Context,
+    scene: &Scene,
+    renderer: &mut Renderer,
+    run: &Run,
+    capture: &mut Option<FrameCapture>,
+    frame_counter: &mut u64,
+    tick: &mut impl FnMut(),
+) -> anyhow::Result<(Vec<FrameTimings>, Vec<f64>, Duration)> {
+    let mut time = 0.0f32;
+    let mut submit = |renderer: &mut Renderer,
+                      capture: &mut Option<FrameCapture>|
+     -> anyhow::Result<Option<FrameTimings>> {
+        let capturing = run.capture_frame == Some(*frame_counter) && capture.is_some();
+        if capturing && let Some(c) = capture.as_mut() {
+            c.start();
+        }
+        let done = renderer.submit(ctx, scene, time)?;
+        if capturing && let Some(c) = capture.as_mut() {
+            let path = c.end()?;
+            eprintln!(
+                "RenderDoc capture of frame {}: {}",
+                *frame_counter,
+                path.display()
+            );
+        }
+        *frame_counter += 1;
+        time += 1.0 / 60.0;
+        Ok(done)
+    };
+    for _ in 0..run.warmup {
+        submit(renderer, capture)?;
+        tick();
+    }
+    // Warm-up frames are waited for and their timings dropped.
+    renderer.finish(ctx)?;
+    let start = Instant::now();
+    let mut last = start;
+    let mut timings = Vec::new();
+    let mut cpu_ms = Vec::new();
+    let mut submitted = 0u32;
+    loop {
+        let enough_frames = submitted >= run.frames;
+        let out_of_time = run.duration.is_some_and(|d| start.elapsed() >= d) && submitted >= 3;
+        if (run.duration.is_none() && enough_frames) || out_of_time {
+            break;
+        }
+        if let Some(t) = submit(renderer, capture)? {
+            timings.push(t);
+        }
+        let now = Instant::now();
+        cpu_ms.push((now - last).as_secs_f64() * 1e3);
+        last = now;
+        submitted += 1;
+        tick();
+    }
+    timings.extend(renderer.finish(ctx)?);
+    let wall = start.elapsed();
+    Ok((timings, cpu_ms, wall))
+}
+
+/// Writes `bench.csv` and `bench.json` into `dir`.
+pub fn write_results(
+    dir: &Path,
+    device: &DeviceRecord,
+    results: &[Measurement],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let csv_path = dir.join("bench.csv");
+    let mut w = csv::Writer::from_path(&csv_path)
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    for m in results {
+        let s = m.config.settings;
+        let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
+        let (ot, cm, co, cp) = (p(PASSES[0]), p(PASSES[1]), p(PASSES[2]), p(PASSES[3]));
+        w.serialize(CsvRow {
+            device: &device.device,
+            driver: &device.driver,
+            api_version: &device.api_version,
+            slab_test: &device.slab_test,
+            planes: s.planes,
+            width: s.size[0],
+            height: s.size[1],
+            texture_size: s.texture_size,
+            water_grid: s.water_grid,
+            objects: m.config.objects,
+            frames: m.frames,
+            object_textures_median_ms: ot.median,
+            object_textures_p5_ms: ot.p5,
+            object_textures_p95_ms: ot.p95,
+            caustic_map_median_ms: cm.median,
+            caustic_map_p5_ms: cm.p5,
+            caustic_map_p95_ms: cm.p95,
+            composite_median_ms: co.median,
+            composite_p5_ms: co.p5,
+            composite_p95_ms: co.p95,
+            camera_pass_median_ms: cp.median,
+            camera_pass_p5_ms: cp.p5,
+            camera_pass_p95_ms: cp.p95,
+            gpu_frame_median_ms: m.gpu_frame_ms.median,
+            gpu_frame_p5_ms: m.gpu_frame_ms.p5,
+            gpu_frame_p95_ms: m.gpu_frame_ms.p95,
+            cpu_frame_median_ms: m.cpu_frame_ms.median,
+            cpu_frame_p5_ms: m.cpu_frame_ms.p5,
+            cpu_frame_p95_ms: m.cpu_frame_ms.p95,
+            fps: m.fps,
+            texture_bytes: m.texture_bytes,
+            volumetric_bytes: m.volumetric_bytes,
+        })?;
+    }
+    w.flush()?;
+    #[derive(Serialize)]
+    struct Json<'a> {
+        device: &'a DeviceRecord,
+        paper_fps: &'a [(u32, f64)],
+        results: &'a [Measurement],
+    }
+    let json_path = dir.join("bench.json");
+    std::fs::write(
+        &json_path,
+        serde_json::to_string_pretty(&Json {
+            device,
+            paper_fps: &PAPER_FPS,
+            results,
+        })?,
+    )
+    .with_context(|| format!("cannot write {}", json_path.display()))?;
+    Ok(())
+}
+
+/// The summary table printed on stdout.
+pub fn summary(results: &[Measurement]) -> String {
+    let mut out = format!(
+        "{:>6} {:>9} {:>7} {:>5} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "planes",
+        "size",
+        "texture",
+        "grid",
+        "obj",
+        "fps",
+        "GPU ms",
+        "objects",
+        "caustic",
+        "compos.",
+        "camera",
+        "tex MiB",
+        "slices MiB"
+    );
+    for m in results {
+        let s = m.config.settings;
+        let p = |i: usize| m.passes.get(PASSES[i]).map_or(0.0, |s| s.median);
+        out.push_str(&format!(
+            "{:>6} {:>9} {:>7} {:>5} {:>4} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
+            s.planes,
+            format!("{}x{}", s.size[0], s.size[1]),
+            s.texture_size,
+            s.water_grid,
+            m.config.objects,
+            m.fps,
+            m.gpu_frame_ms.median,
+            p(0),
+            p(1),
+            p(2),
+            p(3),
+            m.texture_bytes as f64 / (1 << 20) as f64,
+            m.volumetric_bytes as f64 / (1 << 20) as f64,
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_a_known_set() {
+        let v: Vec<f64> = (1..=101).map(f64::from).collect();
+        let s = Stats::of(&v);
+        assert_eq!((s.p5, s.median, s.p95), (6.0, 51.0, 96.0));
+        assert_eq!(Stats::of(&[]).median, 0.0);
+    }
+
+    #[test]
+    fn object_count_repeats_the_last_object() {
+        let scene = Scene::default_scene().unwrap();
+        let four = with_objects(&scene, 4).unwrap();
+        let names: Vec<_> = four.objects.iter().map(|o| o.name.as_str()).collect();
+        assert_eq!(names, ["pool", "teapot", "teapot 2", "teapot 3"]);
+        assert_eq!(with_objects(&scene, 1).unwrap().objects.len(), 1);
+        assert!(with_objects(&scene, 9).is_err());
+    }
+}

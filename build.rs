@@ -19,6 +19,7 @@ const SHADERS: &[(&str, &[&str], &str)] = &[
     ("water.frag", &[], "water.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),
+    ("slab_bounds.comp", &[], "slab_bounds.comp"),
 ];
 
 fn main() {
@@ -33,10 +34,11 @@ fn main() {
         println!("cargo:rerun-if-changed={}", path.display());
         let text = std::fs::read_to_string(&path)
             .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-        let kind = if source.ends_with(".vert") {
-            shaderc::ShaderKind::Vertex
-        } else {
-            shaderc::ShaderKind::Fragment
+        let kind = match path.extension().and_then(|e| e.to_str()) {
+            Some("vert") => shaderc::ShaderKind::Vertex,
+            Some("frag") => shaderc::ShaderKind::Fragment,
+            Some("comp") => shaderc::ShaderKind::Compute,
+            _ => panic!("{}: unknown shader stage", path.display()),
         };
         let mut options = shaderc::CompileOptions::new().expect("shaderc options");
         options.set_target_env(

@@ -73,5 +73,25 @@ void main() {
         tex = centre + OFFSETS[corner] / size;
     }
     // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
+    // Skip beams whose triangle lands only on tiles where slab k has no surface, with a
+    // texel to spare (all corners agree: each tests the same triangle).
+    vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
+    float margin = 1.0 / float(frame.counts.w);
+    ivec2 lo = ivec2(floor((min(min(t0, t1), t2) - margin) * float(SLAB_TILES)));
+    ivec2 hi = ivec2(floor((max(max(t0, t1), t2) + margin) * float(SLAB_TILES)));
+    lo = max(lo, ivec2(0));
+    hi = min(hi, ivec2(SLAB_TILES - 1u));
+    // Large triangles are kept without looking (the loop would cost more than it saves).
+    bool lands = any(greaterThan(hi - lo, ivec2(3)));
+    for (int y = lo.y; y <= hi.y && !lands; ++y) {
+        for (int x = lo.x; x <= hi.x && !lands; ++x) {
+            uint word = slab_tiles[slab_tile_word(pc.indices.x, uvec2(x, y), pc.indices.y)];
+            lands = (word & (1u << (pc.indices.y % 32u))) != 0u;
+        }
+    }
+    if (!lands) {
+        gl_Position = NOWHERE;
+        return;
+    }
     gl_Position = vec4(2.0 * tex - 1.0, 1.0, 1.0);
 }

@@ -36,6 +36,19 @@ layout(set = 0, binding = 4) uniform sampler2D depth_textures[MAX_OBJECTS];
 layout(set = 0, binding = 5) uniform sampler2D diffuse_maps[MAX_OBJECTS];
 layout(set = 0, binding = 6) uniform sampler2D caustic_maps[MAX_OBJECTS];
 layout(set = 0, binding = 7) uniform sampler2D shaded_maps[MAX_OBJECTS];
+// Which slabs hold surface in each tile of an object's textures: per object, per tile
+// of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs. Written by slab_bounds.comp, read
+// by the caustic pass to skip beams that cannot be accepted where they land.
+#define MAX_PLANES 256u
+#define SLAB_TILES 32u
+#ifndef WRITES_SLAB_BOUNDS
+readonly
+#endif
+layout(set = 0, binding = 8, std430) buffer SlabTiles { uint slab_tiles[]; };
+
+uint slab_tile_word(uint object, uvec2 tile, uint k) {
+    return ((object * SLAB_TILES + tile.y) * SLAB_TILES + tile.x) * (MAX_PLANES / 32u) + k / 32u;
+}
 
 // x: object index, y: reference plane k.
 layout(push_constant) uniform Push { uvec4 indices; } pc;

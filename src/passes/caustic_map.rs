@@ -12,20 +12,28 @@
 //! their flux instead of falling between samples.
 
 use crate::vk::{
-    self, AttachmentDesc, Blend, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, SlabTest,
+    self, AttachmentDesc, Blend, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
+    MemoryLocation, SlabTest,
 };
 
 use super::object_textures::ObjectTextures;
-use super::{FrameRecorder, Layout};
+use super::{FrameRecorder, Layout, MAX_PLANES};
+use crate::scene::MAX_OBJECTS;
 
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
 
 /// Planes per labelled (and, with `--fine`, timed) batch.
 pub const PLANE_BATCH: u32 = 8;
 
+/// Tiles per side of the slab-tile grid (`SLAB_TILES` in `glsl/common.glsl`).
+const SLAB_TILES: usize = 32;
+
 pub struct CausticMap {
     render_pass: vk::RenderPass,
     pipeline: vk::Pipeline,
+    bounds_pipeline: vk::Pipeline,
+    /// Per object and tile, the slabs holding surface there (`glsl/slab_bounds.comp`).
+    pub slab_tiles: Buffer,
     stencil: bool,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
@@ -88,6 +96,17 @@ impl CausticMap {
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
+        let bounds_pipeline = ctx.create_compute_pipeline(
+            &super::spirv(crate::shaders::SLAB_BOUNDS_COMP),
+            layout.pipeline,
+            "caustic map: slab bounds",
+        )?;
+        let slab_tiles = ctx.create_buffer(
+            (MAX_OBJECTS * SLAB_TILES * SLAB_TILES * MAX_PLANES as usize / 8) as u64,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            "caustic map: slab tiles",
+        )?;
         let mut targets = Vec::new();
         for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
             let map = ctx.create_image(
@@ -105,12 +124,15 @@ impl CausticMap {
         Ok(Self {
             render_pass,
             pipeline,
+            bounds_pipeline,
+            slab_tiles,
             stencil,
             targets,
         })
     }
 
     pub fn record(&self, f: &mut FrameRecorder<'_>) {
+        self.record_slab_bounds(f);
         let planes = f.info.planes;
         for (o, (map, fb)) in self.targets.iter().enumerate() {
             let object = format!("caustic map: {}", f.info.names[o]);
@@ -139,11 +161,41 @@ impl CausticMap {
         }
     }
 
+    /// Every object's slab tiles, from its depth texture.
+    fn record_slab_bounds(&self, f: &mut FrameRecorder<'_>) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        f.begin("caustic map: slab bounds", f.info.fine);
+        // The previous frame's caustic pass has read the tiles before they reset.
+        f.rec
+            .memory_barrier(S::VERTEX_SHADER, A::empty(), S::TRANSFER, A::empty());
+        f.rec.fill_buffer(&self.slab_tiles, 0);
+        f.rec.memory_barrier(
+            S::TRANSFER,
+            A::TRANSFER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
+        for (o, (map, _)) in self.targets.iter().enumerate() {
+            f.bind_compute(self.bounds_pipeline, o as u32);
+            let e = map.extent();
+            f.rec.dispatch(e.width.div_ceil(8), e.height.div_ceil(8));
+        }
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::VERTEX_SHADER,
+            A::SHADER_READ,
+        );
+        f.end();
+    }
+
     pub fn destroy(self, ctx: &Context) {
         for (map, fb) in self.targets {
             ctx.destroy_framebuffer(fb);
             ctx.destroy_image(map);
         }
+        ctx.destroy_buffer(self.slab_tiles);
+        ctx.destroy_pipeline(self.bounds_pipeline);
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);
     }

@@ -88,28 +88,22 @@ pub struct Layout {
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
-const BINDINGS: [(vk::DescriptorType, u32); 8] = [
-    (vk::DescriptorType::UNIFORM_BUFFER, 1),
-    (vk::DescriptorType::STORAGE_BUFFER, 1),
-    (vk::DescriptorType::STORAGE_BUFFER, 1),
-    (vk::DescriptorType::STORAGE_BUFFER, 1),
-    (
-        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        MAX_OBJECTS as u32,
-    ),
-    (
-        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        MAX_OBJECTS as u32,
-    ),
-    (
-        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        MAX_OBJECTS as u32,
-    ),
-    (
-        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        MAX_OBJECTS as u32,
-    ),
-];
+/// The frame's bindings, in the order `glsl/common.glsl` numbers them.
+const BINDINGS: [(vk::DescriptorType, u32); 9] = {
+    use vk::DescriptorType as D;
+    let per_object = MAX_OBJECTS as u32;
+    [
+        (D::UNIFORM_BUFFER, 1),
+        (D::STORAGE_BUFFER, 1),
+        (D::STORAGE_BUFFER, 1),
+        (D::STORAGE_BUFFER, 1),
+        (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::STORAGE_BUFFER, 1),
+    ]
+};
 
 /// A mesh on the GPU: interleaved vertices and 32-bit indices.
 pub struct GpuMesh {
@@ -194,6 +188,13 @@ impl FrameRecorder<'_> {
 
     pub fn end(&mut self) {
         self.scopes.end(self.rec.ctx, self.rec.cmd);
+    }
+
+    /// Binds a compute `pipeline` with the frame's bindings for object `object`.
+    pub fn bind_compute(&self, pipeline: vk::Pipeline, object: u32) {
+        self.rec
+            .bind_compute_pipeline(pipeline, self.layout, self.set);
+        self.rec.push_constants(self.layout, &[object, 0, 0, 0]);
     }
 
     /// Binds `pipeline` with the frame's bindings and selects object `object`, plane `plane`.
@@ -480,6 +481,7 @@ impl Renderer {
                         read_only,
                     ),
                 ),
+                DescriptorWrite::Storage(8, &self.caustic_map.slab_tiles),
             ],
         );
     }

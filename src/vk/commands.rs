@@ -79,19 +79,72 @@ impl<'a> Recorder<'a> {
         layout: vk::PipelineLayout,
         set: vk::DescriptorSet,
     ) {
+        self.bind(vk::PipelineBindPoint::GRAPHICS, pipeline, layout, set);
+    }
+
+    pub fn bind_compute_pipeline(
+        &self,
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+    ) {
+        self.bind(vk::PipelineBindPoint::COMPUTE, pipeline, layout, set);
+    }
+
+    fn bind(
+        &self,
+        point: vk::PipelineBindPoint,
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+    ) {
         // SAFETY: the set was allocated with the layout the pipeline was built with.
         unsafe {
             let d = &self.ctx.device;
-            d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-            d.cmd_bind_descriptor_sets(
-                self.cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                layout,
-                0,
-                &[set],
-                &[],
-            );
+            d.cmd_bind_pipeline(self.cmd, point, pipeline);
+            d.cmd_bind_descriptor_sets(self.cmd, point, layout, 0, &[set], &[]);
         }
+    }
+
+    pub fn dispatch(&self, x: u32, y: u32) {
+        // SAFETY: a compute pipeline is bound, outside any render pass.
+        unsafe { self.ctx.device.cmd_dispatch(self.cmd, x, y, 1) };
+    }
+
+    /// Fills a whole buffer with a repeated 32-bit word.
+    pub fn fill_buffer(&self, buffer: &Buffer, word: u32) {
+        // SAFETY: outside any render pass; the buffer was created with TRANSFER_DST.
+        unsafe {
+            self.ctx
+                .device
+                .cmd_fill_buffer(self.cmd, buffer.raw, 0, vk::WHOLE_SIZE, word)
+        };
+    }
+
+    /// A global memory barrier: `src` writes at `src_stage` become visible to `dst`
+    /// accesses at `dst_stage`.
+    pub fn memory_barrier(
+        &self,
+        src_stage: vk::PipelineStageFlags,
+        src: vk::AccessFlags,
+        dst_stage: vk::PipelineStageFlags,
+        dst: vk::AccessFlags,
+    ) {
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(src)
+            .dst_access_mask(dst)];
+        // SAFETY: a global memory barrier outside any render pass.
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier(
+                self.cmd,
+                src_stage,
+                dst_stage,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            )
+        };
     }
 
     pub fn push_constants<T: bytemuck::Pod>(&self, layout: vk::PipelineLayout, value: &T) {
@@ -100,7 +153,7 @@ impl<'a> Recorder<'a> {
             self.ctx.device.cmd_push_constants(
                 self.cmd,
                 layout,
-                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                super::pipeline::ALL_STAGES,
                 0,
                 bytemuck::bytes_of(value),
             )

@@ -13,6 +13,13 @@ use super::{Check, Context, Result};
 
 const ENTRY: &CStr = c"main";
 
+/// Every stage the renderer uses: bindings and push constants are visible to all.
+pub(crate) const ALL_STAGES: vk::ShaderStageFlags = vk::ShaderStageFlags::from_raw(
+    vk::ShaderStageFlags::VERTEX.as_raw()
+        | vk::ShaderStageFlags::FRAGMENT.as_raw()
+        | vk::ShaderStageFlags::COMPUTE.as_raw(),
+);
+
 #[derive(Clone, Copy, Debug)]
 pub struct AttachmentDesc {
     pub format: vk::Format,
@@ -334,6 +341,33 @@ impl Context {
         Ok(pipeline)
     }
 
+    pub fn create_compute_pipeline(
+        &self,
+        code: &[u32],
+        layout: vk::PipelineLayout,
+        name: &str,
+    ) -> Result<vk::Pipeline> {
+        let module = self.create_shader_module(code, &format!("{name}: compute shader"))?;
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(ENTRY);
+        let info = vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(layout);
+        // SAFETY: the create info outlives the call; the module may go once it returns.
+        let result = unsafe {
+            self.device
+                .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
+        };
+        unsafe { self.device.destroy_shader_module(module, None) };
+        let pipeline = result
+            .map_err(|(_, r)| r)
+            .check("vkCreateComputePipelines")?[0];
+        self.name(pipeline, name);
+        Ok(pipeline)
+    }
+
     pub fn create_pipeline_layout(
         &self,
         set_layouts: &[vk::DescriptorSetLayout],
@@ -341,7 +375,7 @@ impl Context {
         name: &str,
     ) -> Result<vk::PipelineLayout> {
         let ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            stage_flags: ALL_STAGES,
             offset: 0,
             size: push_constant_bytes,
         }];
@@ -374,7 +408,7 @@ impl Context {
                     .binding(i as u32)
                     .descriptor_type(ty)
                     .descriptor_count(count)
-                    .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+                    .stage_flags(ALL_STAGES)
             })
             .collect();
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);

@@ -19,7 +19,8 @@ const SHADERS: &[(&str, &[&str], &str)] = &[
     ("water.frag", &[], "water.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),
-    ("slab_bounds.comp", &[], "slab_bounds.comp"),
+    ("slab_tiles.comp", &[], "slab_tiles.comp"),
+    ("beams.comp", &[], "beams.comp"),
 ];
 
 fn main() {

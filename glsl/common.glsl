@@ -37,18 +37,22 @@ layout(set = 0, binding = 5) uniform sampler2D diffuse_maps[MAX_OBJECTS];
 layout(set = 0, binding = 6) uniform sampler2D caustic_maps[MAX_OBJECTS];
 layout(set = 0, binding = 7) uniform sampler2D shaded_maps[MAX_OBJECTS];
 // Which slabs hold surface in each tile of an object's textures: per object, per tile
-// of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs. Written by slab_bounds.comp, read
-// by the caustic pass to skip beams that cannot be accepted where they land.
+// of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs (slab_tiles.comp writes it).
 #define MAX_PLANES 256u
 #define SLAB_TILES 32u
-#ifndef WRITES_SLAB_BOUNDS
+#ifndef WRITES_BEAM_LISTS
+#define BEAM_ACCESS readonly
+#else
+#define BEAM_ACCESS
+#endif
+#ifndef WRITES_SLAB_TILES
 readonly
 #endif
 layout(set = 0, binding = 8, std430) buffer SlabTiles { uint slab_tiles[]; };
-
-uint slab_tile_word(uint object, uvec2 tile, uint k) {
-    return ((object * SLAB_TILES + tile.y) * SLAB_TILES + tile.x) * (MAX_PLANES / 32u) + k / 32u;
-}
+// Per object and plane, the water triangles whose beams land where that plane's slab
+// has surface (beams.comp writes them), and the indirect draw of each list.
+layout(set = 0, binding = 9, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
+layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
 
 // x: object index, y: reference plane k.
 layout(push_constant) uniform Push { uvec4 indices; } pc;
@@ -88,6 +92,59 @@ vec3 albedo_at(ObjectFrame f, vec3 p, vec3 n) {
     vec2 cell = fract(uv / f.tiles.x + 0.5);
     vec2 edge = min(cell, 1.0 - cell) * f.tiles.x;
     return min(edge.x, edge.y) < 0.5 * f.tiles.y ? f.grout.rgb : f.albedo.rgb;
+}
+
+uint slab_tile_word(uint object, uvec2 tile, uint k) {
+    return ((object * SLAB_TILES + tile.y) * SLAB_TILES + tile.x) * (MAX_PLANES / 32u) + k / 32u;
+}
+
+// Where beam list (object, plane k) starts: every list has room for every triangle.
+uint beam_list_start(uint object, uint k) {
+    return (object * planes() + k) * frame.counts.z;
+}
+
+// The beam of water triangle `tri`: its corners p and refracted edge rays t
+// (DESIGN: t_i = refract(L, n_i, 1/eta)).
+void load_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
+    float inv_eta = 1.0 / frame.water.x;
+    for (int i = 0; i < 3; ++i) {
+        uint vi = water_indices[3u * tri + uint(i)];
+        p[i] = water_vertices[2u * vi].xyz;
+        t[i] = refract(frame.light.xyz, water_vertices[2u * vi + 1u].xyz, inv_eta);
+    }
+}
+
+// Where the beam meets the plane dot(x, v) = depth: corners q and distances s along the
+// rays. False where a ray runs parallel to the plane or meets it above the water.
+bool meet_plane(vec3 p[3], vec3 t[3], vec3 v, float depth, out vec3 q[3], out float s[3]) {
+    bool ok = true;
+    for (int i = 0; i < 3; ++i) {
+        float d = dot(t[i], v);
+        ok = ok && abs(d) > 1e-6;
+        s[i] = (depth - dot(p[i], v)) / (abs(d) > 1e-6 ? d : 1.0);
+        ok = ok && s[i] >= 0.0;
+        q[i] = p[i] + s[i] * t[i];
+    }
+    return ok;
+}
+
+// Whether an intersection triangle with texel coordinates t0, t1, t2 touches a tile
+// where slab k of object o has surface (with a texel to spare). Triangles over more
+// than 4 x 4 tiles are kept without looking.
+bool lands_on_slab(uint o, uint k, vec2 t0, vec2 t1, vec2 t2) {
+    float margin = 1.0 / float(frame.counts.w);
+    ivec2 lo = ivec2(floor((min(min(t0, t1), t2) - margin) * float(SLAB_TILES)));
+    ivec2 hi = ivec2(floor((max(max(t0, t1), t2) + margin) * float(SLAB_TILES)));
+    lo = max(lo, ivec2(0));
+    hi = min(hi, ivec2(SLAB_TILES - 1u));
+    if (any(lessThan(hi, lo))) return false;
+    if (any(greaterThan(hi - lo, ivec2(3)))) return true;
+    for (int y = lo.y; y <= hi.y; ++y) {
+        for (int x = lo.x; x <= hi.x; ++x) {
+            if ((slab_tiles[slab_tile_word(o, uvec2(x, y), k)] & (1u << (k % 32u))) != 0u) return true;
+        }
+    }
+    return false;
 }
 
 // Linear radiance to the display's range (applied before the sRGB target encodes).

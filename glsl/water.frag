@@ -25,8 +25,30 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     // Rays running along the planes, or back up towards the eye, meet none of them.
     if (dz < 1e-4) return -1.0;
     float z0 = dot(origin, f.v.xyz);
+    // Only planes where the ray is inside the box across a and b can hold a hit: the
+    // interval of s where 0 <= x', y' < 1, turned into a range of planes.
+    vec2 o2 = vec2(dot(origin, f.a.xyz), dot(origin, f.b.xyz)) - vec2(f.a.w, f.b.w);
+    vec2 r2 = vec2(dot(r, f.a.xyz), dot(r, f.b.xyz));
+    float enter = 0.0;
+    float leave = 1e30;
+    for (int i = 0; i < 2; ++i) {
+        if (abs(r2[i]) < 1e-9) {
+            if (o2[i] < 0.0 || o2[i] >= f.extent[i]) return -1.0;
+        } else {
+            float a = -o2[i] / r2[i];
+            float b = (f.extent[i] - o2[i]) / r2[i];
+            enter = max(enter, min(a, b));
+            leave = min(leave, max(a, b));
+        }
+    }
+    if (enter > leave) return -1.0;
+    // Plane k sits at s_k = (z_min + (k + 1/2) / n z_ext - z0) / dz.
+    float k_enter = ((z0 + enter * dz - f.v.w) / f.extent.z) * float(n) - 0.5;
+    float k_leave = ((z0 + leave * dz - f.v.w) / f.extent.z) * float(n) - 0.5;
+    uint first = uint(clamp(floor(k_enter), 0.0, float(n)));
+    uint last = uint(clamp(ceil(k_leave), -1.0, float(n) - 1.0) + 1.0);
     bool was_behind = false;
-    for (uint k = 0u; k < n; ++k) {
+    for (uint k = first; k < last; ++k) {
         float s = (f.v.w + plane_depth(k, n) * f.extent.z - z0) / dz;
         if (s < 0.0) continue;
         vec3 t = to_texture(f, origin + s * r);

@@ -1,15 +1,25 @@
 //! Step 2 (paper 3.2, Fig. 4a): the caustic map of each object.
 //!
-//! For every reference plane `k` one draw of `3 x (water triangles)` vertices: the
-//! vertex shader intersects each triangle's illumination volume with plane `k` and
-//! computes eq. 3 at the corners; fragments add into an `R32G32_SFLOAT` target (`r`:
-//! `I_c`, `g`: flux per unit plane area, which tests sum to check energy). The slab test
-//! keeps a fragment only where the depth texture lies in plane `k`'s slab. With
-//! [`SlabTest::Stencil`] it is the stencil test `== k` against the slab indices the
-//! object pass wrote, run before the fragment shader: the cost of a plane is then
-//! rasterisation alone, not shading. Beams whose intersection triangle is smaller than
-//! a texel are drawn into exactly one texel (see `glsl/caustic.vert`), so that foci keep
-//! their flux instead of falling between samples.
+//! Every water triangle's beam meets every reference plane `k` in an intersection
+//! triangle, drawn with eq. 3 at its corners and added into an `R32G32_SFLOAT` target
+//! (`r`: `I_c`; `g`: flux per unit plane area, which tests sum to check energy). The
+//! slab test keeps a fragment only where the depth texture lies in plane `k`'s slab.
+//!
+//! The paper's loop is planes x triangles; most of those pairs land where plane `k`'s
+//! slab has no surface at all. So the pass runs in three steps:
+//! 1. `slab tiles` (compute): which slabs hold surface in each 1/32 x 1/32 tile;
+//! 2. `beam lists` (compute): per water triangle, the planes where its intersection
+//!    triangle touches such a tile; it goes on those planes' lists, each with an
+//!    indirect draw;
+//! 3. per plane, one indirect draw of its list. With [`SlabTest::Stencil`] the slab test
+//!    is the stencil test `== k` against the slab indices the object pass wrote, run
+//!    before the fragment shader; otherwise the fragment shader reads the depth texture
+//!    and discards.
+//!
+//! Culling only drops triangles that could not pass the slab test anywhere, so the
+//! caustic map is the paper's. Beams whose intersection triangle is smaller than a texel
+//! are drawn into exactly one texel (see `glsl/caustic.vert`), so that foci keep their
+//! flux instead of falling between samples.
 
 use crate::vk::{
     self, AttachmentDesc, Blend, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
@@ -17,7 +27,7 @@ use crate::vk::{
 };
 
 use super::object_textures::ObjectTextures;
-use super::{FrameRecorder, Layout, MAX_PLANES};
+use super::{FrameRecorder, Layout, MAX_PLANES, Settings};
 use crate::scene::MAX_OBJECTS;
 
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
@@ -28,12 +38,25 @@ pub const PLANE_BATCH: u32 = 8;
 /// Tiles per side of the slab-tile grid (`SLAB_TILES` in `glsl/common.glsl`).
 const SLAB_TILES: usize = 32;
 
+/// Largest beam-list buffer a renderer may allocate.
+const MAX_BEAM_LIST_BYTES: u64 = 512 << 20;
+
+/// Byte offset of the indirect draw of object `o`'s list for plane `k`.
+fn draw_offset(o: usize, k: u32) -> u64 {
+    ((o * MAX_PLANES as usize + k as usize) * 16) as u64
+}
+
 pub struct CausticMap {
     render_pass: vk::RenderPass,
     pipeline: vk::Pipeline,
-    bounds_pipeline: vk::Pipeline,
-    /// Per object and tile, the slabs holding surface there (`glsl/slab_bounds.comp`).
+    tiles_pipeline: vk::Pipeline,
+    beams_pipeline: vk::Pipeline,
+    /// Per object and tile, the slabs holding surface there (`glsl/slab_tiles.comp`).
     pub slab_tiles: Buffer,
+    /// Per object and plane, the triangles whose beams may land on it (`glsl/beams.comp`).
+    pub beam_lists: Buffer,
+    /// Per object and plane, the indirect draw of its list.
+    pub beam_draws: Buffer,
     stencil: bool,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
@@ -45,7 +68,8 @@ impl CausticMap {
         layout: &Layout,
         names: &[String],
         objects: &ObjectTextures,
-    ) -> vk::Result<Self> {
+        settings: &Settings,
+    ) -> anyhow::Result<Self> {
         let stencil = ctx.info.slab_test == SlabTest::Stencil;
         ctx.require_format(
             CAUSTIC_FORMAT,
@@ -96,16 +120,40 @@ impl CausticMap {
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
-        let bounds_pipeline = ctx.create_compute_pipeline(
-            &super::spirv(crate::shaders::SLAB_BOUNDS_COMP),
+        let tiles_pipeline = ctx.create_compute_pipeline(
+            &super::spirv(crate::shaders::SLAB_TILES_COMP),
             layout.pipeline,
-            "caustic map: slab bounds",
+            "caustic map: slab tiles",
         )?;
+        let beams_pipeline = ctx.create_compute_pipeline(
+            &super::spirv(crate::shaders::BEAMS_COMP),
+            layout.pipeline,
+            "caustic map: beam lists",
+        )?;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let slab_tiles = ctx.create_buffer(
             (MAX_OBJECTS * SLAB_TILES * SLAB_TILES * MAX_PLANES as usize / 8) as u64,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            storage,
             MemoryLocation::GpuOnly,
             "caustic map: slab tiles",
+        )?;
+        // Every list has room for every triangle: a beam lands on a plane at most once.
+        let triangles = 2 * (settings.water_grid as u64 - 1).pow(2);
+        let list_bytes = names.len().max(1) as u64 * settings.planes as u64 * triangles * 4;
+        anyhow::ensure!(
+            list_bytes <= MAX_BEAM_LIST_BYTES,
+            "{} planes x {triangles} water triangles x {} objects need {} MiB of beam lists, more than {} MiB: lower --planes or --water-grid",
+            settings.planes,
+            names.len(),
+            list_bytes >> 20,
+            MAX_BEAM_LIST_BYTES >> 20
+        );
+        let beam_lists = ctx.create_buffer(list_bytes, storage, MemoryLocation::GpuOnly, "caustic map: beam lists")?;
+        let beam_draws = ctx.create_buffer(
+            (MAX_OBJECTS * MAX_PLANES as usize * 16) as u64,
+            storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
+            MemoryLocation::GpuOnly,
+            "caustic map: beam draws",
         )?;
         let mut targets = Vec::new();
         for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
@@ -124,15 +172,18 @@ impl CausticMap {
         Ok(Self {
             render_pass,
             pipeline,
-            bounds_pipeline,
+            tiles_pipeline,
+            beams_pipeline,
             slab_tiles,
+            beam_lists,
+            beam_draws,
             stencil,
             targets,
         })
     }
 
     pub fn record(&self, f: &mut FrameRecorder<'_>) {
-        self.record_slab_bounds(f);
+        self.record_beam_lists(f);
         let planes = f.info.planes;
         for (o, (map, fb)) in self.targets.iter().enumerate() {
             let object = format!("caustic map: {}", f.info.names[o]);
@@ -143,7 +194,8 @@ impl CausticMap {
                 map.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
-            // Batches of planes, so that `--fine` timings give the cost of one plane.
+            // Labelled batches of planes; with `--fine` also timed, which gives the
+            // cost of one plane on GPUs that run draws as they are recorded.
             for first in (0..planes).step_by(PLANE_BATCH as usize) {
                 let last = (first + PLANE_BATCH).min(planes) - 1;
                 f.begin(&format!("{object}: planes {first}-{last}"), f.info.fine);
@@ -152,7 +204,7 @@ impl CausticMap {
                     if self.stencil {
                         f.rec.set_stencil_reference(k);
                     }
-                    f.rec.draw(3 * f.info.water_triangles);
+                    f.rec.draw_indirect(&self.beam_draws, draw_offset(o, k));
                 }
                 f.end();
             }
@@ -161,32 +213,39 @@ impl CausticMap {
         }
     }
 
-    /// Every object's slab tiles, from its depth texture.
-    fn record_slab_bounds(&self, f: &mut FrameRecorder<'_>) {
+    /// Steps 1 and 2: every object's slab tiles, then its beam lists and their draws.
+    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
-        f.begin("caustic map: slab bounds", f.info.fine);
-        // The previous frame's caustic pass has read the tiles before they reset.
-        f.rec
-            .memory_barrier(S::VERTEX_SHADER, A::empty(), S::TRANSFER, A::empty());
-        f.rec.fill_buffer(&self.slab_tiles, 0);
+        // The previous frame's caustic pass has read the tiles and lists before they reset.
         f.rec.memory_barrier(
+            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+            A::empty(),
             S::TRANSFER,
-            A::TRANSFER_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_READ | A::SHADER_WRITE,
+            A::empty(),
         );
+        f.rec.fill_buffer(&self.slab_tiles, 0);
+        f.rec.fill_buffer(&self.beam_draws, 0);
+        f.rec.memory_barrier(S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
+        f.begin("caustic map: slab tiles", f.info.fine);
         for (o, (map, _)) in self.targets.iter().enumerate() {
-            f.bind_compute(self.bounds_pipeline, o as u32);
+            f.bind_compute(self.tiles_pipeline, o as u32);
             let e = map.extent();
             f.rec.dispatch(e.width.div_ceil(8), e.height.div_ceil(8));
         }
+        f.end();
+        f.rec.memory_barrier(S::COMPUTE_SHADER, A::SHADER_WRITE, S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
+        f.begin("caustic map: beam lists", f.info.fine);
+        for o in 0..self.targets.len() {
+            f.bind_compute(self.beams_pipeline, o as u32);
+            f.rec.dispatch(f.info.water_triangles.div_ceil(64).max(1), 1);
+        }
+        f.end();
         f.rec.memory_barrier(
             S::COMPUTE_SHADER,
             A::SHADER_WRITE,
-            S::VERTEX_SHADER,
-            A::SHADER_READ,
+            S::DRAW_INDIRECT | S::VERTEX_SHADER,
+            A::INDIRECT_COMMAND_READ | A::SHADER_READ,
         );
-        f.end();
     }
 
     pub fn destroy(self, ctx: &Context) {
@@ -194,8 +253,11 @@ impl CausticMap {
             ctx.destroy_framebuffer(fb);
             ctx.destroy_image(map);
         }
+        ctx.destroy_buffer(self.beam_draws);
+        ctx.destroy_buffer(self.beam_lists);
         ctx.destroy_buffer(self.slab_tiles);
-        ctx.destroy_pipeline(self.bounds_pipeline);
+        ctx.destroy_pipeline(self.beams_pipeline);
+        ctx.destroy_pipeline(self.tiles_pipeline);
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);
     }

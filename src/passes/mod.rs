@@ -89,7 +89,7 @@ pub struct Layout {
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
 /// The frame's bindings, in the order `glsl/common.glsl` numbers them.
-const BINDINGS: [(vk::DescriptorType, u32); 9] = {
+const BINDINGS: [(vk::DescriptorType, u32); 11] = {
     use vk::DescriptorType as D;
     let per_object = MAX_OBJECTS as u32;
     [
@@ -101,6 +101,8 @@ const BINDINGS: [(vk::DescriptorType, u32); 9] = {
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::STORAGE_BUFFER, 1),
+        (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
     ]
 };
@@ -364,7 +366,7 @@ impl Renderer {
             .collect::<vk::Result<Vec<_>>>()?;
 
         let object_textures = ObjectTextures::new(ctx, &layout, &names, settings.texture_size)?;
-        let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures)?;
+        let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures, &settings)?;
         let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
 
@@ -482,6 +484,8 @@ impl Renderer {
                     ),
                 ),
                 DescriptorWrite::Storage(8, &self.caustic_map.slab_tiles),
+                DescriptorWrite::Storage(9, &self.caustic_map.beam_lists),
+                DescriptorWrite::Storage(10, &self.caustic_map.beam_draws),
             ],
         );
     }

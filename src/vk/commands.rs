@@ -185,6 +185,13 @@ impl<'a> Recorder<'a> {
         unsafe { self.ctx.device.cmd_draw(self.cmd, vertices, 1, 0, 0) };
     }
 
+    /// One draw whose parameters the GPU wrote into `buffer` at `offset`.
+    pub fn draw_indirect(&self, buffer: &Buffer, offset: u64) {
+        // SAFETY: a pipeline is bound inside a render pass; the buffer holds a
+        // VkDrawIndirectCommand at `offset` and was created with INDIRECT_BUFFER.
+        unsafe { self.ctx.device.cmd_draw_indirect(self.cmd, buffer.raw, offset, 1, 16) };
+    }
+
     pub fn draw_indexed(&self, indices: u32) {
         // SAFETY: a pipeline and an index buffer are bound inside a render pass.
         unsafe {

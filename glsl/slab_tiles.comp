@@ -1,9 +1,8 @@
 #version 450
 // Caustic map, first step: which slabs of the object's depth texture hold surface in
 // each tile. A beam's intersection triangle with plane k can only be accepted where
-// slab k has surface, so the caustic pass skips beams landing on tiles without it
-// before they are rasterised.
-#define WRITES_SLAB_BOUNDS
+// slab k has surface, so beams.comp lists only beams that land on such tiles.
+#define WRITES_SLAB_TILES
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;

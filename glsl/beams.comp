@@ -1,0 +1,34 @@
+#version 450
+// Caustic map, second step: for one water triangle, every reference plane where its
+// beam lands on a tile holding that plane's slab. The triangle goes on that plane's
+// list, and the list's indirect draw grows by one triangle. One invocation walks all
+// planes, so the refraction is computed once per beam, not once per plane.
+#define WRITES_BEAM_LISTS
+#include "common.glsl"
+
+layout(local_size_x = 64) in;
+
+void main() {
+    uint o = pc.indices.x;
+    uint tri = gl_GlobalInvocationID.x;
+    uint n = planes();
+    if (tri == 0u) {
+        // Each list is drawn once; its vertex count was cleared to 0 before this pass.
+        for (uint k = 0u; k < n; ++k) beam_draws[o * MAX_PLANES + k].y = 1u;
+    }
+    if (tri >= frame.counts.z) return;
+    ObjectFrame f = objects[o];
+    vec3 p[3];
+    vec3 t[3];
+    load_beam(tri, p, t);
+    for (uint k = 0u; k < n; ++k) {
+        vec3 q[3];
+        float s[3];
+        float depth = f.v.w + plane_depth(k, n) * f.extent.z;
+        if (!meet_plane(p, t, f.v.xyz, depth, q, s)) continue;
+        vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
+        if (!lands_on_slab(o, k, t0, t1, t2)) continue;
+        uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u) / 3u;
+        beam_lists[beam_list_start(o, k) + slot] = tri;
+    }
+}

@@ -148,7 +148,12 @@ impl CausticMap {
             list_bytes >> 20,
             MAX_BEAM_LIST_BYTES >> 20
         );
-        let beam_lists = ctx.create_buffer(list_bytes, storage, MemoryLocation::GpuOnly, "caustic map: beam lists")?;
+        let beam_lists = ctx.create_buffer(
+            list_bytes,
+            storage,
+            MemoryLocation::GpuOnly,
+            "caustic map: beam lists",
+        )?;
         let beam_draws = ctx.create_buffer(
             (MAX_OBJECTS * MAX_PLANES as usize * 16) as u64,
             storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
@@ -225,7 +230,12 @@ impl CausticMap {
         );
         f.rec.fill_buffer(&self.slab_tiles, 0);
         f.rec.fill_buffer(&self.beam_draws, 0);
-        f.rec.memory_barrier(S::TRANSFER, A::TRANSFER_WRITE, S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
+        f.rec.memory_barrier(
+            S::TRANSFER,
+            A::TRANSFER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
         f.begin("caustic map: slab tiles", f.info.fine);
         for (o, (map, _)) in self.targets.iter().enumerate() {
             f.bind_compute(self.tiles_pipeline, o as u32);
@@ -233,11 +243,17 @@ impl CausticMap {
             f.rec.dispatch(e.width.div_ceil(8), e.height.div_ceil(8));
         }
         f.end();
-        f.rec.memory_barrier(S::COMPUTE_SHADER, A::SHADER_WRITE, S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE);
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
         f.begin("caustic map: beam lists", f.info.fine);
         for o in 0..self.targets.len() {
             f.bind_compute(self.beams_pipeline, o as u32);
-            f.rec.dispatch(f.info.water_triangles.div_ceil(64).max(1), 1);
+            f.rec
+                .dispatch(f.info.water_triangles.div_ceil(64).max(1), 1);
         }
         f.end();
         f.rec.memory_barrier(

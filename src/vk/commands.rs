@@ -189,7 +189,11 @@ impl<'a> Recorder<'a> {
     pub fn draw_indirect(&self, buffer: &Buffer, offset: u64) {
         // SAFETY: a pipeline is bound inside a render pass; the buffer holds a
         // VkDrawIndirectCommand at `offset` and was created with INDIRECT_BUFFER.
-        unsafe { self.ctx.device.cmd_draw_indirect(self.cmd, buffer.raw, offset, 1, 16) };
+        unsafe {
+            self.ctx
+                .device
+                .cmd_draw_indirect(self.cmd, buffer.raw, offset, 1, 16)
+        };
     }
 
     pub fn draw_indexed(&self, indices: u32) {

@@ -1,0 +1,180 @@
+//! The profiling harness end to end at tiny sizes: results files parse with their
+//! documented fields, every pass is timed, timestamps are positive and nest inside the
+//! frame, and the charts are written.
+
+use std::path::Path;
+use std::process::Command;
+
+const PASSES: [&str; 4] = ["object textures", "caustic map", "composite", "camera pass"];
+
+#[test]
+fn bench_writes_results_and_charts() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+        .args([
+            "bench",
+            "--planes",
+            "1,3",
+            "--size",
+            "48x32",
+            "--texture-size",
+            "32",
+            "--water-grid",
+            "8",
+        ])
+        .args([
+            "--warmup",
+            "1",
+            "--frames",
+            "4",
+            "--fine",
+            "--validate",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("the binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("planes") && stdout.lines().count() >= 3,
+        "summary table:\n{stdout}"
+    );
+
+    // CSV: one row per point, every documented column.
+    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
+    let headers = csv.headers().unwrap().clone();
+    let mut columns = vec![
+        "device",
+        "driver",
+        "api_version",
+        "planes",
+        "width",
+        "height",
+        "texture_size",
+    ];
+    columns.extend([
+        "water_grid",
+        "objects",
+        "frames",
+        "fps",
+        "texture_bytes",
+        "volumetric_bytes",
+    ]);
+    let stats: Vec<String> = [
+        "object_textures",
+        "caustic_map",
+        "composite",
+        "camera_pass",
+        "gpu_frame",
+        "cpu_frame",
+    ]
+    .iter()
+    .flat_map(|p| ["median", "p5", "p95"].map(|s| format!("{p}_{s}_ms")))
+    .collect();
+    for c in columns
+        .iter()
+        .copied()
+        .chain(stats.iter().map(String::as_str))
+    {
+        assert!(
+            headers.iter().any(|h| h == c),
+            "bench.csv lacks {c}: {headers:?}"
+        );
+    }
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 2);
+    let col = |row: &csv::StringRecord, name: &str| -> f64 {
+        row[headers.iter().position(|h| h == name).unwrap()]
+            .parse()
+            .unwrap()
+    };
+    for row in &rows {
+        assert_eq!(col(row, "frames"), 4.0);
+        assert!(col(row, "fps") > 0.0);
+        for s in &stats {
+            assert!(col(row, s) > 0.0, "{s} must be positive");
+        }
+        assert!(col(row, "gpu_frame_p5_ms") <= col(row, "gpu_frame_median_ms"));
+        assert!(col(row, "gpu_frame_median_ms") <= col(row, "gpu_frame_p95_ms"));
+        assert!(col(row, "texture_bytes") > 0.0);
+    }
+
+    // JSON: per frame, every pass timed, positive, and inside the frame's own span.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    assert!(!json["device"]["device"].as_str().unwrap().is_empty());
+    for result in json["results"].as_array().unwrap() {
+        for p in PASSES {
+            assert!(
+                result["passes"][p]["median"].as_f64().unwrap() > 0.0,
+                "{p} missing"
+            );
+        }
+        let frames = result["per_frame"].as_array().unwrap();
+        assert_eq!(frames.len(), 4);
+        for f in frames {
+            let frame = f["gpu_frame_ms"].as_f64().unwrap();
+            let passes: Vec<f64> = f["passes_ms"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert!(
+                passes.iter().all(|p| *p > 0.0),
+                "a pass took no time: {passes:?}"
+            );
+            let sum: f64 = passes.iter().sum();
+            assert!(
+                sum <= frame + 1e-3,
+                "passes ({sum} ms) exceed the frame ({frame} ms)"
+            );
+        }
+        // --fine times each object inside each pass.
+        let scopes = result["scopes"].as_object().unwrap();
+        for scope in [
+            "object textures: pool",
+            "caustic map: teapot",
+            "caustic map: beam lists",
+            "composite: pool",
+        ] {
+            assert!(scopes.contains_key(scope), "no fine timing for {scope}");
+        }
+    }
+
+    for chart in ["fps", "passes", "memory"] {
+        let png = image::open(dir.join(format!("{chart}.png"))).unwrap();
+        assert_eq!((png.width(), png.height()), (900, 560));
+        let svg = std::fs::read_to_string(dir.join(format!("{chart}.svg"))).unwrap();
+        assert!(svg.contains("<svg"), "{chart}.svg");
+    }
+}
+
+#[test]
+fn bench_rejects_bad_sweeps() {
+    for (args, expected) in [
+        (vec!["bench", "--planes", "0"], "--planes"),
+        (vec!["bench", "--objects", "9"], "--objects"),
+        (vec!["bench", "--duration=0"], "--duration"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && !stderr.contains("panicked"),
+            "{args:?}: {stderr}"
+        );
+        assert!(
+            stderr.lines().count() == 1 && stderr.contains(expected),
+            "{args:?}: {stderr}"
+        );
+    }
+}

@@ -272,7 +272,7 @@ where
     let mib = |b: u64| b as f64 / (1 << 20) as f64;
     let top = ms
         .iter()
-        .map(|m| mib(m.texture_bytes.max(m.volumetric_bytes)))
+        .map(|m| mib((m.texture_bytes + m.beam_list_bytes).max(m.volumetric_bytes)))
         .fold(1.0, f64::max);
     let mut chart = ChartBuilder::on(root)
         .caption(
@@ -305,6 +305,21 @@ where
         .label("this method: depth texture, diffuse, caustic and shaded maps (gpu-allocator)")
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], blue.stroke_width(2)));
     chart.draw_series(ours.iter().map(|p| Circle::new(*p, 4, blue.filled())))?;
+    let with_lists: Vec<(f64, f64)> = ms
+        .iter()
+        .map(|m| {
+            (
+                m.config.settings.planes as f64,
+                mib(m.texture_bytes + m.beam_list_bytes),
+            )
+        })
+        .collect();
+    let teal = RGBColor(20, 150, 140);
+    chart
+        .draw_series(LineSeries::new(with_lists.clone(), teal.stroke_width(2)))?
+        .label("this method with the caustic pass's beam lists (planes x water triangles)")
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], teal.stroke_width(2)));
+    chart.draw_series(with_lists.iter().map(|p| Circle::new(*p, 3, teal.filled())))?;
     chart
         .draw_series(LineSeries::new(slices.clone(), red.stroke_width(2)))?
         .label("volumetric slices: one RGBA8 texture per plane, same resolution")

@@ -91,6 +91,8 @@ pub struct Measurement {
     pub fps: f64,
     /// Bytes each object's textures hold (gpu-allocator's report), summed over objects.
     pub texture_bytes: u64,
+    /// Bytes of the caustic pass's beam lists (planes x water triangles x objects x 4).
+    pub beam_list_bytes: u64,
     /// What the volumetric-slice method would hold: one RGBA8 texture per plane, at the
     /// same resolution, per object.
     pub volumetric_bytes: u64,
@@ -142,6 +144,7 @@ struct CsvRow<'a> {
     cpu_frame_p95_ms: f64,
     fps: f64,
     texture_bytes: u64,
+    beam_list_bytes: u64,
     volumetric_bytes: u64,
 }
 
@@ -204,6 +207,7 @@ pub fn measure(
         &mut tick,
     );
     let texture_bytes: u64 = renderer.texture_bytes(ctx).iter().map(|t| t.1).sum();
+    let beam_list_bytes = renderer.beam_list_bytes(ctx);
     renderer.destroy(ctx);
     let (timings, cpu_ms, wall) = result?;
 
@@ -251,6 +255,7 @@ pub fn measure(
         cpu_frame_ms: Stats::of(&cpu_ms),
         fps: frames as f64 / wall.as_secs_f64().max(1e-9),
         texture_bytes,
+        beam_list_bytes,
         volumetric_bytes: config.objects as u64
             * s.planes as u64
             * s.texture_size as u64
@@ -371,6 +376,7 @@ pub fn write_results(
             cpu_frame_p95_ms: m.cpu_frame_ms.p95,
             fps: m.fps,
             texture_bytes: m.texture_bytes,
+            beam_list_bytes: m.beam_list_bytes,
             volumetric_bytes: m.volumetric_bytes,
         })?;
     }

@@ -702,6 +702,15 @@ impl Renderer {
             .collect()
     }
 
+    /// Bytes of the caustic pass's beam lists, which grow with planes x water triangles.
+    pub fn beam_list_bytes(&self, ctx: &Context) -> u64 {
+        ctx.memory_report()
+            .iter()
+            .filter(|(n, _)| n == "caustic map: beam lists")
+            .map(|(_, b)| b)
+            .sum()
+    }
+
     /// Waits for the GPU, then destroys everything in reverse order of creation.
     pub fn destroy(mut self, ctx: &Context) {
         let _ = self.finish(ctx);

@@ -123,6 +123,46 @@ fn tick_label(v: &f64) -> String {
     }
 }
 
+/// Both axes logarithmic with chosen ticks: the fps and memory charts.
+type LogLog<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>>;
+
+/// A labelled line with a dot at every measured point.
+fn dotted_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LogLog<'a, DB>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+    label: &str,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
+    chart.draw_series(points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
+    Ok(())
+}
+
+/// The legend, in the same style on every chart.
+fn legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .position(position)
+        .draw()?;
+    Ok(())
+}
+
 fn palette(i: usize) -> RGBColor {
     let c = Palette99::pick(i).to_rgba();
     RGBColor(c.0, c.1, c.2)
@@ -165,11 +205,7 @@ where
             .iter()
             .map(|m| (m.config.settings.planes as f64, m.fps))
             .collect();
-        chart
-            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))?
-            .label(format!("this renderer, {key}"))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
-        chart.draw_series(points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
+        dotted_line(&mut chart, points, colour, &format!("this renderer, {key}"))?;
     }
     let paper: Vec<(f64, f64)> = PAPER_FPS.iter().map(|p| (p.0 as f64, p.1)).collect();
     let black = RGBColor(30, 30, 30);
@@ -182,13 +218,7 @@ where
             .iter()
             .map(|p| TriangleMarker::new(*p, 6, black.filled())),
     )?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::LowerLeft)
-        .draw()?;
+    legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     Ok(())
 }
 
@@ -246,13 +276,7 @@ where
             .label(PASSES[i])
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()?;
+    legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     Ok(())
 }
 
@@ -291,46 +315,29 @@ where
         .y_desc("MiB for all objects (log)")
         .label_style(("sans-serif", 14))
         .draw()?;
-    let ours: Vec<(f64, f64)> = ms
-        .iter()
-        .map(|m| (m.config.settings.planes as f64, mib(m.texture_bytes)))
-        .collect();
-    let slices: Vec<(f64, f64)> = ms
-        .iter()
-        .map(|m| (m.config.settings.planes as f64, mib(m.volumetric_bytes)))
-        .collect();
-    let (blue, red) = (RGBColor(40, 110, 220), RGBColor(210, 60, 50));
-    chart
-        .draw_series(LineSeries::new(ours.clone(), blue.stroke_width(2)))?
-        .label("this method: depth texture, diffuse, caustic and shaded maps (gpu-allocator)")
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], blue.stroke_width(2)));
-    chart.draw_series(ours.iter().map(|p| Circle::new(*p, 4, blue.filled())))?;
-    let with_lists: Vec<(f64, f64)> = ms
-        .iter()
-        .map(|m| {
-            (
-                m.config.settings.planes as f64,
-                mib(m.texture_bytes + m.beam_list_bytes),
-            )
-        })
-        .collect();
-    let teal = RGBColor(20, 150, 140);
-    chart
-        .draw_series(LineSeries::new(with_lists.clone(), teal.stroke_width(2)))?
-        .label("this method with the caustic pass's beam lists (planes x water triangles)")
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], teal.stroke_width(2)));
-    chart.draw_series(with_lists.iter().map(|p| Circle::new(*p, 3, teal.filled())))?;
-    chart
-        .draw_series(LineSeries::new(slices.clone(), red.stroke_width(2)))?
-        .label("volumetric slices: one RGBA8 texture per plane, same resolution")
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], red.stroke_width(2)));
-    chart.draw_series(slices.iter().map(|p| Circle::new(*p, 4, red.filled())))?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()?;
+    let line = |f: &dyn Fn(&Measurement) -> u64| -> Vec<(f64, f64)> {
+        ms.iter()
+            .map(|m| (m.config.settings.planes as f64, mib(f(m))))
+            .collect()
+    };
+    dotted_line(
+        &mut chart,
+        line(&|m| m.texture_bytes),
+        RGBColor(40, 110, 220),
+        "this method: depth texture, diffuse, caustic and shaded maps (gpu-allocator)",
+    )?;
+    dotted_line(
+        &mut chart,
+        line(&|m| m.texture_bytes + m.beam_list_bytes),
+        RGBColor(20, 150, 140),
+        "this method with the caustic pass's beam lists (planes x water triangles)",
+    )?;
+    dotted_line(
+        &mut chart,
+        line(&|m| m.volumetric_bytes),
+        RGBColor(210, 60, 50),
+        "volumetric slices: one RGBA8 texture per plane, same resolution",
+    )?;
+    legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     Ok(())
 }

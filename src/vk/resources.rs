@@ -101,6 +101,28 @@ impl Image {
 }
 
 impl Context {
+    /// Memory for one buffer (`linear`) or optimal-tiling image, named as the resource is.
+    fn allocate(
+        &self,
+        requirements: vk::MemoryRequirements,
+        location: MemoryLocation,
+        linear: bool,
+        name: &str,
+    ) -> Result<Allocation> {
+        self.allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|source| Error::Allocation {
+                name: name.into(),
+                source,
+            })
+    }
+
     pub fn create_buffer(
         &self,
         size: u64,
@@ -115,19 +137,7 @@ impl Context {
         // SAFETY: valid create info on a live device.
         let raw = unsafe { self.device.create_buffer(&info, None) }.check("vkCreateBuffer")?;
         let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
-        let allocation = self
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|source| Error::Allocation {
-                name: name.into(),
-                source,
-            })?;
+        let allocation = self.allocate(requirements, location, true, name)?;
         // SAFETY: fresh buffer and allocation sized by its requirements.
         unsafe {
             self.device
@@ -201,19 +211,7 @@ impl Context {
         // SAFETY: valid create info on a live device.
         let raw = unsafe { self.device.create_image(&info, None) }.check("vkCreateImage")?;
         let requirements = unsafe { self.device.get_image_memory_requirements(raw) };
-        let allocation = self
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: MemoryLocation::GpuOnly,
-                linear: false,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            })
-            .map_err(|source| Error::Allocation {
-                name: name.into(),
-                source,
-            })?;
+        let allocation = self.allocate(requirements, MemoryLocation::GpuOnly, false, name)?;
         // SAFETY: fresh image and allocation sized by its requirements.
         unsafe {
             self.device

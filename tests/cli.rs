@@ -195,3 +195,9 @@ fn export_writes_meshes_and_texture_frames() {
     assert_eq!(water[0].mesh.positions.len(), 3 * 20 * 20);
     assert_eq!(water[0].mesh.normals.len(), 3 * 20 * 20);
 }
+
+#[test]
+fn settings_too_large_for_the_beam_lists_are_refused_before_anything_is_made() {
+    let out = caustics(&["render", "--planes", "256", "--water-grid", "1024"], &[]);
+    assert_clear_error(&out, "MiB of beam lists");
+}

@@ -41,6 +41,21 @@ const SLAB_TILES: usize = 32;
 /// Largest beam-list buffer a renderer may allocate.
 const MAX_BEAM_LIST_BYTES: u64 = 512 << 20;
 
+/// Bytes of beam lists `objects` objects need at `settings`, or why they cannot have
+/// them. Every list has room for every triangle: a beam lands on a plane at most once.
+pub fn check_beam_lists(objects: usize, settings: &Settings) -> anyhow::Result<u64> {
+    let triangles = 2 * (settings.water_grid as u64 - 1).pow(2);
+    let bytes = objects.max(1) as u64 * settings.planes as u64 * triangles * 4;
+    anyhow::ensure!(
+        bytes <= MAX_BEAM_LIST_BYTES,
+        "{} planes x {triangles} water triangles x {objects} objects need {} MiB of beam lists, more than {} MiB: lower --planes or --water-grid",
+        settings.planes,
+        bytes >> 20,
+        MAX_BEAM_LIST_BYTES >> 20
+    );
+    Ok(bytes)
+}
+
 /// Byte offset of the indirect draw of object `o`'s list for plane `k`.
 fn draw_offset(o: usize, k: u32) -> u64 {
     ((o * MAX_PLANES as usize + k as usize) * 16) as u64
@@ -137,17 +152,7 @@ impl CausticMap {
             MemoryLocation::GpuOnly,
             "caustic map: slab tiles",
         )?;
-        // Every list has room for every triangle: a beam lands on a plane at most once.
-        let triangles = 2 * (settings.water_grid as u64 - 1).pow(2);
-        let list_bytes = names.len().max(1) as u64 * settings.planes as u64 * triangles * 4;
-        anyhow::ensure!(
-            list_bytes <= MAX_BEAM_LIST_BYTES,
-            "{} planes x {triangles} water triangles x {} objects need {} MiB of beam lists, more than {} MiB: lower --planes or --water-grid",
-            settings.planes,
-            names.len(),
-            list_bytes >> 20,
-            MAX_BEAM_LIST_BYTES >> 20
-        );
+        let list_bytes = check_beam_lists(names.len(), settings)?;
         let beam_lists = ctx.create_buffer(
             list_bytes,
             storage,

@@ -335,6 +335,8 @@ fn timestamp_scopes() -> u32 {
 impl Renderer {
     pub fn new(ctx: &Context, scene: &Scene, settings: Settings) -> anyhow::Result<Self> {
         settings.validate()?;
+        // Checked before anything is created, so that a refusal leaves nothing behind.
+        caustic_map::check_beam_lists(scene.objects.len(), &settings)?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
         let (pool, sets) = ctx.create_descriptor_sets(

@@ -12,6 +12,7 @@
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
 //! - [`capture`]: RenderDoc frame captures.
 //! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
+//! - [`viewer`]: `caustics view`, the renderer in a window with mouse and key controls.
 
 pub mod bench;
 pub mod capture;
@@ -19,6 +20,7 @@ pub mod optics;
 pub mod output;
 pub mod passes;
 pub mod scene;
+pub mod viewer;
 pub mod vk;
 
 /// SPIR-V of every shader, compiled from `glsl/` by `build.rs`.

@@ -11,7 +11,8 @@ use caustics::capture::FrameCapture;
 use caustics::output;
 use caustics::passes::{MAX_PLANES, Renderer, Settings};
 use caustics::scene::Scene;
-use caustics::vk::{Context, ContextDesc, SlabTest};
+use caustics::viewer;
+use caustics::vk::{Context, ContextDesc, PresentPacing, SlabTest};
 
 /// Real-time refractive water caustics with colour and depth textures.
 ///
@@ -25,8 +26,9 @@ use caustics::vk::{Context, ContextDesc, SlabTest};
 #[derive(Parser)]
 #[command(name = "caustics", version, about, long_about)]
 struct Cli {
+    /// Without a subcommand: `view` where there is a display, else `render`.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
     /// More log output (-v info, -vv debug); RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]
     verbose: u8,
@@ -36,6 +38,9 @@ struct Cli {
 enum Command {
     /// Render one frame headless to a PNG and print the GPU time of each pass.
     Render(RenderArgs),
+    /// Show the moving water in a window: drag to orbit, wheel to zoom, right-drag to
+    /// move the sun, +/- for planes, Space to pause, P or F12 for a screenshot, Esc to quit.
+    View(ViewArgs),
     /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
     Export(ExportArgs),
     /// Sweep reference planes (and optionally sizes, textures, water grids, objects):
@@ -167,6 +172,35 @@ impl CaptureArgs {
             .map(|_| FrameCapture::load(&self.renderdoc_template))
             .transpose()
     }
+}
+
+#[derive(Args)]
+struct ViewArgs {
+    /// Scene, planes, textures and water grid; --size is the window's initial size and
+    /// --time the time of the first frame.
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Use the Vulkan device whose name contains NAME (default: discrete > integrated > CPU).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+    /// Enable the Vulkan validation layers; exit non-zero if they report an error.
+    #[arg(long)]
+    validate: bool,
+    /// Present without waiting for vertical blank (MAILBOX or IMMEDIATE where available).
+    #[arg(long)]
+    no_vsync: bool,
+    /// Present N frames, then exit; time advances 1/60 s per frame, not by the clock.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    frames: Option<u32>,
+    /// Save the last frame to this PNG before exiting.
+    #[arg(long, value_name = "FILE")]
+    screenshot: Option<PathBuf>,
+    /// Start with the water paused (Space resumes it).
+    #[arg(long)]
+    paused: bool,
+    /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore".
+    #[arg(long, value_name = "STEPS")]
+    script: Option<String>,
 }
 
 #[derive(Args)]
@@ -426,6 +460,57 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
+    let (scene, settings) = args.scene.load()?;
+    let script = match &args.script {
+        Some(text) => viewer::parse_script(text).map_err(|e| anyhow::anyhow!("--script: {e}"))?,
+        None => Vec::new(),
+    };
+    viewer::run(
+        event_loop,
+        viewer::ViewOptions {
+            scene,
+            settings,
+            device: args.device.clone(),
+            validate: args.validate,
+            pacing: if args.no_vsync {
+                PresentPacing::Uncapped
+            } else {
+                PresentPacing::Vsync
+            },
+            frames: args.frames,
+            screenshot: args.screenshot.clone(),
+            time: args.scene.time,
+            paused: args.paused,
+            script,
+        },
+    )
+}
+
+/// No subcommand: the viewer with its defaults where a window can be opened, else the
+/// default headless render.
+fn default_command() -> anyhow::Result<()> {
+    let defaults = |name: &str| match Cli::try_parse_from(["caustics", name]) {
+        Ok(Cli {
+            command: Some(c), ..
+        }) => c,
+        _ => unreachable!("the subcommands parse without arguments"),
+    };
+    match viewer::open_display() {
+        Ok(event_loop) => match defaults("view") {
+            Command::View(a) => view(event_loop, &a),
+            _ => unreachable!(),
+        },
+        Err(_) => {
+            println!("no display: rendering frame.png headless instead");
+            match defaults("render") {
+                Command::Render(a) => render(&a),
+                _ => unreachable!(),
+            }
+        }
+    }
+}
+
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
     let files = output::export(&args.out, &scene, &settings, args.scene.time)?;
@@ -454,9 +539,11 @@ fn main() -> ExitCode {
         .format_timestamp(None)
         .init();
     let result = match &cli.command {
-        Command::Render(a) => render(a),
-        Command::Export(a) => export(a),
-        Command::Bench(a) => bench(a),
+        Some(Command::Render(a)) => render(a),
+        Some(Command::View(a)) => viewer::open_display().and_then(|e| view(e, a)),
+        Some(Command::Export(a)) => export(a),
+        Some(Command::Bench(a)) => bench(a),
+        None => default_command(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,13 +2,16 @@
 # Installs what the renderer and its tests need on Debian or Ubuntu, if it is missing:
 # the Vulkan loader, Mesa's lavapipe (a software Vulkan driver, so no GPU is needed),
 # the validation layers, shaderc/glslang/SPIRV-Tools to compile the shaders, and RenderDoc's
-# library and Python module for --renderdoc-capture and tests/renderdoc.rs (no Qt GUI).
+# library and Python module for --renderdoc-capture and tests/renderdoc.rs (no Qt GUI),
+# and for `caustics view` the X11 libraries winit loads at run time, with Xvfb, the
+# virtual X server tests/view.rs opens its windows on.
 set -euo pipefail
 
 PACKAGES=(
   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   libshaderc-dev glslang-dev spirv-tools
   librenderdoc python3-renderdoc
+  xvfb libx11-6 libx11-xcb1 libxcursor1 libxi6 libxkbcommon-x11-0
 )
 
 if ! command -v apt-get >/dev/null 2>&1 || ! command -v dpkg >/dev/null 2>&1; then

@@ -564,6 +564,33 @@ impl Renderer {
         scene: &Scene,
         time: f32,
     ) -> anyhow::Result<Option<FrameTimings>> {
+        self.submit_with(ctx, scene, time, &[], &[], |_, _| {})
+    }
+
+    /// The frame slot the next [`Renderer::submit_with`] uses.
+    pub fn next_slot(&self) -> usize {
+        self.next_slot
+    }
+
+    /// Waits for the frame that last used the next slot, so that what belongs to that
+    /// slot outside the renderer (a swapchain's acquire semaphore) is free; its timings.
+    pub fn wait_next(&mut self, ctx: &Context) -> anyhow::Result<Option<FrameTimings>> {
+        self.wait_slot(ctx, self.next_slot)
+    }
+
+    /// As [`Renderer::submit`], for a window: the submission waits for `waits` (each
+    /// before its stage) and signals `signals`, and `extra` records commands after the
+    /// camera pass, outside the timed frame (the blit to a swapchain image). It gets the
+    /// frame image, in [`camera::FRAME_LAYOUT`].
+    pub fn submit_with(
+        &mut self,
+        ctx: &Context,
+        scene: &Scene,
+        time: f32,
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags)],
+        signals: &[vk::Semaphore],
+        extra: impl FnOnce(&Recorder<'_>, &vk::Image),
+    ) -> anyhow::Result<Option<FrameTimings>> {
         let index = self.next_slot;
         self.next_slot = (index + 1) % self.slots.len();
         let finished = self.wait_slot(ctx, index)?;
@@ -583,7 +610,8 @@ impl Renderer {
         Self::upload(slot, scene, &self.settings, &inputs);
         let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
             self.record_frame(ctx, slot, &info);
-            ctx.end_and_submit(slot.cmd, slot.fence)
+            extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
+            ctx.end_and_submit_with(slot.cmd, slot.fence, waits, signals)
         });
         if recorded.is_ok() {
             slot.pending = Some(time);

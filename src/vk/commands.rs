@@ -389,9 +389,27 @@ impl Context {
 
     /// Ends `cmd` and submits it; `fence` signals when it completes.
     pub fn end_and_submit(&self, cmd: vk::CommandBuffer, fence: vk::Fence) -> Result<()> {
+        self.end_and_submit_with(cmd, fence, &[], &[])
+    }
+
+    /// As [`Context::end_and_submit`], also waiting for each `(semaphore, stage)` of
+    /// `waits` before that stage and signalling `signals` when done.
+    pub fn end_and_submit_with(
+        &self,
+        cmd: vk::CommandBuffer,
+        fence: vk::Fence,
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags)],
+        signals: &[vk::Semaphore],
+    ) -> Result<()> {
         let cmds = [cmd];
-        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-        // SAFETY: `cmd` is recording; the fence is unsignalled.
+        let (wait_sems, wait_stages): (Vec<_>, Vec<_>) = waits.iter().copied().unzip();
+        let submit = [vk::SubmitInfo::default()
+            .command_buffers(&cmds)
+            .wait_semaphores(&wait_sems)
+            .wait_dst_stage_mask(&wait_stages)
+            .signal_semaphores(signals)];
+        // SAFETY: `cmd` is recording; the fence is unsignalled; each wait semaphore has
+        // a pending signal and each signal semaphore is unsignalled (the caller's part).
         unsafe {
             self.device
                 .end_command_buffer(cmd)

@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle, RawWindowHandle};
 
 use super::debug::{DebugUtils, ValidationReport, messenger_callback};
 use super::{Check, Error, Result};
@@ -66,11 +67,37 @@ pub struct Context {
     pub(super) command_pool: vk::CommandPool,
     command_buffer: vk::CommandBuffer,
     fence: vk::Fence,
+    /// The window's surface and the extension functions that use it, for a context
+    /// made by [`Context::for_window`].
+    pub(super) surface: Option<super::swapchain::SurfaceFns>,
     pub info: DeviceInfo,
 }
 
 impl Context {
+    /// A headless context: nothing is presented.
     pub fn new(desc: &ContextDesc) -> Result<Self> {
+        Self::create(desc, None)
+    }
+
+    /// A context that presents to `window`: the surface instance extensions and
+    /// `VK_KHR_swapchain` are enabled, and the chosen queue family must be able to
+    /// present to the window's surface. The window must outlive the context.
+    pub fn for_window(
+        desc: &ContextDesc,
+        window: &(impl HasDisplayHandle + HasWindowHandle),
+    ) -> Result<Self> {
+        let handle_error = |e: raw_window_handle::HandleError| {
+            Error::Unsupported(format!("a usable window handle ({e})"))
+        };
+        let display = window.display_handle().map_err(handle_error)?.as_raw();
+        let window = window.window_handle().map_err(handle_error)?.as_raw();
+        Self::create(desc, Some((display, window)))
+    }
+
+    fn create(
+        desc: &ContextDesc,
+        window: Option<(RawDisplayHandle, RawWindowHandle)>,
+    ) -> Result<Self> {
         // SAFETY: loading the system loader library; its entry points are trusted.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| Error::NoLoader(e.to_string()))?;
 
@@ -99,11 +126,26 @@ impl Context {
         } else {
             vec![]
         };
-        let ext_names: Vec<*const c_char> = if debug_utils {
+        let mut ext_names: Vec<*const c_char> = if debug_utils {
             vec![ash::ext::debug_utils::NAME.as_ptr()]
         } else {
             vec![]
         };
+        if let Some((display, _)) = window {
+            let required = ash_window::enumerate_required_extensions(display)
+                .check("vkEnumerateInstanceExtensionProperties (surface)")?;
+            for &name in required {
+                // SAFETY: ash-window returns pointers to static NUL-terminated names.
+                let name = unsafe { CStr::from_ptr(name) };
+                if !has_ext(name) {
+                    return Err(Error::Unsupported(format!(
+                        "the instance extension {} needed to show a window",
+                        name.to_string_lossy()
+                    )));
+                }
+            }
+            ext_names.extend_from_slice(required);
+        }
 
         let validation = Arc::new(ValidationReport::default());
         let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
@@ -146,10 +188,33 @@ impl Context {
             _ => vk::DebugUtilsMessengerEXT::null(),
         };
 
-        let (physical, queue_family) = match pick_device(&instance, desc.device.as_deref()) {
+        let surface = match window {
+            None => Ok(None),
+            Some((display, window)) => {
+                super::swapchain::SurfaceFns::new(&entry, &instance, display, window).map(Some)
+            }
+        };
+        let picked = surface.and_then(|surface| {
+            let chosen =
+                pick_device(&instance, desc.device.as_deref()).and_then(|(p, f)| match &surface {
+                    Some(s) => s.check_present(p, f).map(|()| (p, f)),
+                    None => Ok((p, f)),
+                });
+            match chosen {
+                Ok((p, f)) => Ok((p, f, surface)),
+                Err(e) => {
+                    if let Some(s) = surface {
+                        s.destroy();
+                    }
+                    Err(e)
+                }
+            }
+        });
+        let (physical, queue_family, surface) = match picked {
             Ok(p) => p,
             Err(e) => {
-                // SAFETY: nothing else was created from the instance.
+                // SAFETY: nothing but the messenger (and maybe the surface, which
+                // `picked` dropped after destroying it) was created from the instance.
                 unsafe {
                     if let Some(d) = &debug_instance {
                         d.destroy_debug_utils_messenger(messenger, None);
@@ -180,11 +245,20 @@ impl Context {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let device_ext_names: Vec<*const c_char> = if slab_test == SlabTest::Stencil {
+        let mut device_ext_names: Vec<*const c_char> = if slab_test == SlabTest::Stencil {
             vec![ash::ext::shader_stencil_export::NAME.as_ptr()]
         } else {
             vec![]
         };
+        if surface.is_some() {
+            if !device_exts
+                .iter()
+                .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::swapchain::NAME))
+            {
+                return Err(Error::Unsupported("VK_KHR_swapchain".into()));
+            }
+            device_ext_names.push(ash::khr::swapchain::NAME.as_ptr());
+        }
         let features = vk::PhysicalDeviceFeatures::default();
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
@@ -239,6 +313,7 @@ impl Context {
             .check("vkCreateFence")?;
 
         let info = device_info_of(&instance, physical, &props, queue_family, slab_test);
+        let surface = surface.map(|s| s.with_device(&instance, &device));
         let ctx = Self {
             entry,
             instance,
@@ -253,6 +328,7 @@ impl Context {
             command_pool,
             command_buffer,
             fence,
+            surface,
             info,
         };
         ctx.name(ctx.device.handle(), "caustics device");
@@ -365,6 +441,11 @@ impl Drop for Context {
             self.device.destroy_command_pool(self.command_pool, None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
+            // The surface goes after the swapchains made from it (their owners destroyed
+            // them) and before the instance.
+            if let Some(s) = self.surface.take() {
+                s.destroy();
+            }
             if let Some(d) = &self.debug
                 && self.messenger != vk::DebugUtilsMessengerEXT::null()
             {

@@ -17,6 +17,7 @@ mod context;
 mod debug;
 mod pipeline;
 mod resources;
+mod swapchain;
 mod timestamps;
 
 pub use ash::vk;
@@ -29,6 +30,7 @@ pub use debug::ValidationReport;
 pub use gpu_allocator::MemoryLocation;
 pub use pipeline::{AttachmentDesc, Blend, GraphicsPipelineDesc, VertexInput};
 pub use resources::{Buffer, Image, ImageDesc, has_stencil};
+pub use swapchain::{PresentPacing, Swapchain, SwapchainState};
 pub use timestamps::TimestampPool;
 
 /// Errors of the Vulkan layer, typed so that callers can tell a missing driver from a

@@ -1,0 +1,644 @@
+//! `caustics view`: the renderer in a window. Each frame the [`Renderer`] renders the
+//! scene at time `t` and its frame image is blitted into an acquired swapchain image,
+//! which is then presented; two frames are in flight, as in `bench`.
+//!
+//! The window comes from winit (X11), the surface from ash-window; everything Vulkan
+//! stays in [`crate::vk`] ([`crate::vk::Swapchain`]). A resize recreates the swapchain
+//! and the renderer at the new size; a minimised (zero-size) window renders nothing.
+//! Mouse and keys change the camera, the sun and the plane count ([`orbit`] holds the
+//! math); `--frames`, `--screenshot` and `--script` make runs reproducible for tests.
+
+pub mod orbit;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use glam::Vec3;
+use winit::application::ApplicationHandler;
+use winit::dpi::PhysicalSize;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
+
+/// The window system's event loop, opened by [`open_display`].
+pub use winit::event_loop::EventLoop as WinitEventLoop;
+pub type EventLoop = WinitEventLoop<()>;
+use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
+use winit::window::{Window, WindowId};
+
+use crate::output;
+use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, camera};
+use crate::scene::Scene;
+use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
+
+use orbit::{Orbit, Sun};
+
+/// Scene time per frame in runs with `--frames`: fixed, so that they are reproducible.
+pub const FIXED_STEP: f32 = 1.0 / 60.0;
+/// A script step runs every this many presented frames...
+const SCRIPT_FRAMES: u32 = 3;
+/// ...or, while nothing is presented (minimised), after this long.
+const SCRIPT_IDLE: Duration = Duration::from_millis(250);
+/// The eye stays at least this far above the highest wave.
+const EYE_CLEARANCE: f32 = 0.05;
+
+pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
+                            space: pause, P/F12: screenshot, Esc: quit";
+
+/// One step of a `--script`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScriptStep {
+    /// Ask for this inner size, in physical pixels.
+    Resize([u32; 2]),
+    Minimize,
+    Restore,
+}
+
+/// Parses `"resize 200x150; minimize; restore"`.
+pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
+    text.split(';')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|step| {
+            let mut words = step.split_whitespace();
+            match (words.next(), words.next(), words.next()) {
+                (Some("minimize"), None, _) => Ok(ScriptStep::Minimize),
+                (Some("restore"), None, _) => Ok(ScriptStep::Restore),
+                (Some("resize"), Some(size), None) => size
+                    .split_once('x')
+                    .and_then(|(w, h)| Some([w.parse().ok()?, h.parse().ok()?]))
+                    .filter(|s: &[u32; 2]| s.iter().all(|v| (1..=8192).contains(v)))
+                    .map(ScriptStep::Resize)
+                    .ok_or_else(|| format!("\"{step}\": expected resize WIDTHxHEIGHT")),
+                _ => Err(format!(
+                    "unknown script step \"{step}\" (resize WxH, minimize, restore)"
+                )),
+            }
+        })
+        .collect()
+}
+
+/// What `view` runs with.
+pub struct ViewOptions {
+    pub scene: Scene,
+    /// Planes, texture size and water grid; `size` is the window's initial inner size.
+    pub settings: Settings,
+    pub device: Option<String>,
+    pub validate: bool,
+    pub pacing: PresentPacing,
+    /// Present this many frames (and finish the script), then exit; time then advances
+    /// by [`FIXED_STEP`] per frame instead of by the clock.
+    pub frames: Option<u32>,
+    /// Save the last frame here before exiting.
+    pub screenshot: Option<PathBuf>,
+    /// Scene time of the first frame.
+    pub time: f32,
+    pub paused: bool,
+    pub script: Vec<ScriptStep>,
+}
+
+/// Connects to the window system, or says clearly that there is none.
+pub fn open_display() -> anyhow::Result<EventLoop> {
+    let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    if !set("DISPLAY") && !set("WAYLAND_DISPLAY") {
+        anyhow::bail!(
+            "no display: neither DISPLAY nor WAYLAND_DISPLAY is set (`caustics render` renders headless)"
+        );
+    }
+    WinitEventLoop::new().map_err(|e| {
+        anyhow::anyhow!(
+            "no display: cannot connect to the X server ({e}); `caustics render` renders headless"
+        )
+    })
+}
+
+/// Opens the window and runs until it is closed, Escape, or `--frames` is reached.
+pub fn run(event_loop: EventLoop, opts: ViewOptions) -> anyhow::Result<()> {
+    let mut app = App {
+        opts,
+        state: None,
+        error: None,
+        validation_errors: 0,
+    };
+    event_loop
+        .run_app(&mut app)
+        .context("the window's event loop failed")?;
+    if let Some(e) = app.error {
+        return Err(e);
+    }
+    if app.opts.validate && app.validation_errors > 0 {
+        anyhow::bail!(
+            "the validation layers reported {} error(s)",
+            app.validation_errors
+        );
+    }
+    Ok(())
+}
+
+struct App {
+    opts: ViewOptions,
+    state: Option<State>,
+    error: Option<anyhow::Error>,
+    validation_errors: usize,
+}
+
+/// Everything that lives while the window is open. `ctx` holds the window's surface,
+/// so it is dropped (in [`State::destroy`]) before `window`.
+struct State {
+    window: Arc<Window>,
+    ctx: Context,
+    swapchain: Option<Swapchain>,
+    renderer: Option<Renderer>,
+    /// Camera and sun as the user moved them; `None` until moved, so that an untouched
+    /// view renders exactly the scene file's camera and light.
+    orbit: Orbit,
+    sun: Sun,
+    moved_camera: bool,
+    moved_sun: bool,
+    planes: u32,
+    time: f32,
+    paused: bool,
+    last_tick: Instant,
+    presented: u32,
+    needs_recreate: bool,
+    minimized: bool,
+    left_down: bool,
+    right_down: bool,
+    cursor: Option<(f64, f64)>,
+    fps_since: Instant,
+    fps_frames: u32,
+    fps: f64,
+    gpu_ms: Option<f64>,
+    script_next: usize,
+    script_at_frame: u32,
+    script_at: Instant,
+    screenshot_requested: bool,
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.state.is_some() {
+            return;
+        }
+        match State::new(event_loop, &self.opts) {
+            Ok(s) => self.state = Some(s),
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let result = match event {
+            WindowEvent::CloseRequested => {
+                event_loop.exit();
+                Ok(())
+            }
+            WindowEvent::Resized(size) => {
+                state.minimized = size.width == 0 || size.height == 0;
+                let current = state.swapchain.as_ref().map(|s| s.extent);
+                if current.is_none_or(|e| [e.width, e.height] != [size.width, size.height]) {
+                    state.needs_recreate = true;
+                }
+                Ok(())
+            }
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed && !event.repeat =>
+            {
+                state.key(
+                    event_loop,
+                    &mut self.opts,
+                    &event.logical_key,
+                    event.physical_key,
+                )
+            }
+            WindowEvent::MouseInput {
+                state: s, button, ..
+            } => {
+                let down = s == ElementState::Pressed;
+                match button {
+                    MouseButton::Left => state.left_down = down,
+                    MouseButton::Right => state.right_down = down,
+                    _ => {}
+                }
+                Ok(())
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let (x, y) = (position.x, position.y);
+                if let Some((px, py)) = state.cursor {
+                    state.dragged(&self.opts.scene, (x - px) as f32, (y - py) as f32);
+                }
+                state.cursor = Some((x, y));
+                Ok(())
+            }
+            WindowEvent::CursorLeft { .. } => {
+                state.cursor = None;
+                Ok(())
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let steps = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y,
+                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                };
+                state.zoomed(&self.opts.scene, steps);
+                Ok(())
+            }
+            WindowEvent::RedrawRequested => state.frame(event_loop, &mut self.opts),
+            _ => Ok(()),
+        };
+        if let Err(e) = result {
+            self.fail(event_loop, e);
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        if state.minimized {
+            // Nothing to draw: wake up now and then for the script only.
+            state.run_script(&self.opts, true);
+            event_loop.set_control_flow(ControlFlow::WaitUntil(Instant::now() + SCRIPT_IDLE));
+        } else {
+            event_loop.set_control_flow(ControlFlow::Poll);
+            state.window.request_redraw();
+        }
+    }
+
+    fn exiting(&mut self, _: &ActiveEventLoop) {
+        if let Some(state) = self.state.take() {
+            self.validation_errors = state.destroy();
+        }
+    }
+}
+
+impl App {
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: anyhow::Error) {
+        if self.error.is_none() {
+            self.error = Some(e);
+        }
+        event_loop.exit();
+    }
+}
+
+impl State {
+    fn new(event_loop: &ActiveEventLoop, opts: &ViewOptions) -> anyhow::Result<Self> {
+        let [w, h] = opts.settings.size;
+        let attributes = Window::default_attributes()
+            .with_title("caustics")
+            .with_inner_size(PhysicalSize::new(w, h));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .context("cannot create a window")?,
+        );
+        let ctx = Context::for_window(
+            &ContextDesc {
+                validate: opts.validate,
+                device: opts.device.clone(),
+                slab_test: None,
+            },
+            &*window,
+        )?;
+        log::info!(
+            "device: {} ({}), slab test: {:?}",
+            ctx.info.name,
+            ctx.info.driver_version,
+            ctx.info.slab_test
+        );
+        let d = &opts.scene.desc;
+        let now = Instant::now();
+        Ok(Self {
+            window,
+            ctx,
+            swapchain: None,
+            renderer: None,
+            orbit: Orbit::new(Vec3::from(d.camera.eye), Vec3::from(d.camera.target)),
+            sun: Sun::from_direction(Vec3::from(d.light.direction)),
+            moved_camera: false,
+            moved_sun: false,
+            planes: opts.settings.planes,
+            time: opts.time,
+            paused: opts.paused,
+            last_tick: now,
+            presented: 0,
+            needs_recreate: true,
+            minimized: false,
+            left_down: false,
+            right_down: false,
+            cursor: None,
+            fps_since: now,
+            fps_frames: 0,
+            fps: 0.0,
+            gpu_ms: None,
+            script_next: 0,
+            script_at_frame: 0,
+            script_at: now,
+            screenshot_requested: false,
+        })
+    }
+
+    /// Waits for the device, then destroys the renderer, the swapchain, the context
+    /// (and with it the surface) and the window, in that order. Returns the number of
+    /// validation errors seen.
+    fn destroy(mut self) -> usize {
+        let _ = self.ctx.wait_idle();
+        if let Some(r) = self.renderer.take() {
+            r.destroy(&self.ctx);
+        }
+        if let Some(s) = self.swapchain.take() {
+            self.ctx.destroy_swapchain(s);
+        }
+        let errors = self.ctx.validation().errors();
+        drop(self.ctx);
+        drop(self.window);
+        errors
+    }
+
+    fn key(
+        &mut self,
+        event_loop: &ActiveEventLoop,
+        opts: &mut ViewOptions,
+        key: &Key,
+        code: PhysicalKey,
+    ) -> anyhow::Result<()> {
+        let character = match key {
+            Key::Character(c) => c.as_str(),
+            _ => "",
+        };
+        match (key, code) {
+            (Key::Named(NamedKey::Escape), _) => event_loop.exit(),
+            (Key::Named(NamedKey::Space), _) => self.paused = !self.paused,
+            (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
+            (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
+            (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
+            _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
+            // "=" is "+" without shift on most layouts.
+            _ if character == "+" || character == "=" => self.set_planes(opts, true)?,
+            _ if character == "-" => self.set_planes(opts, false)?,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Doubles or halves the planes and rebuilds the renderer with them.
+    fn set_planes(&mut self, opts: &ViewOptions, more: bool) -> anyhow::Result<()> {
+        let planes = orbit::planes_after(self.planes, more, MAX_PLANES);
+        if planes != self.planes {
+            self.planes = planes;
+            if let Some(r) = self.renderer.take() {
+                let size = r.settings.size;
+                r.destroy(&self.ctx);
+                self.renderer = Some(self.build_renderer(opts, size)?);
+            }
+            self.update_title(true);
+        }
+        Ok(())
+    }
+
+    fn build_renderer(&self, opts: &ViewOptions, size: [u32; 2]) -> anyhow::Result<Renderer> {
+        let settings = Settings {
+            planes: self.planes,
+            size,
+            ..opts.settings
+        };
+        Renderer::new(&self.ctx, &opts.scene, settings)
+    }
+
+    fn dragged(&mut self, scene: &Scene, dx: f32, dy: f32) {
+        if self.left_down {
+            let turned = self.orbit.dragged(dx, dy);
+            if turned.eye().y > scene.surface.highest() + EYE_CLEARANCE {
+                self.orbit = turned;
+                self.moved_camera = true;
+            }
+        }
+        if self.right_down {
+            self.sun = self.sun.dragged(dx, dy);
+            self.moved_sun = true;
+        }
+    }
+
+    fn zoomed(&mut self, scene: &Scene, steps: f32) {
+        let zoomed = self.orbit.zoomed(steps);
+        if zoomed.eye().y > scene.surface.highest() + EYE_CLEARANCE {
+            self.orbit = zoomed;
+            self.moved_camera = true;
+        }
+    }
+
+    /// Recreates the swapchain at the window's size, and the renderer if its size
+    /// changed. Nothing may be in flight, so it waits for the device first.
+    fn recreate(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
+        self.ctx.wait_idle()?;
+        let size = self.window.inner_size();
+        let wanted = [size.width, size.height];
+        let extent = self.ctx.surface_extent(wanted)?;
+        if extent.width == 0 || extent.height == 0 {
+            self.minimized = true;
+            return Ok(());
+        }
+        if let Some(s) = self.swapchain.take() {
+            self.ctx.destroy_swapchain(s);
+        }
+        let swapchain = self
+            .ctx
+            .create_swapchain(wanted, opts.pacing, FRAMES_IN_FLIGHT)?;
+        let size = [swapchain.extent.width, swapchain.extent.height];
+        log::info!(
+            "swapchain {}x{}, {:?}, {:?}",
+            size[0],
+            size[1],
+            swapchain.format,
+            swapchain.present_mode
+        );
+        self.swapchain = Some(swapchain);
+        if self.renderer.as_ref().map(|r| r.settings.size) != Some(size) {
+            if let Some(r) = self.renderer.take() {
+                r.destroy(&self.ctx);
+            }
+            self.renderer = Some(self.build_renderer(opts, size)?);
+        }
+        self.needs_recreate = false;
+        Ok(())
+    }
+
+    /// Renders, blits and presents one frame, then applies what follows it: script
+    /// steps, screenshots, the title, the end of a `--frames` run.
+    fn frame(
+        &mut self,
+        event_loop: &ActiveEventLoop,
+        opts: &mut ViewOptions,
+    ) -> anyhow::Result<()> {
+        if self.needs_recreate && !self.minimized {
+            self.recreate(opts)?;
+        }
+        if self.minimized || self.needs_recreate {
+            return Ok(());
+        }
+        if self.moved_camera {
+            opts.scene.desc.camera.eye = self.orbit.eye().to_array();
+        }
+        if self.moved_sun {
+            opts.scene.desc.light.direction = self.sun.direction().to_array();
+        }
+        let (Some(renderer), Some(swapchain)) = (self.renderer.as_mut(), self.swapchain.as_ref())
+        else {
+            return Ok(());
+        };
+        let ctx = &self.ctx;
+        // The slot's last frame is done: its acquire semaphore is free, its timings in.
+        if let Some(t) = renderer.wait_next(ctx)? {
+            self.gpu_ms = Some(t.frame_ms());
+        }
+        let slot = renderer.next_slot();
+        let Some((index, acquired)) = ctx.acquire_image(swapchain, slot)? else {
+            self.needs_recreate = true;
+            return Ok(());
+        };
+        renderer.submit_with(
+            ctx,
+            &opts.scene,
+            self.time,
+            &[swapchain.wait_for(slot)],
+            &[swapchain.signal_for(index)],
+            |rec, frame| swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
+        )?;
+        let presented = ctx.present(swapchain, index)?;
+        if acquired != SwapchainState::Optimal || presented != SwapchainState::Optimal {
+            self.needs_recreate = true;
+        }
+        self.presented += 1;
+        self.fps_frames += 1;
+
+        let now = Instant::now();
+        if !self.paused {
+            self.time += match opts.frames {
+                Some(_) => FIXED_STEP,
+                None => (now - self.last_tick).as_secs_f32(),
+            };
+        }
+        self.last_tick = now;
+
+        if self.screenshot_requested {
+            self.screenshot_requested = false;
+            let path = next_screenshot_path();
+            self.save_frame(&path)?;
+            println!("screenshot: {}", path.display());
+        }
+        self.run_script(opts, false);
+        self.update_title(false);
+        if let Some(n) = opts.frames
+            && self.presented >= n
+            && self.script_next >= opts.script.len()
+        {
+            if let Some(path) = &opts.screenshot {
+                self.save_frame(path)?;
+            }
+            event_loop.exit();
+        }
+        Ok(())
+    }
+
+    /// Waits for the last frame and writes its image as PNG.
+    fn save_frame(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        let Some(renderer) = self.renderer.as_mut() else {
+            anyhow::bail!("no frame has been rendered yet");
+        };
+        if let Some(t) = renderer.finish(&self.ctx)?.pop() {
+            self.gpu_ms = Some(t.frame_ms());
+        }
+        let image = output::read_frame(&self.ctx, renderer)?;
+        image
+            .save(path)
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    /// Runs the next script step once enough frames (or, minimised, time) have passed.
+    fn run_script(&mut self, opts: &ViewOptions, idle: bool) {
+        let Some(step) = opts.script.get(self.script_next) else {
+            return;
+        };
+        let due = if idle {
+            self.script_at.elapsed() >= SCRIPT_IDLE
+        } else {
+            self.presented >= self.script_at_frame + SCRIPT_FRAMES
+        };
+        if !due {
+            return;
+        }
+        log::info!("script: {step:?}");
+        match *step {
+            ScriptStep::Resize([w, h]) => {
+                // Where the size is applied at once no Resized event may follow.
+                if self
+                    .window
+                    .request_inner_size(PhysicalSize::new(w, h))
+                    .is_some()
+                {
+                    self.needs_recreate = true;
+                }
+            }
+            ScriptStep::Minimize => self.window.set_minimized(true),
+            ScriptStep::Restore => {
+                self.window.set_minimized(false);
+                self.needs_recreate = true;
+            }
+        }
+        self.script_next += 1;
+        self.script_at_frame = self.presented;
+        self.script_at = Instant::now();
+    }
+
+    /// Shows fps, GPU frame time, planes and the keys, twice a second (or `now`).
+    fn update_title(&mut self, now: bool) {
+        let elapsed = self.fps_since.elapsed().as_secs_f64();
+        if !now && elapsed < 0.5 {
+            return;
+        }
+        if elapsed >= 0.5 {
+            self.fps = self.fps_frames as f64 / elapsed;
+            self.fps_frames = 0;
+            self.fps_since = Instant::now();
+        }
+        let gpu = self
+            .gpu_ms
+            .map_or_else(|| "-".to_string(), |ms| format!("{ms:.1}"));
+        let paused = if self.paused { ", paused" } else { "" };
+        self.window.set_title(&format!(
+            "caustics: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
+            self.fps, self.planes, self.time
+        ));
+    }
+}
+
+/// `screenshot-001.png`, or the first number not taken, in the current folder.
+fn next_screenshot_path() -> PathBuf {
+    (1..)
+        .map(|i| PathBuf::from(format!("screenshot-{i:03}.png")))
+        .find(|p| !p.exists())
+        .expect("some number is free")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn script_parses() {
+        assert_eq!(
+            parse_script("resize 200x150; minimize; restore ;resize 320x240;"),
+            Ok(vec![
+                ScriptStep::Resize([200, 150]),
+                ScriptStep::Minimize,
+                ScriptStep::Restore,
+                ScriptStep::Resize([320, 240]),
+            ])
+        );
+        assert!(parse_script("resize 0x10").is_err());
+        assert!(parse_script("resize 10").is_err());
+        assert!(parse_script("jump").is_err());
+    }
+}

@@ -1,0 +1,206 @@
+//! `caustics view` in a real window, on a private Xvfb server: the presented frame is the
+//! headless frame, resizing recreates swapchain and renderer without validation errors,
+//! and without a display the viewer fails clearly (and the bare command falls back).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+/// Small settings, so that a validated frame takes little time on lavapipe.
+const SMALL: [&str; 6] = [
+    "--planes",
+    "4",
+    "--texture-size",
+    "128",
+    "--water-grid",
+    "32",
+];
+
+/// An Xvfb server of our own, killed when dropped.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    /// Starts Xvfb; `-displayfd` lets it pick a free display number itself (no race
+    /// between tests running in parallel) and tells us which once it accepts clients.
+    fn start() -> Self {
+        let mut child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| {
+                panic!("cannot start Xvfb ({e}): install xvfb (apt-get install xvfb, or run tools/setup.sh)")
+            });
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("piped"))
+            .read_line(&mut line)
+            .expect("read Xvfb's display number");
+        let number = line.trim();
+        assert!(
+            !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
+            "Xvfb did not report a display (got \"{line}\"; exit: {:?})",
+            child.try_wait()
+        );
+        Self {
+            display: format!(":{number}"),
+            child,
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn caustics(args: &[&str], display: Option<&str>, dir: &Path) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_caustics"));
+    cmd.args(args)
+        .current_dir(dir)
+        .env("RUST_BACKTRACE", "1")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("RUST_LOG");
+    match display {
+        Some(d) => cmd.env("DISPLAY", d),
+        None => cmd.env_remove("DISPLAY"),
+    };
+    cmd.output().expect("the binary runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn assert_ok(out: &Output, what: &str) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{what} failed: {stderr}");
+    // Validation errors and warnings and gpu-allocator's leak reports are all logged.
+    for bad in ["ERROR", "WARN", "error", "leak", "panicked"] {
+        assert!(
+            !stderr.contains(bad),
+            "{what}: \"{bad}\" on stderr:\n{stderr}"
+        );
+    }
+}
+
+fn load(path: &Path) -> image::RgbaImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
+        .to_rgba8()
+}
+
+/// The presented frame is the headless one. Tolerance: none. Both runs draw the same
+/// scene at the same time with the same settings, device and shaders, and read the frame
+/// image back the same way; the viewer only adds semaphores and a blit that reads the
+/// frame image. Rasterisation and blending order are defined by primitive order, so any
+/// differing pixel is a bug (for example a camera rebuilt from orbit angles with rounding).
+#[test]
+fn presented_frame_matches_headless_render() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-matches-render");
+    let mut view = vec![
+        "view",
+        "--validate",
+        "--frames",
+        "8",
+        "--paused",
+        "--time",
+        "1.5",
+        "--size",
+        "256x256",
+        "--screenshot",
+        "view.png",
+    ];
+    view.extend(SMALL);
+    assert_ok(&caustics(&view, Some(&x.display), &dir), "view");
+    let mut render = vec![
+        "render",
+        "-t",
+        "1.5",
+        "--size",
+        "256x256",
+        "-o",
+        "render.png",
+    ];
+    render.extend(SMALL);
+    assert_ok(&caustics(&render, None, &dir), "render");
+    let (v, r) = (load(&dir.join("view.png")), load(&dir.join("render.png")));
+    assert_eq!(v.dimensions(), (256, 256));
+    let differing = v.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "pixels differ between view and render");
+
+    // Unpaused, the water moves: 8 frames at 1/60 s end elsewhere than t = 1.5.
+    let mut moving = vec![
+        "view",
+        "--frames",
+        "8",
+        "--time",
+        "1.5",
+        "--size",
+        "256x256",
+        "--screenshot",
+        "moving.png",
+    ];
+    moving.extend(SMALL);
+    assert_ok(&caustics(&moving, Some(&x.display), &dir), "view (moving)");
+    let m = load(&dir.join("moving.png"));
+    let changed = m.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    assert!(
+        changed > 1000,
+        "the water did not move: {changed} pixels changed"
+    );
+}
+
+/// Resizes recreate the swapchain and the renderer: validated, no errors, no leaks,
+/// and the last frame has the last size. Under Xvfb there is no window manager, so
+/// `minimize` and `restore` are requests nobody acts on: they run, but the zero-size
+/// path (no rendering while minimised) is not exercised here.
+#[test]
+fn scripted_resizes_are_clean() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-resize");
+    let mut args = vec![
+        "view",
+        "--validate",
+        "--frames",
+        "16",
+        "--size",
+        "256x256",
+        "--script",
+        "resize 200x150; minimize; restore; resize 320x240",
+        "--screenshot",
+        "last.png",
+    ];
+    args.extend(SMALL);
+    assert_ok(&caustics(&args, Some(&x.display), &dir), "view --script");
+    assert_eq!(load(&dir.join("last.png")).dimensions(), (320, 240));
+}
+
+#[test]
+fn no_display_is_a_clear_error_and_the_bare_command_renders_headless() {
+    let dir = temp_dir("view-no-display");
+    let out = caustics(&["view"], None, &dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {stderr}");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    let lines: Vec<_> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line expected, got:\n{stderr}");
+    assert!(lines[0].starts_with("error: no display"), "{stderr}");
+
+    let out = caustics(&[], None, &dir);
+    assert_ok(&out, "caustics without a subcommand");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.starts_with("no display: rendering frame.png headless instead"),
+        "{stdout}"
+    );
+    assert_eq!(load(&dir.join("frame.png")).dimensions(), (512, 512));
+}

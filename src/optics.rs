@@ -4,7 +4,7 @@
 //! object's texture frame (once a frame), for `export`, and in tests that check the
 //! GPU against analytic values. Keep the two files in step: tests compare them.
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use serde::Serialize;
 
 use crate::scene::Mesh;
@@ -211,11 +211,6 @@ impl Beam {
         let area = 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).dot(v).abs();
         self.flux / (area * self.rays[i].dot(v).abs()) * (-absorption * s[i]).exp()
     }
-}
-
-/// Signed area of a 2D triangle, for rasterisation-free checks in tests.
-pub fn signed_area(a: Vec2, b: Vec2, c: Vec2) -> f32 {
-    0.5 * (b - a).perp_dot(c - a)
 }
 
 #[cfg(test)]

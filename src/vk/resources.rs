@@ -93,11 +93,6 @@ impl Image {
     pub fn extent(&self) -> vk::Extent2D {
         self.desc.extent
     }
-
-    /// Bytes the image's memory takes, as gpu-allocator accounts it.
-    pub fn bytes(&self) -> u64 {
-        self.allocation.size()
-    }
 }
 
 impl Context {

@@ -15,6 +15,7 @@ const SHADERS: &[(&str, &[&str], &str)] = &[
     ("caustic.frag", &["SLAB_DISCARD"], "caustic_discard.frag"),
     ("fullscreen.vert", &[], "fullscreen.vert"),
     ("composite.frag", &[], "composite.frag"),
+    ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
     ("water.frag", &[], "water.frag"),
     ("direct.vert", &[], "direct.vert"),

@@ -201,6 +201,11 @@ struct ViewArgs {
     /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore".
     #[arg(long, value_name = "STEPS")]
     script: Option<String>,
+    /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,
+    /// diffuse, caustic, shaded (e.g. caustic:teapot; the first object if left out), or
+    /// frame. V and Tab change it while the viewer runs.
+    #[arg(long, value_name = "VIEW")]
+    view: Option<String>,
 }
 
 #[derive(Args)]
@@ -466,6 +471,12 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
         Some(text) => viewer::parse_script(text).map_err(|e| anyhow::anyhow!("--script: {e}"))?,
         None => Vec::new(),
     };
+    let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
+    let debug_view = match &args.view {
+        Some(text) => caustics::passes::debug_view::parse_view(text, &names)
+            .map_err(|e| anyhow::anyhow!("--view: {e}"))?,
+        None => None,
+    };
     viewer::run(
         event_loop,
         viewer::ViewOptions {
@@ -483,6 +494,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             time: args.scene.time,
             paused: args.paused,
             script,
+            debug_view,
         },
     )
 }

@@ -204,3 +204,61 @@ fn no_display_is_a_clear_error_and_the_bare_command_renders_headless() {
     );
     assert_eq!(load(&dir.join("frame.png")).dimensions(), (512, 512));
 }
+
+/// `--view caustic:teapot` shows the teapot's caustic map instead of the frame: the
+/// screenshot differs from the normal frame and is not blank (several distinct values).
+#[test]
+fn debug_view_shows_the_caustic_map() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-debug");
+    let run = |view: &str, file: &str| {
+        let mut args = vec![
+            "view",
+            "--validate",
+            "--frames",
+            "3",
+            "--paused",
+            "--time",
+            "1.5",
+            "--size",
+            "192x160",
+            "--view",
+            view,
+            "--screenshot",
+            file,
+        ];
+        args.extend(SMALL);
+        assert_ok(&caustics(&args, Some(&x.display), &dir), view);
+        load(&dir.join(file))
+    };
+    let frame = run("frame", "frame.png");
+    let caustic = run("caustic:teapot", "caustic.png");
+    let differing = frame
+        .pixels()
+        .zip(caustic.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differing > 192 * 160 / 4,
+        "the caustic view looks like the frame: {differing} pixels differ"
+    );
+    let mut values: Vec<u8> = caustic.pixels().map(|p| p[0]).collect();
+    values.sort_unstable();
+    values.dedup();
+    assert!(
+        values.len() > 16,
+        "the caustic view is (nearly) blank: {} distinct values",
+        values.len()
+    );
+
+    let bad = caustics(
+        &["view", "--view", "caustic:kettle"],
+        Some(&x.display),
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        !bad.status.success() && stderr.contains("kettle"),
+        "{stderr}"
+    );
+}

@@ -6,6 +6,7 @@ use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
 };
 
+use super::debug_view::DebugView;
 use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
@@ -17,6 +18,8 @@ pub struct CameraPass {
     render_pass: vk::RenderPass,
     direct: vk::Pipeline,
     water: vk::Pipeline,
+    /// An object texture over the whole frame ([`super::debug_view`]).
+    debug: vk::Pipeline,
     pub frame: Image,
     depth: Image,
     framebuffer: vk::Framebuffer,
@@ -73,6 +76,18 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let water = ctx.create_graphics_pipeline(&desc)?;
+        let (fvs, dbg) = (
+            super::spirv(crate::shaders::FULLSCREEN_VERT),
+            super::spirv(crate::shaders::DEBUG_VIEW_FRAG),
+        );
+        let desc = GraphicsPipelineDesc::new(
+            "camera pass: debug view",
+            &fvs,
+            &dbg,
+            render_pass,
+            layout.pipeline,
+        );
+        let debug = ctx.create_graphics_pipeline(&desc)?;
 
         let extent = vk::Extent2D {
             width: size[0],
@@ -90,6 +105,7 @@ impl CameraPass {
             render_pass,
             direct,
             water,
+            debug,
             frame,
             depth,
             framebuffer,
@@ -103,6 +119,7 @@ impl CameraPass {
         water_vertices: &Buffer,
         water_indices: &Buffer,
         water_index_count: u32,
+        debug_view: Option<DebugView>,
     ) {
         f.rec.begin_render_pass(
             self.render_pass,
@@ -122,6 +139,14 @@ impl CameraPass {
         f.rec.bind_mesh(water_vertices, water_indices);
         f.rec.draw_indexed(water_index_count);
         f.end();
+        if let Some(d) = debug_view {
+            let name = &f.info.names[d.object as usize];
+            f.begin(&format!("debug view: {name} {}", d.map.name()), false);
+            let e = self.frame.extent();
+            f.bind_indices(self.debug, [d.object, d.map.index(), e.width, e.height]);
+            f.rec.draw(3);
+            f.end();
+        }
         f.rec.end_render_pass();
     }
 
@@ -129,6 +154,7 @@ impl CameraPass {
         ctx.destroy_framebuffer(self.framebuffer);
         ctx.destroy_image(self.depth);
         ctx.destroy_image(self.frame);
+        ctx.destroy_pipeline(self.debug);
         ctx.destroy_pipeline(self.water);
         ctx.destroy_pipeline(self.direct);
         ctx.destroy_render_pass(self.render_pass);

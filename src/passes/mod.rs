@@ -13,6 +13,7 @@
 pub mod camera;
 pub mod caustic_map;
 pub mod composite;
+pub mod debug_view;
 pub mod object_textures;
 
 use bytemuck::{Pod, Zeroable};
@@ -25,6 +26,7 @@ use crate::vk::{self, Buffer, Context, DescriptorWrite, MemoryLocation, Recorder
 use camera::CameraPass;
 use caustic_map::CausticMap;
 use composite::Composite;
+use debug_view::DebugView;
 use object_textures::ObjectTextures;
 
 /// Most reference planes: the slab index must fit the 8-bit stencil.
@@ -204,6 +206,12 @@ impl FrameRecorder<'_> {
         self.rec.bind_pipeline(pipeline, self.layout, self.set);
         self.rec.push_constants(self.layout, &[object, plane, 0, 0]);
     }
+
+    /// Binds `pipeline` with the frame's bindings and all four push-constant indices.
+    pub fn bind_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
+        self.rec.bind_pipeline(pipeline, self.layout, self.set);
+        self.rec.push_constants(self.layout, &indices);
+    }
 }
 
 #[repr(C)]
@@ -306,6 +314,8 @@ pub struct Renderer {
     pub settings: Settings,
     /// Time every object and batch of planes too (see [`FrameTimings`]).
     pub fine_timestamps: bool,
+    /// Draw this object texture over the frame instead of the eye's view.
+    pub debug_view: Option<DebugView>,
     layout: Layout,
     nearest: vk::Sampler,
     linear: vk::Sampler,
@@ -409,6 +419,7 @@ impl Renderer {
         let renderer = Self {
             settings,
             fine_timestamps: false,
+            debug_view: None,
             layout,
             nearest,
             linear,
@@ -702,6 +713,8 @@ impl Renderer {
             water_vertices,
             &self.water_indices,
             self.water_index_count,
+            self.debug_view
+                .filter(|d| (d.object as usize) < self.meshes.len()),
         );
         f.end();
 

@@ -28,6 +28,7 @@ use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 use crate::output;
+use crate::passes::debug_view::{DebugMap, DebugView};
 use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, camera};
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
@@ -44,7 +45,7 @@ const SCRIPT_IDLE: Duration = Duration::from_millis(250);
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, P/F12: screenshot, Esc: quit";
+                            space: pause, V: view, Tab: object, P/F12: screenshot, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,6 +97,8 @@ pub struct ViewOptions {
     pub time: f32,
     pub paused: bool,
     pub script: Vec<ScriptStep>,
+    /// Start with this object texture shown instead of the frame.
+    pub debug_view: Option<DebugView>,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -174,6 +177,10 @@ struct State {
     script_at_frame: u32,
     script_at: Instant,
     screenshot_requested: bool,
+    /// The object texture shown instead of the frame (`V`), or `None`.
+    debug_view: Option<DebugView>,
+    /// The object `V` and `Tab` pick textures of.
+    debug_object: u32,
 }
 
 impl ApplicationHandler for App {
@@ -337,6 +344,8 @@ impl State {
             script_at_frame: 0,
             script_at: now,
             screenshot_requested: false,
+            debug_view: opts.debug_view,
+            debug_object: opts.debug_view.map_or(0, |d| d.object),
         })
     }
 
@@ -372,15 +381,47 @@ impl State {
             (Key::Named(NamedKey::Escape), _) => event_loop.exit(),
             (Key::Named(NamedKey::Space), _) => self.paused = !self.paused,
             (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
+            (Key::Named(NamedKey::Tab), _) => self.next_debug_object(opts),
             (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
+            _ if character.eq_ignore_ascii_case("v") => self.next_debug_map(opts),
             // "=" is "+" without shift on most layouts.
             _ if character == "+" || character == "=" => self.set_planes(opts, true)?,
             _ if character == "-" => self.set_planes(opts, false)?,
             _ => {}
         }
         Ok(())
+    }
+
+    /// Frame, then each map of the current object in turn, then the frame again.
+    fn next_debug_map(&mut self, opts: &ViewOptions) {
+        if opts.scene.objects.is_empty() {
+            return;
+        }
+        let all = DebugMap::ALL;
+        let map = match self.debug_view {
+            None => Some(all[0]),
+            Some(d) => all.get(d.map.index() as usize + 1).copied(),
+        };
+        self.debug_view = map.map(|map| DebugView {
+            object: self.debug_object,
+            map,
+        });
+        self.update_title(true);
+    }
+
+    /// The next object whose textures `V` shows.
+    fn next_debug_object(&mut self, opts: &ViewOptions) {
+        let n = opts.scene.objects.len() as u32;
+        if n == 0 {
+            return;
+        }
+        self.debug_object = (self.debug_object + 1) % n;
+        if let Some(d) = self.debug_view.as_mut() {
+            d.object = self.debug_object;
+        }
+        self.update_title(true);
     }
 
     /// Doubles or halves the planes and rebuilds the renderer with them.
@@ -488,6 +529,7 @@ impl State {
         else {
             return Ok(());
         };
+        renderer.debug_view = self.debug_view;
         let ctx = &self.ctx;
         // The slot's last frame is done: its acquire semaphore is free, its timings in.
         if let Some(t) = renderer.wait_next(ctx)? {
@@ -607,10 +649,23 @@ impl State {
             .gpu_ms
             .map_or_else(|| "-".to_string(), |ms| format!("{ms:.1}"));
         let paused = if self.paused { ", paused" } else { "" };
+        let shown = match self.debug_view {
+            None => "frame".to_string(),
+            Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
+        };
         self.window.set_title(&format!(
-            "caustics: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
+            "caustics [{shown}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
             self.fps, self.planes, self.time
         ));
+    }
+}
+
+impl State {
+    fn object_name(&self, object: u32) -> &str {
+        self.renderer
+            .as_ref()
+            .and_then(|r| r.object_names().get(object as usize))
+            .map_or("?", |n| n.as_str())
     }
 }
 

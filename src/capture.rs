@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::ptr;
 
 use anyhow::Context as _;
-use renderdoc::{RenderDoc, V141};
+use renderdoc::{InputButton, OverlayBits, RenderDoc, V141};
 
 /// Environment variable that enables RenderDoc's implicit Vulkan layer (see
 /// `renderdoc_capture.json`, `enable_environment`).
@@ -76,6 +76,16 @@ impl FrameCapture {
             template: template.to_path_buf(),
             started_with: None,
         })
+    }
+
+    /// For a window whose keys the application handles: RenderDoc's own capture keys
+    /// (F12, Print Screen) and focus keys are turned off, and so is its overlay, which
+    /// would name those keys and draw over the presented images.
+    pub fn leave_keys_to_the_application(&mut self) {
+        self.api.set_capture_keys::<InputButton>(&[]);
+        self.api.set_focus_toggle_keys::<InputButton>(&[]);
+        self.api
+            .mask_overlay_bits(OverlayBits::empty(), OverlayBits::empty());
     }
 
     /// Starts capturing all GPU work of every device until [`Self::end`]. A second call

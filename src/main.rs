@@ -206,6 +206,16 @@ struct ViewArgs {
     /// frame. V and Tab change it while the viewer runs.
     #[arg(long, value_name = "VIEW")]
     view: Option<String>,
+    /// Capture frame FRAME (0 is the first presented) with RenderDoc, if installed.
+    #[arg(long, value_name = "FRAME")]
+    renderdoc_capture: Option<u32>,
+    /// Load RenderDoc without capturing a particular frame: F9 captures the next one.
+    #[arg(long)]
+    renderdoc: bool,
+    /// Path template for RenderDoc captures (RenderDoc appends a frame suffix and .rdc);
+    /// default captures/caustics. Needs --renderdoc or --renderdoc-capture.
+    #[arg(long, value_name = "PATH")]
+    renderdoc_template: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -477,6 +487,29 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("--view: {e}"))?,
         None => None,
     };
+    if let (Some(frame), Some(frames)) = (args.renderdoc_capture, args.frames) {
+        anyhow::ensure!(
+            frame < frames,
+            "--renderdoc-capture {frame}: only {frames} frames are presented (--frames)"
+        );
+    }
+    let wants_renderdoc = args.renderdoc || args.renderdoc_capture.is_some();
+    anyhow::ensure!(
+        wants_renderdoc || args.renderdoc_template.is_none(),
+        "--renderdoc-template needs --renderdoc or --renderdoc-capture"
+    );
+    // Before the viewer creates any Vulkan object, so that RenderDoc's layer sees them.
+    let capture = if wants_renderdoc {
+        let template = args
+            .renderdoc_template
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("captures/caustics"));
+        let mut c = FrameCapture::load(&template)?;
+        c.leave_keys_to_the_application();
+        Some(c)
+    } else {
+        None
+    };
     viewer::run(
         event_loop,
         viewer::ViewOptions {
@@ -495,6 +528,8 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             paused: args.paused,
             script,
             debug_view,
+            capture,
+            capture_frame: args.renderdoc_capture,
         },
     )
 }

@@ -262,3 +262,95 @@ fn debug_view_shows_the_caustic_map() {
         "{stderr}"
     );
 }
+
+/// `view --renderdoc-capture 1` writes a RenderDoc capture of the second presented frame,
+/// whose labels hold the debug view's draw (`tools/inspect_capture.py`, as in
+/// tests/renderdoc.rs; needs RenderDoc and its Python module, which `tools/setup.sh`
+/// installs).
+#[test]
+fn renderdoc_captures_a_presented_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-renderdoc");
+    let template = dir.join("cap");
+    let template = template.to_str().expect("UTF-8 path");
+    let out = caustics(
+        &[
+            "view",
+            "--frames",
+            "3",
+            "--paused",
+            "--size",
+            "96x96",
+            "--texture-size",
+            "64",
+            "--water-grid",
+            "16",
+            "--planes",
+            "3",
+            "--view",
+            "caustic:teapot",
+            "--renderdoc-capture",
+            "1",
+            "--renderdoc-template",
+            template,
+        ],
+        Some(&x.display),
+        &dir,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "view with a capture failed:\n{stdout}\n{stderr}"
+    );
+    let capture = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("RenderDoc capture: "))
+        .unwrap_or_else(|| panic!("no \"RenderDoc capture: PATH\" line in:\n{stdout}\n{stderr}"));
+    let capture = Path::new(capture.trim());
+    assert!(
+        capture.is_file() && capture.starts_with(&dir),
+        "{}",
+        capture.display()
+    );
+
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/inspect_capture.py");
+    let out = Command::new("/usr/bin/python3")
+        .arg(&script)
+        .arg(capture)
+        .output()
+        .expect("the inspection script runs");
+    let json = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{} failed:\n{json}\n{}",
+        script.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"));
+    let labels = summary["labels"].as_array().expect("a labels array");
+    // One frame: one frame label, with the debug view's fullscreen draw inside it.
+    let count = |name: &str| labels.iter().filter(|l| l["name"] == name).count();
+    assert_eq!(count("frame"), 1, "{json}");
+    let debug = labels
+        .iter()
+        .find(|l| l["name"] == "debug view: teapot caustic map")
+        .unwrap_or_else(|| panic!("no debug view label in the capture:\n{json}"));
+    assert_eq!(debug["draws"], 1, "{json}");
+}
+
+/// Without RenderDoc loaded, asking for a template alone is refused clearly.
+#[test]
+fn renderdoc_template_needs_renderdoc() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-renderdoc-template");
+    let out = caustics(
+        &["view", "--renderdoc-template", "x"],
+        Some(&x.display),
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("--renderdoc-template needs"), "{stderr}");
+}

@@ -27,6 +27,7 @@ pub type EventLoop = WinitEventLoop<()>;
 use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
+use crate::capture::FrameCapture;
 use crate::output;
 use crate::passes::debug_view::{DebugMap, DebugView};
 use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, camera};
@@ -45,7 +46,7 @@ const SCRIPT_IDLE: Duration = Duration::from_millis(250);
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, V: view, Tab: object, P/F12: screenshot, Esc: quit";
+                            space: pause, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,6 +100,10 @@ pub struct ViewOptions {
     pub script: Vec<ScriptStep>,
     /// Start with this object texture shown instead of the frame.
     pub debug_view: Option<DebugView>,
+    /// RenderDoc, loaded before the window's Vulkan instance (`--renderdoc`).
+    pub capture: Option<FrameCapture>,
+    /// Capture the frame presented as number FRAME (0 is the first).
+    pub capture_frame: Option<u32>,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -181,6 +186,8 @@ struct State {
     debug_view: Option<DebugView>,
     /// The object `V` and `Tab` pick textures of.
     debug_object: u32,
+    /// F9: capture the next frame with RenderDoc.
+    capture_requested: bool,
 }
 
 impl ApplicationHandler for App {
@@ -346,6 +353,7 @@ impl State {
             screenshot_requested: false,
             debug_view: opts.debug_view,
             debug_object: opts.debug_view.map_or(0, |d| d.object),
+            capture_requested: false,
         })
     }
 
@@ -382,6 +390,15 @@ impl State {
             (Key::Named(NamedKey::Space), _) => self.paused = !self.paused,
             (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
             (Key::Named(NamedKey::Tab), _) => self.next_debug_object(opts),
+            (Key::Named(NamedKey::F9), _) => {
+                if opts.capture.is_some() {
+                    self.capture_requested = true;
+                } else {
+                    println!(
+                        "F9: RenderDoc is not loaded; start the viewer with --renderdoc to capture frames"
+                    );
+                }
+            }
             (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
@@ -540,6 +557,14 @@ impl State {
             self.needs_recreate = true;
             return Ok(());
         };
+        let numbered = opts.capture_frame == Some(self.presented);
+        let capturing = match opts.capture.as_mut() {
+            Some(c) if numbered || self.capture_requested => {
+                c.start();
+                true
+            }
+            _ => false,
+        };
         renderer.submit_with(
             ctx,
             &opts.scene,
@@ -549,6 +574,15 @@ impl State {
             |rec, frame| swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
         )?;
         let presented = ctx.present(swapchain, index)?;
+        if let Some(c) = opts.capture.as_mut().filter(|_| capturing) {
+            self.capture_requested = false;
+            match c.end() {
+                Ok(path) => println!("RenderDoc capture: {}", path.display()),
+                // A numbered capture is what the run was for; F9 may simply be tried again.
+                Err(e) if numbered => return Err(e),
+                Err(e) => eprintln!("F9: {e:#}"),
+            }
+        }
         if acquired != SwapchainState::Optimal || presented != SwapchainState::Optimal {
             self.needs_recreate = true;
         }

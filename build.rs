@@ -18,6 +18,7 @@ const SHADERS: &[(&str, &[&str], &str)] = &[
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
     ("water.frag", &[], "water.frag"),
+    ("wireframe.frag", &[], "wireframe.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),
     ("slab_tiles.comp", &[], "slab_tiles.comp"),

@@ -16,6 +16,7 @@ layout(set = 0, binding = 0, std140) uniform Frame {
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
+    uvec4 toggles; // x: caustics on (1) or flat-water light (0), y: refraction on (1) or off (0)
 } frame;
 
 struct ObjectFrame {
@@ -58,6 +59,8 @@ layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_
 layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }
+bool caustics_on() { return frame.toggles.x != 0u; }
+bool refraction_on() { return frame.toggles.y != 0u; }
 
 vec3 to_texture(ObjectFrame f, vec3 p) {
     return (vec3(dot(p, f.a.xyz), dot(p, f.b.xyz), dot(p, f.v.xyz)) - vec3(f.a.w, f.b.w, f.v.w))

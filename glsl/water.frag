@@ -73,7 +73,8 @@ void main() {
     vec3 n = normalize(world_normal);
     vec3 i = normalize(world - frame.eye.xyz);
     float eta = frame.water.x;
-    vec3 r = refract(i, n, 1.0 / eta);
+    // Refraction off: the eye ray goes straight through the surface.
+    vec3 r = refraction_on() ? refract(i, n, 1.0 / eta) : i;
     vec3 seen = frame.deep.rgb;
     float nearest = 1e30;
     for (uint o = 0u; o < frame.counts.y; ++o) {

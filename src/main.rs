@@ -216,6 +216,15 @@ struct ViewArgs {
     /// default captures/caustics. Needs --renderdoc or --renderdoc-capture.
     #[arg(long, value_name = "PATH")]
     renderdoc_template: Option<PathBuf>,
+    /// Start with caustics off: objects lit as flat water would light them (C toggles).
+    #[arg(long)]
+    no_caustics: bool,
+    /// Start with refraction off: eye rays go straight through the water (R toggles).
+    #[arg(long)]
+    no_refraction: bool,
+    /// Start with the water surface's wireframe drawn over the frame (W toggles).
+    #[arg(long)]
+    wireframe: bool,
 }
 
 #[derive(Args)]
@@ -530,6 +539,11 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             debug_view,
             capture,
             capture_frame: args.renderdoc_capture,
+            toggles: caustics::passes::Toggles {
+                caustics: !args.no_caustics,
+                refraction: !args.no_refraction,
+                wireframe: args.wireframe,
+            },
         },
     )
 }

@@ -354,3 +354,41 @@ fn renderdoc_template_needs_renderdoc() {
     assert!(!out.status.success(), "{stderr}");
     assert!(stderr.contains("--renderdoc-template needs"), "{stderr}");
 }
+
+/// `--no-caustics`, `--no-refraction` and `--wireframe` (the `C`, `R` and `W` keys at
+/// start) each change the picture, validated; the defaults are the headless frame (see
+/// `presented_frame_matches_headless_render`).
+#[test]
+fn toggles_change_the_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-toggles");
+    let run = |flag: Option<&str>, file: &str| {
+        let mut args = vec![
+            "view",
+            "--validate",
+            "--frames",
+            "3",
+            "--paused",
+            "--time",
+            "1.5",
+            "--size",
+            "192x160",
+            "--screenshot",
+            file,
+        ];
+        args.extend(flag);
+        args.extend(SMALL);
+        assert_ok(&caustics(&args, Some(&x.display), &dir), file);
+        load(&dir.join(file))
+    };
+    let plain = run(None, "plain.png");
+    for flag in ["--no-caustics", "--no-refraction", "--wireframe"] {
+        let changed = run(Some(flag), &format!("{}.png", &flag[2..]));
+        let differing = plain
+            .pixels()
+            .zip(changed.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(differing > 500, "{flag} changed only {differing} pixels");
+    }
+}

@@ -14,12 +14,23 @@ const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// Where the frame waits after the pass: ready to be copied out.
 pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
 
+/// What the camera pass may draw over the eye's view.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Overlays {
+    /// The water surface's wireframe (where the device draws lines).
+    pub wireframe: bool,
+    /// An object texture over the whole frame instead (the wireframe is then left out).
+    pub debug_view: Option<DebugView>,
+}
+
 pub struct CameraPass {
     render_pass: vk::RenderPass,
     direct: vk::Pipeline,
     water: vk::Pipeline,
     /// An object texture over the whole frame ([`super::debug_view`]).
     debug: vk::Pipeline,
+    /// The water surface in polygon mode LINE; `None` without `fillModeNonSolid`.
+    wireframe: Option<vk::Pipeline>,
     pub frame: Image,
     depth: Image,
     framebuffer: vk::Framebuffer,
@@ -76,6 +87,21 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let water = ctx.create_graphics_pipeline(&desc)?;
+        let wire_fs = super::spirv(crate::shaders::WIREFRAME_FRAG);
+        let wireframe = if ctx.info.wireframe {
+            let mut desc = GraphicsPipelineDesc::new(
+                "camera pass: water wireframe",
+                &wvs,
+                &wire_fs,
+                render_pass,
+                layout.pipeline,
+            );
+            desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
+            desc.polygon_mode = vk::PolygonMode::LINE;
+            Some(ctx.create_graphics_pipeline(&desc)?)
+        } else {
+            None
+        };
         let (fvs, dbg) = (
             super::spirv(crate::shaders::FULLSCREEN_VERT),
             super::spirv(crate::shaders::DEBUG_VIEW_FRAG),
@@ -106,10 +132,16 @@ impl CameraPass {
             direct,
             water,
             debug,
+            wireframe,
             frame,
             depth,
             framebuffer,
         })
+    }
+
+    /// Whether the device draws the wireframe (`fillModeNonSolid`).
+    pub fn has_wireframe(&self) -> bool {
+        self.wireframe.is_some()
     }
 
     pub fn record(
@@ -119,8 +151,12 @@ impl CameraPass {
         water_vertices: &Buffer,
         water_indices: &Buffer,
         water_index_count: u32,
-        debug_view: Option<DebugView>,
+        overlays: Overlays,
     ) {
+        let Overlays {
+            wireframe,
+            debug_view,
+        } = overlays;
         f.rec.begin_render_pass(
             self.render_pass,
             self.framebuffer,
@@ -139,6 +175,12 @@ impl CameraPass {
         f.rec.bind_mesh(water_vertices, water_indices);
         f.rec.draw_indexed(water_index_count);
         f.end();
+        if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
+            f.begin("camera pass: water wireframe", false);
+            f.bind(wire, 0, 0);
+            f.rec.draw_indexed(water_index_count);
+            f.end();
+        }
         if let Some(d) = debug_view {
             let name = &f.info.names[d.object as usize];
             f.begin(&format!("debug view: {name} {}", d.map.name()), false);
@@ -154,6 +196,9 @@ impl CameraPass {
         ctx.destroy_framebuffer(self.framebuffer);
         ctx.destroy_image(self.depth);
         ctx.destroy_image(self.frame);
+        if let Some(p) = self.wireframe {
+            ctx.destroy_pipeline(p);
+        }
         ctx.destroy_pipeline(self.debug);
         ctx.destroy_pipeline(self.water);
         ctx.destroy_pipeline(self.direct);

@@ -164,6 +164,28 @@ pub const WATER_VERTEX_INPUT: vk::VertexInput = (
     ],
 );
 
+/// Steps of the picture the viewer turns on and off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Toggles {
+    /// Off: the composite lights objects as flat water would, evenly (`glsl/composite.frag`).
+    pub caustics: bool,
+    /// Off: eye rays go straight through the water surface.
+    pub refraction: bool,
+    /// A wireframe of the water surface over the frame, where the device draws lines
+    /// (`fillModeNonSolid`).
+    pub wireframe: bool,
+}
+
+impl Default for Toggles {
+    fn default() -> Self {
+        Self {
+            caustics: true,
+            refraction: true,
+            wireframe: false,
+        }
+    }
+}
+
 /// Per-frame values every pass's recording needs.
 pub struct FrameInfo {
     pub names: Vec<String>,
@@ -225,6 +247,7 @@ struct FrameUniforms {
     sky: [f32; 4],
     deep: [f32; 4],
     counts: [u32; 4],
+    toggles: [u32; 4],
 }
 
 #[repr(C)]
@@ -316,6 +339,8 @@ pub struct Renderer {
     pub fine_timestamps: bool,
     /// Draw this object texture over the frame instead of the eye's view.
     pub debug_view: Option<DebugView>,
+    /// What the viewer turns on and off; `render` keeps the defaults.
+    pub toggles: Toggles,
     layout: Layout,
     nearest: vk::Sampler,
     linear: vk::Sampler,
@@ -420,6 +445,7 @@ impl Renderer {
             settings,
             fine_timestamps: false,
             debug_view: None,
+            toggles: Toggles::default(),
             layout,
             nearest,
             linear,
@@ -504,7 +530,13 @@ impl Renderer {
     }
 
     /// Writes one frame's inputs into the slot's host-visible buffers.
-    fn upload(slot: &mut FrameSlot, scene: &Scene, settings: &Settings, inputs: &FrameInputs) {
+    fn upload(
+        slot: &mut FrameSlot,
+        scene: &Scene,
+        settings: &Settings,
+        toggles: Toggles,
+        inputs: &FrameInputs,
+    ) {
         let d = &scene.desc;
         let camera = scene.camera(settings.size[0], settings.size[1]);
         let light = scene.light_dir();
@@ -527,6 +559,12 @@ impl Renderer {
                 scene.objects.len() as u32,
                 inputs.water.triangle_count() as u32,
                 settings.texture_size,
+            ],
+            toggles: [
+                u32::from(toggles.caustics),
+                u32::from(toggles.refraction),
+                0,
+                0,
             ],
         };
         slot.uniforms.write(bytemuck::bytes_of(&uniforms));
@@ -620,7 +658,7 @@ impl Renderer {
         // The slots leave `self` while one is recorded, so that the passes can be borrowed.
         let mut slots = std::mem::take(&mut self.slots);
         let slot = &mut slots[index];
-        Self::upload(slot, scene, &self.settings, &inputs);
+        Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
         let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
             self.record_frame(ctx, slot, &info);
             extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
@@ -713,8 +751,12 @@ impl Renderer {
             water_vertices,
             &self.water_indices,
             self.water_index_count,
-            self.debug_view
-                .filter(|d| (d.object as usize) < self.meshes.len()),
+            camera::Overlays {
+                wireframe: self.toggles.wireframe,
+                debug_view: self
+                    .debug_view
+                    .filter(|d| (d.object as usize) < self.meshes.len()),
+            },
         );
         f.end();
 

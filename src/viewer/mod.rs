@@ -30,7 +30,7 @@ use winit::window::{Window, WindowId};
 use crate::capture::FrameCapture;
 use crate::output;
 use crate::passes::debug_view::{DebugMap, DebugView};
-use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, camera};
+use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, Toggles, camera};
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
 
@@ -46,7 +46,7 @@ const SCRIPT_IDLE: Duration = Duration::from_millis(250);
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
+                            space: pause, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,6 +104,8 @@ pub struct ViewOptions {
     pub capture: Option<FrameCapture>,
     /// Capture the frame presented as number FRAME (0 is the first).
     pub capture_frame: Option<u32>,
+    /// Caustics, refraction and wireframe at start (`C`, `R`, `W` change them).
+    pub toggles: Toggles,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -188,6 +190,7 @@ struct State {
     debug_object: u32,
     /// F9: capture the next frame with RenderDoc.
     capture_requested: bool,
+    toggles: Toggles,
 }
 
 impl ApplicationHandler for App {
@@ -354,6 +357,7 @@ impl State {
             debug_view: opts.debug_view,
             debug_object: opts.debug_view.map_or(0, |d| d.object),
             capture_requested: false,
+            toggles: opts.toggles,
         })
     }
 
@@ -403,12 +407,38 @@ impl State {
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
             _ if character.eq_ignore_ascii_case("v") => self.next_debug_map(opts),
+            _ if character.eq_ignore_ascii_case("c") => {
+                self.toggles.caustics = !self.toggles.caustics;
+                self.update_title(true);
+            }
+            _ if character.eq_ignore_ascii_case("r") => {
+                self.toggles.refraction = !self.toggles.refraction;
+                self.update_title(true);
+            }
+            _ if character.eq_ignore_ascii_case("w") => {
+                self.toggles.wireframe = !self.toggles.wireframe;
+                self.warn_no_wireframe();
+                self.update_title(true);
+            }
             // "=" is "+" without shift on most layouts.
             _ if character == "+" || character == "=" => self.set_planes(opts, true)?,
             _ if character == "-" => self.set_planes(opts, false)?,
             _ => {}
         }
         Ok(())
+    }
+
+    /// Says once per request that the device cannot draw the wireframe.
+    fn warn_no_wireframe(&self) {
+        let supported = self
+            .renderer
+            .as_ref()
+            .is_none_or(|r| r.camera.has_wireframe());
+        if self.toggles.wireframe && !supported {
+            println!(
+                "W: no wireframe: the device does not support fillModeNonSolid (line polygon mode)"
+            );
+        }
     }
 
     /// Frame, then each map of the current object in turn, then the frame again.
@@ -547,6 +577,7 @@ impl State {
             return Ok(());
         };
         renderer.debug_view = self.debug_view;
+        renderer.toggles = self.toggles;
         let ctx = &self.ctx;
         // The slot's last frame is done: its acquire semaphore is free, its timings in.
         if let Some(t) = renderer.wait_next(ctx)? {
@@ -683,12 +714,29 @@ impl State {
             .gpu_ms
             .map_or_else(|| "-".to_string(), |ms| format!("{ms:.1}"));
         let paused = if self.paused { ", paused" } else { "" };
+        let off = |on: bool, what: &str| {
+            if on {
+                String::new()
+            } else {
+                format!(", {what} off")
+            }
+        };
+        let toggles = format!(
+            "{}{}{}",
+            off(self.toggles.caustics, "caustics"),
+            off(self.toggles.refraction, "refraction"),
+            if self.toggles.wireframe {
+                ", wireframe"
+            } else {
+                ""
+            }
+        );
         let shown = match self.debug_view {
             None => "frame".to_string(),
             Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
         };
         self.window.set_title(&format!(
-            "caustics [{shown}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
+            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
             self.fps, self.planes, self.time
         ));
     }

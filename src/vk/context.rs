@@ -49,6 +49,9 @@ pub struct DeviceInfo {
     pub timestamp_valid_bits: u32,
     #[serde(skip)]
     pub slab_test: SlabTest,
+    /// `fillModeNonSolid` is supported (and enabled): line polygon mode for wireframes.
+    #[serde(skip)]
+    pub wireframe: bool,
 }
 
 /// The device and everything created once per run.
@@ -259,7 +262,10 @@ impl Context {
             }
             device_ext_names.push(ash::khr::swapchain::NAME.as_ptr());
         }
-        let features = vk::PhysicalDeviceFeatures::default();
+        // SAFETY: `physical` came from this instance.
+        let supported = unsafe { instance.get_physical_device_features(physical) };
+        let wireframe = supported.fill_mode_non_solid == vk::TRUE;
+        let features = vk::PhysicalDeviceFeatures::default().fill_mode_non_solid(wireframe);
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&device_ext_names)
@@ -312,7 +318,8 @@ impl Context {
         let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
             .check("vkCreateFence")?;
 
-        let info = device_info_of(&instance, physical, &props, queue_family, slab_test);
+        let mut info = device_info_of(&instance, physical, &props, queue_family, slab_test);
+        info.wireframe = wireframe;
         let surface = surface.map(|s| s.with_device(&instance, &device));
         let ctx = Self {
             entry,
@@ -561,6 +568,7 @@ fn device_info_of(
         timestamp_period_ns: props.limits.timestamp_period,
         timestamp_valid_bits: families[family as usize].timestamp_valid_bits,
         slab_test,
+        wireframe: false,
     }
 }
 

@@ -11,6 +11,7 @@
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
 //! - [`capture`]: RenderDoc frame captures.
+//! - [`shader_compiler`]: shaders compiled at run time, for the viewer's hot reload.
 //! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
 //! - [`viewer`]: `caustics view`, the renderer in a window with mouse and key controls.
 
@@ -20,6 +21,7 @@ pub mod optics;
 pub mod output;
 pub mod passes;
 pub mod scene;
+pub mod shader_compiler;
 pub mod viewer;
 pub mod vk;
 

@@ -57,10 +57,7 @@ impl CameraPass {
             }),
             "camera pass: render pass",
         )?;
-        let (dvs, dfs) = (
-            super::spirv(crate::shaders::DIRECT_VERT),
-            super::spirv(crate::shaders::DIRECT_FRAG),
-        );
+        let (dvs, dfs) = (layout.spirv("direct.vert"), layout.spirv("direct.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: above water",
             &dvs,
@@ -72,10 +69,7 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let direct = ctx.create_graphics_pipeline(&desc)?;
-        let (wvs, wfs) = (
-            super::spirv(crate::shaders::WATER_VERT),
-            super::spirv(crate::shaders::WATER_FRAG),
-        );
+        let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv("water.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: water surface",
             &wvs,
@@ -87,7 +81,7 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let water = ctx.create_graphics_pipeline(&desc)?;
-        let wire_fs = super::spirv(crate::shaders::WIREFRAME_FRAG);
+        let wire_fs = layout.spirv("wireframe.frag");
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
                 "camera pass: water wireframe",
@@ -103,8 +97,8 @@ impl CameraPass {
             None
         };
         let (fvs, dbg) = (
-            super::spirv(crate::shaders::FULLSCREEN_VERT),
-            super::spirv(crate::shaders::DEBUG_VIEW_FRAG),
+            layout.spirv("fullscreen.vert"),
+            layout.spirv("debug_view.frag"),
         );
         let desc = GraphicsPipelineDesc::new(
             "camera pass: debug view",

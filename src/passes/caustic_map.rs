@@ -113,14 +113,11 @@ impl CausticMap {
             "caustic map: render pass",
         )?;
         let fragment = if stencil {
-            crate::shaders::CAUSTIC_FRAG
+            "caustic.frag"
         } else {
-            crate::shaders::CAUSTIC_DISCARD_FRAG
+            "caustic_discard.frag"
         };
-        let (vs, fs) = (
-            super::spirv(crate::shaders::CAUSTIC_VERT),
-            super::spirv(fragment),
-        );
+        let (vs, fs) = (layout.spirv("caustic.vert"), layout.spirv(fragment));
         let mut desc = GraphicsPipelineDesc::new(
             "caustic map: pipeline",
             &vs,
@@ -136,12 +133,12 @@ impl CausticMap {
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
         let tiles_pipeline = ctx.create_compute_pipeline(
-            &super::spirv(crate::shaders::SLAB_TILES_COMP),
+            &layout.spirv("slab_tiles.comp"),
             layout.pipeline,
             "caustic map: slab tiles",
         )?;
         let beams_pipeline = ctx.create_compute_pipeline(
-            &super::spirv(crate::shaders::BEAMS_COMP),
+            &layout.spirv("beams.comp"),
             layout.pipeline,
             "caustic map: beam lists",
         )?;

@@ -33,8 +33,8 @@ impl Composite {
             "composite: render pass",
         )?;
         let (vs, fs) = (
-            super::spirv(crate::shaders::FULLSCREEN_VERT),
-            super::spirv(crate::shaders::COMPOSITE_FRAG),
+            layout.spirv("fullscreen.vert"),
+            layout.spirv("composite.frag"),
         );
         let desc = GraphicsPipelineDesc::new(
             "composite: pipeline",

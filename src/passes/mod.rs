@@ -21,6 +21,7 @@ use glam::{Vec3, Vec4};
 
 use crate::optics::{self, TextureFrame};
 use crate::scene::{MAX_OBJECTS, Mesh, Scene};
+use crate::shader_compiler::ShaderSet;
 use crate::vk::{self, Buffer, Context, DescriptorWrite, MemoryLocation, Recorder, TimestampPool};
 
 use camera::CameraPass;
@@ -79,12 +80,20 @@ impl Settings {
     }
 }
 
-/// The bindings every pass shares (one descriptor set per frame in flight) and the
-/// pipeline layout built on them.
+/// The bindings every pass shares (one descriptor set per frame in flight), the
+/// pipeline layout built on them, and the shaders the passes build their pipelines from.
 pub struct Layout {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     pub pipeline: vk::PipelineLayout,
+    shaders: ShaderSet,
+}
+
+impl Layout {
+    /// The SPIR-V of shader `name` (as `src/shader_sources.rs` names it).
+    pub fn spirv(&self, name: &str) -> Vec<u32> {
+        self.shaders.get(name)
+    }
 }
 
 /// Frames the CPU may record ahead of the GPU.
@@ -369,6 +378,16 @@ fn timestamp_scopes() -> u32 {
 
 impl Renderer {
     pub fn new(ctx: &Context, scene: &Scene, settings: Settings) -> anyhow::Result<Self> {
+        Self::with_shaders(ctx, scene, settings, &ShaderSet::built_in())
+    }
+
+    /// As [`Renderer::new`], with pipelines built from `shaders` (the viewer's hot reload).
+    pub fn with_shaders(
+        ctx: &Context,
+        scene: &Scene,
+        settings: Settings,
+        shaders: &ShaderSet,
+    ) -> anyhow::Result<Self> {
         settings.validate()?;
         // Checked before anything is created, so that a refusal leaves nothing behind.
         caustic_map::check_beam_lists(scene.objects.len(), &settings)?;
@@ -385,6 +404,7 @@ impl Renderer {
             set_layout,
             pool,
             pipeline,
+            shaders: shaders.clone(),
         };
         let nearest =
             ctx.create_sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;

@@ -62,14 +62,11 @@ impl ObjectTextures {
             "object textures: render pass",
         )?;
         let fragment = if stencil {
-            crate::shaders::OBJECT_STENCIL_FRAG
+            "object_stencil.frag"
         } else {
-            crate::shaders::OBJECT_FRAG
+            "object.frag"
         };
-        let (vs, fs) = (
-            super::spirv(crate::shaders::OBJECT_VERT),
-            super::spirv(fragment),
-        );
+        let (vs, fs) = (layout.spirv("object.vert"), layout.spirv(fragment));
         let mut desc = GraphicsPipelineDesc::new(
             "object textures: pipeline",
             &vs,

@@ -32,6 +32,7 @@ use crate::output;
 use crate::passes::debug_view::{DebugMap, DebugView};
 use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, Toggles, camera};
 use crate::scene::Scene;
+use crate::shader_compiler::{self, ShaderSet};
 use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
 
 use orbit::{Orbit, Sun};
@@ -42,6 +43,8 @@ pub const FIXED_STEP: f32 = 1.0 / 60.0;
 const SCRIPT_FRAMES: u32 = 3;
 /// ...or, while nothing is presented (minimised), after this long.
 const SCRIPT_IDLE: Duration = Duration::from_millis(250);
+/// How often the viewer looks for changed shader sources.
+const SHADER_POLL: Duration = Duration::from_secs(1);
 /// The eye stays at least this far above the highest wave.
 const EYE_CLEARANCE: f32 = 0.05;
 
@@ -191,6 +194,14 @@ struct State {
     /// F9: capture the next frame with RenderDoc.
     capture_requested: bool,
     toggles: Toggles,
+    /// The shaders the renderer is built from: the build's until a hot reload.
+    shaders: ShaderSet,
+    /// Hot reload: `glsl/` of the source tree, its files as last seen, when last looked.
+    shader_dir: Option<PathBuf>,
+    shader_files: Vec<(PathBuf, Option<std::time::SystemTime>)>,
+    shader_checked: Instant,
+    /// The compiler's error from the last reload that failed, until one succeeds.
+    shader_error: Option<String>,
 }
 
 impl ApplicationHandler for App {
@@ -327,6 +338,11 @@ impl State {
         );
         let d = &opts.scene.desc;
         let now = Instant::now();
+        let shader_dir = shader_compiler::source_dir();
+        match &shader_dir {
+            Some(dir) => log::info!("shader hot reload: watching {}", dir.display()),
+            None => log::info!("shader hot reload off: the source tree's glsl/ is gone"),
+        }
         Ok(Self {
             window,
             ctx,
@@ -358,6 +374,14 @@ impl State {
             debug_object: opts.debug_view.map_or(0, |d| d.object),
             capture_requested: false,
             toggles: opts.toggles,
+            shaders: ShaderSet::built_in(),
+            shader_files: shader_dir
+                .as_deref()
+                .map(shader_compiler::snapshot)
+                .unwrap_or_default(),
+            shader_dir,
+            shader_checked: now,
+            shader_error: None,
         })
     }
 
@@ -492,7 +516,59 @@ impl State {
             size,
             ..opts.settings
         };
-        Renderer::new(&self.ctx, &opts.scene, settings)
+        Renderer::with_shaders(&self.ctx, &opts.scene, settings, &self.shaders)
+    }
+
+    /// Once a second: when a file in `glsl/` changed, compiles every shader again and
+    /// rebuilds the renderer (and so its pipelines) from them. A failed compile keeps
+    /// the old shaders and reports the compiler's error on stderr and in the title.
+    fn check_shaders(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
+        let Some(dir) = self.shader_dir.clone() else {
+            return Ok(());
+        };
+        if self.shader_checked.elapsed() < SHADER_POLL {
+            return Ok(());
+        }
+        self.shader_checked = Instant::now();
+        let files = shader_compiler::snapshot(&dir);
+        if files == self.shader_files {
+            return Ok(());
+        }
+        self.shader_files = files;
+        let started = Instant::now();
+        match ShaderSet::compile(&dir) {
+            Ok(shaders) => {
+                let old = std::mem::replace(&mut self.shaders, shaders);
+                if let Some(r) = self.renderer.take() {
+                    let size = r.settings.size;
+                    r.destroy(&self.ctx);
+                    match self.build_renderer(opts, size) {
+                        Ok(r) => self.renderer = Some(r),
+                        Err(e) => {
+                            // Compiled but refused by the driver: back to the old shaders.
+                            self.shaders = old;
+                            self.renderer = Some(self.build_renderer(opts, size)?);
+                            self.shader_failed(format!("{e:#}"));
+                            return Ok(());
+                        }
+                    }
+                }
+                println!(
+                    "shaders reloaded from {} in {:.0} ms",
+                    dir.display(),
+                    started.elapsed().as_secs_f64() * 1e3
+                );
+                self.shader_error = None;
+            }
+            Err(e) => self.shader_failed(e),
+        }
+        self.update_title(true);
+        Ok(())
+    }
+
+    fn shader_failed(&mut self, error: String) {
+        eprintln!("shader reload failed, keeping the previous shaders:\n{error}");
+        self.shader_error = Some(error);
     }
 
     fn dragged(&mut self, scene: &Scene, dx: f32, dy: f32) {
@@ -566,6 +642,7 @@ impl State {
         if self.minimized || self.needs_recreate {
             return Ok(());
         }
+        self.check_shaders(opts)?;
         if self.moved_camera {
             opts.scene.desc.camera.eye = self.orbit.eye().to_array();
         }
@@ -731,12 +808,17 @@ impl State {
                 ""
             }
         );
+        let shader_error = self
+            .shader_error
+            .as_deref()
+            .and_then(|e| e.lines().next())
+            .map_or_else(String::new, |line| format!(" | shader error: {line}"));
         let shown = match self.debug_view {
             None => "frame".to_string(),
             Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
         };
         self.window.set_title(&format!(
-            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
+            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
             self.fps, self.planes, self.time
         ));
     }

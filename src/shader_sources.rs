@@ -1,0 +1,73 @@
+// The shader table and the compiler settings shared by build.rs (which `include!`s this
+// file) and the viewer's hot reload (`crate::shader_compiler`), so that both compile the
+// same sources with the same defines and options. Plain items only: no inner attributes.
+
+/// Every stage the renderer uses: (source, defines, output name).
+pub const SHADERS: &[(&str, &[&str], &str)] = &[
+    ("object.vert", &[], "object.vert"),
+    ("object.frag", &[], "object.frag"),
+    ("object.frag", &["STENCIL_EXPORT"], "object_stencil.frag"),
+    ("caustic.vert", &[], "caustic.vert"),
+    ("caustic.frag", &[], "caustic.frag"),
+    ("caustic.frag", &["SLAB_DISCARD"], "caustic_discard.frag"),
+    ("fullscreen.vert", &[], "fullscreen.vert"),
+    ("composite.frag", &[], "composite.frag"),
+    ("debug_view.frag", &[], "debug_view.frag"),
+    ("water.vert", &[], "water.vert"),
+    ("water.frag", &[], "water.frag"),
+    ("wireframe.frag", &[], "wireframe.frag"),
+    ("direct.vert", &[], "direct.vert"),
+    ("direct.frag", &[], "direct.frag"),
+    ("slab_tiles.comp", &[], "slab_tiles.comp"),
+    ("beams.comp", &[], "beams.comp"),
+];
+
+/// Compiles `glsl/<source>` (read from `glsl`) with `defines` into SPIR-V bytes, as the
+/// build does: Vulkan 1.2, optimised, warnings as errors, `#include` from `glsl`. The
+/// error is glslang's message, which names the file and line.
+pub fn compile_shader(
+    compiler: &shaderc::Compiler,
+    glsl: &std::path::Path,
+    source: &str,
+    defines: &[&str],
+) -> Result<Vec<u8>, String> {
+    let path = glsl.join(source);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let kind = match path.extension().and_then(|e| e.to_str()) {
+        Some("vert") => shaderc::ShaderKind::Vertex,
+        Some("frag") => shaderc::ShaderKind::Fragment,
+        Some("comp") => shaderc::ShaderKind::Compute,
+        _ => return Err(format!("{}: unknown shader stage", path.display())),
+    };
+    let mut options =
+        shaderc::CompileOptions::new().map_err(|e| format!("shaderc options: {e}"))?;
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_2 as u32,
+    );
+    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    options.set_warnings_as_errors();
+    for d in defines {
+        options.add_macro_definition(d, None);
+    }
+    let dir = glsl.to_path_buf();
+    options.set_include_callback(move |requested, _, _, _| {
+        let p = dir.join(requested);
+        std::fs::read_to_string(&p)
+            .map(|content| shaderc::ResolvedInclude {
+                resolved_name: p.display().to_string(),
+                content,
+            })
+            .map_err(|e| format!("cannot include {}: {e}", p.display()))
+    });
+    let display = path.display().to_string();
+    compiler
+        .compile_into_spirv(&text, kind, &display, "main", Some(&options))
+        .map(|spirv| spirv.as_binary_u8().to_vec())
+        .map_err(|e| match e {
+            // "file:line: error: ..." lines, without shaderc's "compilation error:" heading.
+            shaderc::Error::CompilationError(_, text) => text.trim_end().to_string(),
+            other => format!("{display}: {other}"),
+        })
+}

@@ -201,6 +201,30 @@ struct ViewArgs {
     /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore".
     #[arg(long, value_name = "STEPS")]
     script: Option<String>,
+    /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,
+    /// diffuse, caustic, shaded (e.g. caustic:teapot; the first object if left out), or
+    /// frame. V and Tab change it while the viewer runs.
+    #[arg(long, value_name = "VIEW")]
+    view: Option<String>,
+    /// Capture frame FRAME (0 is the first presented) with RenderDoc, if installed.
+    #[arg(long, value_name = "FRAME")]
+    renderdoc_capture: Option<u32>,
+    /// Load RenderDoc without capturing a particular frame: F9 captures the next one.
+    #[arg(long)]
+    renderdoc: bool,
+    /// Path template for RenderDoc captures (RenderDoc appends a frame suffix and .rdc);
+    /// default captures/caustics. Needs --renderdoc or --renderdoc-capture.
+    #[arg(long, value_name = "PATH")]
+    renderdoc_template: Option<PathBuf>,
+    /// Start with caustics off: objects lit as flat water would light them (C toggles).
+    #[arg(long)]
+    no_caustics: bool,
+    /// Start with refraction off: eye rays go straight through the water (R toggles).
+    #[arg(long)]
+    no_refraction: bool,
+    /// Start with the water surface's wireframe drawn over the frame (W toggles).
+    #[arg(long)]
+    wireframe: bool,
 }
 
 #[derive(Args)]
@@ -466,6 +490,35 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
         Some(text) => viewer::parse_script(text).map_err(|e| anyhow::anyhow!("--script: {e}"))?,
         None => Vec::new(),
     };
+    let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
+    let debug_view = match &args.view {
+        Some(text) => caustics::passes::debug_view::parse_view(text, &names)
+            .map_err(|e| anyhow::anyhow!("--view: {e}"))?,
+        None => None,
+    };
+    if let (Some(frame), Some(frames)) = (args.renderdoc_capture, args.frames) {
+        anyhow::ensure!(
+            frame < frames,
+            "--renderdoc-capture {frame}: only {frames} frames are presented (--frames)"
+        );
+    }
+    let wants_renderdoc = args.renderdoc || args.renderdoc_capture.is_some();
+    anyhow::ensure!(
+        wants_renderdoc || args.renderdoc_template.is_none(),
+        "--renderdoc-template needs --renderdoc or --renderdoc-capture"
+    );
+    // Before the viewer creates any Vulkan object, so that RenderDoc's layer sees them.
+    let capture = if wants_renderdoc {
+        let template = args
+            .renderdoc_template
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("captures/caustics"));
+        let mut c = FrameCapture::load(&template)?;
+        c.leave_keys_to_the_application();
+        Some(c)
+    } else {
+        None
+    };
     viewer::run(
         event_loop,
         viewer::ViewOptions {
@@ -483,6 +536,14 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             time: args.scene.time,
             paused: args.paused,
             script,
+            debug_view,
+            capture,
+            capture_frame: args.renderdoc_capture,
+            toggles: caustics::passes::Toggles {
+                caustics: !args.no_caustics,
+                refraction: !args.no_refraction,
+                wireframe: args.wireframe,
+            },
         },
     )
 }

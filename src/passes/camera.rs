@@ -6,6 +6,7 @@ use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
 };
 
+use super::debug_view::DebugView;
 use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
@@ -13,10 +14,23 @@ const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// Where the frame waits after the pass: ready to be copied out.
 pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
 
+/// What the camera pass may draw over the eye's view.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Overlays {
+    /// The water surface's wireframe (where the device draws lines).
+    pub wireframe: bool,
+    /// An object texture over the whole frame instead (the wireframe is then left out).
+    pub debug_view: Option<DebugView>,
+}
+
 pub struct CameraPass {
     render_pass: vk::RenderPass,
     direct: vk::Pipeline,
     water: vk::Pipeline,
+    /// An object texture over the whole frame ([`super::debug_view`]).
+    debug: vk::Pipeline,
+    /// The water surface in polygon mode LINE; `None` without `fillModeNonSolid`.
+    wireframe: Option<vk::Pipeline>,
     pub frame: Image,
     depth: Image,
     framebuffer: vk::Framebuffer,
@@ -43,10 +57,7 @@ impl CameraPass {
             }),
             "camera pass: render pass",
         )?;
-        let (dvs, dfs) = (
-            super::spirv(crate::shaders::DIRECT_VERT),
-            super::spirv(crate::shaders::DIRECT_FRAG),
-        );
+        let (dvs, dfs) = (layout.spirv("direct.vert"), layout.spirv("direct.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: above water",
             &dvs,
@@ -58,10 +69,7 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let direct = ctx.create_graphics_pipeline(&desc)?;
-        let (wvs, wfs) = (
-            super::spirv(crate::shaders::WATER_VERT),
-            super::spirv(crate::shaders::WATER_FRAG),
-        );
+        let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv("water.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: water surface",
             &wvs,
@@ -73,6 +81,33 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let water = ctx.create_graphics_pipeline(&desc)?;
+        let wire_fs = layout.spirv("wireframe.frag");
+        let wireframe = if ctx.info.wireframe {
+            let mut desc = GraphicsPipelineDesc::new(
+                "camera pass: water wireframe",
+                &wvs,
+                &wire_fs,
+                render_pass,
+                layout.pipeline,
+            );
+            desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
+            desc.polygon_mode = vk::PolygonMode::LINE;
+            Some(ctx.create_graphics_pipeline(&desc)?)
+        } else {
+            None
+        };
+        let (fvs, dbg) = (
+            layout.spirv("fullscreen.vert"),
+            layout.spirv("debug_view.frag"),
+        );
+        let desc = GraphicsPipelineDesc::new(
+            "camera pass: debug view",
+            &fvs,
+            &dbg,
+            render_pass,
+            layout.pipeline,
+        );
+        let debug = ctx.create_graphics_pipeline(&desc)?;
 
         let extent = vk::Extent2D {
             width: size[0],
@@ -90,10 +125,17 @@ impl CameraPass {
             render_pass,
             direct,
             water,
+            debug,
+            wireframe,
             frame,
             depth,
             framebuffer,
         })
+    }
+
+    /// Whether the device draws the wireframe (`fillModeNonSolid`).
+    pub fn has_wireframe(&self) -> bool {
+        self.wireframe.is_some()
     }
 
     pub fn record(
@@ -103,7 +145,12 @@ impl CameraPass {
         water_vertices: &Buffer,
         water_indices: &Buffer,
         water_index_count: u32,
+        overlays: Overlays,
     ) {
+        let Overlays {
+            wireframe,
+            debug_view,
+        } = overlays;
         f.rec.begin_render_pass(
             self.render_pass,
             self.framebuffer,
@@ -122,6 +169,20 @@ impl CameraPass {
         f.rec.bind_mesh(water_vertices, water_indices);
         f.rec.draw_indexed(water_index_count);
         f.end();
+        if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
+            f.begin("camera pass: water wireframe", false);
+            f.bind(wire, 0, 0);
+            f.rec.draw_indexed(water_index_count);
+            f.end();
+        }
+        if let Some(d) = debug_view {
+            let name = &f.info.names[d.object as usize];
+            f.begin(&format!("debug view: {name} {}", d.map.name()), false);
+            let e = self.frame.extent();
+            f.bind_indices(self.debug, [d.object, d.map.index(), e.width, e.height]);
+            f.rec.draw(3);
+            f.end();
+        }
         f.rec.end_render_pass();
     }
 
@@ -129,6 +190,10 @@ impl CameraPass {
         ctx.destroy_framebuffer(self.framebuffer);
         ctx.destroy_image(self.depth);
         ctx.destroy_image(self.frame);
+        if let Some(p) = self.wireframe {
+            ctx.destroy_pipeline(p);
+        }
+        ctx.destroy_pipeline(self.debug);
         ctx.destroy_pipeline(self.water);
         ctx.destroy_pipeline(self.direct);
         ctx.destroy_render_pass(self.render_pass);

@@ -13,6 +13,7 @@
 pub mod camera;
 pub mod caustic_map;
 pub mod composite;
+pub mod debug_view;
 pub mod object_textures;
 
 use bytemuck::{Pod, Zeroable};
@@ -20,11 +21,13 @@ use glam::{Vec3, Vec4};
 
 use crate::optics::{self, TextureFrame};
 use crate::scene::{MAX_OBJECTS, Mesh, Scene};
+use crate::shader_compiler::ShaderSet;
 use crate::vk::{self, Buffer, Context, DescriptorWrite, MemoryLocation, Recorder, TimestampPool};
 
 use camera::CameraPass;
 use caustic_map::CausticMap;
 use composite::Composite;
+use debug_view::DebugView;
 use object_textures::ObjectTextures;
 
 /// Most reference planes: the slab index must fit the 8-bit stencil.
@@ -77,12 +80,20 @@ impl Settings {
     }
 }
 
-/// The bindings every pass shares (one descriptor set per frame in flight) and the
-/// pipeline layout built on them.
+/// The bindings every pass shares (one descriptor set per frame in flight), the
+/// pipeline layout built on them, and the shaders the passes build their pipelines from.
 pub struct Layout {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     pub pipeline: vk::PipelineLayout,
+    shaders: ShaderSet,
+}
+
+impl Layout {
+    /// The SPIR-V of shader `name` (as `src/shader_sources.rs` names it).
+    pub fn spirv(&self, name: &str) -> Vec<u32> {
+        self.shaders.get(name)
+    }
 }
 
 /// Frames the CPU may record ahead of the GPU.
@@ -162,6 +173,28 @@ pub const WATER_VERTEX_INPUT: vk::VertexInput = (
     ],
 );
 
+/// Steps of the picture the viewer turns on and off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Toggles {
+    /// Off: the composite lights objects as flat water would, evenly (`glsl/composite.frag`).
+    pub caustics: bool,
+    /// Off: eye rays go straight through the water surface.
+    pub refraction: bool,
+    /// A wireframe of the water surface over the frame, where the device draws lines
+    /// (`fillModeNonSolid`).
+    pub wireframe: bool,
+}
+
+impl Default for Toggles {
+    fn default() -> Self {
+        Self {
+            caustics: true,
+            refraction: true,
+            wireframe: false,
+        }
+    }
+}
+
 /// Per-frame values every pass's recording needs.
 pub struct FrameInfo {
     pub names: Vec<String>,
@@ -204,6 +237,12 @@ impl FrameRecorder<'_> {
         self.rec.bind_pipeline(pipeline, self.layout, self.set);
         self.rec.push_constants(self.layout, &[object, plane, 0, 0]);
     }
+
+    /// Binds `pipeline` with the frame's bindings and all four push-constant indices.
+    pub fn bind_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
+        self.rec.bind_pipeline(pipeline, self.layout, self.set);
+        self.rec.push_constants(self.layout, &indices);
+    }
 }
 
 #[repr(C)]
@@ -217,6 +256,7 @@ struct FrameUniforms {
     sky: [f32; 4],
     deep: [f32; 4],
     counts: [u32; 4],
+    toggles: [u32; 4],
 }
 
 #[repr(C)]
@@ -306,6 +346,10 @@ pub struct Renderer {
     pub settings: Settings,
     /// Time every object and batch of planes too (see [`FrameTimings`]).
     pub fine_timestamps: bool,
+    /// Draw this object texture over the frame instead of the eye's view.
+    pub debug_view: Option<DebugView>,
+    /// What the viewer turns on and off; `render` keeps the defaults.
+    pub toggles: Toggles,
     layout: Layout,
     nearest: vk::Sampler,
     linear: vk::Sampler,
@@ -334,6 +378,16 @@ fn timestamp_scopes() -> u32 {
 
 impl Renderer {
     pub fn new(ctx: &Context, scene: &Scene, settings: Settings) -> anyhow::Result<Self> {
+        Self::with_shaders(ctx, scene, settings, &ShaderSet::built_in())
+    }
+
+    /// As [`Renderer::new`], with pipelines built from `shaders` (the viewer's hot reload).
+    pub fn with_shaders(
+        ctx: &Context,
+        scene: &Scene,
+        settings: Settings,
+        shaders: &ShaderSet,
+    ) -> anyhow::Result<Self> {
         settings.validate()?;
         // Checked before anything is created, so that a refusal leaves nothing behind.
         caustic_map::check_beam_lists(scene.objects.len(), &settings)?;
@@ -350,6 +404,7 @@ impl Renderer {
             set_layout,
             pool,
             pipeline,
+            shaders: shaders.clone(),
         };
         let nearest =
             ctx.create_sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
@@ -409,6 +464,8 @@ impl Renderer {
         let renderer = Self {
             settings,
             fine_timestamps: false,
+            debug_view: None,
+            toggles: Toggles::default(),
             layout,
             nearest,
             linear,
@@ -493,7 +550,13 @@ impl Renderer {
     }
 
     /// Writes one frame's inputs into the slot's host-visible buffers.
-    fn upload(slot: &mut FrameSlot, scene: &Scene, settings: &Settings, inputs: &FrameInputs) {
+    fn upload(
+        slot: &mut FrameSlot,
+        scene: &Scene,
+        settings: &Settings,
+        toggles: Toggles,
+        inputs: &FrameInputs,
+    ) {
         let d = &scene.desc;
         let camera = scene.camera(settings.size[0], settings.size[1]);
         let light = scene.light_dir();
@@ -516,6 +579,12 @@ impl Renderer {
                 scene.objects.len() as u32,
                 inputs.water.triangle_count() as u32,
                 settings.texture_size,
+            ],
+            toggles: [
+                u32::from(toggles.caustics),
+                u32::from(toggles.refraction),
+                0,
+                0,
             ],
         };
         slot.uniforms.write(bytemuck::bytes_of(&uniforms));
@@ -609,7 +678,7 @@ impl Renderer {
         // The slots leave `self` while one is recorded, so that the passes can be borrowed.
         let mut slots = std::mem::take(&mut self.slots);
         let slot = &mut slots[index];
-        Self::upload(slot, scene, &self.settings, &inputs);
+        Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
         let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
             self.record_frame(ctx, slot, &info);
             extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
@@ -702,6 +771,12 @@ impl Renderer {
             water_vertices,
             &self.water_indices,
             self.water_index_count,
+            camera::Overlays {
+                wireframe: self.toggles.wireframe,
+                debug_view: self
+                    .debug_view
+                    .filter(|d| (d.object as usize) < self.meshes.len()),
+            },
         );
         f.end();
 

@@ -27,9 +27,12 @@ pub type EventLoop = WinitEventLoop<()>;
 use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 use winit::window::{Window, WindowId};
 
+use crate::capture::FrameCapture;
 use crate::output;
-use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, camera};
+use crate::passes::debug_view::{DebugMap, DebugView};
+use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, Toggles, camera};
 use crate::scene::Scene;
+use crate::shader_compiler::{self, ShaderSet};
 use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
 
 use orbit::{Orbit, Sun};
@@ -40,11 +43,13 @@ pub const FIXED_STEP: f32 = 1.0 / 60.0;
 const SCRIPT_FRAMES: u32 = 3;
 /// ...or, while nothing is presented (minimised), after this long.
 const SCRIPT_IDLE: Duration = Duration::from_millis(250);
+/// How often the viewer looks for changed shader sources.
+const SHADER_POLL: Duration = Duration::from_secs(1);
 /// The eye stays at least this far above the highest wave.
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, P/F12: screenshot, Esc: quit";
+                            space: pause, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,6 +101,14 @@ pub struct ViewOptions {
     pub time: f32,
     pub paused: bool,
     pub script: Vec<ScriptStep>,
+    /// Start with this object texture shown instead of the frame.
+    pub debug_view: Option<DebugView>,
+    /// RenderDoc, loaded before the window's Vulkan instance (`--renderdoc`).
+    pub capture: Option<FrameCapture>,
+    /// Capture the frame presented as number FRAME (0 is the first).
+    pub capture_frame: Option<u32>,
+    /// Caustics, refraction and wireframe at start (`C`, `R`, `W` change them).
+    pub toggles: Toggles,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -174,6 +187,21 @@ struct State {
     script_at_frame: u32,
     script_at: Instant,
     screenshot_requested: bool,
+    /// The object texture shown instead of the frame (`V`), or `None`.
+    debug_view: Option<DebugView>,
+    /// The object `V` and `Tab` pick textures of.
+    debug_object: u32,
+    /// F9: capture the next frame with RenderDoc.
+    capture_requested: bool,
+    toggles: Toggles,
+    /// The shaders the renderer is built from: the build's until a hot reload.
+    shaders: ShaderSet,
+    /// Hot reload: `glsl/` of the source tree, its files as last seen, when last looked.
+    shader_dir: Option<PathBuf>,
+    shader_files: Vec<(PathBuf, Option<std::time::SystemTime>)>,
+    shader_checked: Instant,
+    /// The compiler's error from the last reload that failed, until one succeeds.
+    shader_error: Option<String>,
 }
 
 impl ApplicationHandler for App {
@@ -310,6 +338,11 @@ impl State {
         );
         let d = &opts.scene.desc;
         let now = Instant::now();
+        let shader_dir = shader_compiler::source_dir();
+        match &shader_dir {
+            Some(dir) => log::info!("shader hot reload: watching {}", dir.display()),
+            None => log::info!("shader hot reload off: the source tree's glsl/ is gone"),
+        }
         Ok(Self {
             window,
             ctx,
@@ -337,6 +370,18 @@ impl State {
             script_at_frame: 0,
             script_at: now,
             screenshot_requested: false,
+            debug_view: opts.debug_view,
+            debug_object: opts.debug_view.map_or(0, |d| d.object),
+            capture_requested: false,
+            toggles: opts.toggles,
+            shaders: ShaderSet::built_in(),
+            shader_files: shader_dir
+                .as_deref()
+                .map(shader_compiler::snapshot)
+                .unwrap_or_default(),
+            shader_dir,
+            shader_checked: now,
+            shader_error: None,
         })
     }
 
@@ -372,15 +417,82 @@ impl State {
             (Key::Named(NamedKey::Escape), _) => event_loop.exit(),
             (Key::Named(NamedKey::Space), _) => self.paused = !self.paused,
             (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
+            (Key::Named(NamedKey::Tab), _) => self.next_debug_object(opts),
+            (Key::Named(NamedKey::F9), _) => {
+                if opts.capture.is_some() {
+                    self.capture_requested = true;
+                } else {
+                    println!(
+                        "F9: RenderDoc is not loaded; start the viewer with --renderdoc to capture frames"
+                    );
+                }
+            }
             (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
+            _ if character.eq_ignore_ascii_case("v") => self.next_debug_map(opts),
+            _ if character.eq_ignore_ascii_case("c") => {
+                self.toggles.caustics = !self.toggles.caustics;
+                self.update_title(true);
+            }
+            _ if character.eq_ignore_ascii_case("r") => {
+                self.toggles.refraction = !self.toggles.refraction;
+                self.update_title(true);
+            }
+            _ if character.eq_ignore_ascii_case("w") => {
+                self.toggles.wireframe = !self.toggles.wireframe;
+                self.warn_no_wireframe();
+                self.update_title(true);
+            }
             // "=" is "+" without shift on most layouts.
             _ if character == "+" || character == "=" => self.set_planes(opts, true)?,
             _ if character == "-" => self.set_planes(opts, false)?,
             _ => {}
         }
         Ok(())
+    }
+
+    /// Says once per request that the device cannot draw the wireframe.
+    fn warn_no_wireframe(&self) {
+        let supported = self
+            .renderer
+            .as_ref()
+            .is_none_or(|r| r.camera.has_wireframe());
+        if self.toggles.wireframe && !supported {
+            println!(
+                "W: no wireframe: the device does not support fillModeNonSolid (line polygon mode)"
+            );
+        }
+    }
+
+    /// Frame, then each map of the current object in turn, then the frame again.
+    fn next_debug_map(&mut self, opts: &ViewOptions) {
+        if opts.scene.objects.is_empty() {
+            return;
+        }
+        let all = DebugMap::ALL;
+        let map = match self.debug_view {
+            None => Some(all[0]),
+            Some(d) => all.get(d.map.index() as usize + 1).copied(),
+        };
+        self.debug_view = map.map(|map| DebugView {
+            object: self.debug_object,
+            map,
+        });
+        self.update_title(true);
+    }
+
+    /// The next object whose textures `V` shows.
+    fn next_debug_object(&mut self, opts: &ViewOptions) {
+        let n = opts.scene.objects.len() as u32;
+        if n == 0 {
+            return;
+        }
+        self.debug_object = (self.debug_object + 1) % n;
+        if let Some(d) = self.debug_view.as_mut() {
+            d.object = self.debug_object;
+        }
+        self.update_title(true);
     }
 
     /// Doubles or halves the planes and rebuilds the renderer with them.
@@ -404,7 +516,59 @@ impl State {
             size,
             ..opts.settings
         };
-        Renderer::new(&self.ctx, &opts.scene, settings)
+        Renderer::with_shaders(&self.ctx, &opts.scene, settings, &self.shaders)
+    }
+
+    /// Once a second: when a file in `glsl/` changed, compiles every shader again and
+    /// rebuilds the renderer (and so its pipelines) from them. A failed compile keeps
+    /// the old shaders and reports the compiler's error on stderr and in the title.
+    fn check_shaders(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
+        let Some(dir) = self.shader_dir.clone() else {
+            return Ok(());
+        };
+        if self.shader_checked.elapsed() < SHADER_POLL {
+            return Ok(());
+        }
+        self.shader_checked = Instant::now();
+        let files = shader_compiler::snapshot(&dir);
+        if files == self.shader_files {
+            return Ok(());
+        }
+        self.shader_files = files;
+        let started = Instant::now();
+        match ShaderSet::compile(&dir) {
+            Ok(shaders) => {
+                let old = std::mem::replace(&mut self.shaders, shaders);
+                if let Some(r) = self.renderer.take() {
+                    let size = r.settings.size;
+                    r.destroy(&self.ctx);
+                    match self.build_renderer(opts, size) {
+                        Ok(r) => self.renderer = Some(r),
+                        Err(e) => {
+                            // Compiled but refused by the driver: back to the old shaders.
+                            self.shaders = old;
+                            self.renderer = Some(self.build_renderer(opts, size)?);
+                            self.shader_failed(format!("{e:#}"));
+                            return Ok(());
+                        }
+                    }
+                }
+                println!(
+                    "shaders reloaded from {} in {:.0} ms",
+                    dir.display(),
+                    started.elapsed().as_secs_f64() * 1e3
+                );
+                self.shader_error = None;
+            }
+            Err(e) => self.shader_failed(e),
+        }
+        self.update_title(true);
+        Ok(())
+    }
+
+    fn shader_failed(&mut self, error: String) {
+        eprintln!("shader reload failed, keeping the previous shaders:\n{error}");
+        self.shader_error = Some(error);
     }
 
     fn dragged(&mut self, scene: &Scene, dx: f32, dy: f32) {
@@ -478,6 +642,7 @@ impl State {
         if self.minimized || self.needs_recreate {
             return Ok(());
         }
+        self.check_shaders(opts)?;
         if self.moved_camera {
             opts.scene.desc.camera.eye = self.orbit.eye().to_array();
         }
@@ -488,6 +653,8 @@ impl State {
         else {
             return Ok(());
         };
+        renderer.debug_view = self.debug_view;
+        renderer.toggles = self.toggles;
         let ctx = &self.ctx;
         // The slot's last frame is done: its acquire semaphore is free, its timings in.
         if let Some(t) = renderer.wait_next(ctx)? {
@@ -498,6 +665,14 @@ impl State {
             self.needs_recreate = true;
             return Ok(());
         };
+        let numbered = opts.capture_frame == Some(self.presented);
+        let capturing = match opts.capture.as_mut() {
+            Some(c) if numbered || self.capture_requested => {
+                c.start();
+                true
+            }
+            _ => false,
+        };
         renderer.submit_with(
             ctx,
             &opts.scene,
@@ -507,6 +682,15 @@ impl State {
             |rec, frame| swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
         )?;
         let presented = ctx.present(swapchain, index)?;
+        if let Some(c) = opts.capture.as_mut().filter(|_| capturing) {
+            self.capture_requested = false;
+            match c.end() {
+                Ok(path) => println!("RenderDoc capture: {}", path.display()),
+                // A numbered capture is what the run was for; F9 may simply be tried again.
+                Err(e) if numbered => return Err(e),
+                Err(e) => eprintln!("F9: {e:#}"),
+            }
+        }
         if acquired != SwapchainState::Optimal || presented != SwapchainState::Optimal {
             self.needs_recreate = true;
         }
@@ -607,10 +791,45 @@ impl State {
             .gpu_ms
             .map_or_else(|| "-".to_string(), |ms| format!("{ms:.1}"));
         let paused = if self.paused { ", paused" } else { "" };
+        let off = |on: bool, what: &str| {
+            if on {
+                String::new()
+            } else {
+                format!(", {what} off")
+            }
+        };
+        let toggles = format!(
+            "{}{}{}",
+            off(self.toggles.caustics, "caustics"),
+            off(self.toggles.refraction, "refraction"),
+            if self.toggles.wireframe {
+                ", wireframe"
+            } else {
+                ""
+            }
+        );
+        let shader_error = self
+            .shader_error
+            .as_deref()
+            .and_then(|e| e.lines().next())
+            .map_or_else(String::new, |line| format!(" | shader error: {line}"));
+        let shown = match self.debug_view {
+            None => "frame".to_string(),
+            Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
+        };
         self.window.set_title(&format!(
-            "caustics: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused} | {KEY_HELP}",
+            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
             self.fps, self.planes, self.time
         ));
+    }
+}
+
+impl State {
+    fn object_name(&self, object: u32) -> &str {
+        self.renderer
+            .as_ref()
+            .and_then(|r| r.object_names().get(object as usize))
+            .map_or("?", |n| n.as_str())
     }
 }
 

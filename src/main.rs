@@ -225,6 +225,10 @@ struct ViewArgs {
     /// Start with the water surface's wireframe drawn over the frame (W toggles).
     #[arg(long)]
     wireframe: bool,
+    /// Print `memory: WxH ALLOCATIONS BYTES` (live gpu-allocator allocations) on stdout
+    /// before each --script step and once more at the end of a --frames run.
+    #[arg(long)]
+    report_memory: bool,
 }
 
 #[derive(Args)]
@@ -544,6 +548,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
                 refraction: !args.no_refraction,
                 wireframe: args.wireframe,
             },
+            report_memory: args.report_memory,
         },
     )
 }

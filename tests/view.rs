@@ -392,3 +392,57 @@ fn toggles_change_the_frame() {
         assert!(differing > 500, "{flag} changed only {differing} pixels");
     }
 }
+
+/// Resizing away and back does not grow GPU memory: with `--report-memory` the viewer
+/// prints the live gpu-allocator allocations before each script step and at the end;
+/// at 256x256 their number and total bytes are the same before and after the round trip
+/// 256x256 -> 200x150 -> 320x240 -> 256x256 (the renderer is rebuilt three times).
+#[test]
+fn resizing_back_does_not_grow_memory() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-memory");
+    let mut args = vec![
+        "view",
+        "--validate",
+        "--report-memory",
+        // A step every 3 frames: the last one (at frame 9) is rendered for 3 more.
+        "--frames",
+        "12",
+        "--paused",
+        "--size",
+        "256x256",
+        "--script",
+        "resize 200x150; resize 320x240; resize 256x256",
+    ];
+    args.extend(SMALL);
+    let out = caustics(&args, Some(&x.display), &dir);
+    assert_ok(&out, "view --report-memory");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let reports: Vec<(String, u64, u64)> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("memory: "))
+        .map(|l| {
+            let words: Vec<&str> = l.split_whitespace().collect();
+            assert_eq!(words.len(), 3, "\"{l}\"");
+            let number = |w: &str| w.parse::<u64>().unwrap_or_else(|e| panic!("\"{l}\": {e}"));
+            (words[0].to_string(), number(words[1]), number(words[2]))
+        })
+        .collect();
+    let sizes: Vec<&str> = reports.iter().map(|r| r.0.as_str()).collect();
+    // One line before each of the three steps (each shows the previous step's size),
+    // one at the end.
+    assert_eq!(
+        sizes,
+        ["256x256", "200x150", "320x240", "256x256"],
+        "{stdout}"
+    );
+    let (first, last) = (&reports[0], &reports[3]);
+    assert!(first.1 > 0 && first.2 > 0, "{stdout}");
+    assert_eq!(
+        (first.1, first.2),
+        (last.1, last.2),
+        "allocations at 256x256 before and after resizing differ:\n{stdout}"
+    );
+    // The sizes differ, so the renderer really was rebuilt: its memory follows the size.
+    assert_ne!(reports[1].2, reports[2].2, "{stdout}");
+}

@@ -109,6 +109,9 @@ pub struct ViewOptions {
     pub capture_frame: Option<u32>,
     /// Caustics, refraction and wireframe at start (`C`, `R`, `W` change them).
     pub toggles: Toggles,
+    /// Print the live GPU allocations before each script step and at the end of a
+    /// `--frames` run (`--report-memory`).
+    pub report_memory: bool,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -718,6 +721,9 @@ impl State {
             && self.presented >= n
             && self.script_next >= opts.script.len()
         {
+            if opts.report_memory {
+                self.report_memory();
+            }
             if let Some(path) = &opts.screenshot {
                 self.save_frame(path)?;
             }
@@ -740,6 +746,19 @@ impl State {
             .with_context(|| format!("cannot write {}", path.display()))
     }
 
+    /// Prints `memory: WxH ALLOCATIONS BYTES`: the renderer's size and the number and
+    /// total size of the live gpu-allocator allocations (all of them, the renderer's and
+    /// any other).
+    fn report_memory(&self) {
+        let size = self.renderer.as_ref().map_or_else(
+            || "-".to_string(),
+            |r| format!("{}x{}", r.settings.size[0], r.settings.size[1]),
+        );
+        let report = self.ctx.memory_report();
+        let bytes: u64 = report.iter().map(|(_, b)| b).sum();
+        println!("memory: {size} {} {bytes}", report.len());
+    }
+
     /// Runs the next script step once enough frames (or, minimised, time) have passed.
     fn run_script(&mut self, opts: &ViewOptions, idle: bool) {
         let Some(step) = opts.script.get(self.script_next) else {
@@ -752,6 +771,9 @@ impl State {
         };
         if !due {
             return;
+        }
+        if opts.report_memory {
+            self.report_memory();
         }
         log::info!("script: {step:?}");
         match *step {

@@ -229,6 +229,9 @@ struct ViewArgs {
     /// before each --script step and once more at the end of a --frames run.
     #[arg(long)]
     report_memory: bool,
+    /// Start with the in-window UI hidden (F1 shows it).
+    #[arg(long)]
+    no_ui: bool,
 }
 
 #[derive(Args)]
@@ -549,6 +552,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
                 wireframe: args.wireframe,
             },
             report_memory: args.report_memory,
+            ui: !args.no_ui,
         },
     )
 }

@@ -446,3 +446,42 @@ fn resizing_back_does_not_grow_memory() {
     // The sizes differ, so the renderer really was rebuilt: its memory follows the size.
     assert_ne!(reports[1].2, reports[2].2, "{stdout}");
 }
+
+/// The in-window UI (egui, drawn over the swapchain image after the blit) is on by
+/// default and runs validated through a resize (its framebuffers follow the swapchain);
+/// `--no-ui` hides it. Screenshots are of the frame image, before the UI, so both runs
+/// save the same picture. (That the UI's pixels reach the window is not checked here:
+/// the swapchain image is not read back.)
+#[test]
+fn ui_runs_validated_and_no_ui_hides_it() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-ui");
+    let run = |flag: Option<&str>, file: &str| {
+        let mut args = vec![
+            "view",
+            "--validate",
+            "--frames",
+            "8",
+            "--paused",
+            "--time",
+            "1.5",
+            "--size",
+            "320x240",
+            "--script",
+            "resize 256x200",
+            "--screenshot",
+            file,
+        ];
+        args.extend(flag);
+        args.extend(SMALL);
+        assert_ok(&caustics(&args, Some(&x.display), &dir), file);
+        load(&dir.join(file))
+    };
+    let with_ui = run(None, "ui.png");
+    let without = run(Some("--no-ui"), "no-ui.png");
+    assert_eq!(with_ui.dimensions(), (256, 200));
+    assert!(
+        with_ui == without,
+        "the UI reached the screenshot, which is of the frame before the UI"
+    );
+}

@@ -9,6 +9,7 @@
 //! math); `--frames`, `--screenshot` and `--script` make runs reproducible for tests.
 
 pub mod orbit;
+pub mod ui;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -33,7 +34,7 @@ use crate::passes::debug_view::{DebugMap, DebugView};
 use crate::passes::{FRAMES_IN_FLIGHT, MAX_PLANES, Renderer, Settings, Toggles, camera};
 use crate::scene::Scene;
 use crate::shader_compiler::{self, ShaderSet};
-use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState};
+use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, SwapchainState, UiPass};
 
 use orbit::{Orbit, Sun};
 
@@ -49,7 +50,7 @@ const SHADER_POLL: Duration = Duration::from_secs(1);
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
+                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,6 +113,8 @@ pub struct ViewOptions {
     /// Print the live GPU allocations before each script step and at the end of a
     /// `--frames` run (`--report-memory`).
     pub report_memory: bool,
+    /// Show the in-window UI at start (`--no-ui` hides it; F1 toggles it).
+    pub ui: bool,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -205,6 +208,12 @@ struct State {
     shader_checked: Instant,
     /// The compiler's error from the last reload that failed, until one succeeds.
     shader_error: Option<String>,
+    /// The egui UI, its Vulkan pass (made with the first swapchain) and its controls.
+    ui: ui::Ui,
+    ui_pass: Option<UiPass>,
+    controls: ui::Controls,
+    /// The scene file's wave amplitudes, which the wave height slider scales.
+    base_amplitudes: Vec<f32>,
 }
 
 impl ApplicationHandler for App {
@@ -222,6 +231,8 @@ impl ApplicationHandler for App {
         let Some(state) = self.state.as_mut() else {
             return;
         };
+        // egui first: a click on the UI is not an orbit, a key typed into it no command.
+        let for_ui = state.ui.on_event(&state.window, &event);
         let result = match event {
             WindowEvent::CloseRequested => {
                 event_loop.exit();
@@ -236,7 +247,9 @@ impl ApplicationHandler for App {
                 Ok(())
             }
             WindowEvent::KeyboardInput { event, .. }
-                if event.state == ElementState::Pressed && !event.repeat =>
+                if event.state == ElementState::Pressed
+                    && !event.repeat
+                    && !(for_ui && state.ui.wants_keyboard()) =>
             {
                 state.key(
                     event_loop,
@@ -248,7 +261,7 @@ impl ApplicationHandler for App {
             WindowEvent::MouseInput {
                 state: s, button, ..
             } => {
-                let down = s == ElementState::Pressed;
+                let down = s == ElementState::Pressed && !state.ui.wants_pointer();
                 match button {
                     MouseButton::Left => state.left_down = down,
                     MouseButton::Right => state.right_down = down,
@@ -268,6 +281,7 @@ impl ApplicationHandler for App {
                 state.cursor = None;
                 Ok(())
             }
+            WindowEvent::MouseWheel { .. } if state.ui.wants_pointer() => Ok(()),
             WindowEvent::MouseWheel { delta, .. } => {
                 let steps = match delta {
                     MouseScrollDelta::LineDelta(_, y) => y,
@@ -346,7 +360,27 @@ impl State {
             Some(dir) => log::info!("shader hot reload: watching {}", dir.display()),
             None => log::info!("shader hot reload off: the source tree's glsl/ is gone"),
         }
+        let controls = ui::Controls {
+            planes: opts.settings.planes,
+            water_grid: opts.settings.water_grid,
+            azimuth_deg: 0.0,
+            elevation_deg: 0.0,
+            eta: d.water.eta,
+            absorption: d.water.absorption,
+            wave_height: 1.0,
+        };
+        let ui = ui::Ui::new(&window, &controls, opts.ui);
         Ok(Self {
+            ui,
+            ui_pass: None,
+            controls,
+            base_amplitudes: opts
+                .scene
+                .surface
+                .waves
+                .iter()
+                .map(|w| w.amplitude)
+                .collect(),
             window,
             ctx,
             swapchain: None,
@@ -396,6 +430,9 @@ impl State {
         if let Some(r) = self.renderer.take() {
             r.destroy(&self.ctx);
         }
+        if let Some(p) = self.ui_pass.take() {
+            p.destroy(&self.ctx);
+        }
         if let Some(s) = self.swapchain.take() {
             self.ctx.destroy_swapchain(s);
         }
@@ -420,6 +457,7 @@ impl State {
             (Key::Named(NamedKey::Escape), _) => event_loop.exit(),
             (Key::Named(NamedKey::Space), _) => self.paused = !self.paused,
             (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
+            (Key::Named(NamedKey::F1), _) => self.ui.visible = !self.ui.visible,
             (Key::Named(NamedKey::Tab), _) => self.next_debug_object(opts),
             (Key::Named(NamedKey::F9), _) => {
                 if opts.capture.is_some() {
@@ -503,14 +541,97 @@ impl State {
         let planes = orbit::planes_after(self.planes, more, MAX_PLANES);
         if planes != self.planes {
             self.planes = planes;
-            if let Some(r) = self.renderer.take() {
-                let size = r.settings.size;
-                r.destroy(&self.ctx);
-                self.renderer = Some(self.build_renderer(opts, size)?);
-            }
-            self.update_title(true);
+            self.rebuild_renderer(opts)?;
         }
         Ok(())
+    }
+
+    /// Builds the renderer again at its size, with the current planes and water grid.
+    fn rebuild_renderer(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
+        if let Some(r) = self.renderer.take() {
+            let size = r.settings.size;
+            r.destroy(&self.ctx);
+            self.renderer = Some(self.build_renderer(opts, size)?);
+        }
+        self.update_title(true);
+        Ok(())
+    }
+
+    /// Runs one UI frame and applies what its sliders changed: the sun, the water's IOR,
+    /// absorption and wave height (for this frame), planes and water grid (rebuilding
+    /// the renderer). Uploads egui's new textures and returns the meshes to draw and
+    /// egui's scale, and the textures to free once the frame is done.
+    fn run_ui(
+        &mut self,
+        opts: &mut ViewOptions,
+    ) -> anyhow::Result<(Vec<egui::ClippedPrimitive>, f32, Vec<egui::TextureId>)> {
+        // Keys and drags change these too.
+        self.controls.planes = self.planes;
+        self.controls.azimuth_deg = self.sun.azimuth.to_degrees().rem_euclid(360.0);
+        self.controls.elevation_deg = self.sun.elevation.to_degrees();
+        self.ui.sync(&self.controls);
+        let before = self.controls;
+        let status = format!(
+            "{} planes, water grid {}, t = {:.2} s{}",
+            self.planes,
+            opts.settings.water_grid,
+            self.time,
+            if self.paused { ", paused" } else { "" }
+        );
+        let readout = ui::Readout {
+            fps: self.fps,
+            frame_ms: self.gpu_ms,
+            status: &status,
+            help: KEY_HELP,
+        };
+        let (requests, mut output) = self.ui.run(&self.window, &readout, &mut self.controls);
+        // Every delta is handled (egui asserts it): uploaded now, freed after the frame.
+        let uploaded = match self.ui_pass.as_mut() {
+            Some(pass) => pass.set_textures(&self.ctx, &output.textures_delta),
+            None => Ok(()),
+        };
+        output.textures_delta.set.clear();
+        let free: Vec<egui::TextureId> = output.textures_delta.free.drain().collect();
+        uploaded?;
+        let pixels_per_point = output.pixels_per_point;
+        let primitives = self
+            .ui
+            .ctx
+            .tessellate(std::mem::take(&mut output.shapes), pixels_per_point);
+        let c = self.controls;
+        if requests.sun {
+            self.sun = Sun {
+                azimuth: c.azimuth_deg.to_radians(),
+                elevation: c.elevation_deg.to_radians(),
+            };
+            self.moved_sun = true;
+        }
+        let water = &mut opts.scene.desc.water;
+        if requests.water {
+            water.eta = c.eta.max(1.01);
+            water.absorption = c.absorption.max(0.0);
+        }
+        if requests.water && c.wave_height != before.wave_height {
+            let scale = c.wave_height.max(0.0);
+            for (w, a) in water.waves.iter_mut().zip(&self.base_amplitudes) {
+                w.amplitude = a * scale;
+            }
+            for (w, a) in opts
+                .scene
+                .surface
+                .waves
+                .iter_mut()
+                .zip(&self.base_amplitudes)
+            {
+                w.amplitude = a * scale;
+            }
+        }
+        if requests.rebuild {
+            self.planes = c.planes;
+            opts.settings.water_grid = c.water_grid;
+            self.rebuild_renderer(opts)?;
+        }
+        Ok((primitives, pixels_per_point, free))
     }
 
     fn build_renderer(&self, opts: &ViewOptions, size: [u32; 2]) -> anyhow::Result<Renderer> {
@@ -607,12 +728,27 @@ impl State {
             self.minimized = true;
             return Ok(());
         }
+        if let Some(p) = self.ui_pass.as_mut() {
+            p.detach(&self.ctx);
+        }
         if let Some(s) = self.swapchain.take() {
             self.ctx.destroy_swapchain(s);
         }
         let swapchain = self
             .ctx
             .create_swapchain(wanted, opts.pacing, FRAMES_IN_FLIGHT)?;
+        match self.ui_pass.as_mut() {
+            Some(p) if p.format() == swapchain.format => p.attach(&self.ctx, &swapchain)?,
+            _ => {
+                // First swapchain (or, in theory, a new format): a new pass, and a new
+                // egui context so that it sends its textures again.
+                if let Some(p) = self.ui_pass.take() {
+                    p.destroy(&self.ctx);
+                    self.ui = ui::Ui::new(&self.window, &self.controls, self.ui.visible);
+                }
+                self.ui_pass = Some(UiPass::new(&self.ctx, &swapchain, FRAMES_IN_FLIGHT)?);
+            }
+        }
         let size = [swapchain.extent.width, swapchain.extent.height];
         log::info!(
             "swapchain {}x{}, {:?}, {:?}",
@@ -652,6 +788,11 @@ impl State {
         if self.moved_sun {
             opts.scene.desc.light.direction = self.sun.direction().to_array();
         }
+        let ui_frame = if self.ui.visible && self.ui_pass.is_some() {
+            Some(self.run_ui(opts)?)
+        } else {
+            None
+        };
         let (Some(renderer), Some(swapchain)) = (self.renderer.as_mut(), self.swapchain.as_ref())
         else {
             return Ok(());
@@ -662,6 +803,7 @@ impl State {
         // The slot's last frame is done: its acquire semaphore is free, its timings in.
         if let Some(t) = renderer.wait_next(ctx)? {
             self.gpu_ms = Some(t.frame_ms());
+            self.ui.push_timings(&t.passes());
         }
         let slot = renderer.next_slot();
         let Some((index, acquired)) = ctx.acquire_image(swapchain, slot)? else {
@@ -676,14 +818,30 @@ impl State {
             }
             _ => false,
         };
+        let ui_pass = self.ui_pass.as_mut();
+        let mut ui_drawn = Ok(());
         renderer.submit_with(
             ctx,
             &opts.scene,
             self.time,
             &[swapchain.wait_for(slot)],
             &[swapchain.signal_for(index)],
-            |rec, frame| swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
+            |rec, frame| match (ui_pass, &ui_frame) {
+                (Some(pass), Some((primitives, pixels_per_point, _))) => {
+                    swapchain.record_blit_then(rec, frame, camera::FRAME_LAYOUT, index, true);
+                    ui_drawn = pass.record(rec, index, *pixels_per_point, primitives);
+                }
+                _ => swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
+            },
         )?;
+        ui_drawn?;
+        if let Some((_, _, free)) = ui_frame.filter(|f| !f.2.is_empty())
+            && let Some(pass) = self.ui_pass.as_mut()
+        {
+            // Rare (egui replaces a texture): wait until no frame uses the old one.
+            ctx.wait_idle()?;
+            pass.free_textures(&free)?;
+        }
         let presented = ctx.present(swapchain, index)?;
         if let Some(c) = opts.capture.as_mut().filter(|_| capturing) {
             self.capture_requested = false;

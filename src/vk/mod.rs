@@ -19,6 +19,7 @@ mod pipeline;
 mod resources;
 mod swapchain;
 mod timestamps;
+mod ui;
 
 pub use ash::vk;
 // Plain Vulkan types (formats, layouts, flags, handles) under the layer's name, so the
@@ -32,6 +33,7 @@ pub use pipeline::{AttachmentDesc, Blend, GraphicsPipelineDesc, VertexInput};
 pub use resources::{Buffer, Image, ImageDesc, has_stencil};
 pub use swapchain::{PresentPacing, Swapchain, SwapchainState};
 pub use timestamps::TimestampPool;
+pub use ui::UiPass;
 
 /// Errors of the Vulkan layer, typed so that callers can tell a missing driver from a
 /// lost device.

@@ -90,7 +90,7 @@ pub enum SwapchainState {
 /// A swapchain, its images and the semaphores of their frames.
 pub struct Swapchain {
     raw: vk::SwapchainKHR,
-    images: Vec<vk::Image>,
+    pub(super) images: Vec<vk::Image>,
     pub extent: vk::Extent2D,
     pub format: vk::Format,
     pub present_mode: vk::PresentModeKHR,
@@ -201,7 +201,8 @@ impl Context {
             .image_color_space(format.color_space)
             .image_extent(extent)
             .image_array_layers(1)
-            .image_usage(vk::ImageUsageFlags::TRANSFER_DST)
+            // Colour attachment (always supported for swapchains) for the UI pass.
+            .image_usage(vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::COLOR_ATTACHMENT)
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(alpha)
@@ -343,6 +344,20 @@ impl Swapchain {
         frame_layout: vk::ImageLayout,
         index: u32,
     ) {
+        self.record_blit_then(rec, frame, frame_layout, index, false);
+    }
+
+    /// As [`Swapchain::record_blit`]; with `ui` the image is left in
+    /// COLOR_ATTACHMENT_OPTIMAL, its writes visible to colour attachment reads and
+    /// writes, for the UI pass ([`crate::vk::UiPass`]), which leaves it ready to present.
+    pub fn record_blit_then(
+        &self,
+        rec: &Recorder<'_>,
+        frame: &Image,
+        frame_layout: vk::ImageLayout,
+        index: u32,
+        ui: bool,
+    ) {
         let image = self.images[index as usize];
         let range = subresource_range(vk::ImageAspectFlags::COLOR);
         // From UNDEFINED: the previous contents are not needed. The source stage is
@@ -354,12 +369,25 @@ impl Swapchain {
             .src_access_mask(vk::AccessFlags::empty())
             .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)
             .subresource_range(range)];
+        let (after_layout, after_stage, after_access) = if ui {
+            (
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags::COLOR_ATTACHMENT_READ | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+            )
+        } else {
+            (
+                vk::ImageLayout::PRESENT_SRC_KHR,
+                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                vk::AccessFlags::empty(),
+            )
+        };
         let to_present = [vk::ImageMemoryBarrier::default()
             .image(image)
             .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
+            .new_layout(after_layout)
             .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::empty())
+            .dst_access_mask(after_access)
             .subresource_range(range)];
         let layers = vk::ImageSubresourceLayers {
             aspect_mask: vk::ImageAspectFlags::COLOR,
@@ -410,7 +438,7 @@ impl Swapchain {
             d.cmd_pipeline_barrier(
                 rec.cmd,
                 vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                after_stage,
                 vk::DependencyFlags::empty(),
                 &[],
                 &[],

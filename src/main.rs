@@ -229,6 +229,9 @@ struct ViewArgs {
     /// before each --script step and once more at the end of a --frames run.
     #[arg(long)]
     report_memory: bool,
+    /// Save the last presented window image, UI included, to this PNG (needs --frames).
+    #[arg(long, value_name = "FILE", requires = "frames")]
+    screenshot_window: Option<PathBuf>,
     /// Start with the in-window UI hidden (F1 shows it).
     #[arg(long)]
     no_ui: bool,
@@ -553,6 +556,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             },
             report_memory: args.report_memory,
             ui: !args.no_ui,
+            window_screenshot: args.screenshot_window.clone(),
         },
     )
 }

@@ -449,19 +449,21 @@ fn resizing_back_does_not_grow_memory() {
 
 /// The in-window UI (egui, drawn over the swapchain image after the blit) is on by
 /// default and runs validated through a resize (its framebuffers follow the swapchain);
-/// `--no-ui` hides it. Screenshots are of the frame image, before the UI, so both runs
-/// save the same picture. (That the UI's pixels reach the window is not checked here:
-/// the swapchain image is not read back.)
+/// `--no-ui` hides it. `--screenshot` is of the frame image, before the UI, so it is the
+/// same either way; `--screenshot-window` reads back the presented swapchain image: with
+/// `--no-ui` it is the frame, texel for texel (same size, so the blit is a copy), with
+/// the UI a good part of it differs.
 #[test]
-fn ui_runs_validated_and_no_ui_hides_it() {
+fn ui_is_drawn_over_the_window_and_not_into_the_frame() {
     let x = Xvfb::start();
     let dir = temp_dir("view-ui");
-    let run = |flag: Option<&str>, file: &str| {
+    let run = |flag: Option<&str>, name: &str| {
+        let (frame, window) = (format!("{name}-frame.png"), format!("{name}-window.png"));
         let mut args = vec![
             "view",
             "--validate",
             "--frames",
-            "8",
+            "5",
             "--paused",
             "--time",
             "1.5",
@@ -470,18 +472,31 @@ fn ui_runs_validated_and_no_ui_hides_it() {
             "--script",
             "resize 256x200",
             "--screenshot",
-            file,
+            &frame,
+            "--screenshot-window",
+            &window,
         ];
         args.extend(flag);
         args.extend(SMALL);
-        assert_ok(&caustics(&args, Some(&x.display), &dir), file);
-        load(&dir.join(file))
+        assert_ok(&caustics(&args, Some(&x.display), &dir), name);
+        (load(&dir.join(&frame)), load(&dir.join(&window)))
     };
-    let with_ui = run(None, "ui.png");
-    let without = run(Some("--no-ui"), "no-ui.png");
-    assert_eq!(with_ui.dimensions(), (256, 200));
+    let (ui_frame, ui_window) = run(None, "ui");
+    let (frame, window) = run(Some("--no-ui"), "no-ui");
+    assert_eq!(ui_frame.dimensions(), (256, 200));
+    assert_eq!(ui_window.dimensions(), (256, 200));
+    assert!(ui_frame == frame, "the UI reached the frame image");
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+    };
+    assert_eq!(
+        differing(&window, &frame),
+        0,
+        "without the UI the window is the frame"
+    );
+    let covered = differing(&ui_window, &frame);
     assert!(
-        with_ui == without,
-        "the UI reached the screenshot, which is of the frame before the UI"
+        covered > 256 * 200 / 10,
+        "the UI changed only {covered} pixels of the window"
     );
 }

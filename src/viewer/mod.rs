@@ -113,6 +113,8 @@ pub struct ViewOptions {
     /// Print the live GPU allocations before each script step and at the end of a
     /// `--frames` run (`--report-memory`).
     pub report_memory: bool,
+    /// Save the last presented swapchain image, UI included, here (`--screenshot-window`).
+    pub window_screenshot: Option<PathBuf>,
     /// Show the in-window UI at start (`--no-ui` hides it; F1 toggles it).
     pub ui: bool,
 }
@@ -214,6 +216,8 @@ struct State {
     controls: ui::Controls,
     /// The scene file's wave amplitudes, which the wave height slider scales.
     base_amplitudes: Vec<f32>,
+    /// `--screenshot-window` has been written.
+    window_saved: bool,
 }
 
 impl ApplicationHandler for App {
@@ -373,6 +377,7 @@ impl State {
         Ok(Self {
             ui,
             ui_pass: None,
+            window_saved: false,
             controls,
             base_amplitudes: opts
                 .scene
@@ -818,22 +823,53 @@ impl State {
             }
             _ => false,
         };
+        // The last frame of a `--frames` run with `--screenshot-window`: copy the
+        // swapchain image out at the end of its commands.
+        let last = opts.frames.is_some_and(|n| self.presented + 1 >= n)
+            && self.script_next >= opts.script.len();
+        let copy_out = if last && opts.window_screenshot.is_some() && !self.window_saved {
+            anyhow::ensure!(
+                swapchain.readable,
+                "--screenshot-window: the swapchain's images cannot be copied from (no TRANSFER_SRC)"
+            );
+            let e = swapchain.extent;
+            Some(ctx.create_buffer(
+                e.width as u64 * e.height as u64 * 4,
+                crate::vk::BufferUsageFlags::TRANSFER_DST,
+                crate::vk::MemoryLocation::GpuToCpu,
+                "window screenshot",
+            )?)
+        } else {
+            None
+        };
         let ui_pass = self.ui_pass.as_mut();
         let mut ui_drawn = Ok(());
-        renderer.submit_with(
-            ctx,
-            &opts.scene,
-            self.time,
-            &[swapchain.wait_for(slot)],
-            &[swapchain.signal_for(index)],
-            |rec, frame| match (ui_pass, &ui_frame) {
+        let record = |rec: &crate::vk::Recorder<'_>, frame: &crate::vk::Image| {
+            match (ui_pass, &ui_frame) {
                 (Some(pass), Some((primitives, pixels_per_point, _))) => {
                     swapchain.record_blit_then(rec, frame, camera::FRAME_LAYOUT, index, true);
                     ui_drawn = pass.record(rec, index, *pixels_per_point, primitives);
                 }
                 _ => swapchain.record_blit(rec, frame, camera::FRAME_LAYOUT, index),
-            },
-        )?;
+            };
+            if let Some(buffer) = &copy_out {
+                swapchain.record_copy_out(rec, index, buffer);
+            }
+        };
+        let submitted = renderer.submit_with(
+            ctx,
+            &opts.scene,
+            self.time,
+            &[swapchain.wait_for(slot)],
+            &[swapchain.signal_for(index)],
+            record,
+        );
+        if let Err(e) = submitted {
+            if let Some(b) = copy_out {
+                ctx.destroy_buffer(b);
+            }
+            return Err(e);
+        }
         ui_drawn?;
         if let Some((_, _, free)) = ui_frame.filter(|f| !f.2.is_empty())
             && let Some(pass) = self.ui_pass.as_mut()
@@ -842,7 +878,14 @@ impl State {
             ctx.wait_idle()?;
             pass.free_textures(&free)?;
         }
-        let presented = ctx.present(swapchain, index)?;
+        let presented = ctx.present(swapchain, index);
+        if let Some(buffer) = copy_out {
+            let saved = save_window(ctx, renderer, swapchain, &buffer, opts);
+            ctx.destroy_buffer(buffer);
+            saved?;
+            self.window_saved = true;
+        }
+        let presented = presented?;
         if let Some(c) = opts.capture.as_mut().filter(|_| capturing) {
             self.capture_requested = false;
             match c.end() {
@@ -878,6 +921,8 @@ impl State {
         if let Some(n) = opts.frames
             && self.presented >= n
             && self.script_next >= opts.script.len()
+            // The last script step ran this frame: one more for the window screenshot.
+            && (opts.window_screenshot.is_none() || self.window_saved)
         {
             if opts.report_memory {
                 self.report_memory();
@@ -1011,6 +1056,42 @@ impl State {
             .and_then(|r| r.object_names().get(object as usize))
             .map_or("?", |n| n.as_str())
     }
+}
+
+/// Waits for the frame whose commands copied the swapchain image into `buffer` and
+/// writes it as PNG to `--screenshot-window`.
+fn save_window(
+    ctx: &Context,
+    renderer: &mut Renderer,
+    swapchain: &Swapchain,
+    buffer: &crate::vk::Buffer,
+    opts: &ViewOptions,
+) -> anyhow::Result<()> {
+    let Some(path) = &opts.window_screenshot else {
+        return Ok(());
+    };
+    renderer.finish(ctx)?;
+    let e = swapchain.extent;
+    let mut bytes = buffer
+        .mapped_ref()
+        .context("the window screenshot buffer is not mapped")?
+        [..(e.width * e.height * 4) as usize]
+        .to_vec();
+    if matches!(
+        swapchain.format,
+        crate::vk::Format::B8G8R8A8_SRGB | crate::vk::Format::B8G8R8A8_UNORM
+    ) {
+        for texel in bytes.chunks_exact_mut(4) {
+            texel.swap(0, 2);
+        }
+    }
+    let image = image::RgbaImage::from_raw(e.width, e.height, bytes)
+        .context("window screenshot of the wrong size")?;
+    image
+        .save(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("window screenshot: {}", path.display());
+    Ok(())
 }
 
 /// `screenshot-001.png`, or the first number not taken, in the current folder.

@@ -13,7 +13,7 @@ use ash::vk;
 use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
 use super::resources::subresource_range;
-use super::{Check, Context, Error, Image, Recorder, Result};
+use super::{Buffer, Check, Context, Error, Image, Recorder, Result};
 
 /// The surface and the `VK_KHR_surface` / `VK_KHR_swapchain` functions.
 pub(crate) struct SurfaceFns {
@@ -94,6 +94,8 @@ pub struct Swapchain {
     pub extent: vk::Extent2D,
     pub format: vk::Format,
     pub present_mode: vk::PresentModeKHR,
+    /// Whether the images can be copied from ([`Swapchain::record_copy_out`]).
+    pub readable: bool,
     /// Per renderer frame slot: signalled when the acquired image may be written.
     acquire: Vec<vk::Semaphore>,
     /// Per swapchain image: signalled when the frame's commands are done.
@@ -194,6 +196,13 @@ impl Context {
         .find(|a| caps.supported_composite_alpha.contains(*a))
         .unwrap_or(vk::CompositeAlphaFlagsKHR::OPAQUE);
         let extent = extent_of(&caps, wanted);
+        let readable = caps
+            .supported_usage_flags
+            .contains(vk::ImageUsageFlags::TRANSFER_SRC);
+        let mut usage = vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::COLOR_ATTACHMENT;
+        if readable {
+            usage |= vk::ImageUsageFlags::TRANSFER_SRC;
+        }
         let info = vk::SwapchainCreateInfoKHR::default()
             .surface(s.surface)
             .min_image_count(count)
@@ -201,8 +210,9 @@ impl Context {
             .image_color_space(format.color_space)
             .image_extent(extent)
             .image_array_layers(1)
-            // Colour attachment (always supported for swapchains) for the UI pass.
-            .image_usage(vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::COLOR_ATTACHMENT)
+            // Colour attachment (always supported for swapchains) for the UI pass;
+            // transfer source, where supported, for window screenshots.
+            .image_usage(usage)
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(alpha)
@@ -226,6 +236,7 @@ impl Context {
             extent,
             format: format.format,
             present_mode,
+            readable,
             acquire: Vec::new(),
             present: Vec::new(),
         };
@@ -323,6 +334,76 @@ impl Context {
 }
 
 impl Swapchain {
+    /// Records, at the end of a frame (after the blit, or the UI pass, left image
+    /// `index` ready to present), a copy of that image into `buffer` (host-visible,
+    /// `width * height * 4` bytes, texels in the swapchain's format), readable by the
+    /// host once the frame's fence is signalled. The image goes back to PRESENT_SRC.
+    pub fn record_copy_out(&self, rec: &Recorder<'_>, index: u32, buffer: &Buffer) {
+        let image = self.images[index as usize];
+        let range = subresource_range(vk::ImageAspectFlags::COLOR);
+        let to_src = [vk::ImageMemoryBarrier::default()
+            .image(image)
+            .old_layout(vk::ImageLayout::PRESENT_SRC_KHR)
+            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .src_access_mask(vk::AccessFlags::MEMORY_WRITE)
+            .dst_access_mask(vk::AccessFlags::TRANSFER_READ)
+            .subresource_range(range)];
+        let back = [vk::ImageMemoryBarrier::default()
+            .image(image)
+            .old_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
+            .src_access_mask(vk::AccessFlags::TRANSFER_READ)
+            .dst_access_mask(vk::AccessFlags::empty())
+            .subresource_range(range)];
+        let host = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(vk::AccessFlags::HOST_READ)];
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: self.extent.width,
+                height: self.extent.height,
+                depth: 1,
+            })];
+        let d = &rec.ctx.device;
+        // SAFETY: outside any render pass; the image is acquired, in PRESENT_SRC after
+        // this frame's writes, and was created with TRANSFER_SRC (`readable`); the
+        // buffer holds the whole image.
+        unsafe {
+            d.cmd_pipeline_barrier(
+                rec.cmd,
+                // All: whichever wrote last (blit or UI) and the transition to PRESENT_SRC.
+                vk::PipelineStageFlags::ALL_COMMANDS,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &to_src,
+            );
+            d.cmd_copy_image_to_buffer(
+                rec.cmd,
+                image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &region,
+            );
+            d.cmd_pipeline_barrier(
+                rec.cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::BOTTOM_OF_PIPE | vk::PipelineStageFlags::HOST,
+                vk::DependencyFlags::empty(),
+                &host,
+                &[],
+                &back,
+            );
+        }
+    }
+
     /// What the frame's submission waits for and at which stage: the acquire, before
     /// the blit writes the image.
     pub fn wait_for(&self, slot: usize) -> (vk::Semaphore, vk::PipelineStageFlags) {

@@ -7,6 +7,11 @@
 //! and the renderer at the new size; a minimised (zero-size) window renders nothing.
 //! Mouse and keys change the camera, the sun and the plane count ([`orbit`] holds the
 //! math); `--frames`, `--screenshot` and `--script` make runs reproducible for tests.
+//!
+//! Over the blitted frame an egui UI ([`ui`]) shows frame and pass times and sliders
+//! for the renderer's settings and the scene's water and sun; [`crate::vk::UiPass`]
+//! draws it on the swapchain image, so screenshots of the frame never hold it
+//! (`--screenshot-window` saves the swapchain image, UI included).
 
 pub mod orbit;
 pub mod ui;

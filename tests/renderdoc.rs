@@ -5,6 +5,8 @@
 //! Needs RenderDoc (`librenderdoc`) and its Python module (`python3-renderdoc`), which
 //! `tools/setup.sh` installs; without them the test fails saying so, it does not skip.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -75,21 +77,8 @@ fn capture_has_labelled_passes_with_draws() {
         dir.display()
     );
 
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/inspect_capture.py");
-    let out = Command::new(PYTHON)
-        .arg(&script)
-        .arg(capture)
-        .output()
-        .expect("the inspection script runs");
-    let json = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{} failed:\n{json}\n{}",
-        script.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value =
-        serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"));
+    let summary = common::inspect_capture(capture);
+    let json = summary.to_string();
     let labels = summary["labels"].as_array().expect("a labels array");
     let draws = |name: &str| -> u64 {
         labels

@@ -2,6 +2,8 @@
 //! headless frame, resizing recreates swapchain and renderer without validation errors,
 //! and without a display the viewer fails clearly (and the bare command falls back).
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -314,21 +316,8 @@ fn renderdoc_captures_a_presented_frame() {
         capture.display()
     );
 
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/inspect_capture.py");
-    let out = Command::new("/usr/bin/python3")
-        .arg(&script)
-        .arg(capture)
-        .output()
-        .expect("the inspection script runs");
-    let json = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{} failed:\n{json}\n{}",
-        script.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value =
-        serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"));
+    let summary = common::inspect_capture(capture);
+    let json = summary.to_string();
     let labels = summary["labels"].as_array().expect("a labels array");
     // One frame: one frame label, with the debug view's fullscreen draw inside it.
     let count = |name: &str| labels.iter().filter(|l| l["name"] == name).count();

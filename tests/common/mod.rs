@@ -95,3 +95,22 @@ pub fn map<'a>(frame: &'a Frame, name: &str) -> &'a ObjectMaps {
         .find(|m| m.name == name)
         .unwrap_or_else(|| panic!("no object {name}"))
 }
+
+/// What `tools/inspect_capture.py` (RenderDoc's Python module, which only
+/// `/usr/bin/python3` loads) reads from a capture: its labels and their draws.
+pub fn inspect_capture(capture: &Path) -> serde_json::Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/inspect_capture.py");
+    let out = std::process::Command::new("/usr/bin/python3")
+        .arg(&script)
+        .arg(capture)
+        .output()
+        .expect("the inspection script runs");
+    let json = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{} failed:\n{json}\n{}",
+        script.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"))
+}

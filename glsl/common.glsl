@@ -31,7 +31,10 @@ struct ObjectFrame {
 
 layout(set = 0, binding = 1, std430) readonly buffer Objects { ObjectFrame objects[]; };
 // Water vertices interleaved: position (xyz, 1), normal (xyz, 0).
-layout(set = 0, binding = 2, std430) readonly buffer WaterVertices { vec4 water_vertices[]; };
+#ifndef WRITES_WATER_VERTICES
+readonly
+#endif
+layout(set = 0, binding = 2, std430) buffer WaterVertices { vec4 water_vertices[]; };
 layout(set = 0, binding = 3, std430) readonly buffer WaterIndices { uint water_indices[]; };
 layout(set = 0, binding = 4) uniform sampler2D depth_textures[MAX_OBJECTS];
 layout(set = 0, binding = 5) uniform sampler2D diffuse_maps[MAX_OBJECTS];
@@ -54,6 +57,15 @@ layout(set = 0, binding = 8, std430) buffer SlabTiles { uint slab_tiles[]; };
 // has surface (beams.comp writes them), and the indirect draw of each list.
 layout(set = 0, binding = 9, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
 layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
+// The ripple height fields, one value per water vertex: ping-pong buffers of the
+// damped wave equation (ripples.comp steps and applies them).
+#ifndef WRITES_RIPPLES
+#define RIPPLE_ACCESS readonly
+#else
+#define RIPPLE_ACCESS
+#endif
+layout(set = 0, binding = 11, std430) RIPPLE_ACCESS buffer RippleA { float ripple_a[]; };
+layout(set = 0, binding = 12, std430) RIPPLE_ACCESS buffer RippleB { float ripple_b[]; };
 
 // x: object index, y: reference plane k.
 layout(push_constant) uniform Push { uvec4 indices; } pc;

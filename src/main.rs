@@ -235,6 +235,25 @@ struct ViewArgs {
     /// Start with the in-window UI hidden (F1 shows it).
     #[arg(long)]
     no_ui: bool,
+    /// Drop a ripple on the water at world X,Z on the first frame, as a click there
+    /// does (repeatable).
+    #[arg(long, value_name = "X,Z", value_parser = parse_ripple)]
+    ripple: Vec<[f32; 2]>,
+}
+
+/// `X,Z` of `--ripple`.
+fn parse_ripple(text: &str) -> Result<[f32; 2], String> {
+    let (x, z) = text
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Z, got {text:?}"))?;
+    let number = |s: &str| {
+        s.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("{s:?} is not a number"))
+    };
+    Ok([number(x)?, number(z)?])
 }
 
 #[derive(Args)]
@@ -557,6 +576,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             report_memory: args.report_memory,
             ui: !args.no_ui,
             window_screenshot: args.screenshot_window.clone(),
+            ripples: args.ripple.clone(),
         },
     )
 }

@@ -20,6 +20,8 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("direct.frag", &[], "direct.frag"),
     ("slab_tiles.comp", &[], "slab_tiles.comp"),
     ("beams.comp", &[], "beams.comp"),
+    ("ripples.comp", &[], "ripples.comp"),
+    ("ripples.comp", &["APPLY"], "ripples_apply.comp"),
 ];
 
 /// Compiles `glsl/<source>` (read from `glsl`) with `defines` into SPIR-V bytes, as the

@@ -489,3 +489,58 @@ fn ui_is_drawn_over_the_window_and_not_into_the_frame() {
         "the UI changed only {covered} pixels of the window"
     );
 }
+
+/// `--ripple X,Z` (a click on the water there) drops a ripple that the GPU's height
+/// field spreads over the frames, validated: the frame differs from the one without it
+/// in the pool by a clear margin. The height fields are made once with the renderer, so
+/// the live allocations are the same at the script step (frame 3) and at the end.
+#[test]
+fn a_ripple_changes_the_water_and_allocates_nothing_per_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-ripple");
+    let run = |ripple: Option<&str>, file: &str| {
+        let mut args = vec![
+            "view",
+            "--validate",
+            "--frames",
+            "12",
+            "--paused",
+            "--size",
+            "192x160",
+            "--report-memory",
+            "--script",
+            "resize 192x160",
+            "--screenshot",
+            file,
+        ];
+        if let Some(r) = ripple {
+            args.extend(["--ripple", r]);
+        }
+        args.extend(SMALL);
+        let out = caustics(&args, Some(&x.display), &dir);
+        assert_ok(&out, file);
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        let reports: Vec<&str> = stdout
+            .lines()
+            .filter_map(|l| l.strip_prefix("memory: "))
+            .collect();
+        assert_eq!(reports.len(), 2, "{stdout}");
+        assert_eq!(reports[0], reports[1], "memory grew:\n{stdout}");
+        load(&dir.join(file))
+    };
+    let plain = run(None, "plain.png");
+    let rippled = run(Some("0.3,-0.2"), "ripple.png");
+    // The pool fills the middle of the frame.
+    let (w, h) = plain.dimensions();
+    let differing = (h / 5..h * 4 / 5)
+        .flat_map(|y| (w / 5..w * 4 / 5).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let (a, b) = (plain.get_pixel(x, y), rippled.get_pixel(x, y));
+            (0..3).any(|c| a[c].abs_diff(b[c]) > 8)
+        })
+        .count();
+    assert!(
+        differing > 800,
+        "the ripple changed only {differing} pool pixels"
+    );
+}

@@ -15,6 +15,7 @@ pub mod caustic_map;
 pub mod composite;
 pub mod debug_view;
 pub mod object_textures;
+pub mod ripples;
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec3, Vec4};
@@ -29,6 +30,7 @@ use caustic_map::CausticMap;
 use composite::Composite;
 use debug_view::DebugView;
 use object_textures::ObjectTextures;
+use ripples::Ripples;
 
 /// Most reference planes: the slab index must fit the 8-bit stencil.
 pub const MAX_PLANES: u32 = 256;
@@ -100,7 +102,7 @@ impl Layout {
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
 /// The frame's bindings, in the order `glsl/common.glsl` numbers them.
-const BINDINGS: [(vk::DescriptorType, u32); 11] = {
+const BINDINGS: [(vk::DescriptorType, u32); 13] = {
     use vk::DescriptorType as D;
     let per_object = MAX_OBJECTS as u32;
     [
@@ -112,6 +114,8 @@ const BINDINGS: [(vk::DescriptorType, u32); 11] = {
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::STORAGE_BUFFER, 1),
+        (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
@@ -238,6 +242,14 @@ impl FrameRecorder<'_> {
         self.rec.push_constants(self.layout, &[object, plane, 0, 0]);
     }
 
+    /// Binds a compute `pipeline` with the frame's bindings and all four push-constant
+    /// indices.
+    pub fn bind_compute_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
+        self.rec
+            .bind_compute_pipeline(pipeline, self.layout, self.set);
+        self.rec.push_constants(self.layout, &indices);
+    }
+
     /// Binds `pipeline` with the frame's bindings and all four push-constant indices.
     pub fn bind_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
         self.rec.bind_pipeline(pipeline, self.layout, self.set);
@@ -360,6 +372,8 @@ pub struct Renderer {
     pub caustic_map: CausticMap,
     pub composite: Composite,
     pub camera: CameraPass,
+    /// Clicked ripples on the water, stepped on the GPU (see [`ripples`]).
+    pub ripples: Ripples,
     slots: Vec<FrameSlot>,
     next_slot: usize,
     names: Vec<String>,
@@ -373,7 +387,7 @@ pub(crate) fn spirv(bytes: &[u8]) -> Vec<u32> {
 /// each pass plus one per batch of planes.
 fn timestamp_scopes() -> u32 {
     let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
-    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (4 + batches) + 2
+    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (4 + batches) + 3
 }
 
 impl Renderer {
@@ -426,6 +440,7 @@ impl Renderer {
         let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures, &settings)?;
         let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
+        let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
 
         let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
         for (i, set) in sets.into_iter().enumerate() {
@@ -476,6 +491,7 @@ impl Renderer {
             caustic_map,
             composite,
             camera,
+            ripples,
             slots,
             next_slot: 0,
             names,
@@ -545,6 +561,8 @@ impl Renderer {
                 DescriptorWrite::Storage(8, &self.caustic_map.slab_tiles),
                 DescriptorWrite::Storage(9, &self.caustic_map.beam_lists),
                 DescriptorWrite::Storage(10, &self.caustic_map.beam_draws),
+                DescriptorWrite::Storage(11, &self.ripples.fields[0]),
+                DescriptorWrite::Storage(12, &self.ripples.fields[1]),
             ],
         );
     }
@@ -679,8 +697,9 @@ impl Renderer {
         let mut slots = std::mem::take(&mut self.slots);
         let slot = &mut slots[index];
         Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
+        let ripple_step = self.ripples.next_step();
         let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
-            self.record_frame(ctx, slot, &info);
+            self.record_frame(ctx, slot, &info, ripple_step);
             extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
             ctx.end_and_submit_with(slot.cmd, slot.fence, waits, signals)
         });
@@ -732,7 +751,13 @@ impl Renderer {
     }
 
     /// The whole frame, in the paper's order.
-    fn record_frame(&self, ctx: &Context, slot: &mut FrameSlot, info: &FrameInfo) {
+    fn record_frame(
+        &self,
+        ctx: &Context,
+        slot: &mut FrameSlot,
+        info: &FrameInfo,
+        ripple_step: ripples::Step,
+    ) {
         let FrameSlot {
             cmd,
             timestamps,
@@ -751,6 +776,8 @@ impl Renderer {
             scopes: timestamps,
         };
         f.begin("frame", true);
+
+        self.ripples.record(&mut f, ripple_step);
 
         f.begin("object textures", true);
         self.object_textures.record(&mut f, &self.meshes);
@@ -827,6 +854,7 @@ impl Renderer {
             ctx.destroy_fence(slot.fence);
             ctx.free_command_buffer(slot.cmd);
         }
+        self.ripples.destroy(ctx);
         self.camera.destroy(ctx);
         self.composite.destroy(ctx);
         self.caustic_map.destroy(ctx);

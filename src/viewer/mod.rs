@@ -47,6 +47,9 @@ use orbit::{Orbit, Sun};
 pub const FIXED_STEP: f32 = 1.0 / 60.0;
 /// A script step runs every this many presented frames...
 const SCRIPT_FRAMES: u32 = 3;
+/// Pixels the cursor may move between press and release of a click (more is a drag).
+const CLICK_SLOP: f64 = 4.0;
+
 /// ...or, while nothing is presented (minimised), after this long.
 const SCRIPT_IDLE: Duration = Duration::from_millis(250);
 /// How often the viewer looks for changed shader sources.
@@ -55,7 +58,7 @@ const SHADER_POLL: Duration = Duration::from_secs(1);
 const EYE_CLEARANCE: f32 = 0.05;
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
-                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
+                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -122,6 +125,8 @@ pub struct ViewOptions {
     pub window_screenshot: Option<PathBuf>,
     /// Show the in-window UI at start (`--no-ui` hides it; F1 toggles it).
     pub ui: bool,
+    /// Ripples dropped at world `(x, z)` on the first frame (`--ripple`).
+    pub ripples: Vec<[f32; 2]>,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -192,6 +197,12 @@ struct State {
     left_down: bool,
     right_down: bool,
     cursor: Option<(f64, f64)>,
+    /// Where the left button went down, while it is down and has not dragged.
+    click_at: Option<(f64, f64)>,
+    /// Ripples to drop at world `(x, z)` on the next frame.
+    ripples: Vec<[f32; 2]>,
+    /// Backspace: flatten the ripples on the next frame.
+    reset_ripples: bool,
     fps_since: Instant,
     fps_frames: u32,
     fps: f64,
@@ -272,7 +283,14 @@ impl ApplicationHandler for App {
             } => {
                 let down = s == ElementState::Pressed && !state.ui.wants_pointer();
                 match button {
-                    MouseButton::Left => state.left_down = down,
+                    MouseButton::Left => {
+                        state.left_down = down;
+                        if down {
+                            state.click_at = state.cursor;
+                        } else if let Some(at) = state.click_at.take() {
+                            state.clicked(&self.opts.scene, at);
+                        }
+                    }
                     MouseButton::Right => state.right_down = down,
                     _ => {}
                 }
@@ -280,6 +298,11 @@ impl ApplicationHandler for App {
             }
             WindowEvent::CursorMoved { position, .. } => {
                 let (x, y) = (position.x, position.y);
+                if let Some((cx, cy)) = state.click_at
+                    && (x - cx).hypot(y - cy) > CLICK_SLOP
+                {
+                    state.click_at = None;
+                }
                 if let Some((px, py)) = state.cursor {
                     state.dragged(&self.opts.scene, (x - px) as f32, (y - py) as f32);
                 }
@@ -409,6 +432,9 @@ impl State {
             left_down: false,
             right_down: false,
             cursor: None,
+            click_at: None,
+            ripples: opts.ripples.clone(),
+            reset_ripples: false,
             fps_since: now,
             fps_frames: 0,
             fps: 0.0,
@@ -469,6 +495,10 @@ impl State {
             (Key::Named(NamedKey::F12), _) => self.screenshot_requested = true,
             (Key::Named(NamedKey::F1), _) => self.ui.visible = !self.ui.visible,
             (Key::Named(NamedKey::Tab), _) => self.next_debug_object(opts),
+            (Key::Named(NamedKey::Backspace), _) => {
+                self.ripples.clear();
+                self.reset_ripples = true;
+            }
             (Key::Named(NamedKey::F9), _) => {
                 if opts.capture.is_some() {
                     self.capture_requested = true;
@@ -705,6 +735,17 @@ impl State {
         self.shader_error = Some(error);
     }
 
+    /// A left click without drag at window pixel `at`: a ripple where it meets the water.
+    fn clicked(&mut self, scene: &Scene, at: (f64, f64)) {
+        let size = self.window.inner_size();
+        let camera = scene.camera(size.width, size.height);
+        let frame = glam::Vec2::new(size.width as f32, size.height as f32);
+        let pixel = glam::Vec2::new(at.0 as f32, at.1 as f32);
+        if let Some(hit) = orbit::water_hit(&camera, pixel, frame, scene.surface.size) {
+            self.ripples.push(hit.to_array());
+        }
+    }
+
     fn dragged(&mut self, scene: &Scene, dx: f32, dy: f32) {
         if self.left_down {
             let turned = self.orbit.dragged(dx, dy);
@@ -809,6 +850,12 @@ impl State {
         };
         renderer.debug_view = self.debug_view;
         renderer.toggles = self.toggles;
+        if std::mem::take(&mut self.reset_ripples) {
+            renderer.ripples.reset();
+        }
+        for [x, z] in self.ripples.drain(..) {
+            renderer.ripples.add(x, z);
+        }
         let ctx = &self.ctx;
         // The slot's last frame is done: its acquire semaphore is free, its timings in.
         if let Some(t) = renderer.wait_next(ctx)? {

@@ -2,7 +2,9 @@
 //! target (drag to turn, wheel to zoom) and the sun's direction from azimuth and
 //! elevation (kept above the horizon, so the light always points down).
 
-use glam::Vec3;
+use glam::{Vec2, Vec3, Vec3Swizzles, Vec4Swizzles};
+
+use crate::scene::Camera;
 
 /// Radians turned per pixel dragged.
 pub const RADIANS_PER_PIXEL: f32 = 0.005;
@@ -107,6 +109,30 @@ impl Sun {
     }
 }
 
+/// Where the eye's ray through pixel `(x, y)` of a `width x height` frame meets the
+/// water's rest plane y = 0, as world `(x, z)`; `None` where it misses the `size`
+/// (x, z extents) rectangle of water centred at the origin, or points away from it.
+pub fn water_hit(camera: &Camera, pixel: Vec2, frame: Vec2, size: [f32; 2]) -> Option<Vec2> {
+    let ndc = pixel / frame.max(Vec2::ONE) * 2.0 - Vec2::ONE;
+    let inverse = (camera.proj * camera.view).inverse();
+    let point = |depth: f32| {
+        let p = inverse * ndc.extend(depth).extend(1.0);
+        p.xyz() / p.w
+    };
+    let (near, far) = (point(0.0), point(1.0));
+    let dir = far - near;
+    if dir.y.abs() < 1e-9 {
+        return None;
+    }
+    let s = -near.y / dir.y;
+    if s < 0.0 {
+        return None;
+    }
+    let hit = (near + s * dir).xz();
+    let inside = hit.x.abs() <= 0.5 * size[0] && hit.y.abs() <= 0.5 * size[1];
+    inside.then_some(hit)
+}
+
 /// The plane count after `+` (doubled) or `-` (halved), within `1..=max`.
 pub fn planes_after(planes: u32, more: bool, max: u32) -> u32 {
     if more {
@@ -119,6 +145,25 @@ pub fn planes_after(planes: u32, more: bool, max: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_frame_centre_hits_the_water_under_the_target() {
+        let eye = Vec3::new(0.0, 2.0, 2.0);
+        let mut proj = glam::Mat4::perspective_rh(1.0, 1.0, 0.05, 100.0);
+        proj.y_axis.y *= -1.0;
+        let camera = Camera {
+            eye,
+            view: glam::Mat4::look_at_rh(eye, Vec3::new(0.3, 0.0, -0.2), Vec3::Y),
+            proj,
+        };
+        let frame = Vec2::new(400.0, 400.0);
+        let hit = water_hit(&camera, frame / 2.0, frame, [2.0, 2.0]).unwrap();
+        assert!((hit - Vec2::new(0.3, -0.2)).length() < 1e-3, "{hit}");
+        assert_eq!(water_hit(&camera, frame / 2.0, frame, [0.2, 0.2]), None);
+        // The top row looks above the horizon here.
+        let sky = water_hit(&camera, Vec2::new(200.0, 0.0), frame, [100.0, 100.0]);
+        assert!(sky.is_none_or(|h| h.y < -2.0), "{sky:?}");
+    }
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() < 1e-4

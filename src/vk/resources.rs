@@ -281,65 +281,16 @@ impl Context {
             MemoryLocation::GpuToCpu,
             "readback",
         )?;
-        let range = subresource_range(image.desc.aspect);
         let result = self.submit_and_wait(|cmd| {
-            let to_src = [vk::ImageMemoryBarrier::default()
-                .image(image.raw)
-                .old_layout(layout)
-                .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-                .src_access_mask(vk::AccessFlags::MEMORY_WRITE)
-                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)
-                .subresource_range(range)];
-            let back = [vk::ImageMemoryBarrier::default()
-                .image(image.raw)
-                .old_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-                .new_layout(layout)
-                .src_access_mask(vk::AccessFlags::TRANSFER_READ)
-                .dst_access_mask(vk::AccessFlags::MEMORY_READ)
-                .subresource_range(range)];
-            let region = [vk::BufferImageCopy::default()
-                .image_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: aspect,
-                    mip_level: 0,
-                    base_array_layer: 0,
-                    layer_count: 1,
-                })
-                .image_extent(vk::Extent3D {
-                    width: extent.width,
-                    height: extent.height,
-                    depth: 1,
-                })];
-            let host = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            let copy = ImageCopyOut {
+                image: image.raw,
+                all_aspects: image.desc.aspect,
+                aspect,
+                layout,
+                extent,
+            };
             // SAFETY: the image is in `layout` and the buffer holds the whole aspect.
-            unsafe {
-                self.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::ALL_COMMANDS,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &to_src,
-                );
-                self.device.cmd_copy_image_to_buffer(
-                    cmd,
-                    image.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    buffer.raw,
-                    &region,
-                );
-                self.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::ALL_COMMANDS | vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &host,
-                    &[],
-                    &back,
-                );
-            }
+            unsafe { copy.record(&self.device, cmd, buffer.raw) };
             Ok(())
         });
         let bytes = result.map(|_| {
@@ -350,6 +301,91 @@ impl Context {
         });
         self.destroy_buffer(buffer);
         bytes
+    }
+}
+
+/// The copy of one aspect of a whole image into a host-readable buffer, recorded
+/// between barriers that take the image from `layout` to a transfer source and back:
+/// `read_image` and the swapchain's window screenshot share it.
+pub(crate) struct ImageCopyOut {
+    pub image: vk::Image,
+    /// Every aspect the image has (what the layout transitions cover).
+    pub all_aspects: vk::ImageAspectFlags,
+    /// The aspect copied.
+    pub aspect: vk::ImageAspectFlags,
+    pub layout: vk::ImageLayout,
+    pub extent: vk::Extent2D,
+}
+
+impl ImageCopyOut {
+    /// # Safety
+    /// `cmd` is recording outside a render pass, the image is in `layout` with all
+    /// earlier writes made available, and `buffer` holds the whole aspect tightly packed.
+    pub(crate) unsafe fn record(
+        &self,
+        device: &ash::Device,
+        cmd: vk::CommandBuffer,
+        buffer: vk::Buffer,
+    ) {
+        let range = subresource_range(self.all_aspects);
+        let to_src = [vk::ImageMemoryBarrier::default()
+            .image(self.image)
+            .old_layout(self.layout)
+            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .src_access_mask(vk::AccessFlags::MEMORY_WRITE)
+            .dst_access_mask(vk::AccessFlags::TRANSFER_READ)
+            .subresource_range(range)];
+        let back = [vk::ImageMemoryBarrier::default()
+            .image(self.image)
+            .old_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
+            .new_layout(self.layout)
+            .src_access_mask(vk::AccessFlags::TRANSFER_READ)
+            .dst_access_mask(vk::AccessFlags::MEMORY_READ)
+            .subresource_range(range)];
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: self.aspect,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: self.extent.width,
+                height: self.extent.height,
+                depth: 1,
+            })];
+        let host = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(vk::AccessFlags::HOST_READ)];
+        // SAFETY: per this function's contract.
+        unsafe {
+            device.cmd_pipeline_barrier(
+                cmd,
+                // All: whichever wrote the image last.
+                vk::PipelineStageFlags::ALL_COMMANDS,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &to_src,
+            );
+            device.cmd_copy_image_to_buffer(
+                cmd,
+                self.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer,
+                &region,
+            );
+            device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::ALL_COMMANDS | vk::PipelineStageFlags::HOST,
+                vk::DependencyFlags::empty(),
+                &host,
+                &[],
+                &back,
+            );
+        }
     }
 }
 

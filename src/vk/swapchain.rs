@@ -12,7 +12,7 @@
 use ash::vk;
 use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
-use super::resources::subresource_range;
+use super::resources::{ImageCopyOut, subresource_range};
 use super::{Buffer, Check, Context, Error, Image, Recorder, Result};
 
 /// The surface and the `VK_KHR_surface` / `VK_KHR_swapchain` functions.
@@ -339,69 +339,17 @@ impl Swapchain {
     /// `width * height * 4` bytes, texels in the swapchain's format), readable by the
     /// host once the frame's fence is signalled. The image goes back to PRESENT_SRC.
     pub fn record_copy_out(&self, rec: &Recorder<'_>, index: u32, buffer: &Buffer) {
-        let image = self.images[index as usize];
-        let range = subresource_range(vk::ImageAspectFlags::COLOR);
-        let to_src = [vk::ImageMemoryBarrier::default()
-            .image(image)
-            .old_layout(vk::ImageLayout::PRESENT_SRC_KHR)
-            .new_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-            .src_access_mask(vk::AccessFlags::MEMORY_WRITE)
-            .dst_access_mask(vk::AccessFlags::TRANSFER_READ)
-            .subresource_range(range)];
-        let back = [vk::ImageMemoryBarrier::default()
-            .image(image)
-            .old_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL)
-            .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
-            .src_access_mask(vk::AccessFlags::TRANSFER_READ)
-            .dst_access_mask(vk::AccessFlags::empty())
-            .subresource_range(range)];
-        let host = [vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::HOST_READ)];
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
-            .image_extent(vk::Extent3D {
-                width: self.extent.width,
-                height: self.extent.height,
-                depth: 1,
-            })];
-        let d = &rec.ctx.device;
+        let copy = ImageCopyOut {
+            image: self.images[index as usize],
+            all_aspects: vk::ImageAspectFlags::COLOR,
+            aspect: vk::ImageAspectFlags::COLOR,
+            layout: vk::ImageLayout::PRESENT_SRC_KHR,
+            extent: self.extent,
+        };
         // SAFETY: outside any render pass; the image is acquired, in PRESENT_SRC after
         // this frame's writes, and was created with TRANSFER_SRC (`readable`); the
         // buffer holds the whole image.
-        unsafe {
-            d.cmd_pipeline_barrier(
-                rec.cmd,
-                // All: whichever wrote last (blit or UI) and the transition to PRESENT_SRC.
-                vk::PipelineStageFlags::ALL_COMMANDS,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &to_src,
-            );
-            d.cmd_copy_image_to_buffer(
-                rec.cmd,
-                image,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                buffer.raw,
-                &region,
-            );
-            d.cmd_pipeline_barrier(
-                rec.cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE | vk::PipelineStageFlags::HOST,
-                vk::DependencyFlags::empty(),
-                &host,
-                &[],
-                &back,
-            );
-        }
+        unsafe { copy.record(&rec.ctx.device, rec.cmd, buffer.raw) };
     }
 
     /// What the frame's submission waits for and at which stage: the acquire, before

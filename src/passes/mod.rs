@@ -200,8 +200,8 @@ impl Default for Toggles {
 }
 
 /// Per-frame values every pass's recording needs.
-pub struct FrameInfo {
-    pub names: Vec<String>,
+pub struct FrameInfo<'a> {
+    pub names: &'a [String],
     pub planes: u32,
     pub water_triangles: u32,
     pub sky: [f32; 4],
@@ -213,7 +213,7 @@ pub struct FrameInfo {
 /// scopes that label (and time) its work.
 pub struct FrameRecorder<'a> {
     pub rec: Recorder<'a>,
-    pub info: &'a FrameInfo,
+    pub info: &'a FrameInfo<'a>,
     layout: vk::PipelineLayout,
     set: vk::DescriptorSet,
     scopes: &'a mut TimestampPool,
@@ -687,7 +687,7 @@ impl Renderer {
         let inputs = FrameInputs::new(scene, &self.settings, time);
         let sky = tone_map(Vec3::from(scene.desc.light.sky) * scene.desc.light.irradiance);
         let info = FrameInfo {
-            names: self.names.clone(),
+            names: &self.names,
             planes: self.settings.planes,
             water_triangles: inputs.water.triangle_count() as u32,
             sky: [sky.x, sky.y, sky.z, 1.0],
@@ -755,7 +755,7 @@ impl Renderer {
         &self,
         ctx: &Context,
         slot: &mut FrameSlot,
-        info: &FrameInfo,
+        info: &FrameInfo<'_>,
         ripple_step: ripples::Step,
     ) {
         let FrameSlot {

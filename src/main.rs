@@ -446,12 +446,7 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         device: args.device.clone(),
         slab_test: None,
     })?;
-    let device = bench::DeviceRecord {
-        device: ctx.info.name.clone(),
-        driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
-        api_version: ctx.info.api_version.clone(),
-        slab_test: format!("{:?}", ctx.info.slab_test),
-    };
+    let device = bench::DeviceRecord::of(&ctx);
     eprintln!(
         "device: {} ({}), {} points",
         device.device,

@@ -84,8 +84,17 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
     Ok(out)
 }
 
+/// A linear picture in units of `E0` (row-major), tone-mapped and encoded as the camera
+/// pass's sRGB target does: what the GPU's frame would be.
+pub fn srgb_image(width: u32, height: u32, linear: &[Vec3]) -> image::RgbaImage {
+    ImageBuffer::from_fn(width, height, |x, y| {
+        let c = crate::passes::tone_map(linear[(y * width + x) as usize]);
+        Rgba([srgb8(c.x), srgb8(c.y), srgb8(c.z), 255])
+    })
+}
+
 /// Linear to 8-bit sRGB.
-fn srgb8(x: f32) -> u8 {
+pub(crate) fn srgb8(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
     let s = if x <= 0.003_130_8 {
         12.92 * x

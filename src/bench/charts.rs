@@ -12,7 +12,7 @@ use plotters::prelude::*;
 use super::{Measurement, PAPER_FPS};
 use crate::passes::PASSES;
 
-const SIZE: (u32, u32) = (900, 560);
+pub(crate) const SIZE: (u32, u32) = (900, 560);
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const PASS_COLOURS: [RGBColor; 4] = [
     RGBColor(51, 153, 255),
@@ -21,7 +21,7 @@ const PASS_COLOURS: [RGBColor; 4] = [
     RGBColor(220, 90, 200),
 ];
 
-fn register_font() {
+pub(crate) fn register_font() {
     // Plotters keeps the font in a global; registering twice is harmless.
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
 }
@@ -100,7 +100,7 @@ fn plane_axis(results: &[Measurement]) -> WithKeyPoints<LogCoord<f64>> {
 }
 
 /// A log axis from `lo` to `hi` with ticks at 1, 2 and 5 of each decade.
-fn decades(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+pub(crate) fn decades(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
     let mut ticks = Vec::new();
     let mut decade = 10f64.powf(lo.log10().floor());
     while decade <= hi {
@@ -115,7 +115,7 @@ fn decades(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
     (lo..hi).log_scale().with_key_points(ticks)
 }
 
-fn tick_label(v: &f64) -> String {
+pub(crate) fn tick_label(v: &f64) -> String {
     if *v >= 1.0 {
         format!("{v:.0}")
     } else {
@@ -124,11 +124,11 @@ fn tick_label(v: &f64) -> String {
 }
 
 /// Both axes logarithmic with chosen ticks: the fps and memory charts.
-type LogLog<'a, DB> =
+pub(crate) type LogLog<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>>;
 
 /// A labelled line with a dot at every measured point.
-fn dotted_line<'a, DB: DrawingBackend + 'a>(
+pub(crate) fn dotted_line<'a, DB: DrawingBackend + 'a>(
     chart: &mut LogLog<'a, DB>,
     points: Vec<(f64, f64)>,
     colour: RGBColor,
@@ -146,7 +146,7 @@ where
 }
 
 /// The legend, in the same style on every chart.
-fn legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     position: SeriesLabelPosition,
 ) -> anyhow::Result<()>
@@ -163,7 +163,7 @@ where
     Ok(())
 }
 
-fn palette(i: usize) -> RGBColor {
+pub(crate) fn palette(i: usize) -> RGBColor {
     let c = Palette99::pick(i).to_rgba();
     RGBColor(c.0, c.1, c.2)
 }

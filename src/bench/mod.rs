@@ -77,6 +77,17 @@ pub struct DeviceRecord {
     pub slab_test: String,
 }
 
+impl DeviceRecord {
+    pub fn of(ctx: &Context) -> DeviceRecord {
+        DeviceRecord {
+            device: ctx.info.name.clone(),
+            driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
+            api_version: ctx.info.api_version.clone(),
+            slab_test: format!("{:?}", ctx.info.slab_test),
+        }
+    }
+}
+
 /// Everything measured at one point of the sweep.
 #[derive(Clone, Debug, Serialize)]
 pub struct Measurement {

@@ -16,7 +16,7 @@ use glam::{Mat4, Vec3};
 use serde::{Deserialize, Serialize};
 
 pub use mesh::{Aabb, Mesh};
-pub use water::{Surface, Wave};
+pub use water::{Lens, Surface, Wave};
 
 /// The default scene's text, embedded so that `caustics render` needs no file.
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/default.toml");
@@ -80,6 +80,9 @@ pub struct WaterDesc {
     pub deep: [f32; 3],
     #[serde(default)]
     pub waves: Vec<Wave>,
+    /// Still spherical caps on the surface, lenses of known focus (tests use them).
+    #[serde(default)]
+    pub lenses: Vec<Lens>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -232,6 +235,14 @@ impl Scene {
         {
             bail!("every wave needs a positive wavelength and a finite amplitude");
         }
+        if desc
+            .water
+            .lenses
+            .iter()
+            .any(|l| !positive(l.aperture) || !positive(l.radius - l.aperture))
+        {
+            bail!("every lens needs 0 < aperture < radius");
+        }
         if Vec3::from(desc.camera.eye).y <= 0.0 {
             bail!("the camera must be above the water (camera.eye y > 0)");
         }
@@ -287,6 +298,7 @@ impl Scene {
         let surface = Surface {
             size: desc.water.size,
             waves: desc.water.waves.clone(),
+            lenses: desc.water.lenses.clone(),
         };
         Ok(Scene {
             desc,

@@ -3,6 +3,10 @@
 //! `h(x, z, t) = sum_i A_i sin(k_i (d_i . (x, z)) - w_i t + phase_i)`, `k = 2 pi / lambda`,
 //! `w = k c`. Normals are analytic (`normalize(-dh/dx, 1, -dh/dz)`), so the caustic pass's
 //! edge rays see the true slope rather than a finite-difference estimate.
+//!
+//! A surface may also carry still lenses: spherical caps standing on the rest level, whose
+//! paraxial focus is known in closed form ([`Lens::focal_depth`]); tests use them to check
+//! where caustics focus.
 
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -42,11 +46,49 @@ impl Wave {
     }
 }
 
+/// A still spherical cap on the water: the sphere of radius `radius` cut at the rest
+/// level in a disc of radius `aperture` around `center`.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lens {
+    /// Centre of the disc in the xz plane, metres.
+    pub center: [f32; 2],
+    /// Radius of curvature of the cap, metres.
+    pub radius: f32,
+    /// Radius of the cap's disc on the rest level, metres (less than `radius`).
+    pub aperture: f32,
+}
+
+impl Lens {
+    /// Height of the cap's apex above the rest level.
+    pub fn sag(&self) -> f32 {
+        self.radius - (self.radius * self.radius - self.aperture * self.aperture).sqrt()
+    }
+
+    /// Height and gradient at `p`; zero outside the disc.
+    fn height(&self, p: Vec2) -> (f32, Vec2) {
+        let d = p - Vec2::from(self.center);
+        if d.length() >= self.aperture {
+            return (0.0, Vec2::ZERO);
+        }
+        let root = (self.radius * self.radius - d.length_squared()).sqrt();
+        (root - (self.radius - self.sag()), -d / root)
+    }
+
+    /// Depth below the rest level of the paraxial focus of sunlight falling straight
+    /// down through the cap, for water of index `eta`: a single refracting surface
+    /// focuses at `eta R / (eta - 1)` behind its apex.
+    pub fn focal_depth(&self, eta: f32) -> f32 {
+        eta * self.radius / (eta - 1.0) - self.sag()
+    }
+}
+
 /// The water's surface over the pool's opening, `size` wide, centred on the origin.
 #[derive(Clone, Debug)]
 pub struct Surface {
     pub size: [f32; 2],
     pub waves: Vec<Wave>,
+    pub lenses: Vec<Lens>,
 }
 
 impl Surface {
@@ -62,17 +104,26 @@ impl Surface {
             h += w.amplitude * arg.sin();
             grad += w.amplitude * k * arg.cos() * d;
         }
+        for l in &self.lenses {
+            let (lh, lg) = l.height(p);
+            h += lh;
+            grad += lg;
+        }
         (h, grad)
+    }
+
+    fn wave_bound(&self) -> f32 {
+        self.waves.iter().map(|w| w.amplitude.abs()).sum::<f32>()
     }
 
     /// Lowest height the surface can reach: a bound for "below the water".
     pub fn lowest(&self) -> f32 {
-        -self.waves.iter().map(|w| w.amplitude.abs()).sum::<f32>()
+        -self.wave_bound()
     }
 
     /// Highest height the surface can reach: what is above is never under water.
     pub fn highest(&self) -> f32 {
-        -self.lowest()
+        self.wave_bound() + self.lenses.iter().map(Lens::sag).fold(0.0, f32::max)
     }
 
     /// The surface at time `t` as a `grid x grid` vertex mesh (two triangles a cell),
@@ -134,6 +185,7 @@ mod tests {
                     phase: 0.0,
                 },
             ],
+            lenses: vec![],
         }
     }
 
@@ -142,6 +194,7 @@ mod tests {
         let s = Surface {
             size: [2.0, 2.0],
             waves: vec![],
+            lenses: vec![],
         };
         let m = s.mesh(8, 3.0);
         assert!(m.positions.iter().all(|p| p.y == 0.0));
@@ -172,5 +225,35 @@ mod tests {
             assert!((b - a).cross(c - a).y > 0.0);
         }
         assert!(m.positions.iter().all(|p| p.y >= s.lowest() - 1e-6));
+    }
+
+    #[test]
+    fn a_lens_is_a_spherical_cap_with_its_normals() {
+        let lens = Lens {
+            center: [0.1, -0.2],
+            radius: 0.2,
+            aperture: 0.04,
+        };
+        let s = Surface {
+            size: [1.0, 1.0],
+            waves: vec![],
+            lenses: vec![lens],
+        };
+        let (apex, g) = s.height(0.1, -0.2, 0.0);
+        assert!((apex - lens.sag()).abs() < 1e-6 && g.length() < 1e-6);
+        assert!((s.highest() - lens.sag()).abs() < 1e-7);
+        // Every point of the cap lies on the sphere centred R below the apex.
+        let centre = Vec3::new(0.1, apex - 0.2, -0.2);
+        for &(x, z) in &[(0.12, -0.2), (0.1, -0.17), (0.13, -0.18)] {
+            let (h, g) = s.height(x, z, 0.0);
+            let p = Vec3::new(x, h, z);
+            assert!(((p - centre).length() - 0.2).abs() < 1e-5);
+            let n = Vec3::new(-g.x, 1.0, -g.y).normalize();
+            assert!((n - (p - centre).normalize()).length() < 1e-4);
+        }
+        assert_eq!(s.height(0.2, 0.2, 0.0).0, 0.0);
+        // eta R / (eta - 1) behind the apex, 4 R for eta = 4/3.
+        let f = lens.focal_depth(4.0 / 3.0);
+        assert!((f + lens.sag() - 0.8).abs() < 1e-5);
     }
 }

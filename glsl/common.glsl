@@ -66,8 +66,16 @@ layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_
 #endif
 layout(set = 0, binding = 11, std430) RIPPLE_ACCESS buffer RippleA { float ripple_a[]; };
 layout(set = 0, binding = 12, std430) RIPPLE_ACCESS buffer RippleB { float ripple_b[]; };
+// Image-space caustic mapping: per object and water vertex (index o * vertices + i),
+// where the vertex's refracted light ray first meets the object's surface: world xyz
+// and the distance s along the ray, or s < 0 where it meets none (image_space_hits.comp
+// writes them).
+#ifndef WRITES_HITS
+readonly
+#endif
+layout(set = 0, binding = 13, std430) buffer Hits { vec4 hits[]; };
 
-// x: object index, y: reference plane k.
+// x: object index, y: reference plane k (image-space caustic mapping: water vertices).
 layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }
@@ -141,6 +149,49 @@ bool meet_plane(vec3 p[3], vec3 t[3], vec3 v, float depth, out vec3 q[3], out fl
         q[i] = p[i] + s[i] * t[i];
     }
     return ok;
+}
+
+// Paper eq. 3 at corner `corner` of the triangle a beam draws into object f's caustic
+// map: the beam of water triangle p with edge rays t meets the receiver at q, at
+// distances s along the rays (the planes method: a reference plane; image-space caustic
+// mapping: the surface). Phi = E0 A_w |n_W . L| T; I_c = Phi / (|A_d| |t . v_r|) e^{-K s},
+// A_d the area of q projected on the plane across v_r. A beam whose A_d is under a texel
+// is drawn instead as a small triangle that covers exactly one sample, the texel centre
+// nearest its centroid, carrying the beam's whole flux. `tex`: the corner's position in
+// the caustic map; `plane_irradiance`: flux per plane area. False for a degenerate
+// water triangle (nothing drawn).
+bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], uint corner,
+                    out vec2 tex, out float intensity, out float plane_irradiance) {
+    vec3 L = frame.light.xyz;
+    vec3 v = f.v.xyz;
+    vec3 w = cross(p[1] - p[0], p[2] - p[0]);
+    float area_w = 0.5 * length(w);
+    // Beams folded past a focus keep |A_d| (no culling).
+    float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
+    float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
+    tex = vec2(0.0);
+    intensity = 0.0;
+    plane_irradiance = 0.0;
+    if (!(area_w > 0.0)) return false;
+    float cos_w = abs(dot(w / (2.0 * area_w), L));
+    float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
+    float flux = frame.light.w * area_w * cos_w * transmit;
+    if (area_d >= texel_area) {
+        float absorbed = exp(-frame.water.y * s[corner]);
+        plane_irradiance = flux / area_d * absorbed;
+        intensity = plane_irradiance / abs(dot(t[corner], v));
+        tex = to_texture(f, q[corner]).xy;
+    } else {
+        float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
+        plane_irradiance = flux / texel_area * absorbed;
+        intensity = plane_irradiance / abs(dot(normalize(t[0] + t[1] + t[2]), v));
+        // Legs of 1.35 texels around the centre: it is inside, every other centre out.
+        const vec2 OFFSETS[3] = vec2[](vec2(-0.45, -0.45), vec2(0.9, -0.45), vec2(-0.45, 0.9));
+        float size = float(frame.counts.w);
+        vec2 centre = (floor(to_texture(f, (q[0] + q[1] + q[2]) / 3.0).xy * size) + 0.5) / size;
+        tex = centre + OFFSETS[corner] / size;
+    }
+    return true;
 }
 
 // Whether an intersection triangle with texel coordinates t0, t1, t2 touches a tile

@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::output;
-use caustics::passes::{MAX_PLANES, Renderer, Settings};
+use caustics::passes::{MAX_PLANES, Method, Renderer, Settings};
 use caustics::scene::Scene;
 use caustics::viewer;
 use caustics::vk::{Context, ContextDesc, PresentPacing, SlabTest};
@@ -53,6 +53,11 @@ struct BenchArgs {
     /// Scene file (TOML); the embedded default scene if absent.
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
+    /// Caustic methods to sweep: planes (the paper's reference planes), image-space
+    /// (image-space caustic mapping: light rays marched through the depth texture).
+    #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes",
+          value_parser = parse_method)]
+    method: Vec<Method>,
     /// Plane counts to sweep.
     #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
           default_value = "1,2,5,10,20,50,100,200",
@@ -106,6 +111,11 @@ struct SceneArgs {
     /// Time in seconds: the water's waves are a deterministic function of it.
     #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
     time: f32,
+    /// How the caustic map is made: planes (the paper's reference planes) or image-space
+    /// (image-space caustic mapping: each water vertex's light ray marched through the
+    /// depth texture, at the planes' depths, to the surface it meets).
+    #[arg(long, value_name = "METHOD", default_value_t = Method::Planes, value_parser = parse_method)]
+    method: Method,
     /// Number of reference planes N slicing each object along its refracted viewing ray.
     #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
           value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
@@ -282,6 +292,11 @@ enum SlabArg {
     Discard,
 }
 
+/// `planes` or `image-space`.
+fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse()
+}
+
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
     let (w, h) = s
         .split_once(['x', 'X'])
@@ -303,6 +318,7 @@ impl SceneArgs {
             None => Scene::default_scene()?,
         };
         let settings = Settings {
+            method: self.method,
             planes: self.planes,
             size: self.size,
             texture_size: self.texture_size,
@@ -370,8 +386,9 @@ fn render_frame(
         .save(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!(
-        "frame t = {} s, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
+        "frame t = {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
         args.scene.time,
+        settings.method,
         settings.planes,
         settings.size[0],
         settings.size[1],
@@ -416,18 +433,21 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         for &size in &args.size {
             for &texture_size in &args.texture_size {
                 for &water_grid in &args.water_grid {
-                    for &planes in &args.planes {
-                        let settings = Settings {
-                            planes,
-                            size,
-                            texture_size,
-                            water_grid,
-                        };
-                        settings.validate()?;
-                        configs.push(bench::Config {
-                            settings,
-                            objects: objects as usize,
-                        });
+                    for &method in &args.method {
+                        for &planes in &args.planes {
+                            let settings = Settings {
+                                method,
+                                planes,
+                                size,
+                                texture_size,
+                                water_grid,
+                            };
+                            settings.validate()?;
+                            configs.push(bench::Config {
+                                settings,
+                                objects: objects as usize,
+                            });
+                        }
                     }
                 }
             }
@@ -473,8 +493,8 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     for config in &configs {
         let s = config.settings;
         progress.set_message(format!(
-            "{} planes, {}x{}, textures {}, water {}, {} objects",
-            s.planes, s.size[0], s.size[1], s.texture_size, s.water_grid, config.objects
+            "{}, {} planes, {}x{}, textures {}, water {}, {} objects",
+            s.method, s.planes, s.size[0], s.size[1], s.texture_size, s.water_grid, config.objects
         ));
         let by_frame = args.duration.is_none();
         let m = bench::measure(

@@ -20,6 +20,8 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("direct.frag", &[], "direct.frag"),
     ("slab_tiles.comp", &[], "slab_tiles.comp"),
     ("beams.comp", &[], "beams.comp"),
+    ("image_space_hits.comp", &[], "image_space_hits.comp"),
+    ("image_space.vert", &[], "image_space.vert"),
     ("ripples.comp", &[], "ripples.comp"),
     ("ripples.comp", &["APPLY"], "ripples_apply.comp"),
 ];

@@ -63,6 +63,7 @@ fn settings(planes: u32) -> Settings {
         size: [64, 64],
         texture_size: 1024,
         water_grid: 96,
+        ..Settings::default()
     }
 }
 

@@ -142,6 +142,7 @@ fn stencil_and_discard_slab_tests_draw_the_same_caustic_map() {
         texture_size: 128,
         water_grid: 48,
         planes: 7,
+        ..Settings::default()
     };
     let scene = caustics::scene::Scene::default_scene().unwrap();
     let stencil_ctx = common::context_with(None);

@@ -37,6 +37,7 @@ fn every_target_stays_finite_for_any_plane_count_and_water() {
                 size: [64, 64],
                 texture_size: 96,
                 water_grid: 24,
+                ..Settings::default()
             };
             let frame = common::render(&ctx, &scene, settings, 1.3);
             for m in &frame.maps {

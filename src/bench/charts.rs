@@ -72,8 +72,8 @@ fn series(results: &[Measurement]) -> Vec<(String, Vec<&Measurement>)> {
     for m in results {
         let s = m.config.settings;
         let key = format!(
-            "{}x{}, textures {}, water {}, {} objects",
-            s.size[0], s.size[1], s.texture_size, s.water_grid, m.config.objects
+            "{}, {}x{}, textures {}, water {}, {} objects",
+            s.method, s.size[0], s.size[1], s.texture_size, s.water_grid, m.config.objects
         );
         match groups.iter_mut().find(|g| g.0 == key) {
             Some(g) => g.1.push(m),

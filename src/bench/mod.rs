@@ -117,6 +117,7 @@ struct CsvRow<'a> {
     driver: &'a str,
     api_version: &'a str,
     slab_test: &'a str,
+    method: &'static str,
     planes: u32,
     width: u32,
     height: u32,
@@ -349,6 +350,7 @@ pub fn write_results(
             driver: &device.driver,
             api_version: &device.api_version,
             slab_test: &device.slab_test,
+            method: s.method.name(),
             planes: s.planes,
             width: s.size[0],
             height: s.size[1],
@@ -403,7 +405,8 @@ pub fn write_results(
 /// The summary table printed on stdout.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>6} {:>9} {:>7} {:>5} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "method",
         "planes",
         "size",
         "texture",
@@ -422,7 +425,8 @@ pub fn summary(results: &[Measurement]) -> String {
         let s = m.config.settings;
         let p = |i: usize| m.passes.get(PASSES[i]).map_or(0.0, |s| s.median);
         out.push_str(&format!(
-            "{:>6} {:>9} {:>7} {:>5} {:>4} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
+            "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
+            s.method.name(),
             s.planes,
             format!("{}x{}", s.size[0], s.size[1]),
             s.texture_size,

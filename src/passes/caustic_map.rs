@@ -20,6 +20,23 @@
 //! caustic map is the paper's. Beams whose intersection triangle is smaller than a texel
 //! are drawn into exactly one texel (see `glsl/caustic.vert`), so that foci keep their
 //! flux instead of falling between samples.
+//!
+//! With [`Method::ImageSpace`] the pass is image-space caustic mapping instead (Shah et
+//! al., Wallace), in two steps:
+//! 1. `image-space hits` (compute, `glsl/image_space_hits.comp`): per object, every water
+//!    vertex's refracted light ray is marched through the depth texture to the first
+//!    point behind its surface: samples at the `N` reference planes' depths (the two
+//!    methods share the knob), the first one behind the surface bracketed with the one
+//!    before and refined by bisection;
+//! 2. per object, one draw of every water triangle at its vertices' hit points
+//!    (`glsl/image_space.vert`), with the same eq. 3 corners and one-texel splats
+//!    (`caustic_corner` in `glsl/common.glsl`), and no slab test: the depth test alone
+//!    keeps texels where there is surface.
+//!
+//! Its known artefacts: a triangle whose vertices hit surfaces at different depths (a
+//! silhouette over the floor) is stretched across the gap between them, and light
+//! reaches only the first surface along each vertex's ray, whatever lies between the
+//! vertices. As in the paper's method, objects do not shadow each other.
 
 use crate::vk::{
     self, AttachmentDesc, Blend, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
@@ -27,7 +44,7 @@ use crate::vk::{
 };
 
 use super::object_textures::ObjectTextures;
-use super::{FrameRecorder, Layout, MAX_PLANES, Settings};
+use super::{FrameRecorder, Layout, MAX_PLANES, Method, Settings};
 use crate::scene::MAX_OBJECTS;
 
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
@@ -56,6 +73,35 @@ pub fn check_beam_lists(objects: usize, settings: &Settings) -> anyhow::Result<u
     Ok(bytes)
 }
 
+/// Largest hit buffer a renderer may allocate.
+const MAX_HIT_BYTES: u64 = 512 << 20;
+
+/// Bytes of the image-space hit buffer (one `vec4` per object and water vertex) that
+/// `objects` objects need at `settings`, or why they cannot have them.
+pub fn check_hits(objects: usize, settings: &Settings) -> anyhow::Result<u64> {
+    let vertices = (settings.water_grid as u64).pow(2);
+    let bytes = objects.max(1) as u64 * vertices * 16;
+    anyhow::ensure!(
+        bytes <= MAX_HIT_BYTES,
+        "{vertices} water vertices x {objects} objects need {} MiB of ray hits, more than {} MiB: lower --water-grid",
+        bytes >> 20,
+        MAX_HIT_BYTES >> 20
+    );
+    Ok(bytes)
+}
+
+/// Checks what `settings.method` allocates in proportion to the scene: the beam lists
+/// of the planes method, the ray hits of image-space caustic mapping.
+pub fn check_buffers(objects: usize, settings: &Settings) -> anyhow::Result<()> {
+    match settings.method {
+        Method::Planes => check_beam_lists(objects, settings).map(drop),
+        Method::ImageSpace => check_hits(objects, settings).map(drop),
+    }
+}
+
+/// The size of a buffer the method in use does not read (bindings must stay valid).
+const UNUSED_BYTES: u64 = 16;
+
 /// Byte offset of the indirect draw of object `o`'s list for plane `k`.
 fn draw_offset(o: usize, k: u32) -> u64 {
     ((o * MAX_PLANES as usize + k as usize) * 16) as u64
@@ -72,6 +118,12 @@ pub struct CausticMap {
     pub beam_lists: Buffer,
     /// Per object and plane, the indirect draw of its list.
     pub beam_draws: Buffer,
+    /// Image-space caustic mapping: per object and water vertex, where its light ray
+    /// meets the surface (`glsl/image_space_hits.comp`).
+    pub hits: Buffer,
+    hits_pipeline: vk::Pipeline,
+    image_space_pipeline: vk::Pipeline,
+    method: Method,
     stencil: bool,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
@@ -149,7 +201,42 @@ impl CausticMap {
             MemoryLocation::GpuOnly,
             "caustic map: slab tiles",
         )?;
-        let list_bytes = check_beam_lists(names.len(), settings)?;
+        let method = settings.method;
+        let list_bytes = match method {
+            Method::Planes => check_beam_lists(names.len(), settings)?,
+            Method::ImageSpace => UNUSED_BYTES,
+        };
+        let hit_bytes = match method {
+            Method::Planes => UNUSED_BYTES,
+            Method::ImageSpace => check_hits(names.len(), settings)?,
+        };
+        let hits = ctx.create_buffer(
+            hit_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuOnly,
+            "caustic map: image-space hits",
+        )?;
+        let hits_pipeline = ctx.create_compute_pipeline(
+            &layout.spirv("image_space_hits.comp"),
+            layout.pipeline,
+            "caustic map: image-space hits",
+        )?;
+        // Image-space caustic mapping: no slab test, the same depth test and blending.
+        let (vs, fs) = (
+            layout.spirv("image_space.vert"),
+            layout.spirv("caustic.frag"),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "caustic map: image-space pipeline",
+            &vs,
+            &fs,
+            render_pass,
+            layout.pipeline,
+        );
+        desc.blend = Blend::Additive;
+        desc.depth_test = true;
+        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
+        let image_space_pipeline = ctx.create_graphics_pipeline(&desc)?;
         let beam_lists = ctx.create_buffer(
             list_bytes,
             storage,
@@ -184,12 +271,60 @@ impl CausticMap {
             slab_tiles,
             beam_lists,
             beam_draws,
+            hits,
+            hits_pipeline,
+            image_space_pipeline,
+            method,
             stencil,
             targets,
         })
     }
 
     pub fn record(&self, f: &mut FrameRecorder<'_>) {
+        match self.method {
+            Method::Planes => self.record_planes(f),
+            Method::ImageSpace => self.record_image_space(f),
+        }
+    }
+
+    /// Image-space caustic mapping: every vertex's ray hit, then per object one draw of
+    /// every water triangle at its vertices' hits.
+    fn record_image_space(&self, f: &mut FrameRecorder<'_>) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let vertices = f.info.water_vertices;
+        // The previous frame's draws have read the hits before they are written again.
+        f.rec
+            .memory_barrier(S::VERTEX_SHADER, A::empty(), S::COMPUTE_SHADER, A::empty());
+        f.begin("caustic map: image-space hits", f.info.fine);
+        for o in 0..self.targets.len() {
+            f.bind_compute_indices(self.hits_pipeline, [o as u32, vertices, 0, 0]);
+            f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
+        }
+        f.end();
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::VERTEX_SHADER,
+            A::SHADER_READ,
+        );
+        for (o, (map, fb)) in self.targets.iter().enumerate() {
+            f.begin(&format!("caustic map: {}", f.info.names[o]), f.info.fine);
+            f.rec.begin_render_pass(
+                self.render_pass,
+                *fb,
+                map.extent(),
+                &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
+            );
+            f.bind_indices(self.image_space_pipeline, [o as u32, vertices, 0, 0]);
+            f.rec.draw(3 * f.info.water_triangles);
+            f.rec.end_render_pass();
+            f.end();
+        }
+    }
+
+    /// The paper's method: slab tiles, beam lists, then per object and plane one
+    /// indirect draw of the plane's list.
+    fn record_planes(&self, f: &mut FrameRecorder<'_>) {
         self.record_beam_lists(f);
         let planes = f.info.planes;
         for (o, (map, fb)) in self.targets.iter().enumerate() {
@@ -271,6 +406,9 @@ impl CausticMap {
             ctx.destroy_framebuffer(fb);
             ctx.destroy_image(map);
         }
+        ctx.destroy_buffer(self.hits);
+        ctx.destroy_pipeline(self.image_space_pipeline);
+        ctx.destroy_pipeline(self.hits_pipeline);
         ctx.destroy_buffer(self.beam_draws);
         ctx.destroy_buffer(self.beam_lists);
         ctx.destroy_buffer(self.slab_tiles);

@@ -2,7 +2,8 @@
 //!
 //! [`Renderer::record_frame`] shows a frame in order:
 //! 1. [`object_textures`]: depth texture and diffuse map of every object;
-//! 2. [`caustic_map`]: beams of every water triangle through every reference plane;
+//! 2. [`caustic_map`]: beams of every water triangle through every reference plane (or,
+//!    with [`Method::ImageSpace`], to where their light rays meet the depth texture);
 //! 3. [`composite`]: eq. 4 into each object's shaded map;
 //! 4. [`camera`]: the eye's view through the water.
 //!
@@ -35,10 +36,64 @@ use ripples::Ripples;
 /// Most reference planes: the slab index must fit the 8-bit stencil.
 pub const MAX_PLANES: u32 = 256;
 
+/// How the caustic map finds where each beam lands (see [`caustic_map`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's: every beam meets every reference plane; a plane keeps the fragments
+    /// whose depth lies in its slab.
+    #[default]
+    Planes,
+    /// Image-space caustic mapping (Shah et al., Wallace): every water vertex's light ray
+    /// is marched through the depth texture to the surface it meets first, and each water
+    /// triangle is drawn at its vertices' hit points.
+    ImageSpace,
+}
+
+impl Method {
+    pub const ALL: [Method; 2] = [Method::Planes, Method::ImageSpace];
+
+    /// The name the command line and the results files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Planes => "planes",
+            Method::ImageSpace => "image-space",
+        }
+    }
+
+    /// The other method (the viewer's M key).
+    pub fn other(self) -> Method {
+        match self {
+            Method::Planes => Method::ImageSpace,
+            Method::ImageSpace => Method::Planes,
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown method {s:?}: expected planes or image-space"))
+    }
+}
+
 /// What a frame is rendered with, apart from the scene.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Settings {
-    /// Number of reference planes `N` per object.
+    /// How the caustic map is made.
+    pub method: Method,
+    /// Number of reference planes `N` per object (with [`Method::ImageSpace`]: samples of
+    /// each light ray's march, at the planes' depths).
     pub planes: u32,
     /// Output width and height.
     pub size: [u32; 2],
@@ -51,6 +106,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
+            method: Method::Planes,
             planes: 16,
             size: [512, 512],
             texture_size: 512,
@@ -102,7 +158,7 @@ impl Layout {
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
 /// The frame's bindings, in the order `glsl/common.glsl` numbers them.
-const BINDINGS: [(vk::DescriptorType, u32); 13] = {
+const BINDINGS: [(vk::DescriptorType, u32); 14] = {
     use vk::DescriptorType as D;
     let per_object = MAX_OBJECTS as u32;
     [
@@ -114,6 +170,7 @@ const BINDINGS: [(vk::DescriptorType, u32); 13] = {
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
         (D::COMBINED_IMAGE_SAMPLER, per_object),
+        (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
         (D::STORAGE_BUFFER, 1),
@@ -203,6 +260,7 @@ impl Default for Toggles {
 pub struct FrameInfo<'a> {
     pub names: &'a [String],
     pub planes: u32,
+    pub water_vertices: u32,
     pub water_triangles: u32,
     pub sky: [f32; 4],
     /// Time every object and batch of planes, not only the passes.
@@ -404,7 +462,7 @@ impl Renderer {
     ) -> anyhow::Result<Self> {
         settings.validate()?;
         // Checked before anything is created, so that a refusal leaves nothing behind.
-        caustic_map::check_beam_lists(scene.objects.len(), &settings)?;
+        caustic_map::check_buffers(scene.objects.len(), &settings)?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
         let (pool, sets) = ctx.create_descriptor_sets(
@@ -563,6 +621,7 @@ impl Renderer {
                 DescriptorWrite::Storage(10, &self.caustic_map.beam_draws),
                 DescriptorWrite::Storage(11, &self.ripples.fields[0]),
                 DescriptorWrite::Storage(12, &self.ripples.fields[1]),
+                DescriptorWrite::Storage(13, &self.caustic_map.hits),
             ],
         );
     }
@@ -689,6 +748,7 @@ impl Renderer {
         let info = FrameInfo {
             names: &self.names,
             planes: self.settings.planes,
+            water_vertices: inputs.water.positions.len() as u32,
             water_triangles: inputs.water.triangle_count() as u32,
             sky: [sky.x, sky.y, sky.z, 1.0],
             fine: self.fine_timestamps,

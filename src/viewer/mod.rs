@@ -57,7 +57,7 @@ const SHADER_POLL: Duration = Duration::from_secs(1);
 /// The eye stays at least this far above the highest wave.
 const EYE_CLEARANCE: f32 = 0.05;
 
-pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, \
+pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, M: method, \
                             space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
@@ -511,6 +511,10 @@ impl State {
             (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
+            _ if character.eq_ignore_ascii_case("m") => {
+                opts.settings.method = opts.settings.method.other();
+                self.rebuild_renderer(opts)?;
+            }
             _ if character.eq_ignore_ascii_case("v") => self.next_debug_map(opts),
             _ if character.eq_ignore_ascii_case("c") => {
                 self.toggles.caustics = !self.toggles.caustics;
@@ -612,7 +616,8 @@ impl State {
         self.ui.sync(&self.controls);
         let before = self.controls;
         let status = format!(
-            "{} planes, water grid {}, t = {:.2} s{}",
+            "{} caustics, {} planes, water grid {}, t = {:.2} s{}",
+            opts.settings.method,
             self.planes,
             opts.settings.water_grid,
             self.time,
@@ -1094,8 +1099,12 @@ impl State {
             None => "frame".to_string(),
             Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
         };
+        let method = self
+            .renderer
+            .as_ref()
+            .map_or_else(String::new, |r| format!("{} caustics, ", r.settings.method));
         self.window.set_title(&format!(
-            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {} planes, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
+            "caustics [{shown}{toggles}]: {:.1} fps, GPU {gpu} ms, {method}{} planes, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
             self.fps, self.planes, self.time
         ));
     }

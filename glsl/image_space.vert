@@ -1,0 +1,45 @@
+#version 450
+// Image-space caustic mapping (Shah et al., Wallace), drawing step: water triangle j
+// (vertex 3j+i is its corner i) drawn at the points where its three vertices' refracted
+// light rays first meet object o's surface (image_space_hits.comp), with paper eq. 3 at
+// the corners: I_c,i = Phi / (A_d |t_i . v_r|) e^{-K s_i}, A_d the hit triangle's area
+// across v_r, and the same one-texel splat below a texel as caustic.vert. Every corner
+// computes the whole triangle so that all three agree on A_d. A triangle with a vertex
+// whose ray met no surface draws nothing. pc.indices: (object, water vertices).
+#include "common.glsl"
+
+layout(location = 0) out float intensity;         // I_c (paper eq. 3)
+layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
+
+// A triangle outside the clip volume: no fragments.
+const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
+
+void main() {
+    uint o = pc.indices.x;
+    uint vertices = pc.indices.y;
+    ObjectFrame f = objects[o];
+    uint tri = uint(gl_VertexIndex) / 3u;
+    uint corner = uint(gl_VertexIndex) % 3u;
+
+    vec3 p[3];
+    vec3 t[3];
+    vec3 q[3];
+    float s[3];
+    load_beam(tri, p, t);
+    bool ok = true;
+    for (int i = 0; i < 3; ++i) {
+        vec4 h = hits[o * vertices + water_indices[3u * tri + uint(i)]];
+        q[i] = h.xyz;
+        s[i] = h.w;
+        ok = ok && h.w >= 0.0;
+    }
+    vec2 tex;
+    if (!ok || !caustic_corner(f, p, t, q, s, corner, tex, intensity, plane_irradiance)) {
+        gl_Position = NOWHERE;
+        intensity = 0.0;
+        plane_irradiance = 0.0;
+        return;
+    }
+    // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
+    gl_Position = vec4(2.0 * tex - 1.0, 1.0, 1.0);
+}

@@ -1,0 +1,89 @@
+#version 450
+// Image-space caustic mapping (Shah et al., Wallace), first step: for every water vertex,
+// where its refracted light ray p + s t (t = refract(L, n, 1/eta)) first meets object o's
+// surface, found by marching the ray through the object's depth texture.
+//
+// The march shares the planes method's knob: it samples the ray at the reference planes'
+// depths z'_k = (k + 1/2) / N inside the object's box, then at the point where the ray
+// leaves the box. The first sample whose z' lies at or behind the depth texture's value
+// D(x', y') (where D < 1: surface present) is bracketed with the previous sample (the
+// box entry for the first one), and a fixed 6-step bisection refines it. A ray that
+// leaves the box without such a sample, or does not advance along v_r, meets nothing:
+// s = -1. pc.indices: (object, water vertices).
+#define WRITES_HITS
+#include "common.glsl"
+
+layout(local_size_x = 256) in;
+
+const int BISECTION_STEPS = 6;
+
+// Whether the ray's point at s lies at or behind the surface the depth texture holds.
+// Samples lie inside the box's (x', y') range by construction; the clamp only absorbs
+// rounding at its faces.
+bool behind_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
+    vec3 c = to_texture(f, origin + s * r);
+    float d = textureLod(depth_textures[o], clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6)), 0.0).r;
+    return d < 1.0 && c.z >= d;
+}
+
+// Distance along r to the first surface of object o, or -1.
+float march(uint o, vec3 origin, vec3 r) {
+    ObjectFrame f = objects[o];
+    uint n = planes();
+    float dz = dot(r, f.v.xyz);
+    if (dz < 1e-4) return -1.0;
+    float z0 = dot(origin, f.v.xyz);
+    // The interval of s >= 0 where the ray is inside the box: 0 <= x', y', z' <= 1.
+    vec3 o3 = vec3(dot(origin, f.a.xyz) - f.a.w, dot(origin, f.b.xyz) - f.b.w, z0 - f.v.w);
+    vec3 r3 = vec3(dot(r, f.a.xyz), dot(r, f.b.xyz), dz);
+    float enter = 0.0;
+    float leave = 1e30;
+    for (int i = 0; i < 3; ++i) {
+        if (abs(r3[i]) < 1e-9) {
+            if (o3[i] < 0.0 || o3[i] >= f.extent[i]) return -1.0;
+        } else {
+            float a = -o3[i] / r3[i];
+            float b = (f.extent[i] - o3[i]) / r3[i];
+            enter = max(enter, min(a, b));
+            leave = min(leave, max(a, b));
+        }
+    }
+    if (!(enter < leave)) return -1.0;
+    // Planes after the entry, then the exit.
+    float z_enter = (o3.z + enter * dz) / f.extent.z;
+    uint first = uint(clamp(ceil(z_enter * float(n) - 0.5), 0.0, float(n)));
+    float before = enter;
+    for (uint k = first; k <= n; ++k) {
+        float s = k < n ? (plane_depth(k, n) * f.extent.z - o3.z) / dz : leave;
+        if (s < before) continue;
+        s = min(s, leave);
+        if (behind_surface(o, f, origin, r, s)) {
+            float lo = before;
+            float hi = s;
+            for (int i = 0; i < BISECTION_STEPS; ++i) {
+                float mid = 0.5 * (lo + hi);
+                if (behind_surface(o, f, origin, r, mid)) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return 0.5 * (lo + hi);
+        }
+        before = s;
+        if (s >= leave) break;
+    }
+    return -1.0;
+}
+
+void main() {
+    uint o = pc.indices.x;
+    uint vertices = pc.indices.y;
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= vertices) return;
+    // The same edge ray as load_beam's.
+    vec3 p = water_vertices[2u * i].xyz;
+    vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
+    float s = march(o, p, t);
+    hits[o * vertices + i] = vec4(p + max(s, 0.0) * t, s);
+}

@@ -7,11 +7,14 @@
 //! floor, and the caustic map's second channel (flux per unit plane area, Phi
 //! exp(-K s) / A_d, additively blended) summed over texels times the texel area must
 //! equal the flux entering the water.
+//!
+//! Both caustic methods must pass: the paper's planes and image-space caustic mapping,
+//! whose light rays meet the floor itself rather than a reference plane.
 
 mod common;
 
 use caustics::optics::{self, Beam};
-use caustics::passes::Settings;
+use caustics::passes::{Method, Settings};
 use caustics::scene::Scene;
 use glam::Vec3;
 
@@ -57,13 +60,13 @@ fn floor_scene(waves: &str) -> Scene {
     common::scene(&FLOOR_SCENE.replace("WAVES", waves))
 }
 
-fn settings(planes: u32) -> Settings {
+fn settings(method: Method, planes: u32) -> Settings {
     Settings {
+        method,
         planes,
         size: [64, 64],
         texture_size: 1024,
         water_grid: 96,
-        ..Settings::default()
     }
 }
 
@@ -101,17 +104,21 @@ fn deposited_flux(frame: &common::Frame) -> f64 {
     m.caustic.iter().map(|c| c[1] as f64).sum::<f64>() * area
 }
 
-fn check_flux(waves: &str, planes: u32, expect_folds: bool) {
+fn check_flux(method: Method, waves: &str, planes: u32, expect_folds: bool) {
     let ctx = common::context();
     let scene = floor_scene(waves);
-    let frame = common::render(&ctx, &scene, settings(planes), 0.7);
+    let frame = common::render(&ctx, &scene, settings(method, planes), 0.7);
     let f = frame.inputs.frames[0];
     assert!(
         (f.v - Vec3::NEG_Y).length() < 1e-5,
         "the floor must be seen straight down"
     );
-    // With an odd number of planes the middle plane lies exactly on the floor.
-    let floor_depth = f.min.z + optics::plane_depth(planes / 2, planes) * f.extent.z;
+    let floor_depth = match method {
+        // With an odd number of planes the middle plane lies exactly on the floor.
+        Method::Planes => f.min.z + optics::plane_depth(planes / 2, planes) * f.extent.z,
+        // The rays meet the floor (y = -1) itself, whatever the planes.
+        Method::ImageSpace => f.v.dot(Vec3::new(0.0, -1.0, 0.0)),
+    };
     let (expected, folded) = expected_flux(&scene, &frame, floor_depth);
     if expect_folds {
         assert!(
@@ -122,7 +129,7 @@ fn check_flux(waves: &str, planes: u32, expect_folds: bool) {
     let got = deposited_flux(&frame);
     let error = (got - expected).abs() / expected;
     println!(
-        "planes {planes}: deposited {got:.6}, entering {expected:.6}, error {:.3}%, {folded} folded",
+        "{method}, planes {planes}: deposited {got:.6}, entering {expected:.6}, error {:.3}%, {folded} folded",
         100.0 * error
     );
     assert!(
@@ -134,24 +141,51 @@ fn check_flux(waves: &str, planes: u32, expect_folds: bool) {
 
 #[test]
 fn flat_water_conserves_flux() {
-    check_flux("", 1, false);
+    check_flux(Method::Planes, "", 1, false);
 }
 
 #[test]
 fn wavy_water_focusing_above_the_floor_conserves_flux() {
-    check_flux(FOCUSING_WAVES, 1, true);
+    check_flux(Method::Planes, FOCUSING_WAVES, 1, true);
 }
 
 #[test]
 fn wavy_water_conserves_flux_with_many_planes() {
-    check_flux(FOCUSING_WAVES, 5, true);
+    check_flux(Method::Planes, FOCUSING_WAVES, 5, true);
+}
+
+#[test]
+fn image_space_flat_water_conserves_flux() {
+    check_flux(Method::ImageSpace, "", 1, false);
+}
+
+#[test]
+fn image_space_wavy_water_focusing_above_the_floor_conserves_flux() {
+    check_flux(Method::ImageSpace, FOCUSING_WAVES, 1, true);
+}
+
+/// An even number of samples: the floor lies between two of them, so the bisection
+/// finds it.
+#[test]
+fn image_space_wavy_water_conserves_flux_with_many_samples() {
+    check_flux(Method::ImageSpace, FOCUSING_WAVES, 4, true);
 }
 
 #[test]
 fn flat_water_gives_the_analytic_uniform_irradiance() {
+    check_analytic(Method::Planes, 1);
+}
+
+#[test]
+fn image_space_flat_water_gives_the_analytic_uniform_irradiance() {
+    check_analytic(Method::ImageSpace, 1);
+    check_analytic(Method::ImageSpace, 4);
+}
+
+fn check_analytic(method: Method, planes: u32) {
     let ctx = common::context();
     let scene = floor_scene("");
-    let frame = common::render(&ctx, &scene, settings(1), 0.0);
+    let frame = common::render(&ctx, &scene, settings(method, planes), 0.0);
     let light = scene.light_dir();
     let eta = scene.desc.water.eta;
     let t = optics::mean_transmitted(light, eta);
@@ -178,7 +212,9 @@ fn flat_water_gives_the_analytic_uniform_irradiance() {
         inside.len()
     );
     let (mean, cv) = common::mean_and_cv(&inside);
-    println!("flat water: I_c mean {mean:.6}, analytic {analytic:.6}, std/mean {cv:.2e}");
+    println!(
+        "{method}, planes {planes}, flat water: I_c mean {mean:.6}, analytic {analytic:.6}, std/mean {cv:.2e}"
+    );
     assert!(
         cv < 0.01,
         "flat water must light the floor uniformly (std/mean {cv})"

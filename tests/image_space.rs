@@ -1,0 +1,182 @@
+//! Image-space caustic mapping (`--method image-space`) where such methods fail: one
+//! sample or 256, waves that focus, with the validation layers on; its command line; and
+//! what it allocates in place of the planes method's beam lists. Its physics (flat-water
+//! irradiance, flux) is checked beside the planes method's in `tests/energy.rs`.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use caustics::passes::caustic_map::{check_beam_lists, check_buffers};
+use caustics::passes::{Method, Settings};
+
+const WAVY: &str = r#"
+[[water.waves]]
+amplitude = 0.02
+wavelength = 0.9
+direction = [1.0, 0.35]
+[[water.waves]]
+amplitude = 0.012
+wavelength = 0.5
+direction = [-0.45, 1.0]
+phase = 1.3
+"#;
+
+/// One steep wave focusing about 1.1 m down, inside the teapot.
+const STEEP_WAVE: &str = r#"
+[[water.waves]]
+amplitude = 0.09
+wavelength = 1.0
+direction = [1.0, 0.2]
+"#;
+
+#[test]
+fn every_target_stays_finite_for_any_sample_count() {
+    let ctx = common::context();
+    for (water, waves) in [("wavy", WAVY), ("steep", STEEP_WAVE)] {
+        let scene = common::default_with_waves(waves);
+        for planes in [1, 2, 16, 256] {
+            let settings = Settings {
+                method: Method::ImageSpace,
+                planes,
+                size: [64, 64],
+                texture_size: 96,
+                water_grid: 24,
+            };
+            // Validated: common::render fails on any validation error.
+            let frame = common::render(&ctx, &scene, settings, 1.3);
+            for m in &frame.maps {
+                let what = format!("{water} water, {planes} samples, {}", m.name);
+                for (name, finite) in [
+                    (
+                        "caustic map",
+                        m.caustic.iter().flatten().all(|v| v.is_finite()),
+                    ),
+                    (
+                        "shaded map",
+                        m.shaded.iter().flatten().all(|v| v.is_finite()),
+                    ),
+                ] {
+                    assert!(finite, "{name}: {what}");
+                }
+                let flux: f64 = m.caustic.iter().map(|c| c[1] as f64).sum();
+                assert!(flux > 0.0, "no light reached the {}: {what}", m.name);
+            }
+            assert!(
+                frame.image.pixels().any(|p| p[0] > 0),
+                "black frame: {water} water, {planes} samples"
+            );
+        }
+    }
+}
+
+/// Two frames in a row (the second starts from what the first left behind), every
+/// object texture read back, no validation error.
+#[test]
+fn two_frames_have_no_validation_errors() {
+    let ctx = common::context();
+    let scene = caustics::scene::Scene::default_scene().unwrap();
+    let settings = Settings {
+        method: Method::ImageSpace,
+        size: [128, 128],
+        ..Default::default()
+    };
+    let mut renderer = caustics::passes::Renderer::new(&ctx, &scene, settings).unwrap();
+    for t in [0.0, 0.5] {
+        let timings = renderer.render(&ctx, &scene, t).unwrap();
+        assert!(
+            timings.get("caustic map").is_some(),
+            "the pass is timed as the caustic map"
+        );
+    }
+    caustics::output::read_object_maps(&ctx, &renderer).unwrap();
+    renderer.destroy(&ctx);
+    common::assert_no_validation_errors(&ctx);
+}
+
+fn render(dir: &Path, method: &str) -> image::RgbaImage {
+    let png = dir.join(format!("{method}.png"));
+    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+        .args([
+            "render",
+            "--validate",
+            "--size",
+            "128x128",
+            "--method",
+            method,
+        ])
+        .arg("-o")
+        .arg(&png)
+        .output()
+        .expect("the binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "render --method {method}:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("{method} caustics")),
+        "the summary names the method:\n{stdout}"
+    );
+    image::open(&png).unwrap().to_rgba8()
+}
+
+#[test]
+fn render_with_image_space_passes_validation_and_differs_from_planes() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("image-space-render");
+    std::fs::create_dir_all(&dir).unwrap();
+    let planes = render(&dir, "planes");
+    let image_space = render(&dir, "image-space");
+    assert_eq!(planes.dimensions(), image_space.dimensions());
+    let differing = planes
+        .pixels()
+        .zip(image_space.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    println!("{differing} of {} pixels differ", 128 * 128);
+    assert!(
+        differing > 100,
+        "the two methods drew the same picture ({differing} pixels differ)"
+    );
+}
+
+#[test]
+fn an_unknown_method_is_one_clear_line() {
+    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+        .args(["render", "--method", "photons"])
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("error:") && stderr.contains("planes or image-space"),
+        "{stderr}"
+    );
+}
+
+/// The beam lists grow with planes x water triangles and belong to the planes method
+/// only; image-space caustic mapping holds one hit per water vertex instead.
+#[test]
+fn only_the_planes_method_is_refused_for_its_beam_lists() {
+    let planes = Settings {
+        planes: 256,
+        water_grid: 1024,
+        ..Default::default()
+    };
+    let image_space = Settings {
+        method: Method::ImageSpace,
+        ..planes
+    };
+    assert!(check_beam_lists(2, &planes).is_err());
+    assert!(check_buffers(2, &planes).is_err());
+    assert!(check_buffers(2, &image_space).is_ok());
+    let too_many_vertices = Settings {
+        water_grid: 2048,
+        ..image_space
+    };
+    assert!(check_buffers(8, &too_many_vertices).is_ok());
+    assert!(check_buffers(9, &too_many_vertices).is_err());
+}

@@ -180,3 +180,53 @@ fn only_the_planes_method_is_refused_for_its_beam_lists() {
     assert!(check_buffers(8, &too_many_vertices).is_ok());
     assert!(check_buffers(9, &too_many_vertices).is_err());
 }
+
+/// How the shared knob `N` moves each method's caustic map: the relative L1 difference
+/// of the floor's flux per texel (channel g) against image-space caustic mapping at 256
+/// samples. The image-space map converges as the march's samples get finer; the planes
+/// method's stays apart by its slab shifts and by lighting surfaces a ray would not
+/// reach first.
+#[test]
+fn caustic_maps_against_the_finest_image_space_map() {
+    let ctx = common::context();
+    let scene = common::default_with_waves(WAVY);
+    let map = |method: Method, planes: u32| {
+        let settings = Settings {
+            method,
+            planes,
+            size: [32, 32],
+            texture_size: 256,
+            water_grid: 64,
+        };
+        let frame = common::render(&ctx, &scene, settings, 1.0);
+        common::map(&frame, "pool")
+            .caustic
+            .iter()
+            .map(|c| c[1] as f64)
+            .collect::<Vec<_>>()
+    };
+    let finest = map(Method::ImageSpace, 256);
+    let total: f64 = finest.iter().sum();
+    let error = |m: &[f64]| {
+        m.iter()
+            .zip(&finest)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / total
+    };
+    let mut image_space = Vec::new();
+    for planes in [1, 4, 16, 64] {
+        let e = error(&map(Method::ImageSpace, planes));
+        let p = error(&map(Method::Planes, planes));
+        println!(
+            "N = {planes:>3}: image-space {:.2}%, planes {:.2}%",
+            100.0 * e,
+            100.0 * p
+        );
+        image_space.push(e);
+    }
+    assert!(
+        image_space[3] < image_space[0],
+        "image-space caustic mapping must converge with N: {image_space:?}"
+    );
+}

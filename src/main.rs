@@ -39,7 +39,8 @@ enum Command {
     /// Render one frame headless to a PNG and print the GPU time of each pass.
     Render(RenderArgs),
     /// Show the moving water in a window: drag to orbit, wheel to zoom, right-drag to
-    /// move the sun, +/- for planes, Space to pause, P or F12 for a screenshot, Esc to quit.
+    /// move the sun, +/- for planes, M for the caustic method, Space to pause, P or F12
+    /// for a screenshot, Esc to quit.
     View(ViewArgs),
     /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
     Export(ExportArgs),

@@ -209,7 +209,8 @@ struct ViewArgs {
     /// Start with the water paused (Space resumes it).
     #[arg(long)]
     paused: bool,
-    /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore".
+    /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore"
+    /// ("method" switches the caustic method, as M does).
     #[arg(long, value_name = "STEPS")]
     script: Option<String>,
     /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,

@@ -161,6 +161,51 @@ fn presented_frame_matches_headless_render() {
     );
 }
 
+/// The `M` key's switch (as the script step `method`) rebuilds the renderer with
+/// image-space caustic mapping: validated, and the presented frame is `render
+/// --method image-space`'s, pixel for pixel, and not the planes method's.
+#[test]
+fn switching_the_method_presents_the_image_space_frame() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-method");
+    let mut view = vec![
+        "view",
+        "--validate",
+        "--frames",
+        "8",
+        "--paused",
+        "--time",
+        "1.5",
+        "--size",
+        "256x256",
+        "--script",
+        "method",
+        "--screenshot",
+        "view.png",
+    ];
+    view.extend(SMALL);
+    assert_ok(
+        &caustics(&view, Some(&x.display), &dir),
+        "view --script method",
+    );
+    let v = load(&dir.join("view.png"));
+    for (method, same) in [("image-space", true), ("planes", false)] {
+        let png = format!("{method}.png");
+        let mut render = vec![
+            "render", "-t", "1.5", "--size", "256x256", "--method", method, "-o", &png,
+        ];
+        render.extend(SMALL);
+        assert_ok(&caustics(&render, None, &dir), "render");
+        let r = load(&dir.join(&png));
+        let differing = v.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            differing == 0,
+            same,
+            "{differing} pixels differ between view and render --method {method}"
+        );
+    }
+}
+
 /// Resizes recreate the swapchain and the renderer: validated, no errors, no leaks,
 /// and the last frame has the last size. Under Xvfb there is no window manager, so
 /// `minimize` and `restore` are requests nobody acts on: they run, but the zero-size

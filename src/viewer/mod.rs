@@ -67,9 +67,11 @@ pub enum ScriptStep {
     Resize([u32; 2]),
     Minimize,
     Restore,
+    /// Switch the caustic method, as the M key does.
+    Method,
 }
 
-/// Parses `"resize 200x150; minimize; restore"`.
+/// Parses `"resize 200x150; minimize; restore; method"`.
 pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
     text.split(';')
         .map(str::trim)
@@ -79,6 +81,7 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
             match (words.next(), words.next(), words.next()) {
                 (Some("minimize"), None, _) => Ok(ScriptStep::Minimize),
                 (Some("restore"), None, _) => Ok(ScriptStep::Restore),
+                (Some("method"), None, _) => Ok(ScriptStep::Method),
                 (Some("resize"), Some(size), None) => size
                     .split_once('x')
                     .and_then(|(w, h)| Some([w.parse().ok()?, h.parse().ok()?]))
@@ -86,7 +89,7 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
                     .map(ScriptStep::Resize)
                     .ok_or_else(|| format!("\"{step}\": expected resize WIDTHxHEIGHT")),
                 _ => Err(format!(
-                    "unknown script step \"{step}\" (resize WxH, minimize, restore)"
+                    "unknown script step \"{step}\" (resize WxH, minimize, restore, method)"
                 )),
             }
         })
@@ -336,7 +339,10 @@ impl ApplicationHandler for App {
         };
         if state.minimized {
             // Nothing to draw: wake up now and then for the script only.
-            state.run_script(&self.opts, true);
+            if let Err(e) = state.run_script(&mut self.opts, true) {
+                self.fail(event_loop, e);
+                return;
+            }
             event_loop.set_control_flow(ControlFlow::WaitUntil(Instant::now() + SCRIPT_IDLE));
         } else {
             event_loop.set_control_flow(ControlFlow::Poll);
@@ -511,10 +517,7 @@ impl State {
             (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => self.set_planes(opts, true)?,
             (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => self.set_planes(opts, false)?,
             _ if character.eq_ignore_ascii_case("p") => self.screenshot_requested = true,
-            _ if character.eq_ignore_ascii_case("m") => {
-                opts.settings.method = opts.settings.method.other();
-                self.rebuild_renderer(opts)?;
-            }
+            _ if character.eq_ignore_ascii_case("m") => self.switch_method(opts)?,
             _ if character.eq_ignore_ascii_case("v") => self.next_debug_map(opts),
             _ if character.eq_ignore_ascii_case("c") => {
                 self.toggles.caustics = !self.toggles.caustics;
@@ -588,6 +591,13 @@ impl State {
             self.rebuild_renderer(opts)?;
         }
         Ok(())
+    }
+
+    /// Switches between the planes method and image-space caustic mapping, rebuilding
+    /// the renderer.
+    fn switch_method(&mut self, opts: &mut ViewOptions) -> anyhow::Result<()> {
+        opts.settings.method = opts.settings.method.other();
+        self.rebuild_renderer(opts)
     }
 
     /// Builds the renderer again at its size, with the current planes and water grid.
@@ -973,7 +983,7 @@ impl State {
             self.save_frame(&path)?;
             println!("screenshot: {}", path.display());
         }
-        self.run_script(opts, false);
+        self.run_script(opts, false)?;
         self.update_title(false);
         if let Some(n) = opts.frames
             && self.presented >= n
@@ -1020,9 +1030,9 @@ impl State {
     }
 
     /// Runs the next script step once enough frames (or, minimised, time) have passed.
-    fn run_script(&mut self, opts: &ViewOptions, idle: bool) {
-        let Some(step) = opts.script.get(self.script_next) else {
-            return;
+    fn run_script(&mut self, opts: &mut ViewOptions, idle: bool) -> anyhow::Result<()> {
+        let Some(&step) = opts.script.get(self.script_next) else {
+            return Ok(());
         };
         let due = if idle {
             self.script_at.elapsed() >= SCRIPT_IDLE
@@ -1030,13 +1040,13 @@ impl State {
             self.presented >= self.script_at_frame + SCRIPT_FRAMES
         };
         if !due {
-            return;
+            return Ok(());
         }
         if opts.report_memory {
             self.report_memory();
         }
         log::info!("script: {step:?}");
-        match *step {
+        match step {
             ScriptStep::Resize([w, h]) => {
                 // Where the size is applied at once no Resized event may follow.
                 if self
@@ -1052,10 +1062,12 @@ impl State {
                 self.window.set_minimized(false);
                 self.needs_recreate = true;
             }
+            ScriptStep::Method => self.switch_method(opts)?,
         }
         self.script_next += 1;
         self.script_at_frame = self.presented;
         self.script_at = Instant::now();
+        Ok(())
     }
 
     /// Shows fps, GPU frame time, planes and the keys, twice a second (or `now`).

@@ -7,7 +7,10 @@
 // depths z'_k = (k + 1/2) / N inside the object's box, then at the point where the ray
 // leaves the box. The first sample whose z' lies at or behind the depth texture's value
 // D(x', y') (where D < 1: surface present) is bracketed with the previous sample (the
-// box entry for the first one), and a fixed 6-step bisection refines it. A ray that
+// box entry for the first one), a fixed 6-step bisection refines it, and a last secant
+// step puts the hit where the ray's depth meets the depth texture's between the final
+// bracket's ends (relief mapping's closing step: without it the hit lies anywhere in the
+// bracket, which at few samples is as wide as a water triangle's beam). A ray that
 // leaves the box without such a sample, or does not advance along v_r, meets nothing:
 // s = -1. pc.indices: (object, water vertices).
 #define WRITES_HITS
@@ -17,13 +20,17 @@ layout(local_size_x = 256) in;
 
 const int BISECTION_STEPS = 6;
 
-// Whether the ray's point at s lies at or behind the surface the depth texture holds.
-// Samples lie inside the box's (x', y') range by construction; the clamp only absorbs
-// rounding at its faces.
-bool behind_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
+// How far the ray's point at s lies behind the surface the depth texture holds (z' - D),
+// or -2 where there is no surface. Samples lie inside the box's (x', y')
+// range by construction; the clamp only absorbs rounding at its faces.
+float gap(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
     vec3 c = to_texture(f, origin + s * r);
     float d = textureLod(depth_textures[o], clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6)), 0.0).r;
-    return d < 1.0 && c.z >= d;
+    return d < 1.0 ? c.z - d : -2.0;
+}
+
+bool behind_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
+    return gap(o, f, origin, r, s) >= 0.0;
 }
 
 // Distance along r to the first surface of object o, or -1.
@@ -67,6 +74,11 @@ float march(uint o, vec3 origin, vec3 r) {
                 } else {
                     lo = mid;
                 }
+            }
+            float g_lo = gap(o, f, origin, r, lo);
+            float g_hi = gap(o, f, origin, r, hi);
+            if (g_lo < 0.0 && g_lo > -1.5 && g_hi > g_lo) {
+                return clamp(lo + (hi - lo) * (-g_lo / (g_hi - g_lo)), lo, hi);
             }
             return 0.5 * (lo + hi);
         }

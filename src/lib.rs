@@ -10,6 +10,7 @@
 //! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
+//! - [`reference`]: the CPU ground truth: photon-traced caustic maps, depth and image.
 //! - [`capture`]: RenderDoc frame captures.
 //! - [`shader_compiler`]: shaders compiled at run time, for the viewer's hot reload.
 //! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
@@ -20,6 +21,7 @@ pub mod capture;
 pub mod optics;
 pub mod output;
 pub mod passes;
+pub mod reference;
 pub mod scene;
 pub mod shader_compiler;
 pub mod viewer;

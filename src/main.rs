@@ -46,6 +46,36 @@ enum Command {
     /// Sweep reference planes (and optionally sizes, textures, water grids, objects):
     /// per-pass GPU times, frame rate and texture memory, as CSV, JSON and charts.
     Bench(BenchArgs),
+    /// Compute the CPU ground truth of one frame by photon tracing with exact ray-mesh
+    /// intersections: every object's caustic map (PNG and EXR), the image, and
+    /// reference.json with the flux budget and each map's noise.
+    Reference(ReferenceArgs),
+}
+
+#[derive(Args)]
+struct ReferenceArgs {
+    /// Scene, time, output size, texture size and water grid of the frame (the plane
+    /// count does not matter: the reference has no planes).
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Photons traced (two independent halves of N/2 each).
+    #[arg(long, value_name = "N", default_value_t = 4_000_000,
+          value_parser = clap::value_parser!(u64).range(2..))]
+    photons: u64,
+    /// Seed of the photons' random streams: the result is a function of N and S alone.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+    /// Radius of the image's photon density estimate, metres (default: about 64
+    /// photons per disc on flat water).
+    #[arg(long, value_name = "R")]
+    radius: Option<f32>,
+    /// Only the caustic maps, no image.
+    #[arg(long)]
+    no_image: bool,
+    /// Folder for reference.png, <object>-caustic.png/.exr, <object>-depth.png/.exr and
+    /// reference.json.
+    #[arg(long, short, value_name = "DIR", default_value = "reference")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -612,6 +642,130 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What `reference` writes into reference.json about each map.
+#[derive(serde::Serialize)]
+struct ReferenceMapSummary<'a> {
+    name: &'a str,
+    size: u32,
+    /// Texels with a visible surface.
+    visible_texels: usize,
+    /// Mean I_c over the visible texels (E0 units).
+    mean_intensity: f64,
+    /// rms(A - B) / 2 / mean over the visible texels: the full estimate's relative
+    /// noise at texel scale.
+    relative_noise: f64,
+    /// Flux landed in the map, E0 m^2.
+    flux: f64,
+    files: Vec<String>,
+}
+
+#[derive(serde::Serialize)]
+struct ReferenceSummary<'a> {
+    scene: String,
+    time: f32,
+    settings: &'a Settings,
+    photons: u64,
+    seed: u64,
+    radius_m: f32,
+    seconds: f64,
+    flux: &'a caustics::reference::Flux,
+    flux_imbalance: f64,
+    maps: Vec<ReferenceMapSummary<'a>>,
+    image: Option<String>,
+}
+
+fn reference(args: &ReferenceArgs) -> anyhow::Result<()> {
+    use caustics::reference;
+    let (scene, settings) = args.scene.load()?;
+    let config = reference::Config {
+        photons: args.photons,
+        seed: args.seed,
+        radius: args.radius,
+        image: !args.no_image,
+    };
+    let r = reference::render(&scene, &settings, args.scene.time, &config, true)?;
+    let dir = &args.out;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let image = match &r.image {
+        Some(img) => {
+            let path = dir.join("reference.png");
+            img.srgb
+                .save(&path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            Some(path.display().to_string())
+        }
+        None => None,
+    };
+    let mut maps = Vec::new();
+    for m in &r.maps {
+        let mut files = output::write_caustic_map(dir, &m.name, m.size, &m.caustic)?;
+        files.extend(output::write_depth_texture(dir, &m.name, m.size, &m.depth)?);
+        let (mean, noise) = m.noise();
+        maps.push(ReferenceMapSummary {
+            name: &m.name,
+            size: m.size,
+            visible_texels: m.depth.iter().filter(|d| **d < 1.0).count(),
+            mean_intensity: mean,
+            relative_noise: noise,
+            flux: m.flux,
+            files,
+        });
+    }
+    println!(
+        "reference t = {} s, {} photons (seed {}), textures {}^2, water {}^2, radius {:.4} m: {:.1} s",
+        args.scene.time,
+        r.photons,
+        r.seed,
+        settings.texture_size,
+        settings.water_grid,
+        r.radius,
+        r.seconds
+    );
+    let f = &r.flux;
+    println!(
+        "  flux (E0 m^2): emitted {:.4} = shadowed {:.4} + absorbed {:.4} + missed {:.4} + hidden {:.4} + in maps {:.4} (imbalance {:.1e}); Fresnel-reflected {:.4}",
+        f.emitted,
+        f.shadowed_above_water,
+        f.absorbed,
+        f.missed,
+        f.hidden,
+        f.in_maps,
+        f.imbalance(),
+        f.reflected
+    );
+    for m in &maps {
+        println!(
+            "  {:<12} mean I_c {:.4} over {} texels, relative noise {:.3}, flux {:.4}",
+            m.name, m.mean_intensity, m.visible_texels, m.relative_noise, m.flux
+        );
+    }
+    let summary = ReferenceSummary {
+        scene: args
+            .scene
+            .scene
+            .as_ref()
+            .map_or_else(|| "default".to_string(), |p| p.display().to_string()),
+        time: args.scene.time,
+        settings: &settings,
+        photons: r.photons,
+        seed: r.seed,
+        radius_m: r.radius,
+        seconds: r.seconds,
+        flux: &r.flux,
+        flux_imbalance: r.flux.imbalance(),
+        maps,
+        image,
+    };
+    let path = dir.join("reference.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let files = summary.maps.iter().map(|m| m.files.len()).sum::<usize>()
+        + usize::from(summary.image.is_some())
+        + 1;
+    println!("wrote {files} files into {}", dir.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -637,6 +791,7 @@ fn main() -> ExitCode {
         Some(Command::View(a)) => viewer::open_display().and_then(|e| view(e, a)),
         Some(Command::Export(a)) => export(a),
         Some(Command::Bench(a)) => bench(a),
+        Some(Command::Reference(a)) => reference(a),
         None => default_command(),
     };
     match result {

@@ -84,8 +84,8 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
     Ok(out)
 }
 
-/// Linear to 8-bit sRGB.
-fn srgb8(x: f32) -> u8 {
+/// Linear to 8-bit sRGB, the encoding of the GPU's sRGB targets.
+pub fn srgb8(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
     let s = if x <= 0.003_130_8 {
         12.92 * x
@@ -142,49 +142,17 @@ pub fn write_dump(
                 Ok(())
             };
 
-        // Depth: near is bright; no surface is black.
-        let (lo, hi) = m
-            .depth
-            .iter()
-            .filter(|d| **d < 1.0)
-            .fold((1.0f32, 0.0f32), |(lo, hi), d| (lo.min(*d), hi.max(*d)));
-        let span = (hi - lo).max(1e-6);
-        let depth_picture = m
-            .depth
-            .iter()
-            .map(|d| {
-                if *d >= 1.0 {
-                    Vec3::ZERO
-                } else {
-                    Vec3::splat(0.15 + 0.85 * (1.0 - (d - lo) / span)).powf(2.2)
-                }
-            })
-            .collect();
         save(
             "depth",
-            depth_picture,
+            depth_picture(&m.depth),
             m.depth.iter().map(|d| [*d, *d, *d, 1.0]).collect(),
         )?;
 
         save("diffuse", m.diffuse_term(), m.diffuse.clone())?;
 
-        // Caustic map: I_c relative to its mean over lit texels, so patterns read the
-        // same whatever the sun's strength.
-        let lit: Vec<f32> = m
-            .caustic
-            .iter()
-            .map(|c| c[0])
-            .filter(|c| *c > 0.0)
-            .collect();
-        let mean = (lit.iter().sum::<f32>() / lit.len().max(1) as f32).max(1e-9);
-        let caustic_picture = m
-            .caustic
-            .iter()
-            .map(|c| Vec3::splat(1.0 - (-0.6 * c[0] / mean).exp()))
-            .collect();
         save(
             "caustic",
-            caustic_picture,
+            caustic_picture(&m.caustic),
             m.caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]).collect(),
         )?;
 
@@ -198,8 +166,74 @@ pub fn write_dump(
     Ok(written)
 }
 
+/// A depth texture for the eye: near is bright; no surface is black.
+fn depth_picture(depth: &[f32]) -> Vec<Vec3> {
+    let (lo, hi) = depth
+        .iter()
+        .filter(|d| **d < 1.0)
+        .fold((1.0f32, 0.0f32), |(lo, hi), d| (lo.min(*d), hi.max(*d)));
+    let span = (hi - lo).max(1e-6);
+    depth
+        .iter()
+        .map(|d| {
+            if *d >= 1.0 {
+                Vec3::ZERO
+            } else {
+                Vec3::splat(0.15 + 0.85 * (1.0 - (d - lo) / span)).powf(2.2)
+            }
+        })
+        .collect()
+}
+
+/// Writes one depth texture (`z'` per texel, 1 where no surface) as
+/// `DIR/<name>-depth.png` (as `--dump` draws it) and `.exr` (`z'` in every channel);
+/// returns the files written.
+pub fn write_depth_texture(
+    dir: &Path,
+    name: &str,
+    size: u32,
+    depth: &[f32],
+) -> anyhow::Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stem = file_stem(name);
+    let png = dir.join(format!("{stem}-depth.png"));
+    write_png_rgb(&png, size, depth_picture(depth).into_iter())?;
+    let exr = dir.join(format!("{stem}-depth.exr"));
+    write_exr(&exr, size, depth.iter().map(|d| [*d, *d, *d, 1.0]))?;
+    Ok(vec![png.display().to_string(), exr.display().to_string()])
+}
+
+/// A caustic map for the eye: `I_c` relative to its mean over lit texels, so that
+/// patterns read the same whatever the sun's strength.
+fn caustic_picture(caustic: &[[f32; 2]]) -> Vec<Vec3> {
+    let lit: Vec<f32> = caustic.iter().map(|c| c[0]).filter(|c| *c > 0.0).collect();
+    let mean = (lit.iter().sum::<f32>() / lit.len().max(1) as f32).max(1e-9);
+    caustic
+        .iter()
+        .map(|c| Vec3::splat(1.0 - (-0.6 * c[0] / mean).exp()))
+        .collect()
+}
+
+/// Writes one caustic map (`[I_c, flux per plane area]` per texel, `size` x `size`) as
+/// `DIR/<name>-caustic.png` (as `--dump` draws it) and `.exr` (`I_c`, plane irradiance,
+/// 0, 1); returns the files written.
+pub fn write_caustic_map(
+    dir: &Path,
+    name: &str,
+    size: u32,
+    caustic: &[[f32; 2]],
+) -> anyhow::Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stem = file_stem(name);
+    let png = dir.join(format!("{stem}-caustic.png"));
+    write_png_rgb(&png, size, caustic_picture(caustic).into_iter())?;
+    let exr = dir.join(format!("{stem}-caustic.exr"));
+    write_exr(&exr, size, caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]))?;
+    Ok(vec![png.display().to_string(), exr.display().to_string()])
+}
+
 /// An object's name as a file name.
-fn file_stem(name: &str) -> String {
+pub fn file_stem(name: &str) -> String {
     name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_")
 }
 

@@ -1,0 +1,205 @@
+//! The reference depth textures (exact casts along `v_r`) and the reference image: eye
+//! rays through the water, lit by a photon-map estimate of the irradiance.
+
+use glam::{Vec2, Vec3, Vec4};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+
+use super::photons::Photon;
+use super::{Geometry, ReferenceImage};
+use crate::optics::{fresnel_reflectance, refract};
+use crate::output::srgb8;
+use crate::passes::{Settings, tone_map};
+use crate::scene::{Object, Scene};
+
+/// Per object, per texel centre: `z'` of the first of its front faces (facing against
+/// `v_r`) along `+v_r` at or below the highest water level (what the object pass
+/// draws), 1 where there is none.
+pub(crate) fn depth_textures(geometry: &Geometry, size: u32) -> Vec<Vec<f32>> {
+    let highest = geometry.highest;
+    geometry
+        .frames
+        .iter()
+        .zip(&geometry.own)
+        .zip(&geometry.front)
+        .map(|((f, own), front)| {
+            (0..size * size)
+                .into_par_iter()
+                .map(|k| {
+                    let (i, j) = (k % size, k / size);
+                    let x = (i as f32 + 0.5) / size as f32;
+                    let y = (j as f32 + 0.5) / size as f32;
+                    let origin = f.to_world(Vec3::new(x, y, 0.0));
+                    own.cast(origin, f.v, 0.0, f32::INFINITY, |tri, p| {
+                        front[tri as usize] && p.y <= highest
+                    })
+                    .map_or(1.0, |h| f.to_texture(origin + h.t * f.v).z.min(1.0))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The procedural albedo of `glsl/common.glsl`'s `albedo_at`.
+pub(crate) fn albedo_at(object: &Object, p: Vec3, n: Vec3) -> Vec3 {
+    let Some(t) = object.tiles else {
+        return object.albedo;
+    };
+    let an = n.abs();
+    let uv = if an.y > an.x.max(an.z) {
+        Vec2::new(p.x, p.z)
+    } else if an.x > an.z {
+        Vec2::new(p.z, p.y)
+    } else {
+        Vec2::new(p.x, p.y)
+    };
+    let s = uv / t.size + 0.5;
+    let cell = s - s.floor();
+    let edge = cell.min(Vec2::ONE - cell) * t.size;
+    if edge.x.min(edge.y) < 0.5 * t.grout_width {
+        Vec3::from(t.grout)
+    } else {
+        object.albedo
+    }
+}
+
+/// The photon map: irradiance at a surface point from the photons within `radius`.
+struct PhotonMap<'a> {
+    photons: &'a [Photon],
+    tree: Option<ImmutableKdTree<f32, 3>>,
+    radius: f32,
+}
+
+impl PhotonMap<'_> {
+    /// Irradiance at `p` with shading normal `n` from each half (`E0` units):
+    /// `sum w / (pi r^2)` over the photons within `r` that landed on a surface facing
+    /// the same way (so that light does not leak round corners and through thin walls).
+    fn irradiance(&self, p: Vec3, n: Vec3) -> [f64; 2] {
+        let mut sum = [0.0f64; 2];
+        let Some(tree) = &self.tree else {
+            return sum;
+        };
+        let r2 = self.radius * self.radius;
+        for nb in tree.within_unsorted::<SquaredEuclidean>(&p.to_array(), r2) {
+            let ph = &self.photons[nb.item as usize];
+            if Vec3::from(ph.normal).dot(n) > 0.5 {
+                sum[ph.half as usize] += ph.weight as f64;
+            }
+        }
+        let disc = std::f64::consts::PI * (r2 as f64);
+        sum.map(|s| s / disc)
+    }
+}
+
+pub(crate) fn render_image(
+    scene: &Scene,
+    settings: &Settings,
+    geometry: &Geometry,
+    photons: &[Photon],
+    radius: f32,
+    progress: bool,
+) -> ReferenceImage {
+    let [width, height] = settings.size;
+    let d = &scene.desc;
+    let camera = scene.camera(width, height);
+    let inverse = (camera.proj * camera.view).inverse();
+    let light = scene.light_dir();
+    let e0 = d.light.irradiance;
+    let ambient = d.light.ambient;
+    let sky = Vec3::from(d.light.sky) * e0;
+    let deep = Vec3::from(d.water.deep);
+    let eta = d.water.eta;
+    let positions: Vec<[f32; 3]> = photons.iter().map(|p| p.position).collect();
+    let map = PhotonMap {
+        photons,
+        tree: (!positions.is_empty()).then(|| ImmutableKdTree::new_from_slice(&positions)),
+        radius,
+    };
+    let lowest = geometry.lowest;
+    let unproject = |x: f32, y: f32, z: f32| {
+        let h = inverse * Vec4::new(x, y, z, 1.0);
+        h.truncate() / h.w
+    };
+    let bar = super::bar(height as u64, "image", progress);
+    let pixel = |i: u32, j: u32| -> [Vec3; 2] {
+        let x = (i as f32 + 0.5) / width as f32 * 2.0 - 1.0;
+        let y = (j as f32 + 0.5) / height as f32 * 2.0 - 1.0;
+        let near = unproject(x, y, 0.0);
+        let far = unproject(x, y, 1.0);
+        let Some(dir) = (far - near).try_normalize() else {
+            return [sky; 2];
+        };
+        let water = geometry.water.first(near, dir, 0.0, f32::INFINITY);
+        // Below the lowest water level objects are seen only through the water.
+        let object = geometry
+            .all
+            .cast(near, dir, 0.0, f32::INFINITY, |_, p| p.y >= lowest);
+        if let Some(o) = object.filter(|o| water.is_none_or(|w| o.t <= w.t)) {
+            let p = near + o.t * dir;
+            let n = geometry.normal(o.triangle, p);
+            let obj = &geometry.objects[geometry.owner[o.triangle as usize] as usize];
+            let lit = n.dot(-light).max(0.0) + ambient;
+            [albedo_at(obj, p, n) * lit * e0; 2]
+        } else if let Some(w) = water {
+            let p = near + w.t * dir;
+            let tri = w.triangle as usize;
+            let mut n =
+                super::interpolate(geometry.water_corners[tri], geometry.water_normals[tri], p);
+            if n.dot(dir) > 0.0 {
+                n = -n;
+            }
+            let seen = refract(dir, n, 1.0 / eta)
+                .and_then(|r| r.try_normalize())
+                .and_then(|r| {
+                    let hit = geometry.all.first(p, r, 1e-6, f32::INFINITY)?;
+                    let q = p + hit.t * r;
+                    let nq = geometry.normal(hit.triangle, q);
+                    let obj = &geometry.objects[geometry.owner[hit.triangle as usize] as usize];
+                    let albedo = albedo_at(obj, q, nq);
+                    let e = map.irradiance(q, nq);
+                    Some(e.map(|e| albedo * (e as f32 + ambient * e0)))
+                })
+                .unwrap_or([deep; 2]);
+            if d.water.fresnel {
+                let reflectance = fresnel_reflectance(n.dot(dir).abs(), eta);
+                seen.map(|s| s.lerp(sky, reflectance))
+            } else {
+                seen
+            }
+        } else {
+            [sky; 2]
+        }
+    };
+    let rows: Vec<Vec<[Vec3; 2]>> = (0..height)
+        .into_par_iter()
+        .map(|j| {
+            let row = (0..width).map(|i| pixel(i, j)).collect();
+            bar.inc(1);
+            row
+        })
+        .collect();
+    bar.finish_and_clear();
+    let halves: [Vec<Vec3>; 2] =
+        [0, 1].map(|h| rows.iter().flatten().map(|p| p[h]).collect::<Vec<_>>());
+    let linear: Vec<Vec3> = halves[0]
+        .iter()
+        .zip(&halves[1])
+        .map(|(a, b)| 0.5 * (*a + *b))
+        .collect();
+    let bytes: Vec<u8> = linear
+        .iter()
+        .flat_map(|c| {
+            let t = tone_map(*c);
+            [srgb8(t.x), srgb8(t.y), srgb8(t.z), 255]
+        })
+        .collect();
+    let srgb = ::image::RgbaImage::from_raw(width, height, bytes)
+        .expect("one RGBA pixel per pixel of the frame");
+    ReferenceImage {
+        width,
+        height,
+        linear,
+        halves,
+        srgb,
+    }
+}

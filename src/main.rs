@@ -62,12 +62,13 @@ struct ReferenceArgs {
     #[arg(long, value_name = "N", default_value_t = 4_000_000,
           value_parser = clap::value_parser!(u64).range(2..))]
     photons: u64,
-    /// Seed of the photons' random streams: the result is a function of N and S alone.
+    /// Seed of the photons' random streams: for one frame the result depends on N and S
+    /// alone, not on the number of threads.
     #[arg(long, value_name = "S", default_value_t = 1)]
     seed: u64,
     /// Radius of the image's photon density estimate, metres (default: about 64
     /// photons per disc on flat water).
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
     radius: Option<f32>,
     /// Only the caustic maps, no image.
     #[arg(long)]

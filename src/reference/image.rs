@@ -64,17 +64,26 @@ pub(crate) fn albedo_at(object: &Object, p: Vec3, n: Vec3) -> Vec3 {
 }
 
 /// The photon map: irradiance at a surface point from the photons within `radius`.
-struct PhotonMap<'a> {
+pub(crate) struct PhotonMap<'a> {
     photons: &'a [Photon],
     tree: Option<ImmutableKdTree<f32, 3>>,
     radius: f32,
 }
 
-impl PhotonMap<'_> {
+impl<'a> PhotonMap<'a> {
+    pub(crate) fn new(photons: &'a [Photon], radius: f32) -> Self {
+        let positions: Vec<[f32; 3]> = photons.iter().map(|p| p.position).collect();
+        Self {
+            photons,
+            tree: (!positions.is_empty()).then(|| ImmutableKdTree::new_from_slice(&positions)),
+            radius,
+        }
+    }
+
     /// Irradiance at `p` with shading normal `n` from each half (`E0` units):
     /// `sum w / (pi r^2)` over the photons within `r` that landed on a surface facing
     /// the same way (so that light does not leak round corners and through thin walls).
-    fn irradiance(&self, p: Vec3, n: Vec3) -> [f64; 2] {
+    pub(crate) fn irradiance(&self, p: Vec3, n: Vec3) -> [f64; 2] {
         let mut sum = [0.0f64; 2];
         let Some(tree) = &self.tree else {
             return sum;
@@ -109,12 +118,7 @@ pub(crate) fn render_image(
     let sky = Vec3::from(d.light.sky) * e0;
     let deep = Vec3::from(d.water.deep);
     let eta = d.water.eta;
-    let positions: Vec<[f32; 3]> = photons.iter().map(|p| p.position).collect();
-    let map = PhotonMap {
-        photons,
-        tree: (!positions.is_empty()).then(|| ImmutableKdTree::new_from_slice(&positions)),
-        radius,
-    };
+    let map = PhotonMap::new(photons, radius);
     let lowest = geometry.lowest;
     let unproject = |x: f32, y: f32, z: f32| {
         let h = inverse * Vec4::new(x, y, z, 1.0);

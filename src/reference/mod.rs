@@ -124,7 +124,9 @@ pub struct ReferenceMap {
     pub name: String,
     pub size: u32,
     /// Per texel, same layout as output::ObjectMaps::caustic: [I_c, flux per unit plane
-    /// area]; the full estimate (mean of the halves).
+    /// area]; the full estimate (mean of the halves). `I_c` is the flux per unit area
+    /// perpendicular to the light at the texel's visible surface, the flux is what
+    /// landed on that surface per unit texel area (see the module docs).
     pub caustic: Vec<[f32; 2]>,
     /// The same from each of two independent halves of the photons (noise estimate).
     pub halves: [Vec<[f32; 2]>; 2],

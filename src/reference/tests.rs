@@ -95,6 +95,54 @@ fn flat_water_lights_the_floor_with_the_analytic_intensity() {
 }
 
 #[test]
+fn the_photon_map_gives_the_floor_irradiance_of_flat_water() {
+    let scene = flat_scene();
+    let s = settings(16, 8, 16);
+    let config = Config {
+        photons: 400_000,
+        seed: 5,
+        radius: None,
+        image: true,
+    };
+    let geometry = Geometry::new(&scene, FrameInputs::new(&scene, &s, 0.0));
+    let traced = photons::trace(&scene, &s, &geometry, &config, false);
+    let map = image::PhotonMap::new(&traced.photons, 0.06);
+    let d = &scene.desc;
+    let light = scene.light_dir();
+    let eta = d.water.eta;
+    let t = refract(light, Vec3::Y, 1.0 / eta).unwrap();
+    let transmit = 1.0 - fresnel_reflectance(light.y.abs(), eta);
+    let analytic = (d.light.irradiance
+        * light.y.abs()
+        * transmit
+        * (-d.water.absorption * 1.5 / t.y.abs()).exp()) as f64;
+    // Points on the floor clear of the teapot's shadow and of the strip by the -x and
+    // -z walls where the light would have had to come through the wall.
+    let (mut sum, mut noise, mut count) = (0.0, 0.0, 0);
+    for i in 0..12 {
+        for j in 0..12 {
+            let p = Vec3::new(-1.3 + 0.25 * i as f32, -1.5, -1.3 + 0.25 * j as f32);
+            if (p.x - 0.25).abs() < 0.9 && (p.z + 0.3).abs() < 0.9 {
+                continue;
+            }
+            let e = map.irradiance(p, Vec3::Y);
+            sum += 0.5 * (e[0] + e[1]);
+            noise += (0.5 * (e[0] - e[1])).powi(2);
+            count += 1;
+        }
+    }
+    let mean = sum / count as f64;
+    let sigma_mean = (noise / count as f64).sqrt() / (count as f64).sqrt();
+    assert!(
+        (mean - analytic).abs() <= 4.0 * sigma_mean + 1e-3 * analytic,
+        "floor irradiance {mean} vs analytic {analytic}, noise of the mean {sigma_mean}"
+    );
+    // A point facing the other way gathers nothing.
+    let e = map.irradiance(Vec3::new(-1.0, -1.5, -1.0), Vec3::NEG_Y);
+    assert_eq!(e, [0.0, 0.0]);
+}
+
+#[test]
 fn the_flux_budget_closes() {
     let scene = Scene::default_scene().unwrap();
     let s = settings(32, 16, 16);

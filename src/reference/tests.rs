@@ -288,3 +288,32 @@ fn tiles_match_the_shader() {
     assert_eq!(wall(-size, 0.5 * size), Vec3::from(tiles.grout));
     assert_eq!(wall(-0.5 * size, 0.0), Vec3::from(tiles.grout));
 }
+
+#[test]
+fn an_empty_pool_of_water_loses_all_light_and_shows_deep_water() {
+    let mut desc = Scene::default_scene().unwrap().desc;
+    desc.objects.clear();
+    let scene = Scene::from_desc(desc, Path::new(".")).unwrap();
+    let s = settings(16, 8, 8);
+    let config = Config {
+        photons: 1000,
+        seed: 1,
+        radius: None,
+        image: true,
+    };
+    let r = render(&scene, &s, 0.0, &config, false).unwrap();
+    assert!(r.maps.is_empty());
+    let f = r.flux;
+    assert!(
+        f.emitted > 0.0 && (f.missed - f.emitted).abs() <= 1e-9 * f.emitted,
+        "{f:?}"
+    );
+    let image = r.image.unwrap();
+    assert_eq!(image.linear.len(), 64);
+    assert!(
+        image
+            .linear
+            .iter()
+            .all(|c| c.is_finite() && c.min_element() >= 0.0)
+    );
+}

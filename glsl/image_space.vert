@@ -2,8 +2,9 @@
 // Image-space caustic mapping (Shah et al., Wallace), drawing step: water triangle j
 // (vertex 3j+i is its corner i) drawn at the points where its three vertices' refracted
 // light rays first meet object o's surface (image_space_hits.comp), with paper eq. 3 at
-// the corners: I_c,i = Phi / (A_d |t_i . v_r|) e^{-K s_i}, A_d the hit triangle's area
-// across v_r, and the same one-texel splat below a texel as caustic.vert. Every corner
+// the corners taken on the surface: I_c,i = Phi / A_i e^{-K s_i}, A_i the hit triangle's
+// area across ray i (see caustic_corner), and the same one-texel splat below a texel as
+// caustic.vert. Every corner
 // computes the whole triangle so that all three agree on A_d. A triangle with a vertex
 // whose ray met no surface draws nothing. pc.indices: (object, water vertices).
 #include "common.glsl"
@@ -34,7 +35,7 @@ void main() {
         ok = ok && h.w >= 0.0;
     }
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, q, s, corner, tex, intensity, plane_irradiance)) {
+    if (!ok || !caustic_corner(f, p, t, q, s, corner, true, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;
         intensity = 0.0;
         plane_irradiance = 0.0;

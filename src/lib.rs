@@ -14,8 +14,10 @@
 //! - [`capture`]: RenderDoc frame captures.
 //! - [`shader_compiler`]: shaders compiled at run time, for the viewer's hot reload.
 //! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
+//! - [`accuracy`]: error against the reference beside GPU time, per method and plane count.
 //! - [`viewer`]: `caustics view`, the renderer in a window with mouse and key controls.
 
+pub mod accuracy;
 pub mod bench;
 pub mod capture;
 pub mod optics;

@@ -10,6 +10,7 @@ use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::output;
 use caustics::passes::{MAX_PLANES, Method, Renderer, Settings};
+use caustics::reference;
 use caustics::scene::Scene;
 use caustics::viewer;
 use caustics::vk::{Context, ContextDesc, PresentPacing, SlabTest};
@@ -51,6 +52,10 @@ enum Command {
     /// intersections: every object's caustic map (PNG and EXR), the image, and
     /// reference.json with the flux budget and each map's noise.
     Reference(ReferenceArgs),
+    /// Trace the CPU reference of one frame, then render it on the GPU at each plane count
+    /// and method: caustic-map and picture errors beside GPU time, as CSV, JSON, charts
+    /// and side-by-side pictures.
+    Accuracy(AccuracyArgs),
 }
 
 #[derive(Args)]
@@ -78,6 +83,60 @@ struct ReferenceArgs {
     /// reference.json.
     #[arg(long, short, value_name = "DIR", default_value = "reference")]
     out: PathBuf,
+}
+
+#[derive(Args)]
+struct AccuracyArgs {
+    /// Scene file (TOML); the embedded default scene if absent.
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Time in seconds of the frame compared.
+    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
+    time: f32,
+    /// Plane counts to sweep (for the image-space method: march samples).
+    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
+          default_value = "1,2,5,10,20,50",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    planes: Vec<u32>,
+    /// Caustic methods to compare.
+    #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
+          value_parser = parse_method)]
+    method: Vec<Method>,
+    /// Output size, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
+    size: [u32; 2],
+    /// Width and height of each object's textures (GPU and reference).
+    #[arg(long, value_name = "S", default_value_t = Settings::default().texture_size,
+          value_parser = clap::value_parser!(u32).range(8..=8192))]
+    texture_size: u32,
+    /// Water surface vertices per side.
+    #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
+          value_parser = clap::value_parser!(u32).range(2..=2048))]
+    water_grid: u32,
+    /// Photons the reference traces (half in each of its two independent halves).
+    #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
+          value_parser = clap::value_parser!(u64).range(2..))]
+    photons: u64,
+    /// Seed of the reference's photons: the same seed gives the same reference.
+    #[arg(long, value_name = "S", default_value_t = reference::Config::default().seed)]
+    seed: u64,
+    /// Radius of the reference's photon density estimate, metres (default: from the
+    /// photon density).
+    #[arg(long, value_name = "M")]
+    radius: Option<f32>,
+    /// Box-filter scale of the caustic-map errors, texels.
+    #[arg(long, value_name = "TEXELS", default_value_t = 8,
+          value_parser = clap::value_parser!(u32).range(1..=256))]
+    filter: u32,
+    /// Frames the harness times at each point (after 2 warm-up frames).
+    #[arg(long, value_name = "FRAMES", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    frames: u32,
+    /// Folder for accuracy.csv, accuracy.json, the charts and the pictures.
+    #[arg(long, short, value_name = "DIR", default_value = "accuracy")]
+    out: PathBuf,
+    /// Use the Vulkan device whose name contains NAME.
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
 }
 
 #[derive(Args)]
@@ -653,6 +712,81 @@ fn default_command() -> anyhow::Result<()> {
     }
 }
 
+fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
+    let scene = match &args.scene {
+        Some(path) => Scene::load(path)?,
+        None => Scene::default_scene()?,
+    };
+    let settings = Settings {
+        size: args.size,
+        texture_size: args.texture_size,
+        water_grid: args.water_grid,
+        ..Settings::default()
+    };
+    settings.validate()?;
+    anyhow::ensure!(
+        args.radius.is_none_or(|r| r > 0.0 && r.is_finite()),
+        "--radius must be a positive number of metres"
+    );
+    let config = caustics::accuracy::Config {
+        settings,
+        time: args.time,
+        planes: args.planes.clone(),
+        methods: args.method.clone(),
+        filter: args.filter,
+        reference: reference::Config {
+            photons: args.photons,
+            seed: args.seed,
+            radius: args.radius,
+            image: true,
+        },
+        run: bench::Run {
+            warmup: 2,
+            frames: args.frames,
+            duration: None,
+            fine: false,
+            capture_frame: None,
+        },
+    };
+    let ctx = Context::new(&ContextDesc {
+        validate: false,
+        device: args.device.clone(),
+        slab_test: None,
+    })?;
+    eprintln!(
+        "device: {} ({}); reference: {} photons",
+        ctx.info.name, ctx.info.kind, args.photons
+    );
+    let points = config.planes.len() * config.methods.len();
+    let progress = indicatif::ProgressBar::new((points as u64) * u64::from(2 + args.frames));
+    progress.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} {msg}")
+            .expect("valid progress template"),
+    );
+    // Hidden while the reference draws its own bars; shown from the first GPU frame.
+    progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    let report = caustics::accuracy::run(&ctx, &scene, &config, &args.out, true, |label| {
+        if progress.is_hidden() {
+            progress.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        progress.set_message(label.to_string());
+        progress.inc(1);
+    })?;
+    progress.finish_and_clear();
+    let files = caustics::accuracy::write_results(&args.out, &report)?;
+    print!("{}", caustics::accuracy::summary(&report));
+    println!(
+        "wrote {} and the side-by-side pictures into {}",
+        files
+            .iter()
+            .filter_map(|f| std::path::Path::new(f).file_name()?.to_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        args.out.display()
+    );
+    Ok(())
+}
+
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
     let files = output::export(&args.out, &scene, &settings, args.scene.time)?;
@@ -686,14 +820,13 @@ struct ReferenceSummary<'a> {
     seed: u64,
     radius_m: f32,
     seconds: f64,
-    flux: &'a caustics::reference::Flux,
+    flux: &'a reference::Flux,
     flux_imbalance: f64,
     maps: Vec<ReferenceMapSummary<'a>>,
     image: Option<String>,
 }
 
-fn reference(args: &ReferenceArgs) -> anyhow::Result<()> {
-    use caustics::reference;
+fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
     let config = reference::Config {
         photons: args.photons,
@@ -809,7 +942,8 @@ fn main() -> ExitCode {
         Some(Command::View(a)) => viewer::open_display().and_then(|e| view(e, a)),
         Some(Command::Export(a)) => export(a),
         Some(Command::Bench(a)) => bench(a),
-        Some(Command::Reference(a)) => reference(a),
+        Some(Command::Reference(a)) => trace_reference(a),
+        Some(Command::Accuracy(a)) => accuracy(a),
         None => default_command(),
     };
     match result {

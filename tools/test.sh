@@ -6,4 +6,5 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 cargo fmt --all -- --check
 cargo clippy --all-targets --quiet -- -D warnings
-cargo test
+# Release: the CPU reference traces millions of photons in the accuracy tests.
+cargo test --release

@@ -11,6 +11,7 @@ fn settings(texture_size: u32, water_grid: u32, size: u32) -> Settings {
         size: [size, size],
         texture_size,
         water_grid,
+        ..Settings::default()
     }
 }
 

@@ -1,0 +1,432 @@
+//! Accuracy charts (PNG to look at, SVG to scale) and side-by-side pictures.
+//!
+//! - `error`: caustic-map and picture error against planes, one line per method, the
+//!   reference's noise floor dashed;
+//! - `pareto`: caustic-map error against GPU frame time, every point labelled with its
+//!   plane count, the points no other beats in both joined (the Pareto front);
+//! - `compare-<method>-<planes>.png`: GPU, reference and difference, for the first
+//!   object's caustic map (top) and for the picture (bottom, FLIP's error map).
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use image::{Rgb, RgbImage, imageops};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::metrics::{self, pareto_front};
+use super::{GpuFrame, Point, Report};
+use crate::bench::charts::{SIZE, decades, legend, palette, register_font, tick_label};
+use crate::passes::Method;
+use crate::reference::Reference;
+
+/// Writes the `error` and `pareto` charts as PNG and SVG; the files written.
+pub fn write_all(dir: &Path, report: &Report) -> anyhow::Result<Vec<String>> {
+    register_font();
+    let mut written = Vec::new();
+    for name in ["error", "pareto"] {
+        let png = dir.join(format!("{name}.png"));
+        let svg = dir.join(format!("{name}.svg"));
+        {
+            let root = BitMapBackend::new(&png, (SIZE.0 + 300, SIZE.1)).into_drawing_area();
+            draw(name, &root, report)?;
+            root.present()
+                .with_context(|| format!("cannot write {}", png.display()))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, (SIZE.0 + 300, SIZE.1)).into_drawing_area();
+            draw(name, &root, report)?;
+            root.present()
+                .with_context(|| format!("cannot write {}", svg.display()))?;
+        }
+        written.push(png.display().to_string());
+        written.push(svg.display().to_string());
+    }
+    Ok(written)
+}
+
+fn draw<DB: DrawingBackend>(
+    name: &str,
+    root: &DrawingArea<DB, Shift>,
+    report: &Report,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    if name == "error" {
+        let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+        error_against_planes(&left, report, Quantity::Caustic)?;
+        error_against_planes(&right, report, Quantity::Flip)?;
+        Ok(())
+    } else {
+        pareto(root, report)
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Quantity {
+    Caustic,
+    Flip,
+}
+
+impl Quantity {
+    fn of(self, p: &Point) -> f64 {
+        match self {
+            Quantity::Caustic => p.caustic.rel_rmse,
+            Quantity::Flip => p.image.flip,
+        }
+    }
+
+    fn noise(self, p: &Point) -> f64 {
+        match self {
+            Quantity::Caustic => p.caustic.noise_rel_rmse,
+            Quantity::Flip => p.image.noise_flip,
+        }
+    }
+}
+
+/// The methods measured, in sweep order, each with its points sorted by planes.
+fn by_method(report: &Report) -> Vec<(Method, Vec<&Point>)> {
+    let mut groups: Vec<(Method, Vec<&Point>)> = Vec::new();
+    for p in &report.points {
+        match groups.iter_mut().find(|g| g.0 == p.method) {
+            Some(g) => g.1.push(p),
+            None => groups.push((p.method, vec![p])),
+        }
+    }
+    for g in &mut groups {
+        g.1.sort_by_key(|p| p.planes);
+    }
+    groups
+}
+
+fn method_label(m: Method) -> &'static str {
+    match m {
+        Method::Planes => "paper: reference planes",
+        Method::ImageSpace => "image-space caustic mapping",
+    }
+}
+
+fn method_colour(i: usize) -> RGBColor {
+    [RGBColor(40, 110, 220), RGBColor(220, 90, 40)]
+        .get(i)
+        .copied()
+        .unwrap_or_else(|| palette(i))
+}
+
+/// A positive log range around `values`.
+fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return (1e-3, 1.0);
+    }
+    (lo / 1.6, hi * 1.6)
+}
+
+fn error_against_planes<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    report: &Report,
+    q: Quantity,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (title, y_desc) = match q {
+        Quantity::Caustic => (
+            format!("Caustic-map error ({0}x{0} texel filter)", report.filter),
+            "relative RMSE of I_c against the reference (log)",
+        ),
+        Quantity::Flip => (
+            "Picture error".to_string(),
+            "mean FLIP against the reference picture (log)",
+        ),
+    };
+    let (lo, hi) = log_range(report.points.iter().flat_map(|p| [q.of(p), q.noise(p)]));
+    let planes: Vec<u32> = report.points.iter().map(|p| p.planes).collect();
+    let (pmin, pmax) = (
+        *planes.iter().min().unwrap_or(&1) as f64,
+        *planes.iter().max().unwrap_or(&1) as f64,
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 18))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(decades(pmin * 0.8, pmax * 1.25), decades(lo, hi))?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .x_desc("reference planes N (image-space: N march samples) (log)")
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    for (i, (method, points)) in by_method(report).iter().enumerate() {
+        let colour = method_colour(i);
+        let line: Vec<(f64, f64)> = points
+            .iter()
+            .map(|p| (p.planes as f64, q.of(p).max(lo)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
+            .label(method_label(*method))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
+        chart.draw_series(line.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
+    }
+    let noise = report.points.first().map(|p| q.noise(p)).unwrap_or(0.0);
+    if noise > 0.0 {
+        let grey = RGBColor(90, 90, 90);
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(pmin * 0.8, noise), (pmax * 1.25, noise)],
+                6,
+                4,
+                grey.stroke_width(1),
+            ))?
+            .label(format!("reference noise, {} photons", report.photons))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], grey.stroke_width(1)));
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    Ok(())
+}
+
+fn pareto<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let pts: Vec<(f64, f64)> = report
+        .points
+        .iter()
+        .map(|p| (p.gpu_frame_ms.median, p.caustic.rel_rmse))
+        .collect();
+    let (xlo, xhi) = log_range(pts.iter().map(|p| p.0));
+    let (ylo, yhi) = log_range(
+        pts.iter()
+            .map(|p| p.1)
+            .chain(report.points.first().map(|p| p.caustic.noise_rel_rmse)),
+    );
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            format!(
+                "Speed against accuracy: {} ({}x{}, textures {}, water {})",
+                report.device.device,
+                report.settings.size[0],
+                report.settings.size[1],
+                report.settings.texture_size,
+                report.settings.water_grid
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d(decades(xlo, xhi), decades(ylo, yhi))?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .x_desc("median GPU ms per frame (log)")
+        .y_desc(format!(
+            "caustic-map relative RMSE, {0}x{0} texel filter (log)",
+            report.filter
+        ))
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    let front = pareto_front(&pts);
+    let black = RGBColor(20, 20, 20);
+    chart
+        .draw_series(LineSeries::new(
+            front.iter().map(|&i| pts[i]),
+            black.stroke_width(1),
+        ))?
+        .label("Pareto front: no other setting is both faster and more accurate")
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], black.stroke_width(1)));
+    for (i, (method, points)) in by_method(report).iter().enumerate() {
+        let colour = method_colour(i);
+        let xy: Vec<(f64, f64)> = points
+            .iter()
+            .map(|p| (p.gpu_frame_ms.median, p.caustic.rel_rmse.max(ylo)))
+            .collect();
+        chart
+            .draw_series(xy.iter().map(|p| Circle::new(*p, 5, colour.filled())))?
+            .label(method_label(*method))
+            .legend(move |(x, y)| Circle::new((x + 9, y), 5, colour.filled()));
+        chart.draw_series(points.iter().zip(&xy).map(|(p, xy)| {
+            Text::new(
+                format!("{}", p.planes),
+                (xy.0, xy.1),
+                ("sans-serif", 13).into_font().color(&colour),
+            )
+        }))?;
+    }
+    for &i in &front {
+        chart.draw_series([Circle::new(
+            (pts[i].0, pts[i].1.max(ylo)),
+            8,
+            black.stroke_width(1),
+        )])?;
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    Ok(())
+}
+
+/// Side of every panel of a side-by-side picture.
+const PANEL: u32 = 320;
+const CAPTION: u32 = 26;
+
+/// Viridis, sampled at five stops and interpolated: `t` in `[0, 1]`.
+fn viridis(t: f64) -> Rgb<u8> {
+    const STOPS: [[f64; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let x = t.clamp(0.0, 1.0) * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    Rgb([0, 1, 2].map(|c| (STOPS[i][c] * (1.0 - f) + STOPS[i + 1][c] * f) as u8))
+}
+
+/// Blue (negative) to white to red (positive), `t` in `[-1, 1]`.
+fn diverging(t: f64) -> Rgb<u8> {
+    let t = t.clamp(-1.0, 1.0);
+    let a = (255.0 * (1.0 - t.abs())) as u8;
+    if t >= 0.0 {
+        Rgb([255, a, a])
+    } else {
+        Rgb([a, a, 255])
+    }
+}
+
+/// A map panel: `value` of each texel (`None`: no surface, black) through `colour`.
+fn map_panel(
+    size: u32,
+    value: impl Fn(usize) -> Option<f64>,
+    colour: impl Fn(f64) -> Rgb<u8>,
+) -> RgbImage {
+    let img = RgbImage::from_fn(size, size, |x, y| {
+        value((y * size + x) as usize).map_or(Rgb([0, 0, 0]), &colour)
+    });
+    imageops::resize(&img, PANEL, PANEL, imageops::FilterType::Nearest)
+}
+
+fn box_filter(values: &[f32], size: u32, filter: u32) -> Vec<f64> {
+    let f = filter.max(1);
+    (0..size * size)
+        .map(|i| {
+            let (x, y) = (i % size, i / size);
+            let (x0, y0) = (x / f * f, y / f * f);
+            let mut sum = 0.0;
+            let mut n = 0;
+            for yy in y0..(y0 + f).min(size) {
+                for xx in x0..(x0 + f).min(size) {
+                    sum += values[(yy * size + xx) as usize] as f64;
+                    n += 1;
+                }
+            }
+            sum / n as f64
+        })
+        .collect()
+}
+
+fn rgb_panel(img: &image::RgbaImage) -> RgbImage {
+    let rgb = image::DynamicImage::ImageRgba8(img.clone()).to_rgb8();
+    imageops::resize(&rgb, PANEL, PANEL, imageops::FilterType::Triangle)
+}
+
+/// Writes GPU | reference | difference for the first object's caustic map and for the
+/// picture into one PNG at `path`, titled `label`.
+pub fn side_by_side(
+    path: &Path,
+    label: &str,
+    gpu: &GpuFrame,
+    reference: &Reference,
+    filter: u32,
+) -> anyhow::Result<()> {
+    let mut panels: Vec<(RgbImage, String)> = Vec::new();
+    if let (Some(g), Some(r)) = (gpu.maps.first(), reference.maps.first()) {
+        let size = g.size;
+        let surface = |i: usize| g.depth[i] < 1.0 && r.depth[i] < 1.0;
+        let ic =
+            |m: &[[f32; 2]]| box_filter(&m.iter().map(|c| c[0]).collect::<Vec<_>>(), size, filter);
+        let (gf, rf) = (ic(&g.caustic), ic(&r.caustic));
+        let count = (0..gf.len()).filter(|&i| surface(i)).count().max(1);
+        let mean = (0..rf.len())
+            .filter(|&i| surface(i))
+            .map(|i| rf[i])
+            .sum::<f64>()
+            / count as f64;
+        // Maps from 0 to twice the reference's mean; the difference in units of the mean.
+        let inv_mean = if mean > 0.0 { 1.0 / mean } else { 1.0 };
+        let scaled = |v: Vec<f64>, k: f64| move |i: usize| surface(i).then(|| v[i] * k);
+        let diff: Vec<f64> = gf.iter().zip(&rf).map(|(a, b)| a - b).collect();
+        panels.push((
+            map_panel(size, scaled(gf, 0.5 * inv_mean), viridis),
+            format!("GPU: {} caustic map", g.name),
+        ));
+        panels.push((
+            map_panel(size, scaled(rf, 0.5 * inv_mean), viridis),
+            "reference (0 to 2x its mean)".into(),
+        ));
+        panels.push((
+            map_panel(size, scaled(diff, inv_mean), diverging),
+            "GPU - reference (red: brighter; +-mean)".into(),
+        ));
+    }
+    if let Some(r) = &reference.image {
+        let (flip_map, mean) = metrics::flip(&r.srgb, &gpu.image);
+        let lut = flip_map.apply_color_lut(&nv_flip::magma_lut());
+        let flip_rgb = RgbImage::from_raw(lut.width(), lut.height(), lut.to_vec())
+            .context("FLIP error map has the wrong size")?;
+        panels.push((rgb_panel(&gpu.image), "GPU picture".into()));
+        panels.push((rgb_panel(&r.srgb), "reference picture".into()));
+        panels.push((
+            imageops::resize(&flip_rgb, PANEL, PANEL, imageops::FilterType::Triangle),
+            format!("FLIP error, mean {mean:.3}"),
+        ));
+    }
+    compose(path, label, &panels)
+}
+
+/// Lays `panels` out three to a row under `title`, each with its caption.
+fn compose(path: &Path, title: &str, panels: &[(RgbImage, String)]) -> anyhow::Result<()> {
+    register_font();
+    let rows = panels.len().div_ceil(3).max(1) as u32;
+    let (w, h) = (3 * PANEL + 4 * 8, CAPTION + rows * (PANEL + CAPTION) + 8);
+    let mut canvas = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    for (i, (img, _)) in panels.iter().enumerate() {
+        let (col, row) = (i as u32 % 3, i as u32 / 3);
+        let x = 8 + col * (PANEL + 8);
+        let y = CAPTION + row * (PANEL + CAPTION) + CAPTION;
+        imageops::replace(&mut canvas, img, x as i64, y as i64);
+    }
+    let mut buf = canvas.into_raw();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let style = ("sans-serif", 15).into_font().color(&BLACK);
+        root.draw(&Text::new(
+            title.to_string(),
+            (8, 4),
+            ("sans-serif", 18).into_font(),
+        ))?;
+        for (i, (_, caption)) in panels.iter().enumerate() {
+            let (col, row) = (i as u32 % 3, i as u32 / 3);
+            let x = 8 + col * (PANEL + 8);
+            let y = CAPTION + row * (PANEL + CAPTION) + 5;
+            root.draw(&Text::new(
+                caption.clone(),
+                (x as i32, y as i32),
+                style.clone(),
+            ))?;
+        }
+        root.present()?;
+    }
+    let img = RgbImage::from_raw(w, h, buf).context("canvas has the wrong size")?;
+    img.save(path)
+        .with_context(|| format!("cannot write {}", path.display()))
+}

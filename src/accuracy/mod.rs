@@ -1,0 +1,332 @@
+//! `caustics accuracy`: each setting's error against the CPU reference of the same frame,
+//! beside its GPU time measured in the same run by the harness.
+//!
+//! The reference ([`crate::reference`]) is traced once; then for every method and plane
+//! count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
+//! picture are read back and compared ([`metrics`]), and the harness times the same
+//! settings ([`crate::bench::measure`]). Results go to CSV and JSON, charts (error
+//! against planes, error against GPU frame time with the Pareto front) and side-by-side
+//! pictures: GPU, reference, difference.
+
+pub mod charts;
+pub mod metrics;
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use serde::Serialize;
+
+use crate::bench::{self, Stats};
+use crate::output::{self, ObjectMaps};
+use crate::passes::{Method, Renderer, Settings};
+use crate::reference::{self, Reference};
+use crate::scene::Scene;
+use crate::vk::Context;
+
+pub use metrics::{ImageError, MapError, MapPair, MapView};
+
+/// What `caustics accuracy` sweeps and how.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Sizes, texture size and water grid of every point (its plane count and method are
+    /// replaced by the sweep's).
+    pub settings: Settings,
+    pub time: f32,
+    pub planes: Vec<u32>,
+    pub methods: Vec<Method>,
+    /// Box-filter scale of the caustic-map errors, texels.
+    pub filter: u32,
+    pub reference: reference::Config,
+    /// How the harness times each point.
+    pub run: bench::Run,
+}
+
+/// One point of the sweep: its errors and its cost.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub method: Method,
+    pub planes: u32,
+    /// Every object's caustic maps pooled.
+    pub caustic: MapError,
+    /// Per object.
+    pub objects: Vec<(String, MapError)>,
+    pub image: ImageError,
+    pub gpu_frame_ms: Stats,
+    pub caustic_map_ms: Stats,
+    pub fps: f64,
+}
+
+/// Everything a run measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub device: bench::DeviceRecord,
+    pub settings: Settings,
+    pub time: f32,
+    pub filter: u32,
+    pub photons: u64,
+    pub seed: u64,
+    pub radius: f32,
+    pub reference_seconds: f64,
+    pub reference_flux: reference::Flux,
+    pub points: Vec<Point>,
+}
+
+/// One GPU frame read back: the picture and every object's maps.
+pub struct GpuFrame {
+    pub image: image::RgbaImage,
+    pub maps: Vec<ObjectMaps>,
+}
+
+/// Renders the frame at `time` with `settings` and reads it back.
+pub fn render_gpu(
+    ctx: &Context,
+    scene: &Scene,
+    settings: Settings,
+    time: f32,
+) -> anyhow::Result<GpuFrame> {
+    let mut renderer = Renderer::new(ctx, scene, settings)?;
+    let result = renderer.render(ctx, scene, time).and_then(|_| {
+        Ok(GpuFrame {
+            image: output::read_frame(ctx, &renderer)?,
+            maps: output::read_object_maps(ctx, &renderer)?,
+        })
+    });
+    renderer.destroy(ctx);
+    result
+}
+
+/// The pairs of every object's GPU and reference maps, for [`metrics::compare_maps`].
+pub fn map_pairs<'a>(gpu: &'a [ObjectMaps], reference: &'a Reference) -> Vec<MapPair<'a>> {
+    gpu.iter()
+        .zip(&reference.maps)
+        .map(|(g, r)| MapPair {
+            gpu: MapView {
+                size: g.size,
+                caustic: &g.caustic,
+                depth: &g.depth,
+            },
+            reference: MapView {
+                size: r.size,
+                caustic: &r.caustic,
+                depth: &r.depth,
+            },
+            halves: [&r.halves[0], &r.halves[1]],
+        })
+        .collect()
+}
+
+/// The reference's two half-photon pictures, tone-mapped and encoded as the GPU's are.
+pub fn reference_halves(reference: &Reference) -> Option<[image::RgbaImage; 2]> {
+    let img = reference.image.as_ref()?;
+    Some([0, 1].map(|h| output::srgb_image(img.width, img.height, &img.halves[h])))
+}
+
+/// Compares one GPU frame with the reference: pooled and per-object map errors, and the
+/// picture's (zero when the reference has no picture).
+pub fn compare(
+    gpu: &GpuFrame,
+    reference: &Reference,
+    halves: Option<&[image::RgbaImage; 2]>,
+    filter: u32,
+) -> (MapError, Vec<(String, MapError)>, ImageError) {
+    let pairs = map_pairs(&gpu.maps, reference);
+    let pooled = metrics::compare_maps(&pairs, filter);
+    let objects = gpu
+        .maps
+        .iter()
+        .zip(&pairs)
+        .map(|(m, p)| (m.name.clone(), metrics::compare_maps(&[*p], filter)))
+        .collect();
+    let image = match (&reference.image, halves) {
+        (Some(r), Some(h)) => metrics::compare_images(&gpu.image, &r.srgb, [&h[0], &h[1]]),
+        _ => ImageError::default(),
+    };
+    (pooled, objects, image)
+}
+
+/// Runs the sweep: the reference, then every method and plane count on the GPU. `tick`
+/// is called after every GPU frame (the progress bar), with what is being measured.
+pub fn run(
+    ctx: &Context,
+    scene: &Scene,
+    config: &Config,
+    out: &Path,
+    reference_progress: bool,
+    mut tick: impl FnMut(&str),
+) -> anyhow::Result<Report> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let reference = reference::render(
+        scene,
+        &config.settings,
+        config.time,
+        &config.reference,
+        reference_progress,
+    )?;
+    let halves = reference_halves(&reference);
+    let mut points = Vec::new();
+    let mut frame_counter = 0;
+    let pictures = picture_planes(&config.planes);
+    for &method in &config.methods {
+        for &planes in &config.planes {
+            let settings = Settings {
+                planes,
+                method,
+                ..config.settings
+            };
+            let label = format!("{} {planes} planes", method.name());
+            let gpu = render_gpu(ctx, scene, settings, config.time)?;
+            let (caustic, objects, image) =
+                compare(&gpu, &reference, halves.as_ref(), config.filter);
+            if pictures.contains(&planes) {
+                charts::side_by_side(
+                    &out.join(format!("compare-{}-{planes}.png", method.name())),
+                    &label,
+                    &gpu,
+                    &reference,
+                    config.filter,
+                )?;
+            }
+            let m = bench::measure(
+                ctx,
+                scene,
+                bench::Config {
+                    settings,
+                    objects: scene.objects.len(),
+                },
+                &config.run,
+                &mut None,
+                &mut frame_counter,
+                || tick(&label),
+            )?;
+            points.push(Point {
+                method,
+                planes,
+                caustic,
+                objects,
+                image,
+                gpu_frame_ms: m.gpu_frame_ms,
+                caustic_map_ms: m.passes.get("caustic map").copied().unwrap_or_default(),
+                fps: m.fps,
+            });
+        }
+    }
+    Ok(Report {
+        device: bench::DeviceRecord::of(ctx),
+        settings: config.settings,
+        time: config.time,
+        filter: config.filter,
+        photons: reference.photons,
+        seed: reference.seed,
+        radius: reference.radius,
+        reference_seconds: reference.seconds,
+        reference_flux: reference.flux,
+        points,
+    })
+}
+
+/// The plane counts whose side-by-side pictures are written: the fewest, the most, and
+/// one between.
+fn picture_planes(planes: &[u32]) -> Vec<u32> {
+    let mut sorted = planes.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    match sorted.len() {
+        0 => vec![],
+        n => vec![sorted[0], sorted[n / 2], sorted[n - 1]],
+    }
+}
+
+/// The flat row of `accuracy.csv`.
+#[derive(Serialize)]
+struct CsvRow {
+    method: &'static str,
+    planes: u32,
+    filter_texels: u32,
+    caustic_rel_rmse: f64,
+    caustic_mare: f64,
+    caustic_flux_error: f64,
+    caustic_noise_rel_rmse: f64,
+    caustic_noise_mare: f64,
+    image_rmse: f64,
+    image_flip: f64,
+    image_noise_rmse: f64,
+    image_noise_flip: f64,
+    gpu_frame_ms: f64,
+    caustic_map_ms: f64,
+    fps: f64,
+}
+
+/// Writes `accuracy.csv`, `accuracy.json` and the charts into `out`; the files written.
+pub fn write_results(out: &Path, report: &Report) -> anyhow::Result<Vec<String>> {
+    let csv_path = out.join("accuracy.csv");
+    let mut w = csv::Writer::from_path(&csv_path)
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    for p in &report.points {
+        w.serialize(CsvRow {
+            method: p.method.name(),
+            planes: p.planes,
+            filter_texels: report.filter,
+            caustic_rel_rmse: p.caustic.rel_rmse,
+            caustic_mare: p.caustic.mare,
+            caustic_flux_error: p.caustic.flux_error,
+            caustic_noise_rel_rmse: p.caustic.noise_rel_rmse,
+            caustic_noise_mare: p.caustic.noise_mare,
+            image_rmse: p.image.rmse,
+            image_flip: p.image.flip,
+            image_noise_rmse: p.image.noise_rmse,
+            image_noise_flip: p.image.noise_flip,
+            gpu_frame_ms: p.gpu_frame_ms.median,
+            caustic_map_ms: p.caustic_map_ms.median,
+            fps: p.fps,
+        })?;
+    }
+    w.flush()?;
+    let json_path = out.join("accuracy.json");
+    std::fs::write(&json_path, serde_json::to_string_pretty(report)?)
+        .with_context(|| format!("cannot write {}", json_path.display()))?;
+    let mut files = vec![
+        csv_path.display().to_string(),
+        json_path.display().to_string(),
+    ];
+    files.extend(charts::write_all(out, report)?);
+    Ok(files)
+}
+
+/// The table printed at the end of a run.
+pub fn summary(report: &Report) -> String {
+    let mut s = format!(
+        "reference: {} photons (seed {}), {:.1} s; caustic errors at {}x{} texels\n",
+        report.photons, report.seed, report.reference_seconds, report.filter, report.filter
+    );
+    s += &format!(
+        "{:<12} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
+        "method", "planes", "rel RMSE", "MARE", "flux", "img RMSE", "FLIP", "GPU ms", "map ms"
+    );
+    for p in &report.points {
+        s += &format!(
+            "{:<12} {:>6} {:>10.4} {:>8.4} {:>+9.4} {:>10.4} {:>8.4} {:>9.2} {:>9.2}\n",
+            p.method.name(),
+            p.planes,
+            p.caustic.rel_rmse,
+            p.caustic.mare,
+            p.caustic.flux_error,
+            p.image.rmse,
+            p.image.flip,
+            p.gpu_frame_ms.median,
+            p.caustic_map_ms.median
+        );
+    }
+    if let Some(p) = report.points.first() {
+        s += &format!(
+            "{:<12} {:>6} {:>10.4} {:>8.4} {:>9} {:>10.4} {:>8.4}\n",
+            "ref. noise",
+            "",
+            p.caustic.noise_rel_rmse,
+            p.caustic.noise_mare,
+            "",
+            p.image.noise_rmse,
+            p.image.noise_flip
+        );
+    }
+    s
+}

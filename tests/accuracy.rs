@@ -1,0 +1,429 @@
+//! The GPU against the CPU reference, and both against closed-form optics.
+//!
+//! - Flat water: both give the analytic floor irradiance, the reference within its own
+//!   noise (and that noise estimate is honest: the reference's scatter about the
+//!   analytic value matches it).
+//! - A water lens focuses where the paraxial formula for a refracting sphere says.
+//! - The reference conserves flux; the GPU's caustic maps carry the same flux.
+//! - On the default scene the GPU's error against the reference falls as planes grow.
+
+mod common;
+
+use caustics::accuracy::{self, GpuFrame};
+use caustics::optics;
+use caustics::passes::{Method, Settings};
+use caustics::reference::{self, Reference};
+use caustics::scene::Scene;
+use glam::Vec3;
+
+const FLOOR_SCENE: &str = r#"
+[camera]
+eye = [0.0, 6.0, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 40.0
+
+[light]
+direction = [0.3, -1.0, 0.2]
+irradiance = 1.0
+ambient = 0.1
+
+[water]
+size = [2.0, 2.0]
+eta = 1.333
+absorption = ABSORPTION
+fresnel = false
+WAVES
+
+[[objects]]
+name = "floor"
+shape = { kind = "plane", size = [8.0, 8.0] }
+position = [0.0, -1.0, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#;
+
+/// Crossing waves that focus about 0.5 m down, above the floor.
+const FOCUSING_WAVES: &str = r#"
+[[water.waves]]
+amplitude = 0.03
+wavelength = 0.6
+direction = [1.0, 0.3]
+[[water.waves]]
+amplitude = 0.025
+wavelength = 0.45
+direction = [-0.4, 1.0]
+phase = 1.0
+"#;
+
+fn floor_scene(waves: &str, absorption: f32) -> Scene {
+    common::scene(
+        &FLOOR_SCENE
+            .replace("WAVES", waves)
+            .replace("ABSORPTION", &absorption.to_string()),
+    )
+}
+
+fn reference_of(
+    scene: &Scene,
+    settings: &Settings,
+    time: f32,
+    photons: u64,
+    image: bool,
+) -> Reference {
+    let config = reference::Config {
+        photons,
+        seed: 7,
+        radius: None,
+        image,
+    };
+    reference::render(scene, settings, time, &config, false).expect("the reference renders")
+}
+
+fn gpu_frame(scene: &Scene, settings: Settings, time: f32) -> GpuFrame {
+    let ctx = common::context();
+    let frame = accuracy::render_gpu(&ctx, scene, settings, time).expect("the GPU renders");
+    common::assert_no_validation_errors(&ctx);
+    frame
+}
+
+/// Mean `I_c` of the `cell x cell` blocks whose centres lie `margin` metres inside the
+/// lit footprint of flat water (the opening shifted along the refracted sunlight), and
+/// the block values.
+fn lit_blocks(
+    caustic: &[[f32; 2]],
+    size: u32,
+    frame: &optics::TextureFrame,
+    shift: Vec3,
+    cell: u32,
+) -> Vec<f64> {
+    let mut out = Vec::new();
+    let cells = size / cell;
+    for cy in 0..cells {
+        for cx in 0..cells {
+            let centre = [
+                (cx as f32 + 0.5) * cell as f32 / size as f32,
+                (cy as f32 + 0.5) * cell as f32 / size as f32,
+            ];
+            let p = frame.to_world(Vec3::new(centre[0], centre[1], 0.5)) - shift;
+            if p.x.abs() > 0.85 || p.z.abs() > 0.85 {
+                continue;
+            }
+            let mut sum = 0.0;
+            for y in cy * cell..(cy + 1) * cell {
+                for x in cx * cell..(cx + 1) * cell {
+                    sum += caustic[(y * size + x) as usize][0] as f64;
+                }
+            }
+            out.push(sum / (cell * cell) as f64);
+        }
+    }
+    out
+}
+
+#[test]
+fn flat_water_gpu_and_reference_give_the_analytic_irradiance() {
+    let scene = floor_scene("", 0.1);
+    // Beams of 4.3 cm, wider than the 1.6 cm texels: none is splatted into one texel,
+    // which at block scale would alias (a block gets one beam more or less).
+    let settings = Settings {
+        planes: 1,
+        size: [64, 64],
+        texture_size: 512,
+        water_grid: 48,
+        ..Settings::default()
+    };
+    let light = scene.light_dir();
+    let t = optics::mean_transmitted(light, scene.desc.water.eta);
+    let s = 1.0 / t.y.abs();
+    let analytic = (light.y.abs() / t.y.abs() * (-0.1 * s).exp()) as f64;
+    // Flat water moves the lit square along the refracted sunlight, 1 m down.
+    let shift = t * s;
+
+    let gpu = gpu_frame(&scene, settings, 0.0);
+    let reference = reference_of(&scene, &settings, 0.0, 1_000_000, false);
+    let frame = optics::TextureFrame::of_mesh(
+        scene.camera(64, 64).eye,
+        &scene.objects[0].mesh,
+        scene.surface.highest(),
+        scene.desc.water.eta,
+    );
+    let cell = 8;
+    let g = lit_blocks(&gpu.maps[0].caustic, 512, &frame, shift, cell);
+    let r = lit_blocks(&reference.maps[0].caustic, 512, &frame, shift, cell);
+    let a = lit_blocks(&reference.maps[0].halves[0], 512, &frame, shift, cell);
+    let b = lit_blocks(&reference.maps[0].halves[1], 512, &frame, shift, cell);
+    assert!(g.len() > 150, "too few lit blocks: {}", g.len());
+    let n = r.len() as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // Per-block noise of the full estimate from the halves: rms(A - B) / 2.
+    let noise = (a
+        .iter()
+        .zip(&b)
+        .map(|(a, b)| ((a - b) / 2.0).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    let scatter = (r.iter().map(|v| (v - analytic).powi(2)).sum::<f64>() / n).sqrt();
+    println!(
+        "analytic {analytic:.5}; GPU mean {:.5}; reference mean {:.5}, scatter {scatter:.5}, noise from halves {noise:.5} ({} blocks of {cell}x{cell} texels)",
+        mean(&g),
+        mean(&r),
+        r.len()
+    );
+    assert!(
+        (mean(&g) / analytic - 1.0).abs() < 1e-3,
+        "GPU I_c {} against the analytic {analytic}",
+        mean(&g)
+    );
+    // The mean of n blocks has noise noise / sqrt(n): within 4 of those.
+    let tolerance = 4.0 * noise / n.sqrt();
+    assert!(
+        (mean(&r) - analytic).abs() < tolerance,
+        "reference I_c {} against the analytic {analytic} (tolerance {tolerance})",
+        mean(&r)
+    );
+    // The reference's noise estimate is what it scatters by about the truth.
+    assert!(
+        (0.8..1.25).contains(&(scatter / noise)),
+        "reference scatter {scatter} against its noise estimate {noise}"
+    );
+}
+
+#[test]
+fn reference_conserves_flux_and_the_gpu_maps_carry_the_same() {
+    // Without absorption every photon through the water lands on the 8 m floor.
+    let scene = floor_scene(FOCUSING_WAVES, 0.0);
+    let settings = Settings {
+        planes: 1,
+        size: [64, 64],
+        texture_size: 512,
+        water_grid: 96,
+        ..Settings::default()
+    };
+    let reference = reference_of(&scene, &settings, 0.7, 400_000, false);
+    let f = reference.flux;
+    let closed = f.shadowed_above_water + f.absorbed + f.missed + f.hidden + f.in_maps;
+    println!("reference flux: {f:?}");
+    assert!(
+        (closed / f.emitted - 1.0).abs() < 1e-9,
+        "budget does not close: {f:?}"
+    );
+    assert!(
+        (f.in_maps / f.emitted - 1.0).abs() < 1e-6,
+        "flux lost: {f:?}"
+    );
+    let area = reference.maps[0].size as f64;
+    let frame = optics::TextureFrame::of_mesh(
+        scene.camera(64, 64).eye,
+        &scene.objects[0].mesh,
+        scene.surface.highest(),
+        scene.desc.water.eta,
+    );
+    let texel = frame.texel_area([area as u32, area as u32]) as f64;
+    let map_flux = |m: &[[f32; 2]]| m.iter().map(|c| c[1] as f64).sum::<f64>() * texel;
+    let in_map = map_flux(&reference.maps[0].caustic);
+    assert!(
+        (in_map / f.emitted - 1.0).abs() < 1e-4,
+        "reference map holds {in_map} of {}",
+        f.emitted
+    );
+    let gpu = gpu_frame(&scene, settings, 0.7);
+    let gpu_flux = map_flux(&gpu.maps[0].caustic);
+    println!(
+        "flux through the water {:.6}; GPU map {gpu_flux:.6}; reference map {in_map:.6}",
+        f.emitted
+    );
+    assert!(
+        (gpu_flux / in_map - 1.0).abs() < 2e-3,
+        "GPU map holds {gpu_flux}, the reference {in_map}"
+    );
+}
+
+const LENS_SCENE: &str = r#"
+[camera]
+eye = [0.0, 1.5, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 20.0
+
+[light]
+direction = [0.0, -1.0, 0.0]
+
+[water]
+size = [0.12, 0.12]
+eta = 1.333
+lenses = [{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }]
+
+[[objects]]
+name = "floor"
+shape = { kind = "plane", size = [0.12, 0.12] }
+position = [0.0, DEPTH, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#;
+
+/// Peak of `I_c` over `cell x cell` blocks.
+fn peak(caustic: &[[f32; 2]], size: u32, cell: u32) -> f64 {
+    let mut best = 0.0f64;
+    for cy in 0..size / cell {
+        for cx in 0..size / cell {
+            let mut sum = 0.0;
+            for y in cy * cell..(cy + 1) * cell {
+                for x in cx * cell..(cx + 1) * cell {
+                    sum += caustic[(y * size + x) as usize][0] as f64;
+                }
+            }
+            best = best.max(sum);
+        }
+    }
+    best / (cell * cell) as f64
+}
+
+/// Where a parabola through the largest sample and its neighbours peaks.
+fn peak_position(xs: &[f64], ys: &[f64]) -> Option<f64> {
+    let i = (0..ys.len()).max_by(|&a, &b| ys[a].total_cmp(&ys[b]))?;
+    if i == 0 || i + 1 == ys.len() {
+        return None;
+    }
+    let (x0, x1, x2) = (xs[i - 1], xs[i], xs[i + 1]);
+    let (y0, y1, y2) = (ys[i - 1].ln(), ys[i].ln(), ys[i + 1].ln());
+    let d = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / d;
+    let b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / d;
+    Some(-b / (2.0 * a))
+}
+
+#[test]
+fn a_water_lens_focuses_at_the_paraxial_depth() {
+    let lens = caustics::scene::Lens {
+        center: [0.0, 0.0],
+        radius: 0.2,
+        aperture: 0.04,
+    };
+    let focus = lens.focal_depth(1.333) as f64;
+    let settings = Settings {
+        planes: 8,
+        size: [64, 64],
+        texture_size: 512,
+        water_grid: 160,
+        ..Settings::default()
+    };
+    let depths: Vec<f64> = [0.88, 0.92, 0.96, 1.0, 1.04, 1.08]
+        .iter()
+        .map(|f| f * focus)
+        .collect();
+    let (mut gpu, mut cpu) = (Vec::new(), Vec::new());
+    for d in &depths {
+        let scene = common::scene(&LENS_SCENE.replace("DEPTH", &format!("{:.5}", -d)));
+        let g = gpu_frame(&scene, settings, 0.0);
+        let r = reference_of(&scene, &settings, 0.0, 300_000, false);
+        gpu.push(peak(&g.maps[0].caustic, 512, 2));
+        cpu.push(peak(&r.maps[0].caustic, 512, 2));
+    }
+    println!("paraxial focus {focus:.4} m; depths {depths:.4?}");
+    println!("GPU peak I_c {gpu:.1?}\nreference peak I_c {cpu:.1?}");
+    for (name, peaks) in [("GPU", &gpu), ("reference", &cpu)] {
+        let at = peak_position(&depths, peaks)
+            .unwrap_or_else(|| panic!("{name}: the peak lies outside the depths tried: {peaks:?}"));
+        let error = at / focus - 1.0;
+        println!(
+            "{name}: peak at {at:.4} m, {:+.2}% from the paraxial focus",
+            100.0 * error
+        );
+        // Spherical aberration brings the best focus of a 0.04 m aperture on a 0.2 m
+        // sphere about 2% nearer than the paraxial one; a texel-sized peak cannot place
+        // it finer than about 1%.
+        assert!(
+            error.abs() < 0.04,
+            "{name}: focus at {at} m, paraxial {focus} m"
+        );
+    }
+}
+
+#[test]
+fn gpu_error_against_the_reference_falls_as_planes_grow() {
+    let scene = Scene::default_scene().unwrap();
+    let base = Settings {
+        size: [256, 256],
+        texture_size: 256,
+        ..Settings::default()
+    };
+    let time = 1.0;
+    let reference = reference_of(&scene, &base, time, 2_000_000, true);
+    let halves = accuracy::reference_halves(&reference);
+    let ctx = common::context();
+    let filter = 4;
+    // (method, planes, pool's caustic error, picture error)
+    let mut errors = Vec::new();
+    for method in [Method::Planes, Method::ImageSpace] {
+        for planes in [1, 2, 5, 10, 20, 50] {
+            let settings = Settings {
+                planes,
+                method,
+                ..base
+            };
+            let gpu = accuracy::render_gpu(&ctx, &scene, settings, time).expect("GPU frame");
+            let (_, objects, image) = accuracy::compare(&gpu, &reference, halves.as_ref(), filter);
+            for (name, e) in &objects {
+                println!(
+                    "{:<11} {planes:>3} planes, {name:<6}: caustic rel RMSE {:.4} (reference noise {:.4}), MARE {:.4}, flux {:+.4}",
+                    method.name(),
+                    e.rel_rmse,
+                    e.noise_rel_rmse,
+                    e.mare,
+                    e.flux_error
+                );
+            }
+            println!(
+                "{:<11} {planes:>3} planes, picture: RMSE {:.4} (noise {:.4}), FLIP {:.4} (noise {:.4})",
+                method.name(),
+                image.rmse,
+                image.noise_rmse,
+                image.flip,
+                image.noise_flip
+            );
+            errors.push((method, planes, objects[0].1, image));
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+    // The pool's map: the teapot's holds about one photon per texel here, its noise
+    // (about 0.3 at this filter) would hide the trend.
+    let planes: Vec<_> = errors.iter().filter(|e| e.0 == Method::Planes).collect();
+    let (first, last) = (planes[0], planes[planes.len() - 1]);
+    assert!(
+        last.2.noise_rel_rmse < 0.1,
+        "the reference is too noisy to judge: {}",
+        last.2.noise_rel_rmse
+    );
+    assert!(
+        last.2.rel_rmse < 0.5 * first.2.rel_rmse,
+        "pool caustic error at 50 planes {} is not below half of 1 plane's {}",
+        last.2.rel_rmse,
+        first.2.rel_rmse
+    );
+    for w in planes.windows(2) {
+        assert!(
+            w[1].2.rel_rmse < w[0].2.rel_rmse * 1.1,
+            "pool caustic error grows from {} to {} planes: {} -> {}",
+            w[0].1,
+            w[1].1,
+            w[0].2.rel_rmse,
+            w[1].2.rel_rmse
+        );
+        assert!(
+            w[1].3.flip < w[0].3.flip * 1.05,
+            "picture error grows from {} to {} planes: {} -> {}",
+            w[0].1,
+            w[1].1,
+            w[0].3.flip,
+            w[1].3.flip
+        );
+    }
+    // Bound from measurement (0.45 at 50 planes; README "Accuracy"): what is left is
+    // mostly the model's, not the planes': the teapot casts no shadow on the floor in
+    // the paper's method (the reference's shadow is a hole of about 6% of the floor at
+    // twice the mean), plus slab-boundary steps.
+    const BOUND: f64 = 0.6;
+    assert!(
+        last.2.rel_rmse < BOUND,
+        "pool caustic error at 50 planes {} above the bound {BOUND}",
+        last.2.rel_rmse
+    );
+}

@@ -31,7 +31,7 @@ void main() {
     load_beam(tri, p, t);
     bool ok = meet_plane(p, t, f.v.xyz, f.v.w + plane_depth(k, planes()) * f.extent.z, q, s);
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, q, s, corner, false, tex, intensity, plane_irradiance)) {
+    if (!ok || !caustic_corner(f, p, t, q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;
         intensity = 0.0;
         plane_irradiance = 0.0;

@@ -158,25 +158,24 @@ bool meet_plane(vec3 p[3], vec3 t[3], vec3 v, float depth, out vec3 q[3], out fl
 // is a reference plane across v_r (`on_surface` false): the cross-section is
 // |A_d| |t . v_r|, A_d the area of q on the plane, as in the paper. Image-space caustic
 // mapping's receiver is the surface itself (`on_surface` true): q lies on it, and the
-// cross-section is the area of q across t, |A_d| |n . t| / |n . v_r| with n the hit
-// triangle's normal (eq. 3's form would count the surface's tilt against v_r as
-// focusing). A beam whose A_d is under a texel is drawn instead as a small triangle that
+// cross-section is |A_d| |n . t| / |n . v_r|, n the surface's normal there (eq. 3's
+// form would count the surface's tilt against v_r as focusing). The surface's, not the
+// hit triangle's: a triangle stretched across a depth discontinuity lies along the rays. A beam whose A_d is under a texel is drawn instead as a small triangle that
 // covers exactly one sample, the texel centre nearest its centroid, carrying the beam's
 // whole flux. `tex`: the corner's position in the caustic map; `plane_irradiance`: flux
 // per area of the plane across v_r. False for a degenerate water triangle (nothing
 // drawn).
 bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], uint corner,
-                    bool on_surface, out vec2 tex, out float intensity,
+                    bool on_surface, vec3 n, out vec2 tex, out float intensity,
                     out float plane_irradiance) {
     vec3 L = frame.light.xyz;
     vec3 v = f.v.xyz;
     vec3 w = cross(p[1] - p[0], p[2] - p[0]);
     float area_w = 0.5 * length(w);
     // Beams folded past a focus keep |A_d| (no culling).
-    vec3 hit_cross = cross(q[1] - q[0], q[2] - q[0]);
-    float area_d = 0.5 * abs(dot(hit_cross, v));
-    // Across the ray per area across v_r: |n . v| / |n . t| for the surface's normal n.
-    vec3 n = length(hit_cross) > 0.0 ? normalize(hit_cross) : v;
+    float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
+    // Across the ray per area across v_r, on the surface: |n . v| / |n . t|, the rays
+    // kept off grazing (87 degrees).
     float n_v = abs(dot(n, v));
     float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
     tex = vec2(0.0);
@@ -189,14 +188,14 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], 
     if (area_d >= texel_area) {
         float absorbed = exp(-frame.water.y * s[corner]);
         plane_irradiance = flux / area_d * absorbed;
-        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, t[corner])), 1e-6)
+        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, t[corner])), 0.05)
                                : plane_irradiance / abs(dot(t[corner], v));
         tex = to_texture(f, q[corner]).xy;
     } else {
         float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
         plane_irradiance = flux / texel_area * absorbed;
         vec3 mean_t = normalize(t[0] + t[1] + t[2]);
-        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, mean_t)), 1e-6)
+        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, mean_t)), 0.05)
                                : plane_irradiance / abs(dot(mean_t, v));
         // Legs of 1.35 texels around the centre: it is inside, every other centre out.
         const vec2 OFFSETS[3] = vec2[](vec2(-0.45, -0.45), vec2(0.9, -0.45), vec2(-0.45, 0.9));

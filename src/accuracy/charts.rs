@@ -2,8 +2,9 @@
 //!
 //! - `error`: caustic-map and picture error against planes, one line per method, the
 //!   reference's noise floor dashed;
-//! - `pareto`: caustic-map error against GPU frame time, every point labelled with its
-//!   plane count, the points no other beats in both joined (the Pareto front);
+//! - `pareto`: caustic-map and picture error against GPU frame time, every point
+//!   labelled with its plane count, the points no other beats in both joined (the
+//!   Pareto front);
 //! - `compare-<method>-<planes>.png`: GPU, reference and difference, for the first
 //!   object's caustic map (top) and for the picture (bottom, FLIP's error map).
 
@@ -60,7 +61,10 @@ where
         error_against_planes(&right, report, Quantity::Flip)?;
         Ok(())
     } else {
-        pareto(root, report)
+        let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+        pareto(&left, report, Quantity::Caustic)?;
+        pareto(&right, report, Quantity::Flip)?;
+        Ok(())
     }
 }
 
@@ -193,47 +197,53 @@ where
     Ok(())
 }
 
-fn pareto<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, report: &Report) -> anyhow::Result<()>
+fn pareto<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    report: &Report,
+    q: Quantity,
+) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
     let pts: Vec<(f64, f64)> = report
         .points
         .iter()
-        .map(|p| (p.gpu_frame_ms.median, p.caustic.rel_rmse))
+        .map(|p| (p.gpu_frame_ms.median, q.of(p)))
         .collect();
     let (xlo, xhi) = log_range(pts.iter().map(|p| p.0));
-    let (ylo, yhi) = log_range(
-        pts.iter()
-            .map(|p| p.1)
-            .chain(report.points.first().map(|p| p.caustic.noise_rel_rmse)),
-    );
-    let mut chart = ChartBuilder::on(root)
-        .caption(
+    let (ylo, yhi) = log_range(pts.iter().map(|p| p.1));
+    let (title, y_desc) = match q {
+        Quantity::Caustic => (
             format!(
-                "Speed against accuracy: {} ({}x{}, textures {}, water {})",
-                report.device.device,
-                report.settings.size[0],
-                report.settings.size[1],
-                report.settings.texture_size,
-                report.settings.water_grid
+                "Caustic map against GPU time, {}",
+                report.device.device.split(" (").next().unwrap_or("")
             ),
-            ("sans-serif", 18),
-        )
-        .margin(16)
+            format!(
+                "caustic-map relative RMSE, {0}x{0} texel filter (log)",
+                report.filter
+            ),
+        ),
+        Quantity::Flip => (
+            format!(
+                "Picture against GPU time, {}x{}",
+                report.settings.size[0], report.settings.size[1]
+            ),
+            "mean FLIP of the picture (log)".to_string(),
+        ),
+    };
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 18))
+        .margin(14)
         .x_label_area_size(44)
-        .y_label_area_size(70)
+        .y_label_area_size(64)
         .build_cartesian_2d(decades(xlo, xhi), decades(ylo, yhi))?;
     chart
         .configure_mesh()
         .x_label_formatter(&tick_label)
         .y_label_formatter(&|v| format!("{v:.3}"))
         .x_desc("median GPU ms per frame (log)")
-        .y_desc(format!(
-            "caustic-map relative RMSE, {0}x{0} texel filter (log)",
-            report.filter
-        ))
-        .label_style(("sans-serif", 14))
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 13))
         .draw()?;
     let front = pareto_front(&pts);
     let black = RGBColor(20, 20, 20);
@@ -242,32 +252,25 @@ where
             front.iter().map(|&i| pts[i]),
             black.stroke_width(1),
         ))?
-        .label("Pareto front: no other setting is both faster and more accurate")
+        .label("Pareto front (ringed): nothing both faster and more accurate")
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], black.stroke_width(1)));
+    for &i in &front {
+        chart.draw_series([Circle::new(pts[i], 8, black.stroke_width(1))])?;
+    }
     for (i, (method, points)) in by_method(report).iter().enumerate() {
         let colour = method_colour(i);
         let xy: Vec<(f64, f64)> = points
             .iter()
-            .map(|p| (p.gpu_frame_ms.median, p.caustic.rel_rmse.max(ylo)))
+            .map(|p| (p.gpu_frame_ms.median, q.of(p)))
             .collect();
         chart
             .draw_series(xy.iter().map(|p| Circle::new(*p, 5, colour.filled())))?
-            .label(method_label(*method))
+            .label(format!("{}: N beside each point", method_label(*method)))
             .legend(move |(x, y)| Circle::new((x + 9, y), 5, colour.filled()));
+        let font = ("sans-serif", 12).into_font().color(&colour);
         chart.draw_series(points.iter().zip(&xy).map(|(p, xy)| {
-            Text::new(
-                format!("{}", p.planes),
-                (xy.0, xy.1),
-                ("sans-serif", 13).into_font().color(&colour),
-            )
+            EmptyElement::at(*xy) + Text::new(format!("{}", p.planes), (7, -14), font.clone())
         }))?;
-    }
-    for &i in &front {
-        chart.draw_series([Circle::new(
-            (pts[i].0, pts[i].1.max(ylo)),
-            8,
-            black.stroke_width(1),
-        )])?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())

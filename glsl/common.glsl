@@ -6,15 +6,18 @@
 // the texel coordinates of all of its textures, z' the normalised depth.
 
 #define MAX_OBJECTS 8
+// Smallest |n . t| an intensity on a surface divides by (rays grazing it at 87 degrees):
+// MIN_CROSS_COS in src/optics.rs, which the reference uses.
+#define MIN_CROSS_COS 0.05
 
 layout(set = 0, binding = 0, std140) uniform Frame {
     mat4 view_proj;
     vec4 eye;      // xyz: eye position, w: time
     vec4 light;    // xyz: L, w: E0
     vec4 t_mean;   // xyz: refract(L, +y, 1/eta), w: ambient I_a relative to E0
-    vec4 water;    // x: eta, y: K, z: Fresnel on (1) or off (0), w: lowest water height (the highest is its negative)
+    vec4 water;    // x: eta, y: K, z: Fresnel on (1) or off (0), w: lowest water height
     vec4 sky;      // rgb: sky colour, w: exposure
-    vec4 deep;     // rgb: colour of water where no object is hit
+    vec4 deep;     // rgb: colour of water where no object is hit, w: highest water height
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
     uvec4 toggles; // x: caustics on (1) or flat-water light (0), y: refraction on (1) or off (0)
 } frame;
@@ -174,8 +177,7 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], 
     float area_w = 0.5 * length(w);
     // Beams folded past a focus keep |A_d| (no culling).
     float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
-    // Across the ray per area across v_r, on the surface: |n . v| / |n . t|, the rays
-    // kept off grazing (87 degrees).
+    // Across the ray per area across v_r, on the surface: |n . v| / |n . t|.
     float n_v = abs(dot(n, v));
     float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
     tex = vec2(0.0);
@@ -188,14 +190,14 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], 
     if (area_d >= texel_area) {
         float absorbed = exp(-frame.water.y * s[corner]);
         plane_irradiance = flux / area_d * absorbed;
-        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, t[corner])), 0.05)
+        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, t[corner])), MIN_CROSS_COS)
                                : plane_irradiance / abs(dot(t[corner], v));
         tex = to_texture(f, q[corner]).xy;
     } else {
         float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
         plane_irradiance = flux / texel_area * absorbed;
         vec3 mean_t = normalize(t[0] + t[1] + t[2]);
-        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, mean_t)), 0.05)
+        intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, mean_t)), MIN_CROSS_COS)
                                : plane_irradiance / abs(dot(mean_t, v));
         // Legs of 1.35 texels around the centre: it is inside, every other centre out.
         const vec2 OFFSETS[3] = vec2[](vec2(-0.45, -0.45), vec2(0.9, -0.45), vec2(-0.45, 0.9));

@@ -18,8 +18,8 @@ const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 // dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
 // where one neighbour lies across an edge (no surface, or a jump of more than four
 // texels' width in depth), 0 where both do.
-float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d) {
-    float jump = 4.0 * f.extent.x / float(frame.counts.w) / f.extent.z;
+float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
+    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
     float plus = textureLod(depth_textures[o], uv + step, 0.0).r;
     float minus = textureLod(depth_textures[o], uv - step, 0.0).r;
     bool has_plus = plus < 1.0 && abs(plus - d) < jump;
@@ -37,8 +37,8 @@ vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
     float d = textureLod(depth_textures[o], uv, 0.0).r;
     if (d >= 1.0) return f.v.xyz;
     // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
-    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d);
-    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d);
+    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
+    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
     return normalize(cross(dx, dy));
 }
 

@@ -13,7 +13,7 @@ layout(location = 0) out vec4 diffuse;
 
 void main() {
     // Above the highest wave an object is only ever seen directly, never through water.
-    if (world.y > -frame.water.w) discard;
+    if (world.y > frame.deep.w) discard;
     ObjectFrame f = objects[pc.indices.x];
     vec3 n = normalize(world_normal);
     float c = max(0.0, dot(n, -frame.t_mean.xyz));

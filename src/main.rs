@@ -15,6 +15,10 @@ use caustics::scene::Scene;
 use caustics::viewer;
 use caustics::vk::{Context, ContextDesc, PresentPacing, SlabTest};
 
+/// Most photons a reference may trace: each is kept for the picture's density estimate
+/// (32 bytes, 6.4 GB at this count).
+const MAX_PHOTONS: u64 = 200_000_000;
+
 /// Real-time refractive water caustics with colour and depth textures.
 ///
 /// Each object under water is rendered into a depth texture and a diffuse map along its
@@ -66,7 +70,7 @@ struct ReferenceArgs {
     scene: SceneArgs,
     /// Photons traced (two independent halves of N/2 each).
     #[arg(long, value_name = "N", default_value_t = 4_000_000,
-          value_parser = clap::value_parser!(u64).range(2..))]
+          value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
     photons: u64,
     /// Seed of the photons' random streams: for one frame the result depends on N and S
     /// alone, not on the number of threads.
@@ -115,7 +119,7 @@ struct AccuracyArgs {
     water_grid: u32,
     /// Photons the reference traces (half in each of its two independent halves).
     #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
-          value_parser = clap::value_parser!(u64).range(2..))]
+          value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
     photons: u64,
     /// Seed of the reference's photons: the same seed gives the same reference.
     #[arg(long, value_name = "S", default_value_t = reference::Config::default().seed)]

@@ -133,6 +133,10 @@ impl TextureFrame {
     }
 }
 
+/// Smallest `|n . t|` an intensity on a surface divides by: rays grazing it at 87
+/// degrees (`MIN_CROSS_COS` in `glsl/common.glsl`; the reference uses it too).
+pub const MIN_CROSS_COS: f32 = 0.05;
+
 /// `z'_k` of reference plane `k` of `n`: the middle of its slab `[k/n, (k+1)/n)`.
 pub fn plane_depth(k: u32, n: u32) -> f32 {
     (k as f32 + 0.5) / n as f32

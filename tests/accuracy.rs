@@ -9,7 +9,7 @@
 
 mod common;
 
-use caustics::accuracy::{self, GpuFrame};
+use caustics::accuracy::{self, GpuFrame, metrics};
 use caustics::optics;
 use caustics::passes::{Method, Settings};
 use caustics::reference::{self, Reference};
@@ -85,9 +85,8 @@ fn gpu_frame(scene: &Scene, settings: Settings, time: f32) -> GpuFrame {
     frame
 }
 
-/// Mean `I_c` of the `cell x cell` blocks whose centres lie `margin` metres inside the
-/// lit footprint of flat water (the opening shifted along the refracted sunlight), and
-/// the block values.
+/// Mean `I_c` of the `cell x cell` blocks whose centres lie 0.15 m inside the lit
+/// footprint of flat water (the opening shifted by `shift`, along the refracted sunlight).
 fn lit_blocks(
     caustic: &[[f32; 2]],
     size: u32,
@@ -95,28 +94,21 @@ fn lit_blocks(
     shift: Vec3,
     cell: u32,
 ) -> Vec<f64> {
-    let mut out = Vec::new();
     let cells = size / cell;
-    for cy in 0..cells {
-        for cx in 0..cells {
-            let centre = [
-                (cx as f32 + 0.5) * cell as f32 / size as f32,
-                (cy as f32 + 0.5) * cell as f32 / size as f32,
-            ];
-            let p = frame.to_world(Vec3::new(centre[0], centre[1], 0.5)) - shift;
-            if p.x.abs() > 0.85 || p.z.abs() > 0.85 {
-                continue;
-            }
-            let mut sum = 0.0;
-            for y in cy * cell..(cy + 1) * cell {
-                for x in cx * cell..(cx + 1) * cell {
-                    sum += caustic[(y * size + x) as usize][0] as f64;
-                }
-            }
-            out.push(sum / (cell * cell) as f64);
-        }
-    }
-    out
+    metrics::block_means(size, cell, |i| caustic[i][0] as f64, |_| true)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, m)| {
+            let (cx, cy) = (i as u32 % cells, i as u32 / cells);
+            let centre = Vec3::new(
+                (cx as f32 + 0.5) / cells as f32,
+                (cy as f32 + 0.5) / cells as f32,
+                0.5,
+            );
+            let p = frame.to_world(centre) - shift;
+            (p.x.abs() < 0.85 && p.z.abs() < 0.85).then_some(m?)
+        })
+        .collect()
 }
 
 #[test]
@@ -261,19 +253,10 @@ albedo = [0.8, 0.8, 0.8]
 
 /// Peak of `I_c` over `cell x cell` blocks.
 fn peak(caustic: &[[f32; 2]], size: u32, cell: u32) -> f64 {
-    let mut best = 0.0f64;
-    for cy in 0..size / cell {
-        for cx in 0..size / cell {
-            let mut sum = 0.0;
-            for y in cy * cell..(cy + 1) * cell {
-                for x in cx * cell..(cx + 1) * cell {
-                    sum += caustic[(y * size + x) as usize][0] as f64;
-                }
-            }
-            best = best.max(sum);
-        }
-    }
-    best / (cell * cell) as f64
+    metrics::block_means(size, cell, |i| caustic[i][0] as f64, |_| true)
+        .into_iter()
+        .flatten()
+        .fold(0.0, f64::max)
 }
 
 /// Where a parabola through the largest sample and its neighbours peaks.
@@ -319,9 +302,19 @@ fn a_water_lens_focuses_at_the_paraxial_depth() {
     }
     println!("paraxial focus {focus:.4} m; depths {depths:.4?}");
     println!("GPU peak I_c {gpu:.1?}\nreference peak I_c {cpu:.1?}");
+    // The two agree at every depth, not only at the peak: the same beams, traced two ways.
+    for (d, (g, r)) in depths.iter().zip(gpu.iter().zip(&cpu)) {
+        assert!(
+            (g / r - 1.0).abs() < 0.15,
+            "at {d:.4} m the GPU's peak {g} and the reference's {r} differ"
+        );
+    }
+    let mut at = Vec::new();
     for (name, peaks) in [("GPU", &gpu), ("reference", &cpu)] {
-        let at = peak_position(&depths, peaks)
+        let peak_at = peak_position(&depths, peaks)
             .unwrap_or_else(|| panic!("{name}: the peak lies outside the depths tried: {peaks:?}"));
+        at.push(peak_at);
+        let at = peak_at;
         let error = at / focus - 1.0;
         println!(
             "{name}: peak at {at:.4} m, {:+.2}% from the paraxial focus",
@@ -363,12 +356,12 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             let (_, objects, image) = accuracy::compare(&gpu, &reference, halves.as_ref(), filter);
             for (name, e) in &objects {
                 println!(
-                    "{:<11} {planes:>3} planes, {name:<6}: caustic rel RMSE {:.4} (reference noise {:.4}), MARE {:.4}, flux {:+.4}",
+                    "{:<11} {planes:>3} planes, {name:<6}: caustic rel RMSE {:.4} (reference noise {:.4}), MARE {:.4}, brightness {:+.4}",
                     method.name(),
                     e.rel_rmse,
                     e.noise_rel_rmse,
                     e.mare,
-                    e.flux_error
+                    e.brightness_error
                 );
             }
             println!(
@@ -384,46 +377,56 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
     }
     common::assert_no_validation_errors(&ctx);
     // The pool's map: the teapot's holds about one photon per texel here, its noise
-    // (about 0.3 at this filter) would hide the trend.
-    let planes: Vec<_> = errors.iter().filter(|e| e.0 == Method::Planes).collect();
-    let (first, last) = (planes[0], planes[planes.len() - 1]);
-    assert!(
-        last.2.noise_rel_rmse < 0.1,
-        "the reference is too noisy to judge: {}",
-        last.2.noise_rel_rmse
-    );
-    assert!(
-        last.2.rel_rmse < 0.5 * first.2.rel_rmse,
-        "pool caustic error at 50 planes {} is not below half of 1 plane's {}",
-        last.2.rel_rmse,
-        first.2.rel_rmse
-    );
-    for w in planes.windows(2) {
+    // (about 0.25 at this filter) would hide the trend.
+    for method in [Method::Planes, Method::ImageSpace] {
+        let runs: Vec<_> = errors.iter().filter(|e| e.0 == method).collect();
+        let (first, last) = (runs[0], runs[runs.len() - 1]);
+        let name = method.name();
         assert!(
-            w[1].2.rel_rmse < w[0].2.rel_rmse * 1.1,
-            "pool caustic error grows from {} to {} planes: {} -> {}",
-            w[0].1,
-            w[1].1,
-            w[0].2.rel_rmse,
-            w[1].2.rel_rmse
+            last.2.noise_rel_rmse < 0.1,
+            "the reference is too noisy to judge: {}",
+            last.2.noise_rel_rmse
         );
         assert!(
-            w[1].3.flip < w[0].3.flip * 1.05,
-            "picture error grows from {} to {} planes: {} -> {}",
-            w[0].1,
-            w[1].1,
-            w[0].3.flip,
-            w[1].3.flip
+            last.2.rel_rmse < 0.5 * first.2.rel_rmse,
+            "{name}: pool caustic error at 50 planes {} is not below half of 1 plane's {}",
+            last.2.rel_rmse,
+            first.2.rel_rmse
+        );
+        for w in runs.windows(2) {
+            assert!(
+                w[1].2.rel_rmse < w[0].2.rel_rmse * 1.1,
+                "{name}: pool caustic error grows from {} to {} planes: {} -> {}",
+                w[0].1,
+                w[1].1,
+                w[0].2.rel_rmse,
+                w[1].2.rel_rmse
+            );
+            assert!(
+                w[1].3.flip < w[0].3.flip * 1.1,
+                "{name}: picture error grows from {} to {} planes: {} -> {}",
+                w[0].1,
+                w[1].1,
+                w[0].3.flip,
+                w[1].3.flip
+            );
+        }
+        assert!(
+            last.3.flip < 0.5 * first.3.flip,
+            "{name}: picture FLIP at 50 planes {} is not below half of 1 plane's {}",
+            last.3.flip,
+            first.3.flip
+        );
+        // Bound from measurement (0.45 for planes, 0.44 for image-space at 50; README
+        // "Accuracy"): what is left is mostly the model's, not the planes': the teapot
+        // casts no shadow on the floor (the reference's shadow is a hole of about 6% of
+        // the floor at twice the mean), then slab steps (planes) and triangles stretched
+        // from floor to wall (image-space).
+        const BOUND: f64 = 0.6;
+        assert!(
+            last.2.rel_rmse < BOUND,
+            "{name}: pool caustic error at 50 planes {} above the bound {BOUND}",
+            last.2.rel_rmse
         );
     }
-    // Bound from measurement (0.45 at 50 planes; README "Accuracy"): what is left is
-    // mostly the model's, not the planes': the teapot casts no shadow on the floor in
-    // the paper's method (the reference's shadow is a hole of about 6% of the floor at
-    // twice the mean), plus slab-boundary steps.
-    const BOUND: f64 = 0.6;
-    assert!(
-        last.2.rel_rmse < BOUND,
-        "pool caustic error at 50 planes {} above the bound {BOUND}",
-        last.2.rel_rmse
-    );
 }

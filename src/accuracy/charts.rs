@@ -306,35 +306,16 @@ fn diverging(t: f64) -> Rgb<u8> {
     }
 }
 
-/// A map panel: `value` of each texel (`None`: no surface, black) through `colour`.
+/// A map panel: `cells x cells` block values (`None`: no surface, black) through `colour`.
 fn map_panel(
-    size: u32,
+    cells: u32,
     value: impl Fn(usize) -> Option<f64>,
     colour: impl Fn(f64) -> Rgb<u8>,
 ) -> RgbImage {
-    let img = RgbImage::from_fn(size, size, |x, y| {
-        value((y * size + x) as usize).map_or(Rgb([0, 0, 0]), &colour)
+    let img = RgbImage::from_fn(cells, cells, |x, y| {
+        value((y * cells + x) as usize).map_or(Rgb([0, 0, 0]), &colour)
     });
     imageops::resize(&img, PANEL, PANEL, imageops::FilterType::Nearest)
-}
-
-fn box_filter(values: &[f32], size: u32, filter: u32) -> Vec<f64> {
-    let f = filter.max(1);
-    (0..size * size)
-        .map(|i| {
-            let (x, y) = (i % size, i / size);
-            let (x0, y0) = (x / f * f, y / f * f);
-            let mut sum = 0.0;
-            let mut n = 0;
-            for yy in y0..(y0 + f).min(size) {
-                for xx in x0..(x0 + f).min(size) {
-                    sum += values[(yy * size + xx) as usize] as f64;
-                    n += 1;
-                }
-            }
-            sum / n as f64
-        })
-        .collect()
 }
 
 fn rgb_panel(img: &image::RgbaImage) -> RgbImage {
@@ -355,29 +336,29 @@ pub fn side_by_side(
     if let (Some(g), Some(r)) = (gpu.maps.first(), reference.maps.first()) {
         let size = g.size;
         let surface = |i: usize| g.depth[i] < 1.0 && r.depth[i] < 1.0;
-        let ic =
-            |m: &[[f32; 2]]| box_filter(&m.iter().map(|c| c[0]).collect::<Vec<_>>(), size, filter);
+        let ic = |m: &[[f32; 2]]| metrics::block_means(size, filter, |i| m[i][0] as f64, surface);
         let (gf, rf) = (ic(&g.caustic), ic(&r.caustic));
-        let count = (0..gf.len()).filter(|&i| surface(i)).count().max(1);
-        let mean = (0..rf.len())
-            .filter(|&i| surface(i))
-            .map(|i| rf[i])
-            .sum::<f64>()
-            / count as f64;
+        let cells = size / filter.clamp(1, size);
+        let lit: Vec<f64> = rf.iter().flatten().copied().collect();
+        let mean = lit.iter().sum::<f64>() / lit.len().max(1) as f64;
         // Maps from 0 to twice the reference's mean; the difference in units of the mean.
         let inv_mean = if mean > 0.0 { 1.0 / mean } else { 1.0 };
-        let scaled = |v: Vec<f64>, k: f64| move |i: usize| surface(i).then(|| v[i] * k);
-        let diff: Vec<f64> = gf.iter().zip(&rf).map(|(a, b)| a - b).collect();
+        let scaled = |v: Vec<Option<f64>>, k: f64| move |i: usize| v[i].map(|x| x * k);
+        let diff: Vec<Option<f64>> = gf
+            .iter()
+            .zip(&rf)
+            .map(|(a, b)| Some((*a)? - (*b)?))
+            .collect();
         panels.push((
-            map_panel(size, scaled(gf, 0.5 * inv_mean), viridis),
+            map_panel(cells, scaled(gf, 0.5 * inv_mean), viridis),
             format!("GPU: {} caustic map", g.name),
         ));
         panels.push((
-            map_panel(size, scaled(rf, 0.5 * inv_mean), viridis),
+            map_panel(cells, scaled(rf, 0.5 * inv_mean), viridis),
             "reference (0 to 2x its mean)".into(),
         ));
         panels.push((
-            map_panel(size, scaled(diff, inv_mean), diverging),
+            map_panel(cells, scaled(diff, inv_mean), diverging),
             "GPU - reference (red: brighter; +-mean)".into(),
         ));
     }

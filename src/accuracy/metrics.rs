@@ -13,8 +13,9 @@
 
 use serde::Serialize;
 
-/// Errors of one object's caustic map (`I_c`) against the reference's.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+/// Errors of one object's caustic map (`I_c`) against the reference's; NaN (null in
+/// JSON) where there was nothing to compare.
+#[derive(Clone, Copy, Debug, Serialize)]
 pub struct MapError {
     /// Filtered cells compared.
     pub cells: usize,
@@ -25,16 +26,28 @@ pub struct MapError {
     /// `mean(|gpu - ref| / max(ref, mean(ref) / 10))`: relative error per cell, with a
     /// floor so that cells in deep shadow do not divide by nearly zero.
     pub mare: f64,
-    /// `sum(gpu) / sum(ref) - 1` of `I_c` over texels with surface in both: light the
-    /// GPU loses (negative) or adds (positive). (`I_c` weighs each texel's landed flux by
-    /// the same geometry on both sides; the maps' second channels differ in kind off
-    /// planes facing `v_r`: the GPU's is flux per area of the plane, the reference's
-    /// flux landed per texel.)
-    pub flux_error: f64,
+    /// `sum(gpu) / sum(ref) - 1` of `I_c` over texels with surface in both: how much
+    /// light the GPU's map adds (positive) or loses (negative) overall. (Not the flux:
+    /// the maps' second channels differ in kind off planes facing `v_r`, the GPU's being
+    /// flux per area of the plane, the reference's flux landed per texel.)
+    pub brightness_error: f64,
     /// The reference's noise in `rel_rmse` at the same scale.
     pub noise_rel_rmse: f64,
     /// The reference's noise in `mare` at the same scale.
     pub noise_mare: f64,
+}
+
+impl MapError {
+    /// No comparison: every figure NaN.
+    pub const NONE: MapError = MapError {
+        cells: 0,
+        mean: f64::NAN,
+        rel_rmse: f64::NAN,
+        mare: f64::NAN,
+        brightness_error: f64::NAN,
+        noise_rel_rmse: f64::NAN,
+        noise_mare: f64::NAN,
+    };
 }
 
 /// One caustic map as the metrics read it: per texel `[I_c, flux per plane area]` and the
@@ -46,9 +59,15 @@ pub struct MapView<'a> {
     pub depth: &'a [f32],
 }
 
-/// Box-filtered `I_c` over `filter x filter` cells, `None` where a texel of the cell has
-/// no surface in `mask`.
-fn filtered(caustic: &[[f32; 2]], size: u32, filter: u32, mask: &[bool]) -> Vec<Option<f64>> {
+/// Means of `value` over the `filter x filter` blocks of a `size x size` texture
+/// (`size / filter` per side, row-major), `None` for a block with a texel outside `mask`.
+pub fn block_means(
+    size: u32,
+    filter: u32,
+    value: impl Fn(usize) -> f64,
+    mask: impl Fn(usize) -> bool,
+) -> Vec<Option<f64>> {
+    let filter = filter.clamp(1, size.max(1));
     let cells = size / filter;
     let mut out = Vec::with_capacity((cells * cells) as usize);
     for cy in 0..cells {
@@ -58,14 +77,19 @@ fn filtered(caustic: &[[f32; 2]], size: u32, filter: u32, mask: &[bool]) -> Vec<
             for y in cy * filter..(cy + 1) * filter {
                 for x in cx * filter..(cx + 1) * filter {
                     let i = (y * size + x) as usize;
-                    all &= mask[i];
-                    sum += caustic[i][0] as f64;
+                    all &= mask(i);
+                    sum += value(i);
                 }
             }
             out.push(all.then(|| sum / (filter * filter) as f64));
         }
     }
     out
+}
+
+/// Box-filtered `I_c` (see [`block_means`]).
+fn filtered(caustic: &[[f32; 2]], size: u32, filter: u32, mask: &[bool]) -> Vec<Option<f64>> {
+    block_means(size, filter, |i| caustic[i][0] as f64, |i| mask[i])
 }
 
 /// One object's GPU map, the reference's map, and the reference's two halves.
@@ -80,7 +104,7 @@ pub struct MapPair<'a> {
 /// texels, pooling the cells of all pairs (one pair: one object's error).
 pub fn compare_maps(pairs: &[MapPair<'_>], filter: u32) -> MapError {
     let mut cells: Vec<(f64, f64, f64, f64)> = Vec::new();
-    let (mut flux_gpu, mut flux_ref) = (0.0f64, 0.0f64);
+    let (mut sum_gpu, mut sum_ref) = (0.0f64, 0.0f64);
     for p in pairs {
         assert_eq!(p.gpu.size, p.reference.size, "maps of different sizes");
         let size = p.gpu.size;
@@ -99,17 +123,19 @@ pub fn compare_maps(pairs: &[MapPair<'_>], filter: u32) -> MapError {
         cells.extend((0..g.len()).filter_map(|i| Some((g[i]?, r[i]?, a[i]?, b[i]?))));
         for (i, m) in mask.iter().enumerate() {
             if *m {
-                flux_gpu += p.gpu.caustic[i][0] as f64;
-                flux_ref += p.reference.caustic[i][0] as f64;
+                sum_gpu += p.gpu.caustic[i][0] as f64;
+                sum_ref += p.reference.caustic[i][0] as f64;
             }
         }
     }
     let n = cells.len();
     let mean = cells.iter().map(|c| c.1).sum::<f64>() / n.max(1) as f64;
     if n == 0 || mean <= 0.0 {
+        // Nothing to compare (or a dark reference): no figure, rather than a perfect one.
         return MapError {
             cells: n,
-            ..MapError::default()
+            mean,
+            ..MapError::NONE
         };
     }
     let floor = mean / 10.0;
@@ -125,18 +151,15 @@ pub fn compare_maps(pairs: &[MapPair<'_>], filter: u32) -> MapError {
         mean,
         rel_rmse: (sq / n as f64).sqrt() / mean,
         mare: rel / n as f64,
-        flux_error: if flux_ref > 0.0 {
-            flux_gpu / flux_ref - 1.0
-        } else {
-            0.0
-        },
+        brightness_error: sum_gpu / sum_ref - 1.0,
         noise_rel_rmse: (noise_sq / n as f64).sqrt() / mean,
         noise_mare: noise_rel / n as f64,
     }
 }
 
-/// Errors of the final picture against the reference picture (both tone-mapped 8-bit sRGB).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+/// Errors of the final picture against the reference picture (both tone-mapped 8-bit
+/// sRGB); NaN (null in JSON) without a reference picture.
+#[derive(Clone, Copy, Debug, Serialize)]
 pub struct ImageError {
     /// RMS difference of the sRGB values, in `[0, 1]`, over every channel of every pixel.
     pub rmse: f64,
@@ -148,6 +171,16 @@ pub struct ImageError {
     /// Mean FLIP between the reference's two halves: an upper bound of the FLIP its own
     /// noise causes (each half has half the photons).
     pub noise_flip: f64,
+}
+
+impl ImageError {
+    /// No comparison: every figure NaN.
+    pub const NONE: ImageError = ImageError {
+        rmse: f64::NAN,
+        flip: f64::NAN,
+        noise_rmse: f64::NAN,
+        noise_flip: f64::NAN,
+    };
 }
 
 /// RMS difference of two sRGB images, in `[0, 1]`.
@@ -258,7 +291,7 @@ mod tests {
             4,
         );
         assert_eq!(e.cells, 16);
-        assert_eq!((e.rel_rmse, e.mare, e.flux_error), (0.0, 0.0, 0.0));
+        assert_eq!((e.rel_rmse, e.mare, e.brightness_error), (0.0, 0.0, 0.0));
         // 10% too bright everywhere: every metric says 0.1.
         let g = map(size, |_, _| 2.2);
         let e = compare_maps(
@@ -270,7 +303,7 @@ mod tests {
             4,
         );
         assert!((e.rel_rmse - 0.1).abs() < 1e-6, "{e:?}");
-        assert!((e.mare - 0.1).abs() < 1e-6 && (e.flux_error - 0.1).abs() < 1e-6);
+        assert!((e.mare - 0.1).abs() < 1e-6 && (e.brightness_error - 0.1).abs() < 1e-6);
         // Halves 20% above and below: the full estimate's noise is (a - b) / 2 = 20%.
         let a = map(size, |_, _| 2.4);
         let b = map(size, |_, _| 1.6);
@@ -333,6 +366,20 @@ mod tests {
         let e = compare_maps(&[pair], 2);
         assert_eq!(e.cells, 15);
         assert_eq!(e.rel_rmse, 0.0);
+    }
+
+    #[test]
+    fn nothing_to_compare_gives_no_figure_not_a_perfect_one() {
+        let depth = vec![1.0; 16];
+        let r = map(4, |_, _| 1.0);
+        let pair = MapPair {
+            gpu: view(4, &r, &depth),
+            reference: view(4, &r, &depth),
+            halves: [&r, &r],
+        };
+        let e = compare_maps(&[pair], 2);
+        assert_eq!(e.cells, 0);
+        assert!(e.rel_rmse.is_nan() && e.brightness_error.is_nan());
     }
 
     #[test]

@@ -139,7 +139,7 @@ pub fn compare(
         .collect();
     let image = match (&reference.image, halves) {
         (Some(r), Some(h)) => metrics::compare_images(&gpu.image, &r.srgb, [&h[0], &h[1]]),
-        _ => ImageError::default(),
+        _ => ImageError::NONE,
     };
     (pooled, objects, image)
 }
@@ -244,7 +244,7 @@ struct CsvRow {
     filter_texels: u32,
     caustic_rel_rmse: f64,
     caustic_mare: f64,
-    caustic_flux_error: f64,
+    caustic_brightness_error: f64,
     caustic_noise_rel_rmse: f64,
     caustic_noise_mare: f64,
     image_rmse: f64,
@@ -268,7 +268,7 @@ pub fn write_results(out: &Path, report: &Report) -> anyhow::Result<Vec<String>>
             filter_texels: report.filter,
             caustic_rel_rmse: p.caustic.rel_rmse,
             caustic_mare: p.caustic.mare,
-            caustic_flux_error: p.caustic.flux_error,
+            caustic_brightness_error: p.caustic.brightness_error,
             caustic_noise_rel_rmse: p.caustic.noise_rel_rmse,
             caustic_noise_mare: p.caustic.noise_mare,
             image_rmse: p.image.rmse,
@@ -300,7 +300,7 @@ pub fn summary(report: &Report) -> String {
     );
     s += &format!(
         "{:<12} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
-        "method", "planes", "rel RMSE", "MARE", "flux", "img RMSE", "FLIP", "GPU ms", "map ms"
+        "method", "planes", "rel RMSE", "MARE", "bright.", "img RMSE", "FLIP", "GPU ms", "map ms"
     );
     for p in &report.points {
         s += &format!(
@@ -309,7 +309,7 @@ pub fn summary(report: &Report) -> String {
             p.planes,
             p.caustic.rel_rmse,
             p.caustic.mare,
-            p.caustic.flux_error,
+            p.caustic.brightness_error,
             p.image.rmse,
             p.image.flip,
             p.gpu_frame_ms.median,

@@ -650,7 +650,9 @@ impl Renderer {
                 scene.surface.lowest(),
             ],
             sky: Vec3::from(d.light.sky).extend(EXPOSURE).to_array(),
-            deep: Vec3::from(d.water.deep).extend(0.0).to_array(),
+            deep: Vec3::from(d.water.deep)
+                .extend(scene.surface.highest())
+                .to_array(),
             counts: [
                 settings.planes,
                 scene.objects.len() as u32,

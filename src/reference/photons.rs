@@ -191,9 +191,6 @@ struct Context<'a> {
     seed: u64,
 }
 
-/// Smallest `|n . t|` an intensity divides by: photons grazing a surface.
-const MIN_COSINE: f32 = 1e-3;
-
 /// Distances below this along a ray count as the ray's own start (metres).
 const EPSILON: f32 = 1e-4;
 
@@ -264,8 +261,8 @@ impl Context<'_> {
                     // area is `texel_area / |n . v_r|`, its irradiance `|n . t|` of that.
                     let c = g.corners[hit.triangle as usize];
                     let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or(Vec3::Y);
-                    let intensity =
-                        plane * n.dot(f.v).abs() as f64 / n.dot(t).abs().max(MIN_COSINE) as f64;
+                    let intensity = plane * n.dot(f.v).abs() as f64
+                        / n.dot(t).abs().max(crate::optics::MIN_CROSS_COS) as f64;
                     out.deposits
                         .push((o as u32, texel, intensity as f32, plane as f32));
                     out.flux.in_maps += landed;

@@ -208,7 +208,8 @@ fn the_same_seed_gives_the_same_result_on_any_number_of_threads() {
     let scene = Scene::default_scene().unwrap();
     let s = settings(16, 8, 12);
     let config = Config {
-        photons: 3 * CHUNK / 2 + 17,
+        // Five chunks per half and a ragged last one: chunk order and grouping matter.
+        photons: 11 * CHUNK + 17,
         seed: 11,
         radius: Some(0.05),
         image: true,

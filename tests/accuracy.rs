@@ -203,20 +203,35 @@ fn reference_conserves_flux_and_the_gpu_maps_carry_the_same() {
         (f.in_maps / f.emitted - 1.0).abs() < 1e-6,
         "flux lost: {f:?}"
     );
-    let area = reference.maps[0].size as f64;
+    let size = reference.maps[0].size;
     let frame = optics::TextureFrame::of_mesh(
         scene.camera(64, 64).eye,
         &scene.objects[0].mesh,
         scene.surface.highest(),
         scene.desc.water.eta,
     );
-    let texel = frame.texel_area([area as u32, area as u32]) as f64;
+    let texel = frame.texel_area([size, size]) as f64;
     let map_flux = |m: &[[f32; 2]]| m.iter().map(|c| c[1] as f64).sum::<f64>() * texel;
     let in_map = map_flux(&reference.maps[0].caustic);
     assert!(
         (in_map / f.emitted - 1.0).abs() < 1e-4,
         "reference map holds {in_map} of {}",
         f.emitted
+    );
+    // The accuracy metric's landed flux, I_c times the landing factor: the photons'
+    // own directions lie within a few degrees of mean sunlight under these waves.
+    let r = &reference.maps[0];
+    let landed = r
+        .caustic
+        .iter()
+        .zip(&r.landing)
+        .map(|(c, l)| (c[0] * l) as f64)
+        .sum::<f64>()
+        * texel;
+    println!("landed flux from I_c {landed:.6}, in the map {in_map:.6}");
+    assert!(
+        (landed / in_map - 1.0).abs() < 0.01,
+        "I_c x landing gives {landed}, the map holds {in_map}"
     );
     let gpu = gpu_frame(&scene, settings, 0.7);
     let gpu_flux = map_flux(&gpu.maps[0].caustic);
@@ -356,12 +371,12 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             let (_, objects, image) = accuracy::compare(&gpu, &reference, halves.as_ref(), filter);
             for (name, e) in &objects {
                 println!(
-                    "{:<11} {planes:>3} planes, {name:<6}: caustic rel RMSE {:.4} (reference noise {:.4}), MARE {:.4}, brightness {:+.4}",
+                    "{:<11} {planes:>3} planes, {name:<6}: caustic rel RMSE {:.4} (reference noise {:.4}), MARE {:.4}, flux {:+.4}",
                     method.name(),
                     e.rel_rmse,
                     e.noise_rel_rmse,
                     e.mare,
-                    e.brightness_error
+                    e.flux_error
                 );
             }
             println!(

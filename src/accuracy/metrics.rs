@@ -26,11 +26,13 @@ pub struct MapError {
     /// `mean(|gpu - ref| / max(ref, mean(ref) / 10))`: relative error per cell, with a
     /// floor so that cells in deep shadow do not divide by nearly zero.
     pub mare: f64,
-    /// `sum(gpu) / sum(ref) - 1` of `I_c` over texels with surface in both: how much
-    /// light the GPU's map adds (positive) or loses (negative) overall. (Not the flux:
-    /// the maps' second channels differ in kind off planes facing `v_r`, the GPU's being
-    /// flux per area of the plane, the reference's flux landed per texel.)
-    pub brightness_error: f64,
+    /// `flux(gpu) / flux(ref) - 1` over texels with surface in both: flux the GPU's map
+    /// adds (positive) or loses (negative). Each texel's landed flux is its `I_c` times
+    /// the reference's `landing` factor (its surface's area across mean sunlight), the
+    /// same weight on both sides; silhouette texels, whose surface is nearly edge-on to
+    /// `v_r`, have none. (The maps' second channels are not compared: off
+    /// surfaces facing `v_r` the GPU's is flux per area of a plane, not landed flux.)
+    pub flux_error: f64,
     /// The reference's noise in `rel_rmse` at the same scale.
     pub noise_rel_rmse: f64,
     /// The reference's noise in `mare` at the same scale.
@@ -44,7 +46,7 @@ impl MapError {
         mean: f64::NAN,
         rel_rmse: f64::NAN,
         mare: f64::NAN,
-        brightness_error: f64::NAN,
+        flux_error: f64::NAN,
         noise_rel_rmse: f64::NAN,
         noise_mare: f64::NAN,
     };
@@ -98,6 +100,8 @@ pub struct MapPair<'a> {
     pub gpu: MapView<'a>,
     pub reference: MapView<'a>,
     pub halves: [&'a [[f32; 2]]; 2],
+    /// Per texel, landed flux per unit `I_c` and texel area (the reference's `landing`).
+    pub landing: &'a [f32],
 }
 
 /// Compares every pair's GPU map against its reference at box-filter scale `filter`
@@ -123,8 +127,8 @@ pub fn compare_maps(pairs: &[MapPair<'_>], filter: u32) -> MapError {
         cells.extend((0..g.len()).filter_map(|i| Some((g[i]?, r[i]?, a[i]?, b[i]?))));
         for (i, m) in mask.iter().enumerate() {
             if *m {
-                sum_gpu += p.gpu.caustic[i][0] as f64;
-                sum_ref += p.reference.caustic[i][0] as f64;
+                sum_gpu += (p.gpu.caustic[i][0] * p.landing[i]) as f64;
+                sum_ref += (p.reference.caustic[i][0] * p.landing[i]) as f64;
             }
         }
     }
@@ -151,7 +155,7 @@ pub fn compare_maps(pairs: &[MapPair<'_>], filter: u32) -> MapError {
         mean,
         rel_rmse: (sq / n as f64).sqrt() / mean,
         mare: rel / n as f64,
-        brightness_error: sum_gpu / sum_ref - 1.0,
+        flux_error: sum_gpu / sum_ref - 1.0,
         noise_rel_rmse: (noise_sq / n as f64).sqrt() / mean,
         noise_mare: noise_rel / n as f64,
     }
@@ -260,6 +264,8 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
 mod tests {
     use super::*;
 
+    const ONES: [f32; 256] = [1.0; 256];
+
     fn view<'a>(size: u32, caustic: &'a [[f32; 2]], depth: &'a [f32]) -> MapView<'a> {
         MapView {
             size,
@@ -287,11 +293,12 @@ mod tests {
                 gpu: view(size, &r, &depth),
                 reference: view(size, &r, &depth),
                 halves: [&r, &r],
+                landing: &ONES,
             }],
             4,
         );
         assert_eq!(e.cells, 16);
-        assert_eq!((e.rel_rmse, e.mare, e.brightness_error), (0.0, 0.0, 0.0));
+        assert_eq!((e.rel_rmse, e.mare, e.flux_error), (0.0, 0.0, 0.0));
         // 10% too bright everywhere: every metric says 0.1.
         let g = map(size, |_, _| 2.2);
         let e = compare_maps(
@@ -299,11 +306,12 @@ mod tests {
                 gpu: view(size, &g, &depth),
                 reference: view(size, &r, &depth),
                 halves: [&r, &r],
+                landing: &ONES,
             }],
             4,
         );
         assert!((e.rel_rmse - 0.1).abs() < 1e-6, "{e:?}");
-        assert!((e.mare - 0.1).abs() < 1e-6 && (e.brightness_error - 0.1).abs() < 1e-6);
+        assert!((e.mare - 0.1).abs() < 1e-6 && (e.flux_error - 0.1).abs() < 1e-6);
         // Halves 20% above and below: the full estimate's noise is (a - b) / 2 = 20%.
         let a = map(size, |_, _| 2.4);
         let b = map(size, |_, _| 1.6);
@@ -312,6 +320,7 @@ mod tests {
                 gpu: view(size, &r, &depth),
                 reference: view(size, &r, &depth),
                 halves: [&a, &b],
+                landing: &ONES,
             }],
             4,
         );
@@ -329,7 +338,8 @@ mod tests {
                 &[MapPair {
                     gpu: view(size, &g, &depth),
                     reference: view(size, &r, &depth),
-                    halves: [&r, &r]
+                    halves: [&r, &r],
+                    landing: &ONES,
                 }],
                 1
             )
@@ -341,7 +351,8 @@ mod tests {
                 &[MapPair {
                     gpu: view(size, &g, &depth),
                     reference: view(size, &r, &depth),
-                    halves: [&r, &r]
+                    halves: [&r, &r],
+                    landing: &ONES,
                 }],
                 2
             )
@@ -362,6 +373,7 @@ mod tests {
             gpu: view(size, &g, &depth),
             reference: view(size, &r, &full),
             halves: [&r, &r],
+            landing: &ONES,
         };
         let e = compare_maps(&[pair], 2);
         assert_eq!(e.cells, 15);
@@ -376,10 +388,11 @@ mod tests {
             gpu: view(4, &r, &depth),
             reference: view(4, &r, &depth),
             halves: [&r, &r],
+            landing: &ONES,
         };
         let e = compare_maps(&[pair], 2);
         assert_eq!(e.cells, 0);
-        assert!(e.rel_rmse.is_nan() && e.brightness_error.is_nan());
+        assert!(e.rel_rmse.is_nan() && e.flux_error.is_nan());
     }
 
     #[test]

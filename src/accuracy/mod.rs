@@ -111,6 +111,7 @@ pub fn map_pairs<'a>(gpu: &'a [ObjectMaps], reference: &'a Reference) -> Vec<Map
                 depth: &r.depth,
             },
             halves: [&r.halves[0], &r.halves[1]],
+            landing: &r.landing,
         })
         .collect()
 }
@@ -244,7 +245,7 @@ struct CsvRow {
     filter_texels: u32,
     caustic_rel_rmse: f64,
     caustic_mare: f64,
-    caustic_brightness_error: f64,
+    caustic_flux_error: f64,
     caustic_noise_rel_rmse: f64,
     caustic_noise_mare: f64,
     image_rmse: f64,
@@ -268,7 +269,7 @@ pub fn write_results(out: &Path, report: &Report) -> anyhow::Result<Vec<String>>
             filter_texels: report.filter,
             caustic_rel_rmse: p.caustic.rel_rmse,
             caustic_mare: p.caustic.mare,
-            caustic_brightness_error: p.caustic.brightness_error,
+            caustic_flux_error: p.caustic.flux_error,
             caustic_noise_rel_rmse: p.caustic.noise_rel_rmse,
             caustic_noise_mare: p.caustic.noise_mare,
             image_rmse: p.image.rmse,
@@ -300,7 +301,7 @@ pub fn summary(report: &Report) -> String {
     );
     s += &format!(
         "{:<12} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
-        "method", "planes", "rel RMSE", "MARE", "bright.", "img RMSE", "FLIP", "GPU ms", "map ms"
+        "method", "planes", "rel RMSE", "MARE", "flux", "img RMSE", "FLIP", "GPU ms", "map ms"
     );
     for p in &report.points {
         s += &format!(
@@ -309,7 +310,7 @@ pub fn summary(report: &Report) -> String {
             p.planes,
             p.caustic.rel_rmse,
             p.caustic.mare,
-            p.caustic.brightness_error,
+            p.caustic.flux_error,
             p.image.rmse,
             p.image.flip,
             p.gpu_frame_ms.median,

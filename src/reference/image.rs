@@ -14,15 +14,21 @@ use crate::scene::{Object, Scene};
 
 /// Per object, per texel centre: `z'` of the first of its front faces (facing against
 /// `v_r`) along `+v_r` at or below the highest water level (what the object pass
-/// draws), 1 where there is none.
-pub(crate) fn depth_textures(geometry: &Geometry, size: u32) -> Vec<Vec<f32>> {
+/// draws), 1 where there is none; and that face's `|n . t_mean| / |n . v_r|`, its area
+/// across mean sunlight per unit texel area (0 where none, or where the face is within
+/// 15 degrees of edge-on to `v_r`).
+pub(crate) fn depth_textures(
+    geometry: &Geometry,
+    size: u32,
+    t_mean: Vec3,
+) -> Vec<(Vec<f32>, Vec<f32>)> {
     let highest = geometry.highest;
     geometry
         .frames
         .iter()
-        .zip(&geometry.own)
-        .zip(&geometry.front)
-        .map(|((f, own), front)| {
+        .enumerate()
+        .map(|(o, f)| {
+            let (own, front) = (&geometry.own[o], &geometry.front[o]);
             (0..size * size)
                 .into_par_iter()
                 .map(|k| {
@@ -33,9 +39,21 @@ pub(crate) fn depth_textures(geometry: &Geometry, size: u32) -> Vec<Vec<f32>> {
                     own.cast(origin, f.v, 0.0, f32::INFINITY, |tri, p| {
                         front[tri as usize] && p.y <= highest
                     })
-                    .map_or(1.0, |h| f.to_texture(origin + h.t * f.v).z.min(1.0))
+                    .map_or((1.0, 0.0), |h| {
+                        let c = geometry.corners[(geometry.first[o] + h.triangle) as usize];
+                        let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or(f.v);
+                        // Faces within 75 degrees of edge-on: a texel there spans more
+                        // surface than its I_c can speak for (silhouettes); left out.
+                        let facing = n.dot(f.v).abs();
+                        let landing = if facing < 0.25 {
+                            0.0
+                        } else {
+                            n.dot(t_mean).abs() / facing
+                        };
+                        (f.to_texture(origin + h.t * f.v).z.min(1.0), landing)
+                    })
                 })
-                .collect()
+                .unzip()
         })
         .collect()
 }

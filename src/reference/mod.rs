@@ -136,6 +136,11 @@ pub struct ReferenceMap {
     /// z' of the surface visible along v_r at each texel centre (exact ray cast), 1.0
     /// where none: the twin of the GPU depth texture.
     pub depth: Vec<f32>,
+    /// Per texel, the visible face's area across mean sunlight `t_mean` per unit texel
+    /// area, `|n . t_mean| / |n . v_r|` (0 where no surface, and on faces within 15
+    /// degrees of edge-on to `v_r`, silhouettes): `I_c` times it is the flux landed per
+    /// texel area, were every photon travelling along `t_mean`.
+    pub landing: Vec<f32>,
     /// Flux landed in this map, `E0 m^2` (its share of [`Flux::in_maps`]).
     pub flux: f64,
 }
@@ -345,7 +350,8 @@ pub fn render(
     let geometry = Geometry::new(scene, inputs);
 
     let traced = photons::trace(scene, settings, &geometry, config, progress);
-    let depth = image::depth_textures(&geometry, settings.texture_size);
+    let t_mean = crate::optics::mean_transmitted(scene.light_dir(), scene.desc.water.eta);
+    let depth = image::depth_textures(&geometry, settings.texture_size, t_mean);
     let size = settings.texture_size;
     let maps = scene
         .objects
@@ -367,7 +373,8 @@ pub fn render(
                 size,
                 caustic,
                 halves,
-                depth: depth[o].clone(),
+                depth: depth[o].0.clone(),
+                landing: depth[o].1.clone(),
                 flux: traced.map_flux[o],
             }
         })

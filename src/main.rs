@@ -126,7 +126,7 @@ struct AccuracyArgs {
     seed: u64,
     /// Radius of the reference's photon density estimate, metres (default: from the
     /// photon density).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     radius: Option<f32>,
     /// Box-filter scale of the caustic-map errors, texels.
     #[arg(long, value_name = "TEXELS", default_value_t = 8,

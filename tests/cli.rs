@@ -201,3 +201,96 @@ fn settings_too_large_for_the_beam_lists_are_refused_before_anything_is_made() {
     let out = caustics(&["render", "--planes", "256", "--water-grid", "1024"], &[]);
     assert_clear_error(&out, "MiB of beam lists");
 }
+
+#[test]
+fn accuracy_and_reference_refuse_bad_input() {
+    let out = caustics(&["accuracy", "--photons", "1"], &[]);
+    assert_clear_error(&out, "--photons");
+    let out = caustics(&["accuracy", "--radius", "-1"], &[]);
+    assert_clear_error(&out, "--radius must be a positive");
+    let out = caustics(&["accuracy", "--method", "volumetric"], &[]);
+    assert_clear_error(&out, "volumetric");
+    let out = caustics(&["accuracy", "--planes", "0"], &[]);
+    assert_clear_error(&out, "--planes");
+    let out = caustics(&["reference", "--scene", "/no/such/scene.toml"], &[]);
+    assert_clear_error(&out, "cannot read scene file /no/such/scene.toml");
+}
+
+#[test]
+fn accuracy_writes_its_results_charts_and_pictures() {
+    let dir = temp_dir("accuracy");
+    let out = caustics(
+        &[
+            "accuracy",
+            "--size",
+            "48x48",
+            "--texture-size",
+            "32",
+            "--water-grid",
+            "16",
+            "-n",
+            "1,4",
+            "--photons",
+            "40000",
+            "--frames",
+            "1",
+            "--filter",
+            "4",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("ref. noise"), "{stdout}");
+    let mut csv = csv::Reader::from_path(dir.join("accuracy.csv")).unwrap();
+    let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
+    for column in [
+        "method",
+        "planes",
+        "caustic_rel_rmse",
+        "caustic_flux_error",
+        "caustic_noise_rel_rmse",
+        "image_flip",
+        "image_noise_flip",
+        "gpu_frame_ms",
+    ] {
+        assert!(
+            header.iter().any(|h| h == column),
+            "no column {column} in {header:?}"
+        );
+    }
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 4, "two methods x two plane counts");
+    let at = |row: &csv::StringRecord, column: &str| -> f64 {
+        row[header.iter().position(|h| h == column).unwrap()]
+            .parse()
+            .unwrap()
+    };
+    for row in &rows {
+        for column in ["caustic_rel_rmse", "image_flip", "gpu_frame_ms"] {
+            let v = at(row, column);
+            assert!(v.is_finite() && v > 0.0, "{column} = {v}");
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();
+    assert_eq!(json["photons"], 40000);
+    assert_eq!(json["points"].as_array().unwrap().len(), 4);
+    for file in [
+        "error.png",
+        "error.svg",
+        "pareto.png",
+        "pareto.svg",
+        "compare-planes-1.png",
+        "compare-image-space-4.png",
+    ] {
+        let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(meta.len() > 1000, "{file} is nearly empty");
+    }
+}

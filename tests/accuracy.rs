@@ -16,52 +16,6 @@ use caustics::reference::{self, Reference};
 use caustics::scene::Scene;
 use glam::Vec3;
 
-const FLOOR_SCENE: &str = r#"
-[camera]
-eye = [0.0, 6.0, 0.0]
-target = [0.0, -1.0, 0.0]
-fov_y_deg = 40.0
-
-[light]
-direction = [0.3, -1.0, 0.2]
-irradiance = 1.0
-ambient = 0.1
-
-[water]
-size = [2.0, 2.0]
-eta = 1.333
-absorption = ABSORPTION
-fresnel = false
-WAVES
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [8.0, 8.0] }
-position = [0.0, -1.0, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#;
-
-/// Crossing waves that focus about 0.5 m down, above the floor.
-const FOCUSING_WAVES: &str = r#"
-[[water.waves]]
-amplitude = 0.03
-wavelength = 0.6
-direction = [1.0, 0.3]
-[[water.waves]]
-amplitude = 0.025
-wavelength = 0.45
-direction = [-0.4, 1.0]
-phase = 1.0
-"#;
-
-fn floor_scene(waves: &str, absorption: f32) -> Scene {
-    common::scene(
-        &FLOOR_SCENE
-            .replace("WAVES", waves)
-            .replace("ABSORPTION", &absorption.to_string()),
-    )
-}
-
 fn reference_of(
     scene: &Scene,
     settings: &Settings,
@@ -113,7 +67,7 @@ fn lit_blocks(
 
 #[test]
 fn flat_water_gpu_and_reference_give_the_analytic_irradiance() {
-    let scene = floor_scene("", 0.1);
+    let scene = common::floor_scene("", 0.1);
     // Beams of 4.3 cm, wider than the 1.6 cm texels: none is splatted into one texel,
     // which at block scale would alias (a block gets one beam more or less).
     let settings = Settings {
@@ -183,7 +137,7 @@ fn flat_water_gpu_and_reference_give_the_analytic_irradiance() {
 #[test]
 fn reference_conserves_flux_and_the_gpu_maps_carry_the_same() {
     // Without absorption every photon through the water lands on the 8 m floor.
-    let scene = floor_scene(FOCUSING_WAVES, 0.0);
+    let scene = common::floor_scene(common::FOCUSING_WAVES, 0.0);
     let settings = Settings {
         planes: 1,
         size: [64, 64],

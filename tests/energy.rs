@@ -18,46 +18,8 @@ use caustics::passes::{Method, Settings};
 use caustics::scene::Scene;
 use glam::Vec3;
 
-const FLOOR_SCENE: &str = r#"
-[camera]
-eye = [0.0, 6.0, 0.0]
-target = [0.0, -1.0, 0.0]
-fov_y_deg = 40.0
-
-[light]
-direction = [0.3, -1.0, 0.2]
-irradiance = 1.0
-ambient = 0.1
-
-[water]
-size = [2.0, 2.0]
-eta = 1.333
-absorption = 0.1
-fresnel = false
-WAVES
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [8.0, 8.0] }
-position = [0.0, -1.0, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#;
-
-/// Two crossing waves steep enough that beams focus about 0.5 m down, above the floor.
-const FOCUSING_WAVES: &str = r#"
-[[water.waves]]
-amplitude = 0.03
-wavelength = 0.6
-direction = [1.0, 0.3]
-[[water.waves]]
-amplitude = 0.025
-wavelength = 0.45
-direction = [-0.4, 1.0]
-phase = 1.0
-"#;
-
 fn floor_scene(waves: &str) -> Scene {
-    common::scene(&FLOOR_SCENE.replace("WAVES", waves))
+    common::floor_scene(waves, 0.1)
 }
 
 fn settings(method: Method, planes: u32) -> Settings {
@@ -146,12 +108,12 @@ fn flat_water_conserves_flux() {
 
 #[test]
 fn wavy_water_focusing_above_the_floor_conserves_flux() {
-    check_flux(Method::Planes, FOCUSING_WAVES, 1, true);
+    check_flux(Method::Planes, common::FOCUSING_WAVES, 1, true);
 }
 
 #[test]
 fn wavy_water_conserves_flux_with_many_planes() {
-    check_flux(Method::Planes, FOCUSING_WAVES, 5, true);
+    check_flux(Method::Planes, common::FOCUSING_WAVES, 5, true);
 }
 
 #[test]
@@ -161,14 +123,14 @@ fn image_space_flat_water_conserves_flux() {
 
 #[test]
 fn image_space_wavy_water_focusing_above_the_floor_conserves_flux() {
-    check_flux(Method::ImageSpace, FOCUSING_WAVES, 1, true);
+    check_flux(Method::ImageSpace, common::FOCUSING_WAVES, 1, true);
 }
 
 /// An even number of samples: the floor lies between two of them, so the bisection
 /// finds it.
 #[test]
 fn image_space_wavy_water_conserves_flux_with_many_samples() {
-    check_flux(Method::ImageSpace, FOCUSING_WAVES, 4, true);
+    check_flux(Method::ImageSpace, common::FOCUSING_WAVES, 4, true);
 }
 
 #[test]

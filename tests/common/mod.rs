@@ -70,6 +70,52 @@ pub fn default_with_waves(waves: &str) -> Scene {
     scene(&format!("{}{}\n{}", &text[..start], waves, &text[end..]))
 }
 
+/// A large flat floor 1 m under a 2 m x 2 m water surface with `waves` (TOML
+/// `[[water.waves]]` tables) and absorption `absorption`, seen from straight above:
+/// every beam lands on the floor, and the floor faces the refracted viewing ray.
+pub fn floor_scene(waves: &str, absorption: f32) -> Scene {
+    scene(&format!(
+        r#"
+[camera]
+eye = [0.0, 6.0, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 40.0
+
+[light]
+direction = [0.3, -1.0, 0.2]
+irradiance = 1.0
+ambient = 0.1
+
+[water]
+size = [2.0, 2.0]
+eta = 1.333
+absorption = {absorption:?}
+fresnel = false
+{waves}
+
+[[objects]]
+name = "floor"
+shape = {{ kind = "plane", size = [8.0, 8.0] }}
+position = [0.0, -1.0, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#
+    ))
+}
+
+/// Two crossing waves steep enough that beams focus about 0.5 m down, above the floor
+/// of [`floor_scene`].
+pub const FOCUSING_WAVES: &str = r#"
+[[water.waves]]
+amplitude = 0.03
+wavelength = 0.6
+direction = [1.0, 0.3]
+[[water.waves]]
+amplitude = 0.025
+wavelength = 0.45
+direction = [-0.4, 1.0]
+phase = 1.0
+"#;
+
 /// Where tests write pictures for a person to look at when they fail.
 pub fn output_dir() -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("test-output");

@@ -513,6 +513,16 @@ fn render_frame(
     Ok(())
 }
 
+/// The bar of the harness's sweeps: elapsed time, frames done, what is measured.
+fn progress_bar(len: u64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} {msg}")
+            .expect("valid progress template"),
+    );
+    bar
+}
+
 fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let scene = match &args.scene {
         Some(path) => Scene::load(path)?,
@@ -570,15 +580,11 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         configs.len()
     );
     let per_point = u64::from(args.warmup) + u64::from(args.frames);
-    let progress = indicatif::ProgressBar::new(if args.duration.is_some() {
+    let progress = progress_bar(if args.duration.is_some() {
         configs.len() as u64
     } else {
         per_point * configs.len() as u64
     });
-    progress.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} {msg}")
-            .expect("valid progress template"),
-    );
     let mut results = Vec::new();
     let mut frame_counter = 0u64;
     for config in &configs {
@@ -762,11 +768,7 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
         ctx.info.name, ctx.info.kind, args.photons
     );
     let points = config.planes.len() * config.methods.len();
-    let progress = indicatif::ProgressBar::new((points as u64) * u64::from(2 + args.frames));
-    progress.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {pos}/{len} {msg}")
-            .expect("valid progress template"),
-    );
+    let progress = progress_bar((points as u64) * u64::from(2 + args.frames));
     // Hidden while the reference draws its own bars; shown from the first GPU frame.
     progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     let report = caustics::accuracy::run(&ctx, &scene, &config, &args.out, true, |label| {

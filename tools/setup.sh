@@ -4,12 +4,13 @@
 # the validation layers, shaderc/glslang/SPIRV-Tools to compile the shaders, and RenderDoc's
 # library and Python module for --renderdoc-capture and tests/renderdoc.rs (no Qt GUI),
 # and for `caustics view` the X11 libraries winit loads at run time, with Xvfb, the
-# virtual X server tests/view.rs opens its windows on.
+# virtual X server tests/view.rs opens its windows on; g++ builds NVIDIA's FLIP (C++),
+# which `caustics accuracy` links through the nv-flip crate.
 set -euo pipefail
 
 PACKAGES=(
   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-  libshaderc-dev glslang-dev spirv-tools
+  libshaderc-dev glslang-dev spirv-tools g++
   librenderdoc python3-renderdoc
   xvfb libx11-6 libx11-xcb1 libxcursor1 libxi6 libxkbcommon-x11-0
 )

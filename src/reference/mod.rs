@@ -10,14 +10,17 @@
 //!     surface (paper eq. 3's quantity): each photon of flux `w` adds
 //!     `w |n . v_r| / (texel_area |n . t|)`, `n` the face normal, `t` its direction
 //!     (`texel_area / |n . v_r|` is the patch's area, `|n . t|` turns irradiance into
-//!     flux per perpendicular area). On flat water this is the analytic
+//!     flux per perpendicular area; `|n . t|` is clamped at
+//!     [`crate::optics::MIN_CROSS_COS`], as on the GPU). On flat water this is the analytic
 //!     `E0 |L.y| T / |t.y| exp(-K s)` on any receiver, as the GPU's beams give;
 //!   - the flux landed per unit plane area, `w / texel_area`: summed times
 //!     `texel_area` it is the map's flux exactly. (The GPU's beams give `I_c |t . v_r|`,
 //!     which equals it only where the surface faces `v_r`: a tilted receiver takes in
 //!     more or less flux than the planes catch, a model error the comparison shows);
 //! - the reference **depth textures**: `z'` of the surface visible along `v_r` at each
-//!   texel centre, by an exact ray cast;
+//!   texel centre, by an exact ray cast, and there the face's **landing factor**
+//!   `|n . t_mean| / |n . v_r|`, with which `crate::accuracy` turns either map's `I_c`
+//!   into landed flux;
 //! - the reference **image** ([`ReferenceImage`]): eye rays through the water, lit by a
 //!   photon-map density estimate of the irradiance;
 //! - the **flux budget** ([`Flux`]) of the photons, which closes exactly.

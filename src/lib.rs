@@ -10,10 +10,10 @@
 //! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
-//! - [`reference`]: the CPU ground truth: photon-traced caustic maps, depth and image.
+//! - [`reference`](mod@reference): the CPU ground truth: photon-traced caustic maps, depth and image.
 //! - [`capture`]: RenderDoc frame captures.
 //! - [`shader_compiler`]: shaders compiled at run time, for the viewer's hot reload.
-//! - [`bench`]: the profiling harness: sweeps, statistics, results files and charts.
+//! - [`bench`](mod@bench): the profiling harness: sweeps, statistics, results files and charts.
 //! - [`accuracy`]: error against the reference beside GPU time, per method and plane count.
 //! - [`viewer`]: `caustics view`, the renderer in a window with mouse and key controls.
 

@@ -1,6 +1,6 @@
 //! The paper's four steps, one module each, and the [`Renderer`] that runs them.
 //!
-//! [`Renderer::record_frame`] shows a frame in order:
+//! `Renderer::record_frame` shows a frame in order:
 //! 1. [`object_textures`]: depth texture and diffuse map of every object;
 //! 2. [`caustic_map`]: beams of every water triangle through every reference plane (or,
 //!    with [`Method::ImageSpace`], to where their light rays meet the depth texture);

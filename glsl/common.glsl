@@ -71,12 +71,16 @@ layout(set = 0, binding = 11, std430) RIPPLE_ACCESS buffer RippleA { float rippl
 layout(set = 0, binding = 12, std430) RIPPLE_ACCESS buffer RippleB { float ripple_b[]; };
 // Image-space caustic mapping: per object and water vertex (index o * vertices + i),
 // where the vertex's refracted light ray first meets the object's surface: world xyz
-// and the distance s along the ray, or s < 0 where it meets none (image_space_hits.comp
-// writes them).
+// and the distance s along the ray, or s < 0 where it meets none, and the surface's
+// normal there (image_space_hits.comp writes them, once per vertex).
+struct Hit {
+    vec4 point;   // xyz: hit, w: s
+    vec4 normal;  // xyz: surface normal at the hit
+};
 #ifndef WRITES_HITS
 readonly
 #endif
-layout(set = 0, binding = 13, std430) buffer Hits { vec4 hits[]; };
+layout(set = 0, binding = 13, std430) buffer Hits { Hit hits[]; };
 
 // x: object index, y: reference plane k (image-space caustic mapping: water vertices).
 layout(push_constant) uniform Push { uvec4 indices; } pc;

@@ -4,8 +4,8 @@
 // light rays first meet object o's surface (image_space_hits.comp), with paper eq. 3 at
 // the corners taken on the surface: I_c,i = Phi / A_i e^{-K s_i}, A_i the hit triangle's
 // area across ray i (see caustic_corner), and the same one-texel splat below a texel as
-// caustic.vert. Every corner
-// computes the whole triangle so that all three agree on A_d. A triangle with a vertex
+// caustic.vert. Every corner computes the whole triangle so that all three agree on
+// A_d. A triangle with a vertex
 // whose ray met no surface draws nothing. pc.indices: (object, water vertices).
 #include "common.glsl"
 
@@ -14,33 +14,6 @@ layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux p
 
 // A triangle outside the clip volume: no fragments.
 const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
-
-// dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
-// where one neighbour lies across an edge (no surface, or a jump of more than four
-// texels' width in depth), 0 where both do.
-float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
-    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
-    float plus = textureLod(depth_textures[o], uv + step, 0.0).r;
-    float minus = textureLod(depth_textures[o], uv - step, 0.0).r;
-    bool has_plus = plus < 1.0 && abs(plus - d) < jump;
-    bool has_minus = minus < 1.0 && abs(minus - d) < jump;
-    float texel = length(step);
-    if (has_plus && has_minus) return (plus - minus) / (2.0 * texel);
-    if (has_plus) return (plus - d) / texel;
-    if (has_minus) return (d - minus) / texel;
-    return 0.0;
-}
-
-// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
-vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
-    float size = float(frame.counts.w);
-    float d = textureLod(depth_textures[o], uv, 0.0).r;
-    if (d >= 1.0) return f.v.xyz;
-    // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
-    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
-    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
-    return normalize(cross(dx, dy));
-}
 
 void main() {
     uint o = pc.indices.x;
@@ -56,14 +29,14 @@ void main() {
     load_beam(tri, p, t);
     bool ok = true;
     for (int i = 0; i < 3; ++i) {
-        vec4 h = hits[o * vertices + water_indices[3u * tri + uint(i)]];
+        vec4 h = hits[o * vertices + water_indices[3u * tri + uint(i)]].point;
         q[i] = h.xyz;
         s[i] = h.w;
         ok = ok && h.w >= 0.0;
     }
-    // The normal where this corner's ray meets the surface (a beam under a texel has
+    // The surface's normal where this corner's ray meets it (a beam under a texel has
     // its corners within that texel).
-    vec3 n = surface_normal(o, f, to_texture(f, q[corner]).xy);
+    vec3 n = hits[o * vertices + water_indices[3u * tri + corner]].normal.xyz;
     vec2 tex;
     if (!ok || !caustic_corner(f, p, t, q, s, corner, true, n, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;

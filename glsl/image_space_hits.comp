@@ -12,7 +12,9 @@
 // bracket's ends (relief mapping's closing step: without it the hit lies anywhere in the
 // bracket, which at few samples is as wide as a water triangle's beam). A ray that
 // leaves the box without such a sample, or does not advance along v_r, meets nothing:
-// s = -1. pc.indices: (object, water vertices).
+// s = -1. With the hit goes the surface's normal there, from the depth texture's
+// differences: once per vertex, for all the triangles that share it.
+// pc.indices: (object, water vertices).
 #define WRITES_HITS
 #include "common.glsl"
 
@@ -88,6 +90,33 @@ float march(uint o, vec3 origin, vec3 r) {
     return -1.0;
 }
 
+// dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
+// where one neighbour lies across an edge (no surface, or a jump of more than four
+// texels' width in depth), 0 where both do.
+float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
+    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
+    float plus = textureLod(depth_textures[o], uv + step, 0.0).r;
+    float minus = textureLod(depth_textures[o], uv - step, 0.0).r;
+    bool has_plus = plus < 1.0 && abs(plus - d) < jump;
+    bool has_minus = minus < 1.0 && abs(minus - d) < jump;
+    float texel = length(step);
+    if (has_plus && has_minus) return (plus - minus) / (2.0 * texel);
+    if (has_plus) return (plus - d) / texel;
+    if (has_minus) return (d - minus) / texel;
+    return 0.0;
+}
+
+// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
+vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
+    float size = float(frame.counts.w);
+    float d = textureLod(depth_textures[o], uv, 0.0).r;
+    if (d >= 1.0) return f.v.xyz;
+    // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
+    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
+    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
+    return normalize(cross(dx, dy));
+}
+
 void main() {
     uint o = pc.indices.x;
     uint vertices = pc.indices.y;
@@ -97,5 +126,7 @@ void main() {
     vec3 p = water_vertices[2u * i].xyz;
     vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
     float s = march(o, p, t);
-    hits[o * vertices + i] = vec4(p + max(s, 0.0) * t, s);
+    vec3 hit = p + max(s, 0.0) * t;
+    vec3 n = s >= 0.0 ? surface_normal(o, objects[o], to_texture(objects[o], hit).xy) : vec3(0.0);
+    hits[o * vertices + i] = Hit(vec4(hit, s), vec4(n, 0.0));
 }

@@ -177,8 +177,9 @@ fn only_the_planes_method_is_refused_for_its_beam_lists() {
         water_grid: 2048,
         ..image_space
     };
-    assert!(check_buffers(8, &too_many_vertices).is_ok());
-    assert!(check_buffers(9, &too_many_vertices).is_err());
+    // 2048^2 vertices hold 128 MiB of hits and normals per object: four fit in 512 MiB.
+    assert!(check_buffers(4, &too_many_vertices).is_ok());
+    assert!(check_buffers(5, &too_many_vertices).is_err());
 }
 
 /// How the shared knob `N` moves each method's caustic map: the relative L1 difference

@@ -80,7 +80,8 @@ const MAX_HIT_BYTES: u64 = 512 << 20;
 /// `objects` objects need at `settings`, or why they cannot have them.
 pub fn check_hits(objects: usize, settings: &Settings) -> anyhow::Result<u64> {
     let vertices = (settings.water_grid as u64).pow(2);
-    let bytes = objects.max(1) as u64 * vertices * 16;
+    // Per vertex and object: the hit and s, and the surface normal (two vec4s).
+    let bytes = objects.max(1) as u64 * vertices * 32;
     anyhow::ensure!(
         bytes <= MAX_HIT_BYTES,
         "{vertices} water vertices x {objects} objects need {} MiB of ray hits, more than {} MiB: lower --water-grid",

@@ -4,7 +4,7 @@
 //! The reference ([`crate::reference`]) is traced once; then for every method and plane
 //! count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
 //! picture are read back and compared ([`metrics`]), and the harness times the same
-//! settings ([`crate::bench::measure`]). Results go to CSV and JSON, charts (error
+//! settings on the same renderer ([`crate::bench::measure_with`]). Results go to CSV and JSON, charts (error
 //! against planes, error against GPU frame time with the Pareto front) and side-by-side
 //! pictures: GPU, reference, difference.
 
@@ -85,14 +85,23 @@ pub fn render_gpu(
     time: f32,
 ) -> anyhow::Result<GpuFrame> {
     let mut renderer = Renderer::new(ctx, scene, settings)?;
-    let result = renderer.render(ctx, scene, time).and_then(|_| {
-        Ok(GpuFrame {
-            image: output::read_frame(ctx, &renderer)?,
-            maps: output::read_object_maps(ctx, &renderer)?,
-        })
-    });
+    let result = render_with(ctx, &mut renderer, scene, time);
     renderer.destroy(ctx);
     result
+}
+
+/// Renders the frame at `time` with `renderer` and reads it back.
+fn render_with(
+    ctx: &Context,
+    renderer: &mut Renderer,
+    scene: &Scene,
+    time: f32,
+) -> anyhow::Result<GpuFrame> {
+    renderer.render(ctx, scene, time)?;
+    Ok(GpuFrame {
+        image: output::read_frame(ctx, renderer)?,
+        maps: output::read_object_maps(ctx, renderer)?,
+    })
 }
 
 /// The pairs of every object's GPU and reference maps, for [`metrics::compare_maps`].
@@ -175,40 +184,48 @@ pub fn run(
                 ..config.settings
             };
             let label = format!("{} {planes} planes", method.name());
-            let gpu = render_gpu(ctx, scene, settings, config.time)?;
-            let (caustic, objects, image) =
-                compare(&gpu, &reference, halves.as_ref(), config.filter);
-            if pictures.contains(&planes) {
-                charts::side_by_side(
-                    &out.join(format!("compare-{}-{planes}.png", method.name())),
-                    &label,
-                    &gpu,
-                    &reference,
-                    config.filter,
+            // One renderer per point: the frame compared, then the harness's frames.
+            let mut renderer = Renderer::new(ctx, scene, settings)?;
+            let mut at_point = |renderer: &mut Renderer| -> anyhow::Result<Point> {
+                let gpu = render_with(ctx, renderer, scene, config.time)?;
+                let (caustic, objects, image) =
+                    compare(&gpu, &reference, halves.as_ref(), config.filter);
+                if pictures.contains(&planes) {
+                    charts::side_by_side(
+                        &out.join(format!("compare-{}-{planes}.png", method.name())),
+                        &label,
+                        &gpu,
+                        &reference,
+                        config.filter,
+                    )?;
+                }
+                let m = bench::measure_with(
+                    ctx,
+                    scene,
+                    renderer,
+                    bench::Config {
+                        settings,
+                        objects: scene.objects.len(),
+                    },
+                    &config.run,
+                    &mut None,
+                    &mut frame_counter,
+                    || tick(&label),
                 )?;
-            }
-            let m = bench::measure(
-                ctx,
-                scene,
-                bench::Config {
-                    settings,
-                    objects: scene.objects.len(),
-                },
-                &config.run,
-                &mut None,
-                &mut frame_counter,
-                || tick(&label),
-            )?;
-            points.push(Point {
-                method,
-                planes,
-                caustic,
-                objects,
-                image,
-                gpu_frame_ms: m.gpu_frame_ms,
-                caustic_map_ms: m.passes.get("caustic map").copied().unwrap_or_default(),
-                fps: m.fps,
-            });
+                Ok(Point {
+                    method,
+                    planes,
+                    caustic,
+                    objects,
+                    image,
+                    gpu_frame_ms: m.gpu_frame_ms,
+                    caustic_map_ms: m.passes.get("caustic map").copied().unwrap_or_default(),
+                    fps: m.fps,
+                })
+            };
+            let point = at_point(&mut renderer);
+            renderer.destroy(ctx);
+            points.push(point?);
         }
     }
     Ok(Report {

@@ -208,20 +208,38 @@ pub fn measure(
 ) -> anyhow::Result<Measurement> {
     let scene = with_objects(scene, config.objects)?;
     let mut renderer = Renderer::new(ctx, &scene, config.settings)?;
-    renderer.fine_timestamps = run.fine;
-    let result = run_frames(
+    let result = measure_with(
         ctx,
         &scene,
         &mut renderer,
+        config,
         run,
         capture,
         frame_counter,
         &mut tick,
     );
+    renderer.destroy(ctx);
+    result
+}
+
+/// As [`measure`], with a renderer built for `scene` (which holds `config.objects`
+/// objects) and `config.settings`.
+#[allow(clippy::too_many_arguments)]
+pub fn measure_with(
+    ctx: &Context,
+    scene: &Scene,
+    renderer: &mut Renderer,
+    config: Config,
+    run: &Run,
+    capture: &mut Option<FrameCapture>,
+    frame_counter: &mut u64,
+    mut tick: impl FnMut(),
+) -> anyhow::Result<Measurement> {
+    renderer.fine_timestamps = run.fine;
+    let (timings, cpu_ms, wall) =
+        run_frames(ctx, scene, renderer, run, capture, frame_counter, &mut tick)?;
     let texture_bytes: u64 = renderer.texture_bytes(ctx).iter().map(|t| t.1).sum();
     let beam_list_bytes = renderer.beam_list_bytes(ctx);
-    renderer.destroy(ctx);
-    let (timings, cpu_ms, wall) = result?;
 
     let frames = timings.len();
     let gpu: Vec<f64> = timings.iter().map(FrameTimings::frame_ms).collect();

@@ -4,9 +4,9 @@
 //! The reference ([`crate::reference`]) is traced once; then for every method and plane
 //! count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
 //! picture are read back and compared ([`metrics`]), and the harness times the same
-//! settings on the same renderer ([`crate::bench::measure_with`]). Results go to CSV and JSON, charts (error
-//! against planes, error against GPU frame time with the Pareto front) and side-by-side
-//! pictures: GPU, reference, difference.
+//! settings on the same renderer ([`crate::bench::measure_with`]). Results go to CSV and
+//! JSON, charts (error against planes, error against GPU frame time with the Pareto
+//! front) and side-by-side pictures: GPU, reference, difference.
 
 pub mod charts;
 pub mod metrics;

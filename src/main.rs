@@ -64,17 +64,16 @@ enum Command {
 
 #[derive(Args)]
 struct ReferenceArgs {
-    /// Scene, time, output size, texture size and water grid of the frame (the plane
-    /// count does not matter: the reference has no planes).
+    /// The frame: the reference has no planes and no method.
     #[command(flatten)]
-    scene: SceneArgs,
+    frame: FrameArgs,
     /// Photons traced (two independent halves of N/2 each).
-    #[arg(long, value_name = "N", default_value_t = 4_000_000,
+    #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
           value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
     photons: u64,
     /// Seed of the photons' random streams: for one frame the result depends on N and S
     /// alone, not on the number of threads.
-    #[arg(long, value_name = "S", default_value_t = 1)]
+    #[arg(long, value_name = "S", default_value_t = reference::Config::default().seed)]
     seed: u64,
     /// Radius of the image's photon density estimate, metres (default: about 64
     /// photons per disc on flat water).
@@ -91,12 +90,9 @@ struct ReferenceArgs {
 
 #[derive(Args)]
 struct AccuracyArgs {
-    /// Scene file (TOML); the embedded default scene if absent.
-    #[arg(long, value_name = "FILE")]
-    scene: Option<PathBuf>,
-    /// Time in seconds of the frame compared.
-    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
-    time: f32,
+    /// The frame compared (its planes and method are swept).
+    #[command(flatten)]
+    frame: FrameArgs,
     /// Plane counts to sweep (for the image-space method: march samples).
     #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
           default_value = "1,2,5,10,20,50",
@@ -106,17 +102,6 @@ struct AccuracyArgs {
     #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
           value_parser = parse_method)]
     method: Vec<Method>,
-    /// Output size, WIDTHxHEIGHT.
-    #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
-    size: [u32; 2],
-    /// Width and height of each object's textures (GPU and reference).
-    #[arg(long, value_name = "S", default_value_t = Settings::default().texture_size,
-          value_parser = clap::value_parser!(u32).range(8..=8192))]
-    texture_size: u32,
-    /// Water surface vertices per side.
-    #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
-          value_parser = clap::value_parser!(u32).range(2..=2048))]
-    water_grid: u32,
     /// Photons the reference traces (half in each of its two independent halves).
     #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
           value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
@@ -198,23 +183,15 @@ struct BenchArgs {
     capture: CaptureArgs,
 }
 
+/// Which frame: the scene, the time, and the sizes of its targets and water.
 #[derive(Args)]
-struct SceneArgs {
+struct FrameArgs {
     /// Scene file (TOML); the embedded default scene (a pool and a teapot) if absent.
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
     /// Time in seconds: the water's waves are a deterministic function of it.
     #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
     time: f32,
-    /// How the caustic map is made: planes (the paper's reference planes) or image-space
-    /// (image-space caustic mapping: each water vertex's light ray marched through the
-    /// depth texture, at the planes' depths, to the surface it meets).
-    #[arg(long, value_name = "METHOD", default_value_t = Method::Planes, value_parser = parse_method)]
-    method: Method,
-    /// Number of reference planes N slicing each object along its refracted viewing ray.
-    #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
-          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
-    planes: u32,
     /// Output size, WIDTHxHEIGHT.
     #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
     size: [u32; 2],
@@ -226,6 +203,22 @@ struct SceneArgs {
     #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
           value_parser = clap::value_parser!(u32).range(2..=2048))]
     water_grid: u32,
+}
+
+/// A frame and how the renderer makes it: the caustic method and the planes.
+#[derive(Args)]
+struct SceneArgs {
+    #[command(flatten)]
+    frame: FrameArgs,
+    /// How the caustic map is made: planes (the paper's reference planes) or image-space
+    /// (image-space caustic mapping: each water vertex's light ray marched through the
+    /// depth texture, at the planes' depths, to the surface it meets).
+    #[arg(long, value_name = "METHOD", default_value_t = Method::Planes, value_parser = parse_method)]
+    method: Method,
+    /// Number of reference planes N slicing each object along its refracted viewing ray.
+    #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    planes: u32,
 }
 
 #[derive(Args)]
@@ -407,18 +400,31 @@ fn parse_size(s: &str) -> Result<[u32; 2], String> {
     Ok([parse(w)?, parse(h)?])
 }
 
-impl SceneArgs {
+impl FrameArgs {
+    /// The scene, and settings of these sizes (the default method and planes).
     fn load(&self) -> anyhow::Result<(Scene, Settings)> {
         let scene = match &self.scene {
             Some(path) => Scene::load(path)?,
             None => Scene::default_scene()?,
         };
         let settings = Settings {
-            method: self.method,
-            planes: self.planes,
             size: self.size,
             texture_size: self.texture_size,
             water_grid: self.water_grid,
+            ..Settings::default()
+        };
+        settings.validate()?;
+        Ok((scene, settings))
+    }
+}
+
+impl SceneArgs {
+    fn load(&self) -> anyhow::Result<(Scene, Settings)> {
+        let (scene, frame) = self.frame.load()?;
+        let settings = Settings {
+            method: self.method,
+            planes: self.planes,
+            ..frame
         };
         settings.validate()?;
         Ok((scene, settings))
@@ -475,7 +481,7 @@ fn render_frame(
     settings: Settings,
 ) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
-    let timings = renderer.render(ctx, scene, args.scene.time)?;
+    let timings = renderer.render(ctx, scene, args.scene.frame.time)?;
     let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
     let frame = output::read_frame(ctx, renderer)?;
     frame
@@ -483,7 +489,7 @@ fn render_frame(
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!(
         "frame t = {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
-        args.scene.time,
+        args.scene.frame.time,
         settings.method,
         settings.planes,
         settings.size[0],
@@ -679,7 +685,7 @@ fn view(event_loop: viewer::EventLoop, args: &ViewArgs) -> anyhow::Result<()> {
             },
             frames: args.frames,
             screenshot: args.screenshot.clone(),
-            time: args.scene.time,
+            time: args.scene.frame.time,
             paused: args.paused,
             script,
             debug_view,
@@ -723,24 +729,14 @@ fn default_command() -> anyhow::Result<()> {
 }
 
 fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
-    let scene = match &args.scene {
-        Some(path) => Scene::load(path)?,
-        None => Scene::default_scene()?,
-    };
-    let settings = Settings {
-        size: args.size,
-        texture_size: args.texture_size,
-        water_grid: args.water_grid,
-        ..Settings::default()
-    };
-    settings.validate()?;
+    let (scene, settings) = args.frame.load()?;
     anyhow::ensure!(
         args.radius.is_none_or(|r| r > 0.0 && r.is_finite()),
         "--radius must be a positive number of metres"
     );
     let config = caustics::accuracy::Config {
         settings,
-        time: args.time,
+        time: args.frame.time,
         planes: args.planes.clone(),
         methods: args.method.clone(),
         filter: args.filter,
@@ -795,7 +791,7 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
 
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
-    let files = output::export(&args.out, &scene, &settings, args.scene.time)?;
+    let files = output::export(&args.out, &scene, &settings, args.scene.frame.time)?;
     println!("wrote {}", files.join(", "));
     Ok(())
 }
@@ -833,14 +829,14 @@ struct ReferenceSummary<'a> {
 }
 
 fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
-    let (scene, settings) = args.scene.load()?;
+    let (scene, settings) = args.frame.load()?;
     let config = reference::Config {
         photons: args.photons,
         seed: args.seed,
         radius: args.radius,
         image: !args.no_image,
     };
-    let r = reference::render(&scene, &settings, args.scene.time, &config, true)?;
+    let r = reference::render(&scene, &settings, args.frame.time, &config, true)?;
     let dir = &args.out;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let image = match &r.image {
@@ -870,7 +866,7 @@ fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
     }
     println!(
         "reference t = {} s, {} photons (seed {}), textures {}^2, water {}^2, radius {:.4} m: {:.1} s",
-        args.scene.time,
+        args.frame.time,
         r.photons,
         r.seed,
         settings.texture_size,
@@ -898,11 +894,11 @@ fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
     }
     let summary = ReferenceSummary {
         scene: args
-            .scene
+            .frame
             .scene
             .as_ref()
             .map_or_else(|| "default".to_string(), |p| p.display().to_string()),
-        time: args.scene.time,
+        time: args.frame.time,
         settings: &settings,
         photons: r.photons,
         seed: r.seed,

@@ -11,30 +11,10 @@ use std::process::Command;
 use caustics::passes::caustic_map::{check_beam_lists, check_buffers};
 use caustics::passes::{Method, Settings};
 
-const WAVY: &str = r#"
-[[water.waves]]
-amplitude = 0.02
-wavelength = 0.9
-direction = [1.0, 0.35]
-[[water.waves]]
-amplitude = 0.012
-wavelength = 0.5
-direction = [-0.45, 1.0]
-phase = 1.3
-"#;
-
-/// One steep wave focusing about 1.1 m down, inside the teapot.
-const STEEP_WAVE: &str = r#"
-[[water.waves]]
-amplitude = 0.09
-wavelength = 1.0
-direction = [1.0, 0.2]
-"#;
-
 #[test]
 fn every_target_stays_finite_for_any_sample_count() {
     let ctx = common::context();
-    for (water, waves) in [("wavy", WAVY), ("steep", STEEP_WAVE)] {
+    for (water, waves) in [("wavy", common::WAVY), ("steep", common::STEEP_WAVE)] {
         let scene = common::default_with_waves(waves);
         for planes in [1, 2, 16, 256] {
             let settings = Settings {
@@ -190,7 +170,7 @@ fn only_the_planes_method_is_refused_for_its_beam_lists() {
 #[test]
 fn caustic_maps_against_the_finest_image_space_map() {
     let ctx = common::context();
-    let scene = common::default_with_waves(WAVY);
+    let scene = common::default_with_waves(common::WAVY);
     let map = |method: Method, planes: u32| {
         let settings = Settings {
             method,

@@ -6,30 +6,14 @@ mod common;
 
 use caustics::passes::Settings;
 
-const STEEP_WAVE: &str = r#"
-# One steep wave: curvature A k^2 = 3.6 /m focuses about 1.1 m down, inside the teapot.
-[[water.waves]]
-amplitude = 0.09
-wavelength = 1.0
-direction = [1.0, 0.2]
-"#;
-
-const WAVY: &str = r#"
-[[water.waves]]
-amplitude = 0.02
-wavelength = 0.9
-direction = [1.0, 0.35]
-[[water.waves]]
-amplitude = 0.012
-wavelength = 0.5
-direction = [-0.45, 1.0]
-phase = 1.3
-"#;
-
 #[test]
 fn every_target_stays_finite_for_any_plane_count_and_water() {
     let ctx = common::context();
-    for (water, waves) in [("flat", ""), ("wavy", WAVY), ("steep", STEEP_WAVE)] {
+    for (water, waves) in [
+        ("flat", ""),
+        ("wavy", common::WAVY),
+        ("steep", common::STEEP_WAVE),
+    ] {
         let scene = common::default_with_waves(waves);
         for planes in [1, 2, 5, 50, 256] {
             let settings = Settings {

@@ -116,6 +116,28 @@ direction = [-0.4, 1.0]
 phase = 1.0
 "#;
 
+/// Two moderate waves for the default scene (`default_with_waves`).
+pub const WAVY: &str = r#"
+[[water.waves]]
+amplitude = 0.02
+wavelength = 0.9
+direction = [1.0, 0.35]
+[[water.waves]]
+amplitude = 0.012
+wavelength = 0.5
+direction = [-0.45, 1.0]
+phase = 1.3
+"#;
+
+/// One steep wave: curvature `A k^2` = 3.6 /m focuses about 1.1 m down, inside the
+/// default scene's teapot.
+pub const STEEP_WAVE: &str = r#"
+[[water.waves]]
+amplitude = 0.09
+wavelength = 1.0
+direction = [1.0, 0.2]
+"#;
+
 /// Where tests write pictures for a person to look at when they fail.
 pub fn output_dir() -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("test-output");

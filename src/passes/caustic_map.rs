@@ -108,11 +108,25 @@ fn draw_offset(o: usize, k: u32) -> u64 {
     ((o * MAX_PLANES as usize + k as usize) * 16) as u64
 }
 
+/// The pipelines of the method a renderer is built for.
+enum Pipelines {
+    /// The paper's: slab tiles and beam lists (compute), then each plane's draw.
+    Planes {
+        tiles: vk::Pipeline,
+        beams: vk::Pipeline,
+        draw: vk::Pipeline,
+    },
+    /// Image-space caustic mapping: each vertex's ray hit (compute), then one draw of
+    /// every water triangle at its vertices' hits.
+    ImageSpace {
+        hits: vk::Pipeline,
+        draw: vk::Pipeline,
+    },
+}
+
 pub struct CausticMap {
     render_pass: vk::RenderPass,
-    pipeline: vk::Pipeline,
-    tiles_pipeline: vk::Pipeline,
-    beams_pipeline: vk::Pipeline,
+    pipelines: Pipelines,
     /// Per object and tile, the slabs holding surface there (`glsl/slab_tiles.comp`).
     pub slab_tiles: Buffer,
     /// Per object and plane, the triangles whose beams may land on it (`glsl/beams.comp`).
@@ -122,9 +136,6 @@ pub struct CausticMap {
     /// Image-space caustic mapping: per object and water vertex, where its light ray
     /// meets the surface (`glsl/image_space_hits.comp`).
     pub hits: Buffer,
-    hits_pipeline: vk::Pipeline,
-    image_space_pipeline: vk::Pipeline,
-    method: Method,
     stencil: bool,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
@@ -165,36 +176,6 @@ impl CausticMap {
             }),
             "caustic map: render pass",
         )?;
-        let fragment = if stencil {
-            "caustic.frag"
-        } else {
-            "caustic_discard.frag"
-        };
-        let (vs, fs) = (layout.spirv("caustic.vert"), layout.spirv(fragment));
-        let mut desc = GraphicsPipelineDesc::new(
-            "caustic map: pipeline",
-            &vs,
-            &fs,
-            render_pass,
-            layout.pipeline,
-        );
-        desc.blend = Blend::Additive;
-        desc.stencil_equal = stencil;
-        // Fragments sit at depth 1, the depth texture's clear value: `!=` rejects texels
-        // where no surface was drawn, before the fragment shader, whatever the slab test.
-        desc.depth_test = true;
-        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
-        let pipeline = ctx.create_graphics_pipeline(&desc)?;
-        let tiles_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("slab_tiles.comp"),
-            layout.pipeline,
-            "caustic map: slab tiles",
-        )?;
-        let beams_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("beams.comp"),
-            layout.pipeline,
-            "caustic map: beam lists",
-        )?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let slab_tiles = ctx.create_buffer(
             (MAX_OBJECTS * SLAB_TILES * SLAB_TILES * MAX_PLANES as usize / 8) as u64,
@@ -217,27 +198,6 @@ impl CausticMap {
             MemoryLocation::GpuOnly,
             "caustic map: image-space hits",
         )?;
-        let hits_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("image_space_hits.comp"),
-            layout.pipeline,
-            "caustic map: image-space hits",
-        )?;
-        // Image-space caustic mapping: no slab test, the same depth test and blending.
-        let (vs, fs) = (
-            layout.spirv("image_space.vert"),
-            layout.spirv("caustic.frag"),
-        );
-        let mut desc = GraphicsPipelineDesc::new(
-            "caustic map: image-space pipeline",
-            &vs,
-            &fs,
-            render_pass,
-            layout.pipeline,
-        );
-        desc.blend = Blend::Additive;
-        desc.depth_test = true;
-        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
-        let image_space_pipeline = ctx.create_graphics_pipeline(&desc)?;
         let beam_lists = ctx.create_buffer(
             list_bytes,
             storage,
@@ -250,6 +210,44 @@ impl CausticMap {
             MemoryLocation::GpuOnly,
             "caustic map: beam draws",
         )?;
+        // One draw pipeline either way: additive blending, and fragments at depth 1, the
+        // depth texture's clear value, so that `!=` rejects texels where no surface was
+        // drawn before the fragment shader runs. The planes method adds its slab test;
+        // image-space caustic mapping has none.
+        let (vertex, fragment, name) = match method {
+            Method::Planes if stencil => ("caustic.vert", "caustic.frag", "caustic map: pipeline"),
+            Method::Planes => (
+                "caustic.vert",
+                "caustic_discard.frag",
+                "caustic map: pipeline",
+            ),
+            Method::ImageSpace => (
+                "image_space.vert",
+                "caustic.frag",
+                "caustic map: image-space pipeline",
+            ),
+        };
+        let (vs, fs) = (layout.spirv(vertex), layout.spirv(fragment));
+        let mut desc = GraphicsPipelineDesc::new(name, &vs, &fs, render_pass, layout.pipeline);
+        desc.blend = Blend::Additive;
+        desc.stencil_equal = stencil && method == Method::Planes;
+        desc.depth_test = true;
+        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
+        let draw = ctx.create_graphics_pipeline(&desc)?;
+        let compute = |shader: &str, name: &str| {
+            ctx.create_compute_pipeline(&layout.spirv(shader), layout.pipeline, name)
+        };
+        let pipelines = match method {
+            Method::Planes => Pipelines::Planes {
+                tiles: compute("slab_tiles.comp", "caustic map: slab tiles")?,
+                beams: compute("beams.comp", "caustic map: beam lists")?,
+                draw,
+            },
+            Method::ImageSpace => Pipelines::ImageSpace {
+                hits: compute("image_space_hits.comp", "caustic map: image-space hits")?,
+                draw,
+            },
+        };
         let mut targets = Vec::new();
         for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
             let map = ctx.create_image(
@@ -266,31 +264,31 @@ impl CausticMap {
         }
         Ok(Self {
             render_pass,
-            pipeline,
-            tiles_pipeline,
-            beams_pipeline,
+            pipelines,
             slab_tiles,
             beam_lists,
             beam_draws,
             hits,
-            hits_pipeline,
-            image_space_pipeline,
-            method,
             stencil,
             targets,
         })
     }
 
     pub fn record(&self, f: &mut FrameRecorder<'_>) {
-        match self.method {
-            Method::Planes => self.record_planes(f),
-            Method::ImageSpace => self.record_image_space(f),
+        match self.pipelines {
+            Pipelines::Planes { tiles, beams, draw } => self.record_planes(f, tiles, beams, draw),
+            Pipelines::ImageSpace { hits, draw } => self.record_image_space(f, hits, draw),
         }
     }
 
     /// Image-space caustic mapping: every vertex's ray hit, then per object one draw of
     /// every water triangle at its vertices' hits.
-    fn record_image_space(&self, f: &mut FrameRecorder<'_>) {
+    fn record_image_space(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        hits: vk::Pipeline,
+        draw: vk::Pipeline,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let vertices = f.info.water_vertices;
         // The previous frame's draws have read the hits before they are written again.
@@ -298,7 +296,7 @@ impl CausticMap {
             .memory_barrier(S::VERTEX_SHADER, A::empty(), S::COMPUTE_SHADER, A::empty());
         f.begin("caustic map: image-space hits", f.info.fine);
         for o in 0..self.targets.len() {
-            f.bind_compute_indices(self.hits_pipeline, [o as u32, vertices, 0, 0]);
+            f.bind_compute_indices(hits, [o as u32, vertices, 0, 0]);
             f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
         }
         f.end();
@@ -316,7 +314,7 @@ impl CausticMap {
                 map.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
-            f.bind_indices(self.image_space_pipeline, [o as u32, vertices, 0, 0]);
+            f.bind_indices(draw, [o as u32, vertices, 0, 0]);
             f.rec.draw(3 * f.info.water_triangles);
             f.rec.end_render_pass();
             f.end();
@@ -325,8 +323,14 @@ impl CausticMap {
 
     /// The paper's method: slab tiles, beam lists, then per object and plane one
     /// indirect draw of the plane's list.
-    fn record_planes(&self, f: &mut FrameRecorder<'_>) {
-        self.record_beam_lists(f);
+    fn record_planes(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        tiles: vk::Pipeline,
+        beams: vk::Pipeline,
+        draw: vk::Pipeline,
+    ) {
+        self.record_beam_lists(f, tiles, beams);
         let planes = f.info.planes;
         for (o, (map, fb)) in self.targets.iter().enumerate() {
             let object = format!("caustic map: {}", f.info.names[o]);
@@ -343,7 +347,7 @@ impl CausticMap {
                 let last = (first + PLANE_BATCH).min(planes) - 1;
                 f.begin(&format!("{object}: planes {first}-{last}"), f.info.fine);
                 for k in first..=last {
-                    f.bind(self.pipeline, o as u32, k);
+                    f.bind(draw, o as u32, k);
                     if self.stencil {
                         f.rec.set_stencil_reference(k);
                     }
@@ -357,7 +361,12 @@ impl CausticMap {
     }
 
     /// Steps 1 and 2: every object's slab tiles, then its beam lists and their draws.
-    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>) {
+    fn record_beam_lists(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        tiles: vk::Pipeline,
+        beams: vk::Pipeline,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // The previous frame's caustic pass has read the tiles and lists before they reset.
         f.rec.memory_barrier(
@@ -376,7 +385,7 @@ impl CausticMap {
         );
         f.begin("caustic map: slab tiles", f.info.fine);
         for (o, (map, _)) in self.targets.iter().enumerate() {
-            f.bind_compute(self.tiles_pipeline, o as u32);
+            f.bind_compute(tiles, o as u32);
             let e = map.extent();
             f.rec.dispatch(e.width.div_ceil(8), e.height.div_ceil(8));
         }
@@ -389,7 +398,7 @@ impl CausticMap {
         );
         f.begin("caustic map: beam lists", f.info.fine);
         for o in 0..self.targets.len() {
-            f.bind_compute(self.beams_pipeline, o as u32);
+            f.bind_compute(beams, o as u32);
             f.rec
                 .dispatch(f.info.water_triangles.div_ceil(64).max(1), 1);
         }
@@ -408,14 +417,20 @@ impl CausticMap {
             ctx.destroy_image(map);
         }
         ctx.destroy_buffer(self.hits);
-        ctx.destroy_pipeline(self.image_space_pipeline);
-        ctx.destroy_pipeline(self.hits_pipeline);
+        match self.pipelines {
+            Pipelines::Planes { tiles, beams, draw } => {
+                ctx.destroy_pipeline(draw);
+                ctx.destroy_pipeline(beams);
+                ctx.destroy_pipeline(tiles);
+            }
+            Pipelines::ImageSpace { hits, draw } => {
+                ctx.destroy_pipeline(draw);
+                ctx.destroy_pipeline(hits);
+            }
+        }
         ctx.destroy_buffer(self.beam_draws);
         ctx.destroy_buffer(self.beam_lists);
         ctx.destroy_buffer(self.slab_tiles);
-        ctx.destroy_pipeline(self.beams_pipeline);
-        ctx.destroy_pipeline(self.tiles_pipeline);
-        ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);
     }
 }

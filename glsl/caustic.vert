@@ -21,7 +21,7 @@ void main() {
     uint o = pc.indices.x;
     uint k = pc.indices.y;
     ObjectFrame f = objects[o];
-    uint tri = beam_lists[beam_list_start(o, k) + uint(gl_VertexIndex) / 3u];
+    uint tri = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];
     uint corner = uint(gl_VertexIndex) % 3u;
 
     vec3 p[3];
@@ -31,7 +31,7 @@ void main() {
     load_beam(tri, p, t);
     bool ok = meet_plane(p, t, f.v.xyz, f.v.w + plane_depth(k, planes()) * f.extent.z, q, s);
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) {
+    if (!ok || !caustic_corner(f, p, t, beam_sunlit(tri), q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;
         intensity = 0.0;
         plane_irradiance = 0.0;

@@ -33,7 +33,8 @@ struct ObjectFrame {
 };
 
 layout(set = 0, binding = 1, std430) readonly buffer Objects { ObjectFrame objects[]; };
-// Water vertices interleaved: position (xyz, 1), normal (xyz, 0).
+// Water vertices interleaved: position (xyz, 1), normal (xyz, w: 1 where the sun
+// reaches the vertex, 0 in a crest's shadow).
 #ifndef WRITES_WATER_VERTICES
 readonly
 #endif
@@ -82,7 +83,9 @@ readonly
 #endif
 layout(set = 0, binding = 13, std430) buffer Hits { Hit hits[]; };
 
-// x: object index, y: reference plane k (image-space caustic mapping: water vertices).
+// x: object index, y: reference plane k (image-space caustic mapping: water vertices),
+// z and w: the planes method's batch of beam lists (its first plane and its capacity;
+// image-space: the batch's first object, whose hits come first in the hit buffer).
 layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }
@@ -128,9 +131,11 @@ uint slab_tile_word(uint object, uvec2 tile, uint k) {
     return ((object * SLAB_TILES + tile.y) * SLAB_TILES + tile.x) * (MAX_PLANES / 32u) + k / 32u;
 }
 
-// Where beam list (object, plane k) starts: every list has room for every triangle.
-uint beam_list_start(uint object, uint k) {
-    return (object * planes() + k) * frame.counts.z;
+// Where beam list (object, plane k) starts. The lists hold one batch of planes at a
+// time, `capacity` planes from plane `first` (a batch fits the device's largest storage
+// buffer); every list has room for every triangle.
+uint beam_list_start(uint object, uint k, uint first, uint capacity) {
+    return (object * capacity + (k - first)) * frame.counts.z;
 }
 
 // The beam of water triangle `tri`: its corners p and refracted edge rays t
@@ -142,6 +147,13 @@ void load_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
         p[i] = water_vertices[2u * vi].xyz;
         t[i] = refract(frame.light.xyz, water_vertices[2u * vi + 1u].xyz, inv_eta);
     }
+}
+
+// The share of water triangle `tri`'s corners that the sun reaches (Surface::sunlit).
+float beam_sunlit(uint tri) {
+    float lit = 0.0;
+    for (int i = 0; i < 3; ++i) lit += water_vertices[2u * water_indices[3u * tri + uint(i)] + 1u].w;
+    return lit / 3.0;
 }
 
 // Where the beam meets the plane dot(x, v) = depth: corners q and distances s along the
@@ -169,11 +181,12 @@ bool meet_plane(vec3 p[3], vec3 t[3], vec3 v, float depth, out vec3 q[3], out fl
 // form would count the surface's tilt against v_r as focusing). The surface's, not the
 // hit triangle's: a triangle stretched across a depth discontinuity lies along the rays. A beam whose A_d is under a texel is drawn instead as a small triangle that
 // covers exactly one sample, the texel centre nearest its centroid, carrying the beam's
-// whole flux. `tex`: the corner's position in the caustic map; `plane_irradiance`: flux
-// per area of the plane across v_r. False for a degenerate water triangle (nothing
-// drawn).
-bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], uint corner,
-                    bool on_surface, vec3 n, out vec2 tex, out float intensity,
+// whole flux. `sunlit`: the share of the water triangle the sun reaches (beam_sunlit).
+// `tex`: the corner's position in the caustic map; `plane_irradiance`: flux per area of
+// the plane across v_r. False for a degenerate water triangle, or one the sun does not
+// light (nothing drawn).
+bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3], float s[3],
+                    uint corner, bool on_surface, vec3 n, out vec2 tex, out float intensity,
                     out float plane_irradiance) {
     vec3 L = frame.light.xyz;
     vec3 v = f.v.xyz;
@@ -188,9 +201,12 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], vec3 q[3], float s[3], 
     intensity = 0.0;
     plane_irradiance = 0.0;
     if (!(area_w > 0.0)) return false;
-    float cos_w = abs(dot(w / (2.0 * area_w), L));
+    // Only the side facing the sun takes in light (w points up: the triangles wind
+    // counter-clockwise seen from above).
+    float cos_w = max(0.0, -dot(w / (2.0 * area_w), L));
     float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
-    float flux = frame.light.w * area_w * cos_w * transmit;
+    float flux = frame.light.w * area_w * cos_w * transmit * sunlit;
+    if (!(flux > 0.0)) return false;
     if (area_d >= texel_area) {
         float absorbed = exp(-frame.water.y * s[corner]);
         plane_irradiance = flux / area_d * absorbed;

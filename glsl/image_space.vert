@@ -6,7 +6,8 @@
 // area across ray i (see caustic_corner), and the same one-texel splat below a texel as
 // caustic.vert. Every corner computes the whole triangle so that all three agree on
 // A_d. A triangle with a vertex
-// whose ray met no surface draws nothing. pc.indices: (object, water vertices).
+// whose ray met no surface draws nothing. pc.indices: (object, water vertices, -, first
+// object of the batch the hit buffer holds).
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
@@ -18,6 +19,7 @@ const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 void main() {
     uint o = pc.indices.x;
     uint vertices = pc.indices.y;
+    uint slot = o - pc.indices.z;
     ObjectFrame f = objects[o];
     uint tri = uint(gl_VertexIndex) / 3u;
     uint corner = uint(gl_VertexIndex) % 3u;
@@ -29,16 +31,16 @@ void main() {
     load_beam(tri, p, t);
     bool ok = true;
     for (int i = 0; i < 3; ++i) {
-        vec4 h = hits[o * vertices + water_indices[3u * tri + uint(i)]].point;
+        vec4 h = hits[slot * vertices + water_indices[3u * tri + uint(i)]].point;
         q[i] = h.xyz;
         s[i] = h.w;
         ok = ok && h.w >= 0.0;
     }
     // The surface's normal where this corner's ray meets it (a beam under a texel has
     // its corners within that texel).
-    vec3 n = hits[o * vertices + water_indices[3u * tri + corner]].normal.xyz;
+    vec3 n = hits[slot * vertices + water_indices[3u * tri + corner]].normal.xyz;
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, q, s, corner, true, n, tex, intensity, plane_irradiance)) {
+    if (!ok || !caustic_corner(f, p, t, beam_sunlit(tri), q, s, corner, true, n, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;
         intensity = 0.0;
         plane_irradiance = 0.0;

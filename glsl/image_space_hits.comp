@@ -14,7 +14,7 @@
 // leaves the box without such a sample, or does not advance along v_r, meets nothing:
 // s = -1. With the hit goes the surface's normal there, from the depth texture's
 // differences: once per vertex, for all the triangles that share it.
-// pc.indices: (object, water vertices).
+// pc.indices: (object, water vertices, -, first object of the batch the hits hold).
 #define WRITES_HITS
 #include "common.glsl"
 
@@ -128,5 +128,5 @@ void main() {
     float s = march(o, p, t);
     vec3 hit = p + max(s, 0.0) * t;
     vec3 n = s >= 0.0 ? surface_normal(o, objects[o], to_texture(objects[o], hit).xy) : vec3(0.0);
-    hits[o * vertices + i] = Hit(vec4(hit, s), vec4(n, 0.0));
+    hits[(o - pc.indices.z) * vertices + i] = Hit(vec4(hit, s), vec4(n, 0.0));
 }

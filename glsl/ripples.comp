@@ -57,10 +57,11 @@ void main() {
     float hx = (field(cur, c + ivec2(1, 0), g) - field(cur, c - ivec2(1, 0), g)) / (2.0 * cell.x);
     float hz = (field(cur, c + ivec2(0, 1), g) - field(cur, c - ivec2(0, 1), g)) / (2.0 * cell.y);
     vec4 p = water_vertices[2u * i];
-    vec3 n = water_vertices[2u * i + 1u].xyz;
+    vec4 n = water_vertices[2u * i + 1u];
     // The analytic normal is (-dh/dx, 1, -dh/dz) normalised: add the ripple's slope.
     vec3 tilt = vec3(n.x / n.y - hx, 1.0, n.z / n.y - hz);
     water_vertices[2u * i] = vec4(p.x, p.y + h, p.z, p.w);
-    water_vertices[2u * i + 1u] = vec4(normalize(tilt), 0.0);
+    // w: whether the sun reaches the vertex (the analytic surface's crest shadows).
+    water_vertices[2u * i + 1u] = vec4(normalize(tilt), n.w);
 #endif
 }

@@ -160,11 +160,14 @@ pub struct Beam {
 }
 
 impl Beam {
-    /// The beam of water triangle `p` with vertex normals `n`, lit by irradiance `e0`
-    /// along `light`. `fresnel` multiplies in the transmittance (1 in the paper).
+    /// The beam of water triangle `p` (counter-clockwise seen from above) with vertex
+    /// normals `n`, lit by irradiance `e0` along `light`; `sunlit` is the share of its
+    /// corners the sun reaches ([`crate::scene::Surface::sunlit`]). Only the side facing
+    /// the sun takes in light. `fresnel` multiplies in the transmittance (1 in the paper).
     pub fn new(
         p: [Vec3; 3],
         n: [Vec3; 3],
+        sunlit: f32,
         light: Vec3,
         e0: f32,
         eta: f32,
@@ -175,7 +178,7 @@ impl Beam {
         if area <= 0.0 {
             return None;
         }
-        let cos = cross.normalize().dot(light).abs();
+        let cos = (-cross.normalize().dot(light)).max(0.0);
         let t = if fresnel {
             1.0 - fresnel_reflectance(cos, eta)
         } else {
@@ -185,7 +188,7 @@ impl Beam {
         Some(Beam {
             corners: p,
             rays: [rays[0]?, rays[1]?, rays[2]?],
-            flux: e0 * area * cos * t,
+            flux: e0 * area * cos * t * sunlit,
         })
     }
 
@@ -260,12 +263,13 @@ mod tests {
     fn flat_water_beam_intensity_is_the_analytic_value() {
         let light = Vec3::new(0.3, -1.0, 0.2).normalize();
         let eta = 1.333;
+        // Counter-clockwise seen from above, as the water mesh winds its triangles.
         let p = [
             Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(0.1, 0.0, 0.0),
             Vec3::new(0.0, 0.0, 0.1),
+            Vec3::new(0.1, 0.0, 0.0),
         ];
-        let beam = Beam::new(p, [Vec3::Y; 3], light, 1.0, eta, false).unwrap();
+        let beam = Beam::new(p, [Vec3::Y; 3], 1.0, light, 1.0, eta, false).unwrap();
         let (q, s) = beam.meet_plane(Vec3::NEG_Y, 1.0).unwrap();
         let t = mean_transmitted(light, eta);
         let k = 0.2;

@@ -45,7 +45,12 @@ fn expected_flux(scene: &Scene, frame: &common::Frame, plane_depth: f32) -> (f64
     for t in water.indices.chunks_exact(3) {
         let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
         let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
-        let beam = Beam::new(p, n, light, 1.0, eta, false).expect("beam exists");
+        let sunlit = t
+            .iter()
+            .map(|i| frame.inputs.sunlit[*i as usize])
+            .sum::<f32>()
+            / 3.0;
+        let beam = Beam::new(p, n, sunlit, light, 1.0, eta, false).expect("beam exists");
         let (q, s) = beam
             .meet_plane(v, plane_depth)
             .expect("beam meets the floor");

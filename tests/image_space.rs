@@ -8,8 +8,9 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use caustics::passes::caustic_map::{check_beam_lists, check_buffers};
+use caustics::passes::caustic_map::plan_buffers;
 use caustics::passes::{Method, Settings};
+use caustics::vk::Limits;
 
 #[test]
 fn every_target_stays_finite_for_any_sample_count() {
@@ -137,29 +138,69 @@ fn an_unknown_method_is_one_clear_line() {
     );
 }
 
+/// A device whose storage buffers hold 128 MiB (lavapipe's `maxStorageBufferRange`).
+fn limits_128_mib() -> Limits {
+    Limits {
+        max_storage_buffer_range: 128 << 20,
+        max_memory_allocation_size: u64::MAX,
+        max_image_dimension_2d: 16384,
+        max_compute_work_groups: [65535; 2],
+        max_push_constants_size: 128,
+    }
+}
+
 /// The beam lists grow with planes x water triangles and belong to the planes method
-/// only; image-space caustic mapping holds one hit per water vertex instead.
+/// only; image-space caustic mapping holds one hit per water vertex instead. Where the
+/// buffer would exceed the device's limit the work is split into batches (planes, or
+/// objects), and only a single plane or object too large for it is refused.
 #[test]
-fn only_the_planes_method_is_refused_for_its_beam_lists() {
+fn method_buffers_are_split_to_fit_the_device() {
+    let limits = limits_128_mib();
     let planes = Settings {
         planes: 256,
         water_grid: 1024,
         ..Default::default()
     };
-    let image_space = Settings {
-        method: Method::ImageSpace,
+    // 2 x 1023^2 triangles x 4 bytes x 2 objects = 16 MiB a plane: 8 planes a batch.
+    let plan = plan_buffers(&limits, 2, &planes).unwrap();
+    assert_eq!(plan.planes_per_batch, 8, "{plan:?}");
+    assert!(plan.bytes <= 128 << 20);
+    let few = Settings {
+        planes: 16,
+        water_grid: 128,
         ..planes
     };
-    assert!(check_beam_lists(2, &planes).is_err());
-    assert!(check_buffers(2, &planes).is_err());
-    assert!(check_buffers(2, &image_space).is_ok());
+    // The default settings fit in one batch: the frame is drawn as before.
+    assert_eq!(plan_buffers(&limits, 2, &few).unwrap().planes_per_batch, 16);
+    let too_large = Settings {
+        water_grid: 2048,
+        ..planes
+    };
+    // 2 x 2047^2 x 4 x 8 objects = 256 MiB for one plane: refused, naming the flag.
+    let err = plan_buffers(&limits, 8, &too_large)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("maxStorageBufferRange") && err.contains("--water-grid"),
+        "{err}"
+    );
+    let image_space = Settings {
+        method: Method::ImageSpace,
+        water_grid: 1024,
+        ..planes
+    };
+    // 1024^2 vertices x 32 bytes = 32 MiB an object: four objects a batch.
+    let plan = plan_buffers(&limits, 8, &image_space).unwrap();
+    assert_eq!((plan.objects_per_batch, plan.bytes), (4, 128 << 20));
     let too_many_vertices = Settings {
         water_grid: 2048,
         ..image_space
     };
-    // 2048^2 vertices hold 128 MiB of hits and normals per object: four fit in 512 MiB.
-    assert!(check_buffers(4, &too_many_vertices).is_ok());
-    assert!(check_buffers(5, &too_many_vertices).is_err());
+    // 2048^2 vertices hold 128 MiB of hits and normals per object, over the limit.
+    let err = plan_buffers(&limits, 1, &too_many_vertices)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--water-grid"), "{err}");
 }
 
 /// How the shared knob `N` moves each method's caustic map: the relative L1 difference

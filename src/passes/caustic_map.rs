@@ -55,53 +55,81 @@ pub const PLANE_BATCH: u32 = 8;
 /// Tiles per side of the slab-tile grid (`SLAB_TILES` in `glsl/common.glsl`).
 const SLAB_TILES: usize = 32;
 
-/// Largest beam-list buffer a renderer may allocate.
-const MAX_BEAM_LIST_BYTES: u64 = 512 << 20;
+/// Largest beam-list or hit buffer a renderer allocates, whatever the device allows.
+const MAX_METHOD_BUFFER_BYTES: u64 = 512 << 20;
 
-/// Bytes of beam lists `objects` objects need at `settings`, or why they cannot have
-/// them. Every list has room for every triangle: a beam lands on a plane at most once.
-pub fn check_beam_lists(objects: usize, settings: &Settings) -> anyhow::Result<u64> {
-    let triangles = 2 * (settings.water_grid as u64 - 1).pow(2);
-    let bytes = objects.max(1) as u64 * settings.planes as u64 * triangles * 4;
-    anyhow::ensure!(
-        bytes <= MAX_BEAM_LIST_BYTES,
-        "{} planes x {triangles} water triangles x {objects} objects need {} MiB of beam lists, more than {} MiB: lower --planes or --water-grid",
-        settings.planes,
-        bytes >> 20,
-        MAX_BEAM_LIST_BYTES >> 20
-    );
-    Ok(bytes)
+/// How the method's per-frame buffer is split so that it fits the device: the planes
+/// method's beam lists hold `planes_per_batch` planes of every object at a time (each
+/// batch listed, then drawn), image-space caustic mapping's hit buffer holds the hits of
+/// `objects_per_batch` objects at a time. One batch covers everything unless the
+/// buffer would exceed the device's `maxStorageBufferRange` or `maxMemoryAllocationSize`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BufferPlan {
+    pub planes_per_batch: u32,
+    pub objects_per_batch: u32,
+    /// Bytes of the method's buffer.
+    pub bytes: u64,
 }
 
-/// Largest hit buffer a renderer may allocate.
-const MAX_HIT_BYTES: u64 = 512 << 20;
-
-/// Bytes of the image-space hit buffer (one `vec4` per object and water vertex) that
-/// `objects` objects need at `settings`, or why they cannot have them.
-pub fn check_hits(objects: usize, settings: &Settings) -> anyhow::Result<u64> {
-    let vertices = (settings.water_grid as u64).pow(2);
-    // Per vertex and object: the hit and s, and the surface normal (two vec4s).
-    let bytes = objects.max(1) as u64 * vertices * 32;
-    anyhow::ensure!(
-        bytes <= MAX_HIT_BYTES,
-        "{vertices} water vertices x {objects} objects need {} MiB of ray hits, more than {} MiB: lower --water-grid",
-        bytes >> 20,
-        MAX_HIT_BYTES >> 20
-    );
-    Ok(bytes)
-}
-
-/// Checks what `settings.method` allocates in proportion to the scene: the beam lists
-/// of the planes method, the ray hits of image-space caustic mapping.
-pub fn check_buffers(objects: usize, settings: &Settings) -> anyhow::Result<()> {
+/// The split of the method's buffer for `objects` objects at `settings` on a device with
+/// `limits`, or why even one plane (one object) does not fit, with the flag to change.
+pub fn plan_buffers(
+    limits: &vk::Limits,
+    objects: usize,
+    settings: &Settings,
+) -> anyhow::Result<BufferPlan> {
+    let cap = limits.max_storage_buffer().min(MAX_METHOD_BUFFER_BYTES);
+    let objects = objects.max(1) as u64;
+    let grid = settings.water_grid as u64;
     match settings.method {
-        Method::Planes => check_beam_lists(objects, settings).map(drop),
-        Method::ImageSpace => check_hits(objects, settings).map(drop),
+        Method::Planes => {
+            // Every list has room for every triangle: a beam lands on a plane at most once.
+            let triangles = 2 * (grid - 1).pow(2);
+            let per_plane = objects * triangles * 4;
+            let planes = (cap / per_plane).min(settings.planes as u64) as u32;
+            anyhow::ensure!(
+                planes > 0,
+                "one plane's beam lists ({triangles} water triangles x {objects} objects) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
+                per_plane >> 20,
+                cap >> 20,
+                limits.max_storage_buffer_range >> 20
+            );
+            Ok(BufferPlan {
+                planes_per_batch: planes,
+                objects_per_batch: objects as u32,
+                bytes: planes as u64 * per_plane,
+            })
+        }
+        Method::ImageSpace => {
+            // Per vertex and object: the hit and s, and the surface normal (two vec4s).
+            let vertices = grid * grid;
+            let per_object = vertices * 32;
+            let batch = (cap / per_object).min(objects) as u32;
+            anyhow::ensure!(
+                batch > 0,
+                "one object's ray hits ({vertices} water vertices) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
+                per_object >> 20,
+                cap >> 20,
+                limits.max_storage_buffer_range >> 20
+            );
+            Ok(BufferPlan {
+                planes_per_batch: settings.planes,
+                objects_per_batch: batch,
+                bytes: batch as u64 * per_object,
+            })
+        }
     }
 }
 
 /// The size of a buffer the method in use does not read (bindings must stay valid).
 const UNUSED_BYTES: u64 = 16;
+
+/// Work groups `(x, y)` covering `groups` one-dimensional groups within the device's
+/// `maxComputeWorkGroupCount` (the shader folds `y` back into its index).
+fn groups_2d(limits: &vk::Limits, groups: u32) -> (u32, u32) {
+    let x = groups.clamp(1, limits.max_compute_work_groups[0]);
+    (x, groups.div_ceil(x).max(1))
+}
 
 /// Byte offset of the indirect draw of object `o`'s list for plane `k`.
 fn draw_offset(o: usize, k: u32) -> u64 {
@@ -137,6 +165,10 @@ pub struct CausticMap {
     /// meets the surface (`glsl/image_space_hits.comp`).
     pub hits: Buffer,
     stencil: bool,
+    /// How the method's buffer is split into batches.
+    pub plan: BufferPlan,
+    /// The same target kept, for the second and later batches of planes.
+    load_pass: vk::RenderPass,
     /// Per object: (caustic map, framebuffer).
     pub targets: Vec<(Image, vk::Framebuffer)>,
 }
@@ -155,27 +187,36 @@ impl CausticMap {
             vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND | vk::FormatFeatureFlags::SAMPLED_IMAGE,
             "the caustic map's additive blending",
         )?;
+        let plan = plan_buffers(&ctx.info.limits, names.len(), settings)?;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
-        let render_pass = ctx.create_render_pass(
-            &[AttachmentDesc {
-                format: CAUSTIC_FORMAT,
-                clear: true,
-                store: true,
-                initial: vk::ImageLayout::UNDEFINED,
-                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            }],
-            // The depth texture, read-only: its stencil holds the slab indices.
-            Some(AttachmentDesc {
-                format: objects.depth_format,
-                clear: false,
-                store: true,
-                initial: read_only,
-                layout: read_only,
-                final_layout: read_only,
-            }),
-            "caustic map: render pass",
-        )?;
+        let pass = |clear: bool, name: &str| {
+            ctx.create_render_pass(
+                &[AttachmentDesc {
+                    format: CAUSTIC_FORMAT,
+                    clear,
+                    store: true,
+                    initial: if clear {
+                        vk::ImageLayout::UNDEFINED
+                    } else {
+                        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL
+                    },
+                    layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                    final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }],
+                // The depth texture, read-only: its stencil holds the slab indices.
+                Some(AttachmentDesc {
+                    format: objects.depth_format,
+                    clear: false,
+                    store: true,
+                    initial: read_only,
+                    layout: read_only,
+                    final_layout: read_only,
+                }),
+                name,
+            )
+        };
+        let render_pass = pass(true, "caustic map: render pass")?;
+        let load_pass = pass(false, "caustic map: render pass, later batches")?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let slab_tiles = ctx.create_buffer(
             (MAX_OBJECTS * SLAB_TILES * SLAB_TILES * MAX_PLANES as usize / 8) as u64,
@@ -184,13 +225,9 @@ impl CausticMap {
             "caustic map: slab tiles",
         )?;
         let method = settings.method;
-        let list_bytes = match method {
-            Method::Planes => check_beam_lists(names.len(), settings)?,
-            Method::ImageSpace => UNUSED_BYTES,
-        };
-        let hit_bytes = match method {
-            Method::Planes => UNUSED_BYTES,
-            Method::ImageSpace => check_hits(names.len(), settings)?,
+        let (list_bytes, hit_bytes) = match method {
+            Method::Planes => (plan.bytes, UNUSED_BYTES),
+            Method::ImageSpace => (UNUSED_BYTES, plan.bytes),
         };
         let hits = ctx.create_buffer(
             hit_bytes,
@@ -270,6 +307,8 @@ impl CausticMap {
             beam_draws,
             hits,
             stencil,
+            plan,
+            load_pass,
             targets,
         })
     }
@@ -281,8 +320,24 @@ impl CausticMap {
         }
     }
 
-    /// Image-space caustic mapping: every vertex's ray hit, then per object one draw of
-    /// every water triangle at its vertices' hits.
+    /// Opens object `o`'s caustic map: cleared by the first batch, kept by later ones.
+    fn begin_map(&self, f: &FrameRecorder<'_>, o: usize, first_batch: bool) {
+        let (map, fb) = &self.targets[o];
+        let pass = if first_batch {
+            self.render_pass
+        } else {
+            self.load_pass
+        };
+        f.rec.begin_render_pass(
+            pass,
+            *fb,
+            map.extent(),
+            &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
+        );
+    }
+
+    /// Image-space caustic mapping: per batch of objects, every vertex's ray hit, then
+    /// per object one draw of every water triangle at its vertices' hits.
     fn record_image_space(
         &self,
         f: &mut FrameRecorder<'_>,
@@ -291,37 +346,41 @@ impl CausticMap {
     ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let vertices = f.info.water_vertices;
-        // The previous frame's draws have read the hits before they are written again.
-        f.rec
-            .memory_barrier(S::VERTEX_SHADER, A::empty(), S::COMPUTE_SHADER, A::empty());
-        f.begin("caustic map: image-space hits", f.info.fine);
-        for o in 0..self.targets.len() {
-            f.bind_compute_indices(hits, [o as u32, vertices, 0, 0]);
-            f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
-        }
-        f.end();
-        f.rec.memory_barrier(
-            S::COMPUTE_SHADER,
-            A::SHADER_WRITE,
-            S::VERTEX_SHADER,
-            A::SHADER_READ,
-        );
-        for (o, (map, fb)) in self.targets.iter().enumerate() {
-            f.begin(&format!("caustic map: {}", f.info.names[o]), f.info.fine);
-            f.rec.begin_render_pass(
-                self.render_pass,
-                *fb,
-                map.extent(),
-                &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
-            );
-            f.bind_indices(draw, [o as u32, vertices, 0, 0]);
-            f.rec.draw(3 * f.info.water_triangles);
-            f.rec.end_render_pass();
+        let objects = self.targets.len() as u32;
+        for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
+            let last = (first + self.plan.objects_per_batch).min(objects);
+            // Earlier draws (the previous frame's, or batch's) have read the hits
+            // before they are written again.
+            f.rec
+                .memory_barrier(S::VERTEX_SHADER, A::empty(), S::COMPUTE_SHADER, A::empty());
+            f.begin("caustic map: image-space hits", f.info.fine);
+            for o in first..last {
+                f.bind_compute_indices(hits, [o, vertices, first, 0]);
+                f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
+            }
             f.end();
+            f.rec.memory_barrier(
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::VERTEX_SHADER,
+                A::SHADER_READ,
+            );
+            for o in first..last {
+                f.begin(
+                    &format!("caustic map: {}", f.info.names[o as usize]),
+                    f.info.fine,
+                );
+                self.begin_map(f, o as usize, true);
+                f.bind_indices(draw, [o, vertices, first, 0]);
+                f.rec.draw(3 * f.info.water_triangles);
+                f.rec.end_render_pass();
+                f.end();
+            }
         }
     }
 
-    /// The paper's method: slab tiles, beam lists, then per object and plane one
+    /// The paper's method: slab tiles, then per batch of planes (one, unless the beam
+    /// lists would not fit the device) the beam lists and, per object and plane, one
     /// indirect draw of the plane's list.
     fn record_planes(
         &self,
@@ -330,53 +389,47 @@ impl CausticMap {
         beams: vk::Pipeline,
         draw: vk::Pipeline,
     ) {
-        self.record_beam_lists(f, tiles, beams);
+        self.record_slab_tiles(f, tiles);
         let planes = f.info.planes;
-        for (o, (map, fb)) in self.targets.iter().enumerate() {
-            let object = format!("caustic map: {}", f.info.names[o]);
-            f.begin(&object, f.info.fine);
-            f.rec.begin_render_pass(
-                self.render_pass,
-                *fb,
-                map.extent(),
-                &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
-            );
-            // Labelled batches of planes; with `--fine` also timed, which gives the
-            // cost of one plane on GPUs that run draws as they are recorded.
-            for first in (0..planes).step_by(PLANE_BATCH as usize) {
-                let last = (first + PLANE_BATCH).min(planes) - 1;
-                f.begin(&format!("{object}: planes {first}-{last}"), f.info.fine);
-                for k in first..=last {
-                    f.bind(draw, o as u32, k);
-                    if self.stencil {
-                        f.rec.set_stencil_reference(k);
+        let capacity = self.plan.planes_per_batch;
+        for first in (0..planes).step_by(capacity as usize) {
+            let end = (first + capacity).min(planes);
+            self.record_beam_lists(f, beams, first);
+            for o in 0..self.targets.len() {
+                let object = format!("caustic map: {}", f.info.names[o]);
+                f.begin(&object, f.info.fine);
+                self.begin_map(f, o, first == 0);
+                // Labelled batches of planes; with `--fine` also timed, which gives the
+                // cost of one plane on GPUs that run draws as they are recorded.
+                for from in (first..end).step_by(PLANE_BATCH as usize) {
+                    let to = (from + PLANE_BATCH).min(end) - 1;
+                    f.begin(&format!("{object}: planes {from}-{to}"), f.info.fine);
+                    for k in from..=to {
+                        f.bind_indices(draw, [o as u32, k, first, capacity]);
+                        if self.stencil {
+                            f.rec.set_stencil_reference(k);
+                        }
+                        f.rec.draw_indirect(&self.beam_draws, draw_offset(o, k));
                     }
-                    f.rec.draw_indirect(&self.beam_draws, draw_offset(o, k));
+                    f.end();
                 }
+                f.rec.end_render_pass();
                 f.end();
             }
-            f.rec.end_render_pass();
-            f.end();
         }
     }
 
-    /// Steps 1 and 2: every object's slab tiles, then its beam lists and their draws.
-    fn record_beam_lists(
-        &self,
-        f: &mut FrameRecorder<'_>,
-        tiles: vk::Pipeline,
-        beams: vk::Pipeline,
-    ) {
+    /// Step 1: which slabs hold surface in each tile of every object's depth texture.
+    fn record_slab_tiles(&self, f: &mut FrameRecorder<'_>, tiles: vk::Pipeline) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
-        // The previous frame's caustic pass has read the tiles and lists before they reset.
+        // The previous frame's caustic pass has read the tiles before they reset.
         f.rec.memory_barrier(
-            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+            S::VERTEX_SHADER | S::COMPUTE_SHADER,
             A::empty(),
             S::TRANSFER,
             A::empty(),
         );
         f.rec.fill_buffer(&self.slab_tiles, 0);
-        f.rec.fill_buffer(&self.beam_draws, 0);
         f.rec.memory_barrier(
             S::TRANSFER,
             A::TRANSFER_WRITE,
@@ -396,11 +449,32 @@ impl CausticMap {
             S::COMPUTE_SHADER,
             A::SHADER_READ | A::SHADER_WRITE,
         );
+    }
+
+    /// Step 2, for the batch of planes from `first`: every object's beam lists and their
+    /// draws.
+    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>, beams: vk::Pipeline, first: u32) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        // Earlier draws (the previous frame's, or batch's) have read the lists and their
+        // draws before they reset.
+        f.rec.memory_barrier(
+            S::VERTEX_SHADER | S::DRAW_INDIRECT,
+            A::empty(),
+            S::TRANSFER | S::COMPUTE_SHADER,
+            A::empty(),
+        );
+        f.rec.fill_buffer(&self.beam_draws, 0);
+        f.rec.memory_barrier(
+            S::TRANSFER,
+            A::TRANSFER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
         f.begin("caustic map: beam lists", f.info.fine);
+        let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
         for o in 0..self.targets.len() {
-            f.bind_compute(beams, o as u32);
-            f.rec
-                .dispatch(f.info.water_triangles.div_ceil(64).max(1), 1);
+            f.bind_compute_indices(beams, [o as u32, 0, first, self.plan.planes_per_batch]);
+            f.rec.dispatch(x, y);
         }
         f.end();
         f.rec.memory_barrier(
@@ -431,6 +505,7 @@ impl CausticMap {
         ctx.destroy_buffer(self.beam_draws);
         ctx.destroy_buffer(self.beam_lists);
         ctx.destroy_buffer(self.slab_tiles);
+        ctx.destroy_render_pass(self.load_pass);
         ctx.destroy_render_pass(self.render_pass);
     }
 }

@@ -287,6 +287,11 @@ impl FrameRecorder<'_> {
         self.scopes.end(self.rec.ctx, self.rec.cmd);
     }
 
+    /// The device's limits, which dispatches stay within.
+    pub fn limits(&self) -> &vk::Limits {
+        &self.rec.ctx.info.limits
+    }
+
     /// Binds a compute `pipeline` with the frame's bindings for object `object`.
     pub fn bind_compute(&self, pipeline: vk::Pipeline, object: u32) {
         self.rec
@@ -348,6 +353,8 @@ const EXPOSURE: f32 = 1.0;
 pub struct FrameInputs {
     pub time: f32,
     pub water: Mesh,
+    /// Per water vertex, 1 where the sun reaches it and 0 in a crest's shadow.
+    pub sunlit: Vec<f32>,
     pub frames: Vec<TextureFrame>,
 }
 
@@ -355,9 +362,11 @@ impl FrameInputs {
     pub fn new(scene: &Scene, settings: &Settings, time: f32) -> Self {
         let eye = scene.camera(settings.size[0], settings.size[1]).eye;
         let eta = scene.desc.water.eta;
+        let water = scene.surface.mesh(settings.water_grid, time);
         Self {
             time,
-            water: scene.surface.mesh(settings.water_grid, time),
+            sunlit: scene.surface.sunlit(&water, scene.light_dir(), time),
+            water,
             frames: scene
                 .objects
                 .iter()
@@ -435,6 +444,8 @@ pub struct Renderer {
     slots: Vec<FrameSlot>,
     next_slot: usize,
     names: Vec<String>,
+    /// What the per-object textures bind in a scene with no objects.
+    placeholder: Option<vk::Image>,
 }
 
 pub(crate) fn spirv(bytes: &[u8]) -> Vec<u32> {
@@ -446,6 +457,38 @@ pub(crate) fn spirv(bytes: &[u8]) -> Vec<u32> {
 fn timestamp_scopes() -> u32 {
     let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
     1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (4 + batches) + 3
+}
+
+/// Checks the sizes `settings` ask for against the device's limits (the method's
+/// buffers are checked by [`caustic_map::plan_buffers`], which splits them first).
+pub fn check_limits(limits: &vk::Limits, settings: &Settings) -> anyhow::Result<()> {
+    let max = limits.max_image_dimension_2d;
+    anyhow::ensure!(
+        settings.size.iter().all(|s| *s <= max),
+        "the output size {}x{} exceeds this device's largest image side (maxImageDimension2D {max}): lower --size",
+        settings.size[0],
+        settings.size[1]
+    );
+    anyhow::ensure!(
+        settings.texture_size <= max,
+        "the texture size {} exceeds this device's largest image side (maxImageDimension2D {max}): lower --texture-size",
+        settings.texture_size
+    );
+    // The push constants: four indices (glsl/common.glsl's Push block).
+    anyhow::ensure!(
+        limits.max_push_constants_size >= 16,
+        "this device allows {} bytes of push constants; the renderer needs 16",
+        limits.max_push_constants_size
+    );
+    let water_bytes = (settings.water_grid as u64).pow(2) * 32;
+    anyhow::ensure!(
+        water_bytes <= limits.max_storage_buffer(),
+        "the water grid {} needs {} MiB of water vertices, more than this device's storage buffers hold ({} MiB): lower --water-grid",
+        settings.water_grid,
+        water_bytes >> 20,
+        limits.max_storage_buffer() >> 20
+    );
+    Ok(())
 }
 
 impl Renderer {
@@ -462,7 +505,8 @@ impl Renderer {
     ) -> anyhow::Result<Self> {
         settings.validate()?;
         // Checked before anything is created, so that a refusal leaves nothing behind.
-        caustic_map::check_buffers(scene.objects.len(), &settings)?;
+        check_limits(&ctx.info.limits, &settings)?;
+        caustic_map::plan_buffers(&ctx.info.limits, scene.objects.len(), &settings)?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
         let (pool, sets) = ctx.create_descriptor_sets(
@@ -499,6 +543,11 @@ impl Renderer {
         let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
         let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
+        let placeholder = if names.is_empty() {
+            Some(ctx.create_placeholder_texture("no objects: placeholder texture")?)
+        } else {
+            None
+        };
 
         let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
         for (i, set) in sets.into_iter().enumerate() {
@@ -553,6 +602,7 @@ impl Renderer {
             slots,
             next_slot: 0,
             names,
+            placeholder,
         };
         for slot in &renderer.slots {
             renderer.write_descriptors(ctx, slot);
@@ -564,13 +614,14 @@ impl Renderer {
         let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
         let depth_read = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         // Unused array elements repeat the first object's views so that every
-        // descriptor is valid; a scene with no objects binds the frame image instead.
-        let frame_view = self.camera.frame.sampled_view;
+        // descriptor is valid; a scene with no objects binds a placeholder instead.
+        let placeholder = self.placeholder.as_ref().map(|p| p.sampled_view);
         let fill = |views: Vec<vk::ImageView>, layout: vk::ImageLayout| {
             (0..MAX_OBJECTS)
-                .map(|i| match views.get(i).or(views.first()) {
-                    Some(v) => (*v, layout),
-                    None => (frame_view, vk::ImageLayout::GENERAL),
+                .map(|i| match (views.get(i).or(views.first()), placeholder) {
+                    (Some(v), _) => (*v, layout),
+                    (None, Some(p)) => (p, read_only),
+                    (None, None) => unreachable!("a scene without objects has a placeholder"),
                 })
                 .collect::<Vec<_>>()
         };
@@ -700,7 +751,8 @@ impl Renderer {
             .positions
             .iter()
             .zip(&inputs.water.normals)
-            .map(|(p, n)| [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, 0.0])
+            .zip(&inputs.sunlit)
+            .map(|((p, n), lit)| [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, *lit])
             .collect();
         slot.water_vertices.write(bytemuck::cast_slice(&vertices));
     }
@@ -915,6 +967,9 @@ impl Renderer {
             slot.timestamps.destroy(ctx);
             ctx.destroy_fence(slot.fence);
             ctx.free_command_buffer(slot.cmd);
+        }
+        if let Some(p) = self.placeholder {
+            ctx.destroy_image(p);
         }
         self.ripples.destroy(ctx);
         self.camera.destroy(ctx);

@@ -101,7 +101,8 @@ pub struct Flux {
     /// Flux of all photons as emitted: through the water surface's projected area,
     /// after the Fresnel transmittance where the scene has it on.
     pub emitted: f64,
-    /// Photons whose path to the sun is blocked above the water (pool rim, deck).
+    /// Photons whose path to the sun is blocked above the water (pool rim, deck, or a
+    /// wave crest at a low sun).
     pub shadowed_above_water: f64,
     /// Lost to absorption in the water before the first hit.
     pub absorbed: f64,

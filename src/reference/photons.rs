@@ -77,8 +77,9 @@ impl Emitter {
         let mut total = 0.0f64;
         for c in &geometry.water_corners {
             let cross = (c[1] - c[0]).cross(c[2] - c[0]);
-            // A_w |n_W . L| = |cross . L| / 2.
-            let projected = 0.5 * cross.dot(light).abs() as f64;
+            // A_w max(0, n_W . -L) = max(0, -cross . L) / 2: only the side facing the
+            // sun takes in light (the triangles wind counter-clockwise seen from above).
+            let projected = 0.5 * (-cross.dot(light)).max(0.0) as f64;
             if projected.is_finite() {
                 total += projected;
             }
@@ -221,9 +222,14 @@ impl Context<'_> {
             out.flux.reflected += share * (1.0 - transmit);
             let flux = share * transmit;
             out.flux.emitted += flux;
+            // Blocked above the water by an object, or by a crest of the water itself.
+            let crest = |other: u32, _: Vec3| other as usize != tri;
             if g.all
                 .first(p, -self.light, EPSILON, f32::INFINITY)
                 .is_some()
+                || g.water
+                    .cast(p, -self.light, EPSILON, f32::INFINITY, crest)
+                    .is_some()
             {
                 out.flux.shadowed_above_water += flux;
                 continue;

@@ -44,6 +44,12 @@ impl Wave {
             .unwrap_or_else(|| (G * self.wavelength / std::f32::consts::TAU).sqrt());
         self.wavenumber() * c
     }
+
+    /// `w t` reduced to one period, in f64: in f32 the product loses every digit of
+    /// the phase long before `t` reaches 1e6 s, and the waves break up.
+    fn time_phase(&self, t: f32) -> f32 {
+        (self.angular_speed() as f64 * t as f64).rem_euclid(std::f64::consts::TAU) as f32
+    }
 }
 
 /// A still spherical cap on the water: the sphere of radius `radius` cut at the rest
@@ -100,7 +106,7 @@ impl Surface {
         for w in &self.waves {
             let d = Vec2::from(w.direction).normalize_or(Vec2::X);
             let k = w.wavenumber();
-            let arg = k * d.dot(p) - w.angular_speed() * t + w.phase;
+            let arg = k * d.dot(p) + w.phase - w.time_phase(t);
             h += w.amplitude * arg.sin();
             grad += w.amplitude * k * arg.cos() * d;
         }
@@ -124,6 +130,49 @@ impl Surface {
     /// Highest height the surface can reach: what is above is never under water.
     pub fn highest(&self) -> f32 {
         self.wave_bound() + self.lenses.iter().map(Lens::sag).fold(0.0, f32::max)
+    }
+
+    /// Per vertex of `mesh` (this surface at time `t`), 1 where sunlight travelling along
+    /// `light` reaches it and 0 where a crest between it and the sun casts a shadow: the
+    /// ray towards the sun is marched over the surface until it rises above the highest
+    /// wave, in steps of an eighth of the shortest wave (or lens). The waves run on past
+    /// the water's edge, as the sea they model does, so that near the sunward edge too
+    /// a trough lies behind a crest. At a high sun the ray clears the waves within a
+    /// step; at a grazing one, troughs behind crests go dark, so that the water takes in
+    /// what the sun delivers to its opening, `E0 |L.y|` per area, not more.
+    pub fn sunlit(&self, mesh: &Mesh, light: Vec3, t: f32) -> Vec<f32> {
+        let towards = Vec2::new(-light.x, -light.z);
+        let run = towards.length();
+        if run < 1e-6 || light.y >= 0.0 {
+            return vec![1.0; mesh.positions.len()];
+        }
+        let dir = towards / run;
+        // Height gained per metre travelled across the water towards the sun.
+        let rise = -light.y / run;
+        let shortest = self
+            .waves
+            .iter()
+            .map(|w| w.wavelength)
+            .chain(self.lenses.iter().map(|l| 2.0 * l.aperture))
+            .fold(f32::INFINITY, f32::min);
+        let step = (shortest / 8.0).max(1e-4);
+        let top = self.highest();
+        mesh.positions
+            .iter()
+            .map(|p| {
+                let start = Vec2::new(p.x, p.z);
+                let reach = (top - p.y) / rise;
+                let mut u = step;
+                while u < reach {
+                    let q = start + u * dir;
+                    if self.height(q.x, q.y, t).0 > p.y + u * rise {
+                        return 0.0;
+                    }
+                    u += step;
+                }
+                1.0
+            })
+            .collect()
     }
 
     /// The surface at time `t` as a `grid x grid` vertex mesh (two triangles a cell),
@@ -214,6 +263,52 @@ mod tests {
                 "{g} vs ({gx}, {gz})"
             );
         }
+    }
+
+    /// The phase `w t` reduced in f64: at `t` = 1e9 s the surface is still a smooth sum of
+    /// waves (its gradient matches finite differences, its heights span the amplitudes);
+    /// computed in f32 it broke up beyond 1e6 s.
+    #[test]
+    fn waves_stay_waves_at_huge_times() {
+        let s = wavy();
+        for t in [1e6f32, 1e9] {
+            let e = 1e-3;
+            for &(x, z) in &[(0.1, 0.2), (-0.7, 0.4), (0.9, -0.9)] {
+                let (_, g) = s.height(x, z, t);
+                let gx = (s.height(x + e, z, t).0 - s.height(x - e, z, t).0) / (2.0 * e);
+                assert!((g.x - gx).abs() < 2e-3, "t = {t}: {} vs {gx}", g.x);
+            }
+            let m = s.mesh(64, t);
+            let (lo, hi) = m
+                .positions
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+                    (lo.min(p.y), hi.max(p.y))
+                });
+            assert!(hi - lo > 0.05, "t = {t}: heights span only {}", hi - lo);
+        }
+    }
+
+    /// A low sun: troughs behind crests go dark, and the crests themselves stay lit; a
+    /// high sun lights every vertex.
+    #[test]
+    fn crests_shadow_troughs_at_a_low_sun() {
+        let s = wavy();
+        let m = s.mesh(64, 0.5);
+        let low = Vec3::new(5f32.to_radians().cos(), -5f32.to_radians().sin(), 0.0);
+        let lit = s.sunlit(&m, low, 0.5);
+        let dark = lit.iter().filter(|l| **l == 0.0).count();
+        assert!(dark > 0 && dark < lit.len(), "{dark} of {} dark", lit.len());
+        let top = m
+            .positions
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.y.total_cmp(&b.1.y))
+            .unwrap()
+            .0;
+        assert_eq!(lit[top], 1.0, "the highest crest is lit");
+        let high = Vec3::new(0.35, -1.0, 0.3).normalize();
+        assert!(s.sunlit(&m, high, 0.5).iter().all(|l| *l == 1.0));
     }
 
     #[test]

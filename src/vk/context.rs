@@ -52,6 +52,31 @@ pub struct DeviceInfo {
     /// `fillModeNonSolid` is supported (and enabled): line polygon mode for wireframes.
     #[serde(skip)]
     pub wireframe: bool,
+    /// The limits the renderer sizes its buffers, images and dispatches by.
+    pub limits: Limits,
+}
+
+/// The device limits that bound what a renderer may create and dispatch.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Limits {
+    /// `maxStorageBufferRange`: the largest storage buffer a descriptor may bind.
+    pub max_storage_buffer_range: u64,
+    /// `maxMemoryAllocationSize` (Vulkan 1.1): the largest single allocation.
+    pub max_memory_allocation_size: u64,
+    /// `maxImageDimension2D`: the largest side of a 2D image.
+    pub max_image_dimension_2d: u32,
+    /// `maxComputeWorkGroupCount[0]` and `[1]`.
+    pub max_compute_work_groups: [u32; 2],
+    /// `maxPushConstantsSize`, bytes.
+    pub max_push_constants_size: u32,
+}
+
+impl Limits {
+    /// The largest storage buffer the renderer may create and bind whole.
+    pub fn max_storage_buffer(&self) -> u64 {
+        self.max_storage_buffer_range
+            .min(self.max_memory_allocation_size)
+    }
 }
 
 /// The device and everything created once per run.
@@ -528,7 +553,10 @@ fn device_info_of(
     slab_test: SlabTest,
 ) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    let mut maintenance3 = vk::PhysicalDeviceMaintenance3Properties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut driver)
+        .push_next(&mut maintenance3);
     // SAFETY: Vulkan 1.2 query on a device that reports 1.2 or later.
     unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
     let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
@@ -569,6 +597,16 @@ fn device_info_of(
         timestamp_valid_bits: families[family as usize].timestamp_valid_bits,
         slab_test,
         wireframe: false,
+        limits: Limits {
+            max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,
+            max_memory_allocation_size: maintenance3.max_memory_allocation_size,
+            max_image_dimension_2d: props.limits.max_image_dimension2_d,
+            max_compute_work_groups: [
+                props.limits.max_compute_work_group_count[0],
+                props.limits.max_compute_work_group_count[1],
+            ],
+            max_push_constants_size: props.limits.max_push_constants_size,
+        },
     }
 }
 

@@ -235,6 +235,73 @@ impl Context {
         })
     }
 
+    /// A 1x1 black texture in `SHADER_READ_ONLY_OPTIMAL`: what per-object descriptors
+    /// point at when a scene has no objects, so that every descriptor stays valid.
+    pub fn create_placeholder_texture(&self, name: &str) -> Result<Image> {
+        let desc = ImageDesc {
+            format: vk::Format::R8G8B8A8_UNORM,
+            extent: vk::Extent2D {
+                width: 1,
+                height: 1,
+            },
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            aspect: vk::ImageAspectFlags::COLOR,
+        };
+        let image = self.create_image(desc, name)?;
+        let range = subresource_range(vk::ImageAspectFlags::COLOR);
+        let cleared = self.submit_and_wait(|cmd| {
+            let to_dst = [vk::ImageMemoryBarrier::default()
+                .image(image.raw)
+                .old_layout(vk::ImageLayout::UNDEFINED)
+                .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .subresource_range(range)];
+            let to_read = [vk::ImageMemoryBarrier::default()
+                .image(image.raw)
+                .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
+                .new_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::SHADER_READ)
+                .subresource_range(range)];
+            // SAFETY: `cmd` is recording outside a render pass; the image is fresh.
+            unsafe {
+                self.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TOP_OF_PIPE,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &to_dst,
+                );
+                self.device.cmd_clear_color_image(
+                    cmd,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &vk::ClearColorValue { float32: [0.0; 4] },
+                    &[range],
+                );
+                self.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::ALL_COMMANDS,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &to_read,
+                );
+            }
+            Ok(())
+        });
+        match cleared {
+            Ok(()) => Ok(image),
+            Err(e) => {
+                self.destroy_image(image);
+                Err(e)
+            }
+        }
+    }
+
     fn create_view(
         &self,
         image: vk::Image,

@@ -47,11 +47,13 @@ impl TimestampPool {
         };
     }
 
-    /// Opens the scope `name`; `timed` adds timestamps (if the pool has room left).
+    /// Opens the scope `name`; `timed` adds timestamps (if the pool has room left and
+    /// the queue has timestamps at all: `timestampValidBits` 0 means none).
     pub fn begin(&mut self, ctx: &Context, cmd: vk::CommandBuffer, name: &str, timed: bool) {
         ctx.begin_label(cmd, name);
         let first = 2 * self.names.len() as u32;
-        let slot = (timed && first + 1 < self.capacity).then_some(first);
+        let supported = ctx.info.timestamp_valid_bits > 0;
+        let slot = (timed && supported && first + 1 < self.capacity).then_some(first);
         if let Some(q) = slot {
             self.names.push(name.to_string());
             // SAFETY: the query was reset this frame and is written once.

@@ -1,0 +1,164 @@
+//! The edges of the method and of the device: buffers split to fit the device's limits
+//! give the same caustic map, a scene with nothing under the water renders cleanly, and
+//! at a grazing sun the water takes in no more light than the sun delivers.
+
+mod common;
+
+use caustics::optics::Beam;
+use caustics::passes::{FrameInputs, Method, Settings};
+use caustics::scene::Scene;
+
+fn settings(method: Method, planes: u32) -> Settings {
+    Settings {
+        method,
+        planes,
+        size: [96, 96],
+        texture_size: 256,
+        water_grid: 64,
+    }
+}
+
+/// Relative L1 difference of two maps' `I_c` and flux channels.
+fn relative_l1(a: &[[f32; 2]], b: &[[f32; 2]]) -> f64 {
+    let diff: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| ((x[0] - y[0]).abs() + (x[1] - y[1]).abs()) as f64)
+        .sum();
+    let total: f64 = a.iter().map(|x| (x[0].abs() + x[1].abs()) as f64).sum();
+    diff / total.max(f64::MIN_POSITIVE)
+}
+
+/// A device whose storage buffers are small: the planes method lists its beams a few
+/// planes at a time, image-space caustic mapping marches one object at a time. The
+/// caustic maps are those of one batch, up to the order of the additions (1e-5).
+#[test]
+fn buffers_split_into_batches_draw_the_same_caustic_maps() {
+    let whole = common::context();
+    let mut small = common::context();
+    let scene = common::default_with_waves(common::WAVY);
+    let objects = scene.objects.len() as u64;
+    let triangles = 2 * 63u64 * 63;
+    for (method, limit) in [
+        // Three planes of beam lists for every object: 16 planes in six batches.
+        (Method::Planes, 3 * objects * triangles * 4),
+        // One object's hits (a hit and a normal per water vertex).
+        (Method::ImageSpace, 64 * 64 * 32),
+    ] {
+        small.info.limits.max_storage_buffer_range = limit;
+        let s = settings(method, 16);
+        let plan = caustics::passes::caustic_map::plan_buffers(&small.info.limits, 2, &s).unwrap();
+        assert!(
+            plan.planes_per_batch < 16 || plan.objects_per_batch < 2,
+            "{method}: the limit must split the work ({plan:?})"
+        );
+        let a = common::render(&whole, &scene, s, 1.3);
+        let b = common::render(&small, &scene, s, 1.3);
+        for (ma, mb) in a.maps.iter().zip(&b.maps) {
+            let d = relative_l1(&ma.caustic, &mb.caustic);
+            println!("{method}, {}: {plan:?}, relative L1 {d:.2e}", ma.name);
+            assert!(d < 1e-5, "{method}, {}: maps differ by {d}", ma.name);
+        }
+        assert_eq!(a.image, b.image, "{method}: the frames differ");
+    }
+}
+
+/// Only the water and the sky: nothing to texture, every per-object descriptor bound to
+/// a placeholder, no validation error, and the water's deep colour on screen.
+#[test]
+fn a_scene_with_nothing_under_the_water_renders_cleanly() {
+    let ctx = common::context();
+    let text = caustics::scene::DEFAULT_SCENE;
+    let scene = common::scene(&text[..text.find("[[objects]]").unwrap()]);
+    assert!(scene.objects.is_empty());
+    for method in Method::ALL {
+        let frame = common::render(&ctx, &scene, settings(method, 4), 1.0);
+        assert!(frame.maps.is_empty());
+        let lit = frame
+            .image
+            .pixels()
+            .filter(|p| p.0[..3] != [0, 0, 0])
+            .count();
+        assert!(
+            lit > frame.image.pixels().len() / 2,
+            "{method}: the frame is empty"
+        );
+    }
+}
+
+/// The default floor under steep waves with the sun 5 degrees above the horizon.
+fn grazing_scene() -> Scene {
+    let elevation = 5f32.to_radians();
+    let mut desc = common::floor_scene(common::WAVY, 0.0).desc;
+    desc.light.direction = [elevation.cos(), -elevation.sin(), 0.0];
+    Scene::from_desc(desc, std::path::Path::new(".")).unwrap()
+}
+
+/// Flux through the water, `sum Phi` over its beams, in units of `E0 m^2`.
+fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
+    let water = &inputs.water;
+    let light = scene.light_dir();
+    water
+        .indices
+        .chunks_exact(3)
+        .filter_map(|t| {
+            let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
+            let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
+            let lit = t.iter().map(|i| inputs.sunlit[*i as usize]).sum::<f32>() / 3.0;
+            Beam::new(p, n, lit, light, 1.0, scene.desc.water.eta, false)
+        })
+        .map(|b| b.flux as f64)
+        .sum()
+}
+
+/// At a grazing sun the sunlit sides of the waves, less the troughs behind crests, take
+/// in what the sun delivers to the water's opening, `E0 |L.y| A` (weighting both sides
+/// of every triangle by `|n . L|`, without crest shadows, made it 1.28 times as much).
+/// One frame differs from it by the light its edges catch or give away: where the water
+/// stands higher at the sunward edge than at the far one, it intercepts the sunlight
+/// through that step, `E0 cos(5 deg) x 2 m x dh`, up to about 2% for these waves'
+/// few-millimetre edge heights; so a frame stays within 3%, and the mean over 24 frames
+/// across the waves' periods within 1%. The GPU's floor map holds the entering flux.
+#[test]
+fn the_water_never_takes_in_more_light_than_the_sun_delivers() {
+    let ctx = common::context();
+    let scene = grazing_scene();
+    let area = scene.desc.water.size[0] * scene.desc.water.size[1];
+    let delivered = (scene.light_dir().y.abs() * area) as f64;
+    let mut mean = 0.0;
+    for i in 0..24 {
+        let time = i as f32 * 0.1;
+        let inputs = FrameInputs::new(&scene, &settings(Method::Planes, 1), time);
+        let entering = entering_flux(&scene, &inputs);
+        let shadowed = inputs.sunlit.iter().filter(|l| **l == 0.0).count();
+        let ratio = entering / delivered;
+        mean += ratio / 24.0;
+        println!(
+            "t = {time:.1}: entering / delivered {ratio:.4}, {shadowed} vertices in crest shadow"
+        );
+        assert!(shadowed > 0, "the crests must shadow some troughs");
+        assert!(
+            (ratio - 1.0).abs() < 0.03,
+            "t = {time}: the water takes in {entering}, the sun delivers {delivered}"
+        );
+        if i % 8 != 0 {
+            continue;
+        }
+        for method in Method::ALL {
+            let frame = common::render(&ctx, &scene, settings(method, 1), time);
+            let m = common::map(&frame, "floor");
+            let texel = frame.inputs.frames[0].texel_area([m.size, m.size]) as f64;
+            let landed = m.caustic.iter().map(|c| c[1] as f64).sum::<f64>() * texel;
+            println!(
+                "  {method}: the floor's map holds {:.4} of it",
+                landed / entering
+            );
+            assert!(
+                landed <= entering * 1.01,
+                "{method}: the floor holds {landed}, more than the {entering} entering"
+            );
+        }
+    }
+    println!("mean entering / delivered {mean:.4}");
+    assert!((mean - 1.0).abs() < 0.01, "mean {mean}");
+}

@@ -133,8 +133,22 @@ fn the_water_never_takes_in_more_light_than_the_sun_delivers() {
         let shadowed = inputs.sunlit.iter().filter(|l| **l == 0.0).count();
         let ratio = entering / delivered;
         mean += ratio / 24.0;
+        // The weighting before: both sides of every triangle by |n . L|, no shadows.
+        let water = &inputs.water;
+        let both_sides: f64 = water
+            .indices
+            .chunks_exact(3)
+            .map(|t| {
+                let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
+                0.5 * (p[1] - p[0])
+                    .cross(p[2] - p[0])
+                    .dot(scene.light_dir())
+                    .abs() as f64
+            })
+            .sum();
         println!(
-            "t = {time:.1}: entering / delivered {ratio:.4}, {shadowed} vertices in crest shadow"
+            "t = {time:.1}: entering / delivered {ratio:.4} (both sides, no shadows: {:.4}), {shadowed} vertices in crest shadow",
+            both_sides / delivered
         );
         assert!(shadowed > 0, "the crests must shadow some troughs");
         assert!(

@@ -196,8 +196,14 @@ fn method_buffers_are_split_to_fit_the_device() {
         water_grid: 2048,
         ..image_space
     };
-    // 2048^2 vertices hold 128 MiB of hits and normals per object, over the limit.
-    let err = plan_buffers(&limits, 1, &too_many_vertices)
+    // 2048^2 vertices hold 128 MiB of hits and normals per object: one at a time.
+    let plan = plan_buffers(&limits, 2, &too_many_vertices).unwrap();
+    assert_eq!((plan.objects_per_batch, plan.bytes), (1, 128 << 20));
+    let smaller = Limits {
+        max_storage_buffer_range: 64 << 20,
+        ..limits
+    };
+    let err = plan_buffers(&smaller, 1, &too_many_vertices)
         .unwrap_err()
         .to_string();
     assert!(err.contains("--water-grid"), "{err}");

@@ -188,6 +188,7 @@ impl CausticMap {
             "the caustic map's additive blending",
         )?;
         let plan = plan_buffers(&ctx.info.limits, names.len(), settings)?;
+        let with_depth = stencil || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         let pass = |clear: bool, name: &str| {
             ctx.create_render_pass(
@@ -203,8 +204,12 @@ impl CausticMap {
                     layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
                     final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                 }],
-                // The depth texture, read-only: its stencil holds the slab indices.
-                Some(AttachmentDesc {
+                // The depth texture, read-only: its stencil holds the slab indices, and
+                // its depth test rejects texels without surface. The discard slab test
+                // samples the depth texture in the fragment shader instead, and that
+                // rejects them too: there, attaching it as well would make the render
+                // pass's store a write after the shader's reads.
+                with_depth.then_some(AttachmentDesc {
                     format: objects.depth_format,
                     clear: false,
                     store: true,
@@ -268,7 +273,7 @@ impl CausticMap {
         let mut desc = GraphicsPipelineDesc::new(name, &vs, &fs, render_pass, layout.pipeline);
         desc.blend = Blend::Additive;
         desc.stencil_equal = stencil && method == Method::Planes;
-        desc.depth_test = true;
+        desc.depth_test = with_depth;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let draw = ctx.create_graphics_pipeline(&desc)?;
         let compute = |shader: &str, name: &str| {
@@ -291,9 +296,10 @@ impl CausticMap {
                 ImageDesc::colour(CAUSTIC_FORMAT, depth.extent()),
                 &format!("{name}: caustic map"),
             )?;
+            let views = [map.view, depth.view];
             let fb = ctx.create_framebuffer(
                 render_pass,
-                &[map.view, depth.view],
+                &views[..if with_depth { 2 } else { 1 }],
                 depth.extent(),
                 &format!("{name}: caustic map framebuffer"),
             )?;
@@ -349,10 +355,14 @@ impl CausticMap {
         let objects = self.targets.len() as u32;
         for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
             let last = (first + self.plan.objects_per_batch).min(objects);
-            // Earlier draws (the previous frame's, or batch's) have read the hits
-            // before they are written again.
-            f.rec
-                .memory_barrier(S::VERTEX_SHADER, A::empty(), S::COMPUTE_SHADER, A::empty());
+            // Earlier draws (the previous frame's, or batch's) have read the hits, and
+            // earlier writes are done, before they are written again.
+            f.rec.memory_barrier(
+                S::VERTEX_SHADER | S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+            );
             f.begin("caustic map: image-space hits", f.info.fine);
             for o in first..last {
                 f.bind_compute_indices(hits, [o, vertices, first, 0]);
@@ -422,12 +432,13 @@ impl CausticMap {
     /// Step 1: which slabs hold surface in each tile of every object's depth texture.
     fn record_slab_tiles(&self, f: &mut FrameRecorder<'_>, tiles: vk::Pipeline) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
-        // The previous frame's caustic pass has read the tiles before they reset.
+        // The previous frame's caustic pass has written and read the tiles before they
+        // reset.
         f.rec.memory_barrier(
-            S::VERTEX_SHADER | S::COMPUTE_SHADER,
-            A::empty(),
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
             S::TRANSFER,
-            A::empty(),
+            A::TRANSFER_WRITE,
         );
         f.rec.fill_buffer(&self.slab_tiles, 0);
         f.rec.memory_barrier(
@@ -456,12 +467,12 @@ impl CausticMap {
     fn record_beam_lists(&self, f: &mut FrameRecorder<'_>, beams: vk::Pipeline, first: u32) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // Earlier draws (the previous frame's, or batch's) have read the lists and their
-        // draws before they reset.
+        // draws, and the compute writes that made them are done, before they reset.
         f.rec.memory_barrier(
-            S::VERTEX_SHADER | S::DRAW_INDIRECT,
-            A::empty(),
+            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
             S::TRANSFER | S::COMPUTE_SHADER,
-            A::empty(),
+            A::TRANSFER_WRITE | A::SHADER_WRITE,
         );
         f.rec.fill_buffer(&self.beam_draws, 0);
         f.rec.memory_barrier(

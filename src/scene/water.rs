@@ -162,6 +162,8 @@ impl Surface {
             .map(|p| {
                 let start = Vec2::new(p.x, p.z);
                 let reach = (top - p.y) / rise;
+                // At most 256 steps a vertex, whatever the waves' steepness and the sun.
+                let step = step.max(reach / 256.0);
                 let mut u = step;
                 while u < reach {
                     let q = start + u * dir;

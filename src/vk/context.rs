@@ -29,7 +29,8 @@ pub enum SlabTest {
 /// What the caller wants of the context.
 #[derive(Clone, Debug, Default)]
 pub struct ContextDesc {
-    /// Enable `VK_LAYER_KHRONOS_validation` and count its errors.
+    /// Enable `VK_LAYER_KHRONOS_validation`, with synchronisation validation, and count
+    /// its errors.
     pub validate: bool,
     /// Case-insensitive substring of the device name; `None` picks the best device.
     pub device: Option<String>,
@@ -144,6 +145,12 @@ impl Context {
             return Err(Error::NoValidationLayer);
         }
         let debug_utils = has_ext(ash::ext::debug_utils::NAME);
+        // The layer's own extension: which validation beyond the default to turn on.
+        let validation_features = desc.validate
+            && unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }
+                .check("vkEnumerateInstanceExtensionProperties (validation layer)")?
+                .iter()
+                .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::validation_features::NAME));
 
         let app = vk::ApplicationInfo::default()
             .application_name(c"caustics")
@@ -159,6 +166,14 @@ impl Context {
         } else {
             vec![]
         };
+        if validation_features {
+            ext_names.push(ash::ext::validation_features::NAME.as_ptr());
+        }
+        // GPU-assisted validation is left out: on lavapipe (Mesa 22.3, layers 1.3.239)
+        // its instrumented pipelines fail to build.
+        let enabled_checks = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut features_info =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_checks);
         if let Some((display, _)) = window {
             let required = ash_window::enumerate_required_extensions(display)
                 .check("vkEnumerateInstanceExtensionProperties (surface)")?;
@@ -196,6 +211,9 @@ impl Context {
         if debug_utils && desc.validate {
             // Also catches messages from instance creation itself.
             instance_info = instance_info.push_next(&mut messenger_info);
+        }
+        if validation_features {
+            instance_info = instance_info.push_next(&mut features_info);
         }
         // SAFETY: the create info and everything it points to outlive the call.
         let instance =

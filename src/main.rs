@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context as _;
 use clap::{Args, Parser, Subcommand};
 
 use caustics::bench;
@@ -189,8 +188,10 @@ struct FrameArgs {
     /// Scene file (TOML); the embedded default scene (a pool and a teapot) if absent.
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
-    /// Time in seconds: the water's waves are a deterministic function of it.
-    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0)]
+    /// Time in seconds: the water's waves are a deterministic function of it. Any finite
+    /// number, negative ones included (`-t -5`).
+    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0,
+          allow_hyphen_values = true, value_parser = parse_time)]
     time: f32,
     /// Output size, WIDTHxHEIGHT.
     #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
@@ -226,7 +227,7 @@ struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
     /// Output PNG.
-    #[arg(long, short, value_name = "FILE", default_value = "frame.png")]
+    #[arg(long, short, value_name = "FILE", default_value = "frame.png", value_parser = parse_png)]
     out: PathBuf,
     /// Also write every object's depth texture, diffuse map, caustic map and shaded map
     /// (PNG to look at, EXR floats to compute with) into this folder.
@@ -291,7 +292,7 @@ struct ViewArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     frames: Option<u32>,
     /// Save the last frame to this PNG before exiting.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = parse_png)]
     screenshot: Option<PathBuf>,
     /// Start with the water paused (Space resumes it).
     #[arg(long)]
@@ -329,7 +330,7 @@ struct ViewArgs {
     #[arg(long)]
     report_memory: bool,
     /// Save the last presented window image, UI included, to this PNG (needs --frames).
-    #[arg(long, value_name = "FILE", requires = "frames")]
+    #[arg(long, value_name = "FILE", requires = "frames", value_parser = parse_png)]
     screenshot_window: Option<PathBuf>,
     /// Start with the in-window UI hidden (F1 shows it).
     #[arg(long)]
@@ -381,9 +382,35 @@ enum SlabArg {
     Discard,
 }
 
+/// A file name the program writes a PNG to: anything but `.png` is refused before any
+/// work is done, rather than failing (or writing another format) once the frame is made.
+fn parse_png(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    if output::is_png_path(&path) {
+        Ok(path)
+    } else {
+        Err("the frame is written as PNG; use a .png file name".into())
+    }
+}
+
 /// `planes` or `image-space`.
 fn parse_method(s: &str) -> Result<Method, String> {
     s.parse()
+}
+
+/// `--time`: a finite number of seconds (`nan` and `inf` parse as `f32` but are refused).
+fn parse_time(s: &str) -> Result<f32, String> {
+    let t: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number of seconds, got \"{s}\""))?;
+    if t.is_finite() {
+        Ok(t)
+    } else {
+        Err(format!(
+            "the time must be a finite number of seconds, got \"{s}\""
+        ))
+    }
 }
 
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -441,6 +468,13 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if args.capture.renderdoc_capture.is_some_and(|f| f > 0) {
         anyhow::bail!("render draws one frame: --renderdoc-capture must be 0");
     }
+    // Everything the command writes is staged and committed at its end: a failure on
+    // the way leaves no file. What can be refused without the GPU is refused first.
+    let mut staged = output::Staged::new();
+    if let Some(dir) = &args.dump {
+        output::check_file_stems(scene.objects.iter().map(|o| o.name.as_str()), &[])?;
+        staged.create_dir(dir)?;
+    }
     let mut capture = args.capture.load()?;
     let ctx = Context::new(&ContextDesc {
         validate: args.validate,
@@ -459,10 +493,10 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if let Some(c) = capture.as_mut() {
         c.start();
     }
-    let result = render_frame(&ctx, &mut renderer, &scene, args, settings);
+    let result = render_frame(&ctx, &mut renderer, &scene, args, settings, &mut staged);
     let captured = capture.as_mut().map(|c| c.end());
     renderer.destroy(&ctx);
-    result?;
+    let dumped = result?;
     if let Some(path) = captured.transpose()? {
         println!("RenderDoc capture: {}", path.display());
     }
@@ -470,23 +504,28 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if args.validate && errors > 0 {
         anyhow::bail!("the validation layers reported {errors} error(s)");
     }
+    staged.commit()?;
+    if let Some(dir) = &args.dump {
+        println!("dumped {dumped} files into {}", dir.display());
+    }
     Ok(())
 }
 
+/// Renders the frame and stages it and (`--dump`) every texture into `staged`; the
+/// number of dump files staged.
 fn render_frame(
     ctx: &Context,
     renderer: &mut Renderer,
     scene: &Scene,
     args: &RenderArgs,
     settings: Settings,
-) -> anyhow::Result<()> {
+    staged: &mut output::Staged,
+) -> anyhow::Result<usize> {
     let start = std::time::Instant::now();
     let timings = renderer.render(ctx, scene, args.scene.frame.time)?;
     let cpu_ms = start.elapsed().as_secs_f64() * 1e3;
     let frame = output::read_frame(ctx, renderer)?;
-    frame
-        .save(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    staged.image(&args.out, &frame)?;
     println!(
         "frame t = {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
         args.scene.frame.time,
@@ -513,10 +552,9 @@ fn render_frame(
             DumpFormat::Exr => (false, true),
             DumpFormat::Both => (true, true),
         };
-        let files = output::write_dump(dir, &maps, png, exr)?;
-        println!("dumped {} files into {}", files.len(), dir.display());
+        return Ok(output::write_dump(staged, dir, &maps, png, exr)?.len());
     }
-    Ok(())
+    Ok(0)
 }
 
 /// The bar of the harness's sweeps: elapsed time, frames done, what is measured.
@@ -572,6 +610,9 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         fine: args.fine,
         capture_frame: args.capture.renderdoc_capture.map(u64::from),
     };
+    // The results are staged and written together at the end, or not at all.
+    let mut staged = output::Staged::new();
+    staged.create_dir(&args.out)?;
     let mut capture = args.capture.load()?;
     let ctx = Context::new(&ContextDesc {
         validate: args.validate,
@@ -624,8 +665,9 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         !args.validate || errors == 0,
         "the validation layers reported {errors} error(s)"
     );
-    bench::write_results(&args.out, &device, &results)?;
-    let charts = bench::charts::write_all(&args.out, &device.device, &results)?;
+    bench::write_results(&mut staged, &args.out, &device, &results)?;
+    let charts = bench::charts::write_all(&mut staged, &args.out, &device.device, &results)?;
+    staged.commit()?;
     print!("{}", bench::summary(&results));
     println!(
         "wrote {}, {} and {} charts",
@@ -754,6 +796,9 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
             capture_frame: None,
         },
     };
+    // The pictures and results are staged and written together at the end, or not at all.
+    let mut staged = output::Staged::new();
+    staged.create_dir(&args.out)?;
     let ctx = Context::new(&ContextDesc {
         validate: false,
         device: args.device.clone(),
@@ -767,15 +812,24 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
     let progress = progress_bar((points as u64) * u64::from(2 + args.frames));
     // Hidden while the reference draws its own bars; shown from the first GPU frame.
     progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    let report = caustics::accuracy::run(&ctx, &scene, &config, &args.out, true, |label| {
-        if progress.is_hidden() {
-            progress.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        }
-        progress.set_message(label.to_string());
-        progress.inc(1);
-    })?;
+    let report = caustics::accuracy::run(
+        &ctx,
+        &scene,
+        &config,
+        &args.out,
+        &mut staged,
+        true,
+        |label| {
+            if progress.is_hidden() {
+                progress.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+            progress.set_message(label.to_string());
+            progress.inc(1);
+        },
+    )?;
     progress.finish_and_clear();
-    let files = caustics::accuracy::write_results(&args.out, &report)?;
+    let files = caustics::accuracy::write_results(&mut staged, &args.out, &report)?;
+    staged.commit()?;
     print!("{}", caustics::accuracy::summary(&report));
     println!(
         "wrote {} and the side-by-side pictures into {}",
@@ -791,6 +845,7 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
 
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
+    output::check_export_names(&scene)?;
     let files = output::export(&args.out, &scene, &settings, args.scene.frame.time)?;
     println!("wrote {}", files.join(", "));
     Ok(())
@@ -836,23 +891,31 @@ fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
         radius: args.radius,
         image: !args.no_image,
     };
-    let r = reference::render(&scene, &settings, args.frame.time, &config, true)?;
+    // Every object's maps get files of their own; all are staged and written together at
+    // the end, or not at all.
+    output::check_file_stems(scene.objects.iter().map(|o| o.name.as_str()), &[])?;
     let dir = &args.out;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut staged = output::Staged::new();
+    staged.create_dir(dir)?;
+    let r = reference::render(&scene, &settings, args.frame.time, &config, true)?;
     let image = match &r.image {
         Some(img) => {
             let path = dir.join("reference.png");
-            img.srgb
-                .save(&path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            staged.image(&path, &img.srgb)?;
             Some(path.display().to_string())
         }
         None => None,
     };
     let mut maps = Vec::new();
     for m in &r.maps {
-        let mut files = output::write_caustic_map(dir, &m.name, m.size, &m.caustic)?;
-        files.extend(output::write_depth_texture(dir, &m.name, m.size, &m.depth)?);
+        let mut files = output::write_caustic_map(&mut staged, dir, &m.name, m.size, &m.caustic)?;
+        files.extend(output::write_depth_texture(
+            &mut staged,
+            dir,
+            &m.name,
+            m.size,
+            &m.depth,
+        )?);
         let (mean, noise) = m.noise();
         maps.push(ReferenceMapSummary {
             name: &m.name,
@@ -909,12 +972,11 @@ fn trace_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
         maps,
         image,
     };
-    let path = dir.join("reference.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    let files = summary.maps.iter().map(|m| m.files.len()).sum::<usize>()
-        + usize::from(summary.image.is_some())
-        + 1;
+    staged.write(
+        &dir.join("reference.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    let files = staged.commit()?.len();
     println!("wrote {files} files into {}", dir.display());
     Ok(())
 }

@@ -1,18 +1,214 @@
 //! What leaves the renderer: the frame as PNG, every intermediate texture (`--dump`)
 //! as PNG for a person and float EXR for a program, and `export`'s geometry and frames.
+//!
+//! Every file the program writes goes through [`Staged`] (or [`write_atomic`], one file
+//! staged alone): it is written to a temporary file in its destination's folder and
+//! renamed over the destination only once the whole command has succeeded, so a failed
+//! command leaves no file behind, neither a partial one nor a stale temporary.
 
-use std::io::Write as _;
-use std::path::Path;
+use std::io::{BufWriter, Write as _};
+use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use glam::Vec3;
 use image::{ImageBuffer, Rgb, Rgba};
 use serde::Serialize;
+use tempfile::NamedTempFile;
 
 use crate::optics::TextureFrame;
 use crate::passes::{FrameInputs, Renderer, Settings, camera};
 use crate::scene::{Mesh, Scene};
 use crate::vk::{self, Context};
+
+/// What a staged file's contents are written into: a buffered temporary file beside the
+/// destination (it can seek, as image encoders need).
+pub type StagedWriter = BufWriter<NamedTempFile>;
+
+/// Files one command writes, made visible together. Each is written at once to a
+/// temporary file in its destination's folder; [`Staged::commit`] renames them all over
+/// their destinations. Dropped without a commit (the command failed), it deletes the
+/// temporary files and the folders it created, so nothing is left behind.
+#[derive(Default)]
+pub struct Staged {
+    files: Vec<(NamedTempFile, PathBuf)>,
+    /// Folders [`Staged::create_dir`] made, outermost first.
+    created_dirs: Vec<PathBuf>,
+}
+
+impl Staged {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Creates `dir` and its missing parents; those made here are removed again (when
+    /// empty) if the command fails.
+    pub fn create_dir(&mut self, dir: &Path) -> anyhow::Result<()> {
+        let missing: Vec<PathBuf> = dir
+            .ancestors()
+            .filter(|d| !d.as_os_str().is_empty() && std::fs::symlink_metadata(d).is_err())
+            .map(Path::to_path_buf)
+            .collect();
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        self.created_dirs.extend(missing.into_iter().rev());
+        Ok(())
+    }
+
+    /// Stages `path` with the contents `write` writes. Fails, leaving nothing, if
+    /// `write` fails, if `path` is a folder, or if this command already staged `path`.
+    pub fn write_with(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(&mut StagedWriter) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let what = || format!("cannot write {}", path.display());
+        anyhow::ensure!(
+            !self.files.iter().any(|(_, p)| p == path),
+            "{} would be written twice",
+            path.display()
+        );
+        anyhow::ensure!(
+            !path.is_dir(),
+            "cannot write {}: it is a folder",
+            path.display()
+        );
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".caustics-").suffix(".tmp");
+        // The file gets the mode a plainly created one would have (0666 less the umask),
+        // not the temporary file's private 0600.
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let tmp = builder.tempfile_in(dir).with_context(what)?;
+        let mut w = BufWriter::new(tmp);
+        write(&mut w).with_context(what)?;
+        let tmp = w
+            .into_inner()
+            .map_err(|e| anyhow::Error::new(e.into_error()))
+            .with_context(what)?;
+        self.files.push((tmp, path.to_path_buf()));
+        Ok(())
+    }
+
+    /// Stages `path` with `contents`.
+    pub fn write(&mut self, path: &Path, contents: impl AsRef<[u8]>) -> anyhow::Result<()> {
+        self.write_with(path, |w| Ok(w.write_all(contents.as_ref())?))
+    }
+
+    /// Stages an image, encoded as its file name's extension says (PNG or EXR; another
+    /// extension fails).
+    pub fn image<P>(
+        &mut self,
+        path: &Path,
+        img: &ImageBuffer<P, Vec<P::Subpixel>>,
+    ) -> anyhow::Result<()>
+    where
+        P: image::PixelWithColorType,
+        [P::Subpixel]: image::EncodableLayout,
+    {
+        self.write_with(path, |w| {
+            let format = image::ImageFormat::from_path(path)?;
+            img.write_to(w, format)?;
+            Ok(())
+        })
+    }
+
+    /// How many files are staged.
+    pub fn len(&self) -> usize {
+        self.files.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.files.is_empty()
+    }
+
+    /// Renames every staged file over its destination, in the order staged; the paths
+    /// written.
+    pub fn commit(mut self) -> anyhow::Result<Vec<String>> {
+        let files = std::mem::take(&mut self.files);
+        let mut written = Vec::with_capacity(files.len());
+        for (tmp, path) in files {
+            tmp.persist(&path)
+                .map_err(|e| anyhow::Error::new(e.error))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            // Something is in the created folders now: they stay.
+            self.created_dirs.clear();
+            written.push(path.display().to_string());
+        }
+        Ok(written)
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        // Deletes the temporary files first, so that the folders are empty again.
+        self.files.clear();
+        for dir in self.created_dirs.iter().rev() {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+}
+
+/// Writes one file atomically: the contents `write` writes replace `path` only once
+/// they are all written.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut StagedWriter) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let mut staged = Staged::new();
+    staged.write_with(path, write)?;
+    staged.commit().map(drop)
+}
+
+/// Writes one image atomically, encoded as its extension says.
+pub fn write_image<P>(path: &Path, img: &ImageBuffer<P, Vec<P::Subpixel>>) -> anyhow::Result<()>
+where
+    P: image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let mut staged = Staged::new();
+    staged.image(path, img)?;
+    staged.commit().map(drop)
+}
+
+/// Whether `path` names a PNG file (`.png`, any case): `render -o` and the viewer's
+/// screenshots write nothing else.
+pub fn is_png_path(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+}
+
+/// Refuses objects whose files would collide: two names with the same [`file_stem`]
+/// (ignoring case, as some file systems do), or a name whose stem is one of `reserved`
+/// (`(stem, what it is)`: files the command writes beside the objects').
+pub fn check_file_stems<'a>(
+    names: impl IntoIterator<Item = &'a str>,
+    reserved: &[(&str, &str)],
+) -> anyhow::Result<()> {
+    let mut seen: Vec<(String, &str)> = Vec::new();
+    for name in names {
+        let stem = file_stem(name);
+        anyhow::ensure!(
+            !stem.is_empty(),
+            "an object has an empty name: its files need one"
+        );
+        let key = stem.to_ascii_lowercase();
+        if let Some((_, other)) = seen.iter().find(|(k, _)| *k == key) {
+            anyhow::bail!(
+                "objects {other:?} and {name:?} would both write their files as {stem:?} \
+                 (file names keep only letters, digits and '-'); rename one"
+            );
+        }
+        if let Some((_, what)) = reserved.iter().find(|(r, _)| r.eq_ignore_ascii_case(&key)) {
+            anyhow::bail!("object {name:?} would overwrite {what}; rename it");
+        }
+        seen.push((key, name));
+    }
+    Ok(())
+}
 
 /// One object's textures read back (the diffuse and shaded maps are half floats), from the GPU, row-major, texel `(i, j)` at
 /// `(x', y') = ((i + 1/2) / size, (j + 1/2) / size)`.
@@ -104,34 +300,46 @@ pub fn srgb8(x: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-fn write_png_rgb(path: &Path, size: u32, texels: impl Iterator<Item = Vec3>) -> anyhow::Result<()> {
+fn write_png_rgb(
+    staged: &mut Staged,
+    path: &Path,
+    size: u32,
+    texels: impl Iterator<Item = Vec3>,
+) -> anyhow::Result<()> {
     let data: Vec<u8> = texels
         .flat_map(|c| [srgb8(c.x), srgb8(c.y), srgb8(c.z)])
         .collect();
     let img: ImageBuffer<Rgb<u8>, _> =
         ImageBuffer::from_raw(size, size, data).context("texture has the wrong size")?;
-    img.save(path)
-        .with_context(|| format!("cannot write {}", path.display()))
+    staged.image(path, &img)
 }
 
-fn write_exr(path: &Path, size: u32, texels: impl Iterator<Item = [f32; 4]>) -> anyhow::Result<()> {
+fn write_exr(
+    staged: &mut Staged,
+    path: &Path,
+    size: u32,
+    texels: impl Iterator<Item = [f32; 4]>,
+) -> anyhow::Result<()> {
     let data: Vec<f32> = texels.flatten().collect();
     let img: ImageBuffer<Rgba<f32>, _> =
         ImageBuffer::from_raw(size, size, data).context("texture has the wrong size")?;
-    img.save(path)
-        .with_context(|| format!("cannot write {}", path.display()))
+    staged.image(path, &img)
 }
 
 /// Writes each object's depth texture, diffuse map, caustic map and shaded map as PNG
 /// (tone-mapped for the eye) and/or EXR (raw floats: depth in every channel; diffuse as
-/// albedo and cosine; caustic as `I_c`, plane irradiance, 0, 1; shaded as `I_o`).
+/// albedo and cosine; caustic as `I_c`, plane irradiance, 0, 1; shaded as `I_o`), staged
+/// into `staged`; the files staged. Objects whose files would collide are refused
+/// before anything is staged.
 pub fn write_dump(
+    staged: &mut Staged,
     dir: &Path,
     maps: &[ObjectMaps],
     png: bool,
     exr: bool,
 ) -> anyhow::Result<Vec<String>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    check_file_stems(maps.iter().map(|m| m.name.as_str()), &[])?;
+    staged.create_dir(dir)?;
     let mut written = Vec::new();
     for m in maps {
         let stem = file_stem(&m.name);
@@ -140,12 +348,12 @@ pub fn write_dump(
             |what: &str, picture: Vec<Vec3>, floats: Vec<[f32; 4]>| -> anyhow::Result<()> {
                 if png {
                     let path = dir.join(format!("{stem}-{what}.png"));
-                    write_png_rgb(&path, size, picture.into_iter())?;
+                    write_png_rgb(staged, &path, size, picture.into_iter())?;
                     written.push(path.display().to_string());
                 }
                 if exr {
                     let path = dir.join(format!("{stem}-{what}.exr"));
-                    write_exr(&path, size, floats.into_iter())?;
+                    write_exr(staged, &path, size, floats.into_iter())?;
                     written.push(path.display().to_string());
                 }
                 Ok(())
@@ -196,19 +404,20 @@ fn depth_picture(depth: &[f32]) -> Vec<Vec3> {
 
 /// Writes one depth texture (`z'` per texel, 1 where no surface) as
 /// `DIR/<name>-depth.png` (as `--dump` draws it) and `.exr` (`z'` in every channel);
-/// returns the files written.
+/// staged into `staged`; returns the files staged.
 pub fn write_depth_texture(
+    staged: &mut Staged,
     dir: &Path,
     name: &str,
     size: u32,
     depth: &[f32],
 ) -> anyhow::Result<Vec<String>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    staged.create_dir(dir)?;
     let stem = file_stem(name);
     let png = dir.join(format!("{stem}-depth.png"));
-    write_png_rgb(&png, size, depth_picture(depth).into_iter())?;
+    write_png_rgb(staged, &png, size, depth_picture(depth).into_iter())?;
     let exr = dir.join(format!("{stem}-depth.exr"));
-    write_exr(&exr, size, depth.iter().map(|d| [*d, *d, *d, 1.0]))?;
+    write_exr(staged, &exr, size, depth.iter().map(|d| [*d, *d, *d, 1.0]))?;
     Ok(vec![png.display().to_string(), exr.display().to_string()])
 }
 
@@ -225,19 +434,25 @@ fn caustic_picture(caustic: &[[f32; 2]]) -> Vec<Vec3> {
 
 /// Writes one caustic map (`[I_c, flux per plane area]` per texel, `size` x `size`) as
 /// `DIR/<name>-caustic.png` (as `--dump` draws it) and `.exr` (`I_c`, plane irradiance,
-/// 0, 1); returns the files written.
+/// 0, 1), staged into `staged`; returns the files staged.
 pub fn write_caustic_map(
+    staged: &mut Staged,
     dir: &Path,
     name: &str,
     size: u32,
     caustic: &[[f32; 2]],
 ) -> anyhow::Result<Vec<String>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    staged.create_dir(dir)?;
     let stem = file_stem(name);
     let png = dir.join(format!("{stem}-caustic.png"));
-    write_png_rgb(&png, size, caustic_picture(caustic).into_iter())?;
+    write_png_rgb(staged, &png, size, caustic_picture(caustic).into_iter())?;
     let exr = dir.join(format!("{stem}-caustic.exr"));
-    write_exr(&exr, size, caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]))?;
+    write_exr(
+        staged,
+        &exr,
+        size,
+        caustic.iter().map(|c| [c[0], c[1], 0.0, 1.0]),
+    )?;
     Ok(vec![png.display().to_string(), exr.display().to_string()])
 }
 
@@ -296,27 +511,33 @@ struct ExportObject<'a> {
     plane_depths: Vec<f32>,
 }
 
-/// Writes the frame's water mesh, every object in world space (OBJ) and `frame.json`.
+/// Refuses objects whose OBJ files would collide, with each other or with the water's
+/// `water.obj`.
+pub fn check_export_names(scene: &Scene) -> anyhow::Result<()> {
+    check_file_stems(
+        scene.objects.iter().map(|o| o.name.as_str()),
+        &[("water", "the water's water.obj")],
+    )
+}
+
+/// Writes the frame's water mesh, every object in world space (OBJ) and `frame.json`:
+/// all of them, or (on any error) none; the files written.
 pub fn export(
     dir: &Path,
     scene: &Scene,
     settings: &Settings,
     time: f32,
 ) -> anyhow::Result<Vec<String>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    check_export_names(scene)?;
+    let mut staged = Staged::new();
+    staged.create_dir(dir)?;
     let inputs = FrameInputs::new(scene, settings, time);
-    let mut written = Vec::new();
     let water_file = "water.obj".to_string();
-    write_obj(&dir.join(&water_file), "water", &inputs.water)?;
-    written.push(dir.join(&water_file).display().to_string());
+    write_obj(&mut staged, &dir.join(&water_file), "water", &inputs.water)?;
     let mut objects = Vec::new();
     for (o, frame) in scene.objects.iter().zip(&inputs.frames) {
-        let stem = o
-            .name
-            .replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "_");
-        let obj = format!("{stem}.obj");
-        write_obj(&dir.join(&obj), &o.name, &o.mesh)?;
-        written.push(dir.join(&obj).display().to_string());
+        let obj = format!("{}.obj", file_stem(&o.name));
+        write_obj(&mut staged, &dir.join(&obj), &o.name, &o.mesh)?;
         objects.push(ExportObject {
             name: &o.name,
             obj,
@@ -359,29 +580,170 @@ pub fn export(
         },
         objects,
     };
-    let path = dir.join("frame.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&json)?)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    written.push(path.display().to_string());
-    Ok(written)
+    staged.write(
+        &dir.join("frame.json"),
+        serde_json::to_string_pretty(&json)?,
+    )?;
+    staged.commit()
 }
 
-fn write_obj(path: &Path, name: &str, mesh: &Mesh) -> anyhow::Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "# caustics export: {name}, world space, metres, y up")?;
-    writeln!(w, "o {name}")?;
-    for p in &mesh.positions {
-        writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+fn write_obj(staged: &mut Staged, path: &Path, name: &str, mesh: &Mesh) -> anyhow::Result<()> {
+    staged.write_with(path, |w| {
+        writeln!(w, "# caustics export: {name}, world space, metres, y up")?;
+        writeln!(w, "o {name}")?;
+        for p in &mesh.positions {
+            writeln!(w, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        for n in &mesh.normals {
+            writeln!(w, "vn {} {} {}", n.x, n.y, n.z)?;
+        }
+        for t in mesh.indices.chunks_exact(3) {
+            let [a, b, c] = [t[0] + 1, t[1] + 1, t[2] + 1];
+            writeln!(w, "f {a}//{a} {b}//{b} {c}//{c}")?;
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every entry of `dir`, by name, sorted.
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
     }
-    for n in &mesh.normals {
-        writeln!(w, "vn {} {} {}", n.x, n.y, n.z)?;
+
+    #[test]
+    fn a_failing_write_leaves_neither_the_destination_nor_a_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frame.json");
+        let error = write_atomic(&path, |w| {
+            w.write_all(b"half of it")?;
+            anyhow::bail!("the encoder failed")
+        })
+        .unwrap_err();
+        assert!(
+            format!("{error:#}").contains("the encoder failed"),
+            "{error:#}"
+        );
+        assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+
+        // An existing file is kept as it was.
+        std::fs::write(&path, "old").unwrap();
+        assert!(write_atomic(&path, |_| anyhow::bail!("no")).is_err());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+        assert_eq!(entries(dir.path()), ["frame.json"]);
+
+        // A successful one replaces it, leaving nothing else.
+        write_atomic(&path, |w| Ok(w.write_all(b"new")?)).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        assert_eq!(entries(dir.path()), ["frame.json"]);
     }
-    for t in mesh.indices.chunks_exact(3) {
-        let [a, b, c] = [t[0] + 1, t[1] + 1, t[2] + 1];
-        writeln!(w, "f {a}//{a} {b}//{b} {c}//{c}")?;
+
+    #[test]
+    fn an_image_of_an_unsupported_format_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let img = image::RgbaImage::new(4, 4);
+        for name in ["frame.xyz", "frame.jpg", "frame"] {
+            assert!(write_image(&dir.path().join(name), &img).is_err(), "{name}");
+        }
+        assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+        write_image(&dir.path().join("frame.png"), &img).unwrap();
+        assert_eq!(
+            image::open(dir.path().join("frame.png")).unwrap().width(),
+            4
+        );
+        assert_eq!(entries(dir.path()), ["frame.png"]);
     }
-    w.flush()
-        .with_context(|| format!("cannot write {}", path.display()))
+
+    #[test]
+    fn staged_files_appear_together_at_the_commit_or_not_at_all() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("out/dump");
+        {
+            let mut staged = Staged::new();
+            staged.create_dir(&out).unwrap();
+            staged.write(&out.join("a.txt"), "a").unwrap();
+            staged.write(&out.join("b.txt"), "b").unwrap();
+            assert_eq!(staged.len(), 2);
+            assert!(!out.join("a.txt").exists(), "visible before the commit");
+            // Dropped without a commit, as a failing command does.
+        }
+        assert!(
+            entries(root.path()).is_empty(),
+            "{:?}",
+            entries(root.path())
+        );
+
+        let mut staged = Staged::new();
+        staged.create_dir(&out).unwrap();
+        staged.write(&out.join("a.txt"), "a").unwrap();
+        let twice = staged.write(&out.join("a.txt"), "again").unwrap_err();
+        assert!(twice.to_string().contains("written twice"), "{twice}");
+        staged.write(&out.join("b.txt"), "b").unwrap();
+        let written = staged.commit().unwrap();
+        assert_eq!(written.len(), 2);
+        assert_eq!(entries(&out), ["a.txt", "b.txt"]);
+        assert_eq!(std::fs::read_to_string(out.join("a.txt")).unwrap(), "a");
+
+        // The mode of a plainly created file, not a temporary file's 0600.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            let plain = root.path().join("plain");
+            std::fs::File::create(&plain).unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&out.join("a.txt")), mode(&plain));
+        }
+    }
+
+    #[test]
+    fn a_folder_that_cannot_be_made_is_an_error_and_leaves_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let file = root.path().join("taken");
+        std::fs::write(&file, "x").unwrap();
+        let mut staged = Staged::new();
+        staged
+            .write(&root.path().join("frame.png.txt"), "frame")
+            .unwrap();
+        let error = staged.create_dir(&file).unwrap_err();
+        assert!(error.to_string().contains("cannot create"), "{error}");
+        assert!(staged.create_dir(&file.join("below")).is_err());
+        drop(staged);
+        assert_eq!(entries(root.path()), ["taken"]);
+        // A destination that is a folder is refused when staged.
+        let mut staged = Staged::new();
+        assert!(staged.write(root.path(), "x").is_err());
+    }
+
+    #[test]
+    fn names_that_share_a_file_stem_are_refused() {
+        for (a, b) in [
+            ("a b", "a_b"),
+            ("a.b", "a_b"),
+            ("a b", "a.b"),
+            ("Pool", "pool"),
+        ] {
+            let error = check_file_stems([a, b], &[]).unwrap_err().to_string();
+            assert!(
+                error.contains(&format!("{a:?}")) && error.contains(&format!("{b:?}")),
+                "{error}"
+            );
+        }
+        check_file_stems(["pool", "teapot", "a-b", "a_b"], &[]).unwrap();
+        let error = check_file_stems(["pool", "Water"], &[("water", "water.obj")])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("\"Water\"") && error.contains("water.obj"),
+            "{error}"
+        );
+        assert!(check_file_stems([""], &[]).is_err());
+    }
 }

@@ -147,6 +147,7 @@ fn render_writes_the_frame_and_every_texture() {
             assert!(exr.pixels().all(|p| p.0.iter().all(|v| v.is_finite())));
         }
     }
+    assert_no_temporaries(&dir);
 }
 
 #[test]
@@ -194,12 +195,64 @@ fn export_writes_meshes_and_texture_frames() {
     let (water, _) = tobj::load_obj(dir.join("water.obj"), &tobj::GPU_LOAD_OPTIONS).unwrap();
     assert_eq!(water[0].mesh.positions.len(), 3 * 20 * 20);
     assert_eq!(water[0].mesh.normals.len(), 3 * 20 * 20);
+    assert_no_temporaries(&dir);
 }
 
+/// Beam lists or ray hits beyond the device's largest storage buffer are split into
+/// batches; only one plane's lists or one object's hits that alone exceed it are refused,
+/// before anything is made, naming the limit and the flag. Which case that is depends on
+/// the device: the test asks the device what the renderer will decide and checks that
+/// the binary does just that. On lavapipe (128 MiB) one plane's beam lists for eight
+/// objects at water grid 2048 (256 MiB) are refused.
 #[test]
-fn settings_too_large_for_the_beam_lists_are_refused_before_anything_is_made() {
-    let out = caustics(&["render", "--planes", "256", "--water-grid", "1024"], &[]);
-    assert_clear_error(&out, "MiB of beam lists");
+fn settings_too_large_for_the_device_are_refused_before_anything_is_made() {
+    use caustics::passes::Settings;
+    let ctx =
+        caustics::vk::Context::new(&caustics::vk::ContextDesc::default()).expect("a Vulkan device");
+    let settings = Settings {
+        water_grid: 2048,
+        ..Settings::default()
+    };
+    let refused = caustics::passes::caustic_map::plan_buffers(&ctx.info.limits, 8, &settings);
+    drop(ctx);
+    let Err(reason) = refused else {
+        println!(
+            "this device holds a plane's beam lists for 8 objects at grid 2048: nothing to refuse"
+        );
+        return;
+    };
+    assert!(
+        reason.to_string().contains("maxStorageBufferRange"),
+        "{reason}"
+    );
+    let dir = temp_dir("too-large");
+    let scene = dir.join("eight.toml");
+    let mut text = caustics::scene::DEFAULT_SCENE
+        [..caustics::scene::DEFAULT_SCENE.find("[[objects]]").unwrap()]
+        .to_string();
+    for i in 0..8 {
+        text += &format!(
+            "[[objects]]\nname = \"plate {i}\"\nshape = {{ kind = \"plane\", size = [0.2, 0.2] }}\nposition = [0.0, -{}, 0.0]\nalbedo = [0.5, 0.5, 0.5]\n",
+            0.2 + 0.1 * i as f32
+        );
+    }
+    std::fs::write(&scene, text).unwrap();
+    let frame = dir.join("frame.png");
+    let out = caustics(
+        &[
+            "render",
+            "--scene",
+            scene.to_str().unwrap(),
+            "--water-grid",
+            "2048",
+            "-o",
+            frame.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_clear_error(&out, "maxStorageBufferRange");
+    assert_clear_error(&out, "--water-grid");
+    assert!(!frame.exists(), "nothing is written");
 }
 
 #[test]
@@ -293,4 +346,222 @@ fn accuracy_writes_its_results_charts_and_pictures() {
         let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(meta.len() > 1000, "{file} is nearly empty");
     }
+    assert_no_temporaries(&dir);
+}
+
+/// Every entry under `dir`, recursively, as paths relative to it, sorted.
+fn tree(dir: &Path) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let path = e.unwrap().path();
+            found.push(path.strip_prefix(dir).unwrap().display().to_string());
+            if path.is_dir() {
+                stack.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Fails if a temporary file of the atomic writes is left anywhere under `dir`.
+fn assert_no_temporaries(dir: &Path) {
+    let left: Vec<_> = tree(dir)
+        .into_iter()
+        .filter(|p| p.contains(".caustics-") || p.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+}
+
+#[test]
+fn an_output_that_is_not_png_is_refused_before_anything_is_written() {
+    let dir = temp_dir("out-not-png");
+    for name in ["frame.xyz", "frame.jpg", "frame"] {
+        let path = dir.join(name);
+        let out = caustics(&["render", "-o", path.to_str().unwrap()], &[]);
+        assert_clear_error(&out, "--out");
+        assert_clear_error(&out, "use a .png file name");
+        assert!(!path.exists(), "{name} was written");
+    }
+    let out = caustics(&["view", "--screenshot", "shot.bmp"], &[]);
+    assert_clear_error(&out, "--screenshot");
+    assert!(tree(&dir).is_empty(), "{:?}", tree(&dir));
+}
+
+#[test]
+fn a_dump_folder_that_cannot_be_made_leaves_no_frame() {
+    let dir = temp_dir("dump-is-a-file");
+    let taken = dir.join("taken");
+    std::fs::write(&taken, "not a folder").unwrap();
+    let png = dir.join("frame.png");
+    for dump in [taken.clone(), taken.join("below")] {
+        let out = caustics(
+            &[
+                "render",
+                "-o",
+                png.to_str().unwrap(),
+                "--dump",
+                dump.to_str().unwrap(),
+            ],
+            &[],
+        );
+        assert_clear_error(&out, &format!("cannot create {}", dump.display()));
+    }
+    assert_eq!(
+        tree(&dir),
+        ["taken"],
+        "frame.png or a temporary was written"
+    );
+    assert_eq!(std::fs::read_to_string(&taken).unwrap(), "not a folder");
+}
+
+#[test]
+fn objects_whose_files_would_collide_are_refused_and_nothing_is_written() {
+    let dir = temp_dir("colliding-names");
+    let head = caustics::scene::DEFAULT_SCENE
+        .split("[[objects]]")
+        .next()
+        .unwrap();
+    let plane = |name: &str, x: f32| {
+        format!(
+            "[[objects]]\nname = \"{name}\"\nshape = {{ kind = \"plane\", size = [1.0, 1.0] }}\n\
+             position = [{x}, -1.0, 0.0]\nalbedo = [0.5, 0.5, 0.5]\n\n"
+        )
+    };
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        format!("{head}{}{}", plane("a b", -1.0), plane("a_b", 1.0)),
+    )
+    .unwrap();
+    let scene = scene.to_str().unwrap();
+    let png = dir.join("frame.png");
+    let dump = dir.join("dump");
+    let exported = dir.join("export");
+    let expected = "objects \"a b\" and \"a_b\" would both write their files as \"a_b\"";
+    let out = caustics(
+        &[
+            "render",
+            "--scene",
+            scene,
+            "-o",
+            png.to_str().unwrap(),
+            "--dump",
+            dump.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_clear_error(&out, expected);
+    let out = caustics(
+        &[
+            "export",
+            "--scene",
+            scene,
+            "--out",
+            exported.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_clear_error(&out, expected);
+    assert_eq!(tree(&dir), ["scene.toml"], "something was written");
+
+    // An object that would overwrite the water's mesh.
+    std::fs::write(
+        dir.join("scene.toml"),
+        format!("{head}{}", plane("Water", 0.0)),
+    )
+    .unwrap();
+    let out = caustics(
+        &[
+            "export",
+            "--scene",
+            scene,
+            "--out",
+            exported.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_clear_error(
+        &out,
+        "object \"Water\" would overwrite the water's water.obj",
+    );
+    assert_eq!(tree(&dir), ["scene.toml"], "something was written");
+}
+
+#[test]
+fn a_field_out_of_range_names_file_line_and_field_and_writes_nothing() {
+    let dir = temp_dir("fov-zero");
+    let scene = dir.join("bad.toml");
+    let text = caustics::scene::DEFAULT_SCENE.replace("fov_y_deg = 50.0", "fov_y_deg = 0");
+    let line = text[..text.find("fov_y_deg = 0").unwrap()]
+        .matches('\n')
+        .count()
+        + 1;
+    std::fs::write(&scene, &text).unwrap();
+    let png = dir.join("frame.png");
+    let out = caustics(
+        &[
+            "render",
+            "--scene",
+            scene.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_clear_error(
+        &out,
+        &format!(
+            "{}:{line}: camera.fov_y_deg must be in (0, 180), got 0",
+            scene.display()
+        ),
+    );
+    assert!(!png.exists(), "the frame was written");
+    assert_eq!(tree(&dir), ["bad.toml"], "something was written");
+}
+
+#[test]
+fn time_must_be_finite_and_may_be_negative() {
+    let dir = temp_dir("time");
+    for bad in [
+        ["-t", "nan"],
+        ["--time", "inf"],
+        ["-t", "-inf"],
+        ["-t", "1e39"],
+    ] {
+        let out = caustics(
+            &["export", bad[0], bad[1], "--out", dir.to_str().unwrap()],
+            &[],
+        );
+        assert_clear_error(&out, "--time");
+        assert_clear_error(&out, "finite number of seconds");
+    }
+    let out = caustics(&["export", "-t", "x", "--out", dir.to_str().unwrap()], &[]);
+    assert_clear_error(&out, "expected a number of seconds");
+    assert!(tree(&dir).is_empty(), "{:?}", tree(&dir));
+    // Export needs no GPU: the water and the objects are evaluated on the CPU.
+    let out = caustics(
+        &[
+            "export",
+            "-t",
+            "-5",
+            "--water-grid",
+            "8",
+            "--planes",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("frame.json")).unwrap()).unwrap();
+    assert_eq!(json["time"], -5.0);
 }

@@ -17,28 +17,41 @@ use plotters::prelude::*;
 
 use super::metrics::{self, pareto_front};
 use super::{GpuFrame, Point, Report};
-use crate::bench::charts::{SIZE, decades, legend, palette, register_font, tick_label};
+use crate::bench::charts::{
+    SIZE, bitmap, decades, legend, palette, register_font, stage_bitmap, tick_label,
+};
+use crate::output::Staged;
 use crate::passes::Method;
 use crate::reference::Reference;
 
-/// Writes the `error` and `pareto` charts as PNG and SVG; the files written.
-pub fn write_all(dir: &Path, report: &Report) -> anyhow::Result<Vec<String>> {
+/// Stages the `error` and `pareto` charts as PNG and SVG (written at `staged`'s commit);
+/// the files staged.
+pub fn write_all(staged: &mut Staged, dir: &Path, report: &Report) -> anyhow::Result<Vec<String>> {
     register_font();
     let mut written = Vec::new();
+    let size = (SIZE.0 + 300, SIZE.1);
     for name in ["error", "pareto"] {
         let png = dir.join(format!("{name}.png"));
         let svg = dir.join(format!("{name}.svg"));
         {
-            let root = BitMapBackend::new(&png, (SIZE.0 + 300, SIZE.1)).into_drawing_area();
-            draw(name, &root, report)?;
-            root.present()
-                .with_context(|| format!("cannot write {}", png.display()))?;
+            let mut pixels = bitmap(size);
+            {
+                let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
+                draw(name, &root, report)?;
+                root.present()
+                    .with_context(|| format!("cannot draw {}", png.display()))?;
+            }
+            stage_bitmap(staged, &png, size, pixels)?;
         }
         {
-            let root = SVGBackend::new(&svg, (SIZE.0 + 300, SIZE.1)).into_drawing_area();
-            draw(name, &root, report)?;
-            root.present()
-                .with_context(|| format!("cannot write {}", svg.display()))?;
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+                draw(name, &root, report)?;
+                root.present()
+                    .with_context(|| format!("cannot draw {}", svg.display()))?;
+            }
+            staged.write(&svg, text)?;
         }
         written.push(png.display().to_string());
         written.push(svg.display().to_string());
@@ -324,8 +337,9 @@ fn rgb_panel(img: &image::RgbaImage) -> RgbImage {
 }
 
 /// Writes GPU | reference | difference for the first object's caustic map and for the
-/// picture into one PNG at `path`, titled `label`.
+/// picture into one PNG at `path`, titled `label` (written at `staged`'s commit).
 pub fn side_by_side(
+    staged: &mut Staged,
     path: &Path,
     label: &str,
     gpu: &GpuFrame,
@@ -374,11 +388,16 @@ pub fn side_by_side(
             format!("FLIP error, mean {mean:.3}"),
         ));
     }
-    compose(path, label, &panels)
+    compose(staged, path, label, &panels)
 }
 
 /// Lays `panels` out three to a row under `title`, each with its caption.
-fn compose(path: &Path, title: &str, panels: &[(RgbImage, String)]) -> anyhow::Result<()> {
+fn compose(
+    staged: &mut Staged,
+    path: &Path,
+    title: &str,
+    panels: &[(RgbImage, String)],
+) -> anyhow::Result<()> {
     register_font();
     let rows = panels.len().div_ceil(3).max(1) as u32;
     let (w, h) = (3 * PANEL + 4 * 8, CAPTION + rows * (PANEL + CAPTION) + 8);
@@ -411,6 +430,5 @@ fn compose(path: &Path, title: &str, panels: &[(RgbImage, String)]) -> anyhow::R
         root.present()?;
     }
     let img = RgbImage::from_raw(w, h, buf).context("canvas has the wrong size")?;
-    img.save(path)
-        .with_context(|| format!("cannot write {}", path.display()))
+    staged.image(path, &img)
 }

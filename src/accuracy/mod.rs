@@ -13,11 +13,10 @@ pub mod metrics;
 
 use std::path::Path;
 
-use anyhow::Context as _;
 use serde::Serialize;
 
 use crate::bench::{self, Stats};
-use crate::output::{self, ObjectMaps};
+use crate::output::{self, ObjectMaps, Staged};
 use crate::passes::{Method, Renderer, Settings};
 use crate::reference::{self, Reference};
 use crate::scene::Scene;
@@ -155,16 +154,18 @@ pub fn compare(
 }
 
 /// Runs the sweep: the reference, then every method and plane count on the GPU. `tick`
-/// is called after every GPU frame (the progress bar), with what is being measured.
+/// is called after every GPU frame (the progress bar), with what is being measured. The
+/// side-by-side pictures are staged into `staged`, in `out`.
 pub fn run(
     ctx: &Context,
     scene: &Scene,
     config: &Config,
     out: &Path,
+    staged: &mut Staged,
     reference_progress: bool,
     mut tick: impl FnMut(&str),
 ) -> anyhow::Result<Report> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    staged.create_dir(out)?;
     let reference = reference::render(
         scene,
         &config.settings,
@@ -192,6 +193,7 @@ pub fn run(
                     compare(&gpu, &reference, halves.as_ref(), config.filter);
                 if pictures.contains(&planes) {
                     charts::side_by_side(
+                        staged,
                         &out.join(format!("compare-{}-{planes}.png", method.name())),
                         &label,
                         &gpu,
@@ -274,11 +276,29 @@ struct CsvRow {
     fps: f64,
 }
 
-/// Writes `accuracy.csv`, `accuracy.json` and the charts into `out`; the files written.
-pub fn write_results(out: &Path, report: &Report) -> anyhow::Result<Vec<String>> {
+/// Stages `accuracy.csv`, `accuracy.json` and the charts into `out` (written at
+/// `staged`'s commit); the files staged.
+pub fn write_results(
+    staged: &mut Staged,
+    out: &Path,
+    report: &Report,
+) -> anyhow::Result<Vec<String>> {
+    staged.create_dir(out)?;
     let csv_path = out.join("accuracy.csv");
-    let mut w = csv::Writer::from_path(&csv_path)
-        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    staged.write_with(&csv_path, |file| write_csv(file, report))?;
+    let json_path = out.join("accuracy.json");
+    staged.write(&json_path, serde_json::to_string_pretty(report)?)?;
+    let mut files = vec![
+        csv_path.display().to_string(),
+        json_path.display().to_string(),
+    ];
+    files.extend(charts::write_all(staged, out, report)?);
+    Ok(files)
+}
+
+/// `accuracy.csv`: one row per point.
+fn write_csv(file: &mut impl std::io::Write, report: &Report) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(file);
     for p in &report.points {
         w.serialize(CsvRow {
             method: p.method.name(),
@@ -299,15 +319,7 @@ pub fn write_results(out: &Path, report: &Report) -> anyhow::Result<Vec<String>>
         })?;
     }
     w.flush()?;
-    let json_path = out.join("accuracy.json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(report)?)
-        .with_context(|| format!("cannot write {}", json_path.display()))?;
-    let mut files = vec![
-        csv_path.display().to_string(),
-        json_path.display().to_string(),
-    ];
-    files.extend(charts::write_all(out, report)?);
-    Ok(files)
+    Ok(())
 }
 
 /// The table printed at the end of a run.

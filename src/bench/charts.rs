@@ -26,28 +26,55 @@ pub(crate) fn register_font() {
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
 }
 
-/// Writes `fps`, `passes` and `memory` charts as PNG and SVG into `dir`; `device` names
-/// what the numbers were measured on.
-pub fn write_all(dir: &Path, device: &str, results: &[Measurement]) -> anyhow::Result<Vec<String>> {
+/// Stages `fps`, `passes` and `memory` charts as PNG and SVG into `dir` (written at
+/// `staged`'s commit); `device` names what the numbers were measured on.
+pub fn write_all(
+    staged: &mut crate::output::Staged,
+    dir: &Path,
+    device: &str,
+    results: &[Measurement],
+) -> anyhow::Result<Vec<String>> {
     register_font();
     let mut written = Vec::new();
     for name in ["fps", "passes", "memory"] {
         let png = dir.join(format!("{name}.png"));
-        let root = BitMapBackend::new(&png, SIZE).into_drawing_area();
+        let mut pixels = bitmap(SIZE);
+        let root = BitMapBackend::with_buffer(&mut pixels, SIZE).into_drawing_area();
         draw(name, &root, device, results)?;
         root.present()
-            .with_context(|| format!("cannot write {}", png.display()))?;
+            .with_context(|| format!("cannot draw {}", png.display()))?;
         drop(root);
+        stage_bitmap(staged, &png, SIZE, pixels)?;
         let svg = dir.join(format!("{name}.svg"));
-        let root = SVGBackend::new(&svg, SIZE).into_drawing_area();
+        let mut text = String::new();
+        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
         draw(name, &root, device, results)?;
         root.present()
-            .with_context(|| format!("cannot write {}", svg.display()))?;
+            .with_context(|| format!("cannot draw {}", svg.display()))?;
         drop(root);
+        staged.write(&svg, text)?;
         written.push(png.display().to_string());
         written.push(svg.display().to_string());
     }
     Ok(written)
+}
+
+/// The RGB pixels a chart of `size` is drawn into (black, as `BitMapBackend::new`
+/// starts).
+pub(crate) fn bitmap(size: (u32, u32)) -> Vec<u8> {
+    vec![0; 3 * size.0 as usize * size.1 as usize]
+}
+
+/// Stages a chart drawn into [`bitmap`]'s pixels as the PNG `path`.
+pub(crate) fn stage_bitmap(
+    staged: &mut crate::output::Staged,
+    path: &Path,
+    size: (u32, u32),
+    pixels: Vec<u8>,
+) -> anyhow::Result<()> {
+    let img = image::RgbImage::from_raw(size.0, size.1, pixels)
+        .context("chart bitmap has the wrong size")?;
+    staged.image(path, &img)
 }
 
 fn draw<DB: DrawingBackend>(

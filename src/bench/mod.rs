@@ -360,16 +360,41 @@ fn run_frames(
     Ok((timings, cpu_ms, wall))
 }
 
-/// Writes `bench.csv` and `bench.json` into `dir`.
+/// Stages `bench.csv` and `bench.json` into `dir` (written at `staged`'s commit).
 pub fn write_results(
+    staged: &mut crate::output::Staged,
     dir: &Path,
     device: &DeviceRecord,
     results: &[Measurement],
 ) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    staged.create_dir(dir)?;
     let csv_path = dir.join("bench.csv");
-    let mut w = csv::Writer::from_path(&csv_path)
-        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    staged.write_with(&csv_path, |file| write_csv(file, device, results))?;
+    #[derive(Serialize)]
+    struct Json<'a> {
+        device: &'a DeviceRecord,
+        paper_fps: &'a [(u32, f64)],
+        results: &'a [Measurement],
+    }
+    let json_path = dir.join("bench.json");
+    staged.write(
+        &json_path,
+        serde_json::to_string_pretty(&Json {
+            device,
+            paper_fps: &PAPER_FPS,
+            results,
+        })?,
+    )?;
+    Ok(())
+}
+
+/// `bench.csv`: one row per measurement.
+fn write_csv(
+    file: &mut impl std::io::Write,
+    device: &DeviceRecord,
+    results: &[Measurement],
+) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(file);
     for m in results {
         let s = m.config.settings;
         let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
@@ -412,22 +437,6 @@ pub fn write_results(
         })?;
     }
     w.flush()?;
-    #[derive(Serialize)]
-    struct Json<'a> {
-        device: &'a DeviceRecord,
-        paper_fps: &'a [(u32, f64)],
-        results: &'a [Measurement],
-    }
-    let json_path = dir.join("bench.json");
-    std::fs::write(
-        &json_path,
-        serde_json::to_string_pretty(&Json {
-            device,
-            paper_fps: &PAPER_FPS,
-            results,
-        })?,
-    )
-    .with_context(|| format!("cannot write {}", json_path.display()))?;
     Ok(())
 }
 

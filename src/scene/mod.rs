@@ -7,6 +7,7 @@
 
 pub mod mesh;
 pub mod teapot;
+pub mod validate;
 pub mod water;
 
 use std::path::{Path, PathBuf};
@@ -133,9 +134,14 @@ pub struct Tiles {
     pub grout: [f32; 3],
 }
 
-/// Finite and greater than zero (false for NaN).
-fn positive(x: f32) -> bool {
-    x.is_finite() && x > 0.0
+/// A parser's message on one line: its lines joined with "; ".
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn default_fov() -> f32 {
@@ -199,6 +205,8 @@ impl Scene {
     }
 
     /// Parses a scene; `dir` resolves relative OBJ paths, `what` names it in errors.
+    /// Every field is checked ([`validate::validate`]) before any mesh is built; an
+    /// error names the file, the line and the field.
     pub fn from_toml(text: &str, dir: &Path, what: &str) -> anyhow::Result<Scene> {
         let desc: SceneDesc = toml::from_str(text).map_err(|e| {
             let line = e
@@ -207,80 +215,33 @@ impl Scene {
                 .unwrap_or(1);
             anyhow::anyhow!(
                 "malformed scene file {what}, line {line}: {}",
-                e.message().trim()
+                one_line(e.message())
             )
         })?;
-        Self::from_desc(desc, dir).with_context(|| format!("invalid scene {what}"))
+        validate::validate(&desc).map_err(|e| anyhow::anyhow!("{}", e.located(text, what)))?;
+        Self::build(desc, dir).with_context(|| format!("invalid scene {what}"))
     }
 
+    /// A scene made in code, checked as a file is ([`validate::validate`]); an error
+    /// names the field, without a line.
     pub fn from_desc(desc: SceneDesc, dir: &Path) -> anyhow::Result<Scene> {
-        let l = Vec3::from(desc.light.direction);
-        if !l.is_finite() || l.length() < 1e-6 || l.normalize().y > -1e-3 {
-            bail!("light.direction must point down into the water (negative y), got {l}");
-        }
-        if !positive(desc.water.eta - 1.0) {
-            bail!("water.eta must be greater than 1, got {}", desc.water.eta);
-        }
-        if desc.water.absorption < 0.0 {
-            bail!("water.absorption must not be negative");
-        }
-        if desc.water.size.iter().any(|s| !positive(*s)) {
-            bail!("water.size must be positive");
-        }
-        if desc
-            .water
-            .waves
-            .iter()
-            .any(|w| !positive(w.wavelength) || !w.amplitude.is_finite())
-        {
-            bail!("every wave needs a positive wavelength and a finite amplitude");
-        }
-        if desc
-            .water
-            .lenses
-            .iter()
-            .any(|l| !positive(l.aperture) || !positive(l.radius - l.aperture))
-        {
-            bail!("every lens needs 0 < aperture < radius");
-        }
-        if Vec3::from(desc.camera.eye).y <= 0.0 {
-            bail!("the camera must be above the water (camera.eye y > 0)");
-        }
-        if desc.objects.len() > MAX_OBJECTS {
-            bail!(
-                "a scene holds at most {MAX_OBJECTS} objects, this one has {}",
-                desc.objects.len()
-            );
-        }
+        validate::validate(&desc).context("invalid scene")?;
+        Self::build(desc, dir)
+    }
+
+    /// Builds the meshes of a checked description.
+    fn build(desc: SceneDesc, dir: &Path) -> anyhow::Result<Scene> {
         let mut objects = Vec::with_capacity(desc.objects.len());
         for o in &desc.objects {
             let local = match &o.shape {
-                Shape::Teapot { tessellation } => {
-                    if *tessellation == 0 || *tessellation > 64 {
-                        bail!(
-                            "object {}: teapot tessellation must be within 1..=64",
-                            o.name
-                        );
-                    }
-                    teapot::default_teapot(*tessellation)
-                }
+                Shape::Teapot { tessellation } => teapot::default_teapot(*tessellation),
                 Shape::Pool {
                     size,
                     depth,
                     rim,
                     deck,
-                } => {
-                    if size.iter().any(|s| !positive(*s)) || !positive(*depth) {
-                        bail!("object {}: pool size and depth must be positive", o.name);
-                    }
-                    Mesh::pool(*size, *depth, *rim, *deck)
-                }
-                Shape::Plane { size } => {
-                    if size.iter().any(|s| !positive(*s)) {
-                        bail!("object {}: plane size must be positive", o.name);
-                    }
-                    Mesh::plane(*size, 8)
-                }
+                } => Mesh::pool(*size, *depth, *rim, *deck),
+                Shape::Plane { size } => Mesh::plane(*size, 8),
                 Shape::Obj { path } => {
                     Mesh::load_obj(&dir.join(path)).with_context(|| format!("object {}", o.name))?
                 }
@@ -288,9 +249,16 @@ impl Scene {
             let transform = Mat4::from_translation(Vec3::from(o.position))
                 * Mat4::from_rotation_y(o.rotate_y_deg.to_radians())
                 * Mat4::from_scale(Vec3::splat(o.scale));
+            let mesh = local.transformed(transform);
+            if mesh.positions.iter().any(|p| !p.is_finite()) {
+                bail!(
+                    "object {}: a vertex is not finite once scaled and placed",
+                    o.name
+                );
+            }
             objects.push(Object {
                 name: o.name.clone(),
-                mesh: local.transformed(transform),
+                mesh,
                 albedo: Vec3::from(o.albedo),
                 tiles: o.tiles,
             });

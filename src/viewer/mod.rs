@@ -1011,9 +1011,7 @@ impl State {
             self.gpu_ms = Some(t.frame_ms());
         }
         let image = output::read_frame(&self.ctx, renderer)?;
-        image
-            .save(path)
-            .with_context(|| format!("cannot write {}", path.display()))
+        output::write_image(path, &image)
     }
 
     /// Prints `memory: WxH ALLOCATIONS BYTES`: the renderer's size and the number and
@@ -1160,9 +1158,7 @@ fn save_window(
     }
     let image = image::RgbaImage::from_raw(e.width, e.height, bytes)
         .context("window screenshot of the wrong size")?;
-    image
-        .save(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    output::write_image(path, &image)?;
     println!("window screenshot: {}", path.display());
     Ok(())
 }

@@ -33,9 +33,13 @@ void main() {
         float s[3];
         float depth = f.v.w + plane_depth(k, n) * f.extent.z;
         if (!meet_plane(p, t, f.v.xyz, depth, q, s)) continue;
+        uint entries = clipped_triangles(s);
+        if (entries == 0u) continue;
         vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
         if (!lands_on_slab(o, k, t0, t1, t2)) continue;
-        uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u) / 3u;
-        beam_lists[beam_list_start(o, k, first, capacity) + slot] = tri;
+        uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u * entries) / 3u;
+        uint start = beam_list_start(o, k, first, capacity) + slot;
+        beam_lists[start] = tri;
+        if (entries == 2u) beam_lists[start + 1u] = tri | CLIPPED_HALF;
     }
 }

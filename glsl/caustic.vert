@@ -1,6 +1,6 @@
 #version 450
 // Caustic map, third step: the intersection triangle of one listed beam with reference
-// plane k (pc.indices.y), with paper eq. 3 at its corners (`caustic_corner` in
+// plane k (pc.indices.y), clipped where the plane meets the beam above the water, with paper eq. 3 at its corners (`caustic_corner` in
 // common.glsl, shared with image-space caustic mapping). Vertex 3j+i is corner i of the
 // j-th triangle on plane k's list; every corner computes the whole triangle so that all
 // three agree on its area A_d.
@@ -17,11 +17,39 @@ layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux p
 // A triangle outside the clip volume: no fragments.
 const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 
+// The corners of the intersection triangle's part below the water (s >= 0), in order,
+// each with its texel position, I_c and plane irradiance: the corners the rays meet
+// below the water, and where its edges cross s = 0. Values along a cut edge are
+// interpolated, as the rasteriser interpolates them inside the triangle. Returns how
+// many there are (3 or 4).
+uint clip_at_water(float s[3], vec2 tex[3], float ic[3], float irr[3], out vec2 ctex[4],
+                   out float cic[4], out float cirr[4]) {
+    uint n = 0u;
+    for (int i = 0; i < 3; ++i) {
+        int j = (i + 1) % 3;
+        if (s[i] >= 0.0 && n < 4u) {
+            ctex[n] = tex[i];
+            cic[n] = ic[i];
+            cirr[n] = irr[i];
+            n++;
+        }
+        if ((s[i] >= 0.0) != (s[j] >= 0.0) && n < 4u) {
+            float u = s[i] / (s[i] - s[j]);
+            ctex[n] = mix(tex[i], tex[j], u);
+            cic[n] = mix(ic[i], ic[j], u);
+            cirr[n] = mix(irr[i], irr[j], u);
+            n++;
+        }
+    }
+    return n;
+}
+
 void main() {
     uint o = pc.indices.x;
     uint k = pc.indices.y;
     ObjectFrame f = objects[o];
-    uint tri = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];
+    uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];
+    uint tri = entry & ~CLIPPED_HALF;
     uint corner = uint(gl_VertexIndex) % 3u;
 
     vec3 p[3];
@@ -29,13 +57,38 @@ void main() {
     vec3 q[3];
     float s[3];
     load_beam(tri, p, t);
+    float sunlit = beam_sunlit(tri);
     bool ok = meet_plane(p, t, f.v.xyz, f.v.w + plane_depth(k, planes()) * f.extent.z, q, s);
+    gl_Position = NOWHERE;
+    intensity = 0.0;
+    plane_irradiance = 0.0;
+    if (!ok) return;
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, beam_sunlit(tri), q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) {
-        gl_Position = NOWHERE;
-        intensity = 0.0;
-        plane_irradiance = 0.0;
-        return;
+    if (min(min(s[0], s[1]), s[2]) >= 0.0) {
+        if (!caustic_corner(f, p, t, sunlit, q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) return;
+    } else {
+        // Partly above the water: eq. 3 at all three corners, then the part below. A
+        // beam under a texel there (its one-texel splat) is left out: it lights the
+        // plane right at the water, where no surface lies below the water.
+        float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
+        if (0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), f.v.xyz)) < texel_area) return;
+        vec2 tx[3];
+        float ic[3];
+        float irr[3];
+        for (uint i = 0u; i < 3u; ++i) {
+            if (!caustic_corner(f, p, t, sunlit, q, s, i, false, f.v.xyz, tx[i], ic[i], irr[i])) return;
+        }
+        vec2 ctex[4];
+        float cic[4];
+        float cirr[4];
+        uint n = clip_at_water(s, tx, ic, irr, ctex, cic, cirr);
+        // The fan (0, 1, 2), then (0, 2, 3) for the entry marked CLIPPED_HALF.
+        uint second = (entry & CLIPPED_HALF) != 0u ? 1u : 0u;
+        if (second == 1u && n < 4u) return;
+        uint c = corner == 0u ? 0u : corner + second;
+        tex = ctex[c];
+        intensity = cic[c];
+        plane_irradiance = cirr[c];
     }
     // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
     gl_Position = vec4(2.0 * tex - 1.0, 1.0, 1.0);

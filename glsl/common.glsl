@@ -133,10 +133,15 @@ uint slab_tile_word(uint object, uvec2 tile, uint k) {
 
 // Where beam list (object, plane k) starts. The lists hold one batch of planes at a
 // time, `capacity` planes from plane `first` (a batch fits the device's largest storage
-// buffer); every list has room for every triangle.
+// buffer); every list has room for two entries per triangle (a beam the plane meets
+// partly above the water is drawn as two triangles, see CLIPPED_HALF).
 uint beam_list_start(uint object, uint k, uint first, uint capacity) {
-    return (object * capacity + (k - first)) * frame.counts.z;
+    return (object * capacity + (k - first)) * 2u * frame.counts.z;
 }
+
+// A beam-list entry is a water triangle's index; with this bit, the second triangle of
+// its intersection with the plane clipped at the water (a quadrilateral).
+#define CLIPPED_HALF 0x80000000u
 
 // The beam of water triangle `tri`: its corners p and refracted edge rays t
 // (DESIGN: t_i = refract(L, n_i, 1/eta)).
@@ -156,18 +161,27 @@ float beam_sunlit(uint tri) {
     return lit / 3.0;
 }
 
-// Where the beam meets the plane dot(x, v) = depth: corners q and distances s along the
-// rays. False where a ray runs parallel to the plane or meets it above the water.
+// Where the beam's edge rays, extended both ways, meet the plane dot(x, v) = depth:
+// corners q and signed distances s along the rays (s < 0: the plane meets that ray above
+// the water, and the part of the intersection triangle there is clipped off, see
+// clip_at_water). False where a ray runs parallel to the plane.
 bool meet_plane(vec3 p[3], vec3 t[3], vec3 v, float depth, out vec3 q[3], out float s[3]) {
     bool ok = true;
     for (int i = 0; i < 3; ++i) {
         float d = dot(t[i], v);
         ok = ok && abs(d) > 1e-6;
         s[i] = (depth - dot(p[i], v)) / (abs(d) > 1e-6 ? d : 1.0);
-        ok = ok && s[i] >= 0.0;
         q[i] = p[i] + s[i] * t[i];
     }
     return ok;
+}
+
+// How many list entries (triangles) the intersection triangle with corner distances s
+// takes once clipped at the water (s >= 0): 1 whole or with two corners cut off (a
+// triangle), 2 with one corner cut off (a quadrilateral), 0 entirely above the water.
+uint clipped_triangles(float s[3]) {
+    uint below = uint(s[0] >= 0.0) + uint(s[1] >= 0.0) + uint(s[2] >= 0.0);
+    return below == 2u ? 2u : min(below, 1u);
 }
 
 // Paper eq. 3 at corner `corner` of the triangle a beam draws into object f's caustic

@@ -202,8 +202,8 @@ fn export_writes_meshes_and_texture_frames() {
 /// batches; only one plane's lists or one object's hits that alone exceed it are refused,
 /// before anything is made, naming the limit and the flag. Which case that is depends on
 /// the device: the test asks the device what the renderer will decide and checks that
-/// the binary does just that. On lavapipe (128 MiB) one plane's beam lists for eight
-/// objects at water grid 2048 (256 MiB) are refused.
+/// the binary does just that. One plane's beam lists for eight objects at water grid 2048
+/// (512 MiB) are refused on lavapipe (128 MiB) and beyond the renderer's own 512 MiB.
 #[test]
 fn settings_too_large_for_the_device_are_refused_before_anything_is_made() {
     use caustics::passes::Settings;

@@ -40,8 +40,9 @@ fn buffers_split_into_batches_draw_the_same_caustic_maps() {
     let objects = scene.objects.len() as u64;
     let triangles = 2 * 63u64 * 63;
     for (method, limit) in [
-        // Three planes of beam lists for every object: 16 planes in six batches.
-        (Method::Planes, 3 * objects * triangles * 4),
+        // Three planes of beam lists for every object (two 4-byte entries a triangle):
+        // 16 planes in six batches.
+        (Method::Planes, 3 * objects * triangles * 2 * 4),
         // One object's hits (a hit and a normal per water vertex).
         (Method::ImageSpace, 64 * 64 * 32),
     ] {
@@ -175,4 +176,35 @@ fn the_water_never_takes_in_more_light_than_the_sun_delivers() {
     }
     println!("mean entering / delivered {mean:.4}");
     assert!((mean - 1.0).abs() < 0.01, "mean {mean}");
+}
+
+/// Under flat water every beam is the same parallel light, so the caustic maps cannot
+/// depend on how finely the water is cut into beams. Reference planes across the pool's
+/// walls meet the big beams of a coarse grid partly above the water: clipped there
+/// (rather than dropped), the two triangles of a 2 x 2 grid light the pool as 63^2 x 2
+/// do, texel for texel: the relative L1 difference is 4e-5 (float rounding where the
+/// cuts fall), asserted under 1e-3. Dropped, they lit almost nothing.
+#[test]
+fn beams_partly_above_the_water_are_clipped_not_dropped() {
+    let ctx = common::context();
+    // No absorption: the rasteriser interpolates e^{-K s} linearly across a beam, which
+    // over a beam 2 m wide is an error of its own.
+    let mut desc = common::default_with_waves("").desc;
+    desc.water.absorption = 0.0;
+    let scene = Scene::from_desc(desc, std::path::Path::new(".")).unwrap();
+    let s = settings(Method::Planes, 16);
+    let fine = common::render(&ctx, &scene, s, 0.0);
+    let coarse = common::render(&ctx, &scene, Settings { water_grid: 2, ..s }, 0.0);
+    for (a, b) in fine.maps.iter().zip(&coarse.maps) {
+        let flux =
+            |m: &caustics::output::ObjectMaps| m.caustic.iter().map(|c| c[1] as f64).sum::<f64>();
+        let d = relative_l1(&a.caustic, &b.caustic);
+        println!(
+            "{}: flux {:.4} (grid 64) and {:.4} (grid 2), relative L1 {d:.2e}",
+            a.name,
+            flux(a),
+            flux(b)
+        );
+        assert!(d < 1e-3, "{}: the 2 x 2 grid's map differs by {d}", a.name);
+    }
 }

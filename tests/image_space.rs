@@ -162,8 +162,9 @@ fn method_buffers_are_split_to_fit_the_device() {
         ..Default::default()
     };
     // 2 x 1023^2 triangles x 4 bytes x 2 objects = 16 MiB a plane: 8 planes a batch.
+    // 2 x 1023^2 triangles x 2 entries x 4 bytes x 2 objects = 32 MiB a plane: 4 a batch.
     let plan = plan_buffers(&limits, 2, &planes).unwrap();
-    assert_eq!(plan.planes_per_batch, 8, "{plan:?}");
+    assert_eq!(plan.planes_per_batch, 4, "{plan:?}");
     assert!(plan.bytes <= 128 << 20);
     let few = Settings {
         planes: 16,
@@ -176,7 +177,7 @@ fn method_buffers_are_split_to_fit_the_device() {
         water_grid: 2048,
         ..planes
     };
-    // 2 x 2047^2 x 4 x 8 objects = 256 MiB for one plane: refused, naming the flag.
+    // 2 x 2047^2 x 8 x 8 objects = 512 MiB for one plane: refused, naming the flag.
     let err = plan_buffers(&limits, 8, &too_large)
         .unwrap_err()
         .to_string();

@@ -83,9 +83,11 @@ pub fn plan_buffers(
     let grid = settings.water_grid as u64;
     match settings.method {
         Method::Planes => {
-            // Every list has room for every triangle: a beam lands on a plane at most once.
+            // Every list has room for two entries per triangle: a beam lands on a plane at
+            // most once, as one triangle, or two where the plane meets it partly above
+            // the water and it is clipped there.
             let triangles = 2 * (grid - 1).pow(2);
-            let per_plane = objects * triangles * 4;
+            let per_plane = objects * triangles * 2 * 4;
             let planes = (cap / per_plane).min(settings.planes as u64) as u32;
             anyhow::ensure!(
                 planes > 0,

@@ -356,12 +356,19 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             "the reference is too noisy to judge: {}",
             last.2.noise_rel_rmse
         );
-        assert!(
-            last.2.rel_rmse < 0.5 * first.2.rel_rmse,
-            "{name}: pool caustic error at 50 planes {} is not below half of 1 plane's {}",
-            last.2.rel_rmse,
-            first.2.rel_rmse
-        );
+        // The planes method's pool error falls to less than half (1.46 to 0.45). Image-
+        // space caustic mapping's meets each ray's own surface at any N since the march
+        // sub-samples where a ray leaves the surface's texels: 0.45 at 1 sample, 0.43 at
+        // 50 (before, 1.11 at 1, from floor left dark along the near walls). Its error
+        // must not grow with N (below), nor pass the bound at any N.
+        if method == Method::Planes {
+            assert!(
+                last.2.rel_rmse < 0.5 * first.2.rel_rmse,
+                "{name}: pool caustic error at 50 planes {} is not below half of 1 plane's {}",
+                last.2.rel_rmse,
+                first.2.rel_rmse
+            );
+        }
         for w in runs.windows(2) {
             assert!(
                 w[1].2.rel_rmse < w[0].2.rel_rmse * 1.1,
@@ -397,5 +404,12 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             "{name}: pool caustic error at 50 planes {} above the bound {BOUND}",
             last.2.rel_rmse
         );
+        if method == Method::ImageSpace {
+            assert!(
+                runs.iter().all(|r| r.2.rel_rmse < BOUND),
+                "{name}: pool caustic error above the bound {BOUND} at some N: {:?}",
+                runs.iter().map(|r| (r.1, r.2.rel_rmse)).collect::<Vec<_>>()
+            );
+        }
     }
 }

@@ -259,3 +259,83 @@ fn caustic_maps_against_the_finest_image_space_map() {
         "image-space caustic mapping must converge with N: {image_space:?}"
     );
 }
+
+/// Under flat water every floor texel the sun reaches is lit. The march samples each
+/// light ray at the planes' depths; a ray heading for a wall the texture does not hold
+/// (a near wall, turned away from the eye) meets the floor just before the floor's edge
+/// in the texture, and at few samples the next sample lay past that edge, over no
+/// surface: its vertex met nothing, its triangles were dropped, and wedges of floor
+/// along the near walls stayed dark (of the texels counted below: 43% at 1 sample, 18%
+/// at 4, 1.5% at 16). The interval in which a ray leaves the surface's texels is now
+/// sub-sampled (none dark at any of them). Against the reference (2 million
+/// photons, 128^2 texels: about 100 photons a lit texel), at most 1% of the texels the
+/// reference lights more than two texels inside the floor's edge are dark in the GPU's
+/// map, at 1, 4 and 16 samples.
+#[test]
+fn flat_water_lights_the_floor_up_to_the_near_walls() {
+    let ctx = common::context();
+    let scene = common::default_with_waves("");
+    let settings = Settings {
+        method: Method::ImageSpace,
+        planes: 16,
+        size: [64, 64],
+        texture_size: 128,
+        water_grid: 96,
+    };
+    let config = caustics::reference::Config {
+        photons: 2_000_000,
+        seed: 7,
+        radius: None,
+        image: false,
+    };
+    let reference = caustics::reference::render(&scene, &settings, 0.0, &config, false).unwrap();
+    let truth = &reference.maps[0];
+    let mut lit: Vec<f32> = truth
+        .caustic
+        .iter()
+        .map(|c| c[0])
+        .filter(|c| *c > 0.0)
+        .collect();
+    lit.sort_by(f32::total_cmp);
+    let median = lit[lit.len() / 2];
+    // Within two texels of the floor's edge in the texture (where the reference sees no
+    // surface): a water triangle there straddles the floor and the wall the texture does
+    // not hold, and a vertex whose ray meets that wall meets nothing in the texture.
+    let size = truth.size as i64;
+    let near_edge = |i: usize| {
+        let (x, y) = (i as i64 % size, i as i64 / size);
+        (-2..=2).any(|dy| {
+            (-2..=2).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                !(0..size).contains(&u)
+                    || !(0..size).contains(&v)
+                    || truth.depth[(v * size + u) as usize] >= 1.0
+            })
+        })
+    };
+    let mut shares = Vec::new();
+    for planes in [1, 4, 16] {
+        let frame = common::render(&ctx, &scene, Settings { planes, ..settings }, 0.0);
+        let gpu = common::map(&frame, "pool");
+        let (mut reached, mut dark) = (0, 0);
+        for (i, (r, g)) in truth.caustic.iter().zip(&gpu.caustic).enumerate() {
+            if r[0] > 0.5 * median && !near_edge(i) {
+                reached += 1;
+                dark += usize::from(g[0] <= 0.0);
+            }
+        }
+        let share = dark as f64 / reached as f64;
+        println!(
+            "{planes} samples: {dark} of {reached} lit floor texels dark ({:.2}%)",
+            100.0 * share
+        );
+        shares.push((planes, share));
+    }
+    for (planes, share) in shares {
+        assert!(
+            share < 0.01,
+            "{planes} samples: {:.2}% of the lit floor dark",
+            100.0 * share
+        );
+    }
+}

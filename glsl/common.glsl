@@ -9,6 +9,10 @@
 // Smallest |n . t| an intensity on a surface divides by (rays grazing it at 87 degrees):
 // MIN_CROSS_COS in src/optics.rs, which the reference uses.
 #define MIN_CROSS_COS 0.05
+// Metres: a surface this close above the water level counts as under the water (in the
+// object textures, seen through the water, not drawn directly: optics::WATER_CONTACT),
+// and the eye ray's march takes it from where it enters the water.
+#define WATER_CONTACT 1e-4
 
 layout(set = 0, binding = 0, std140) uniform Frame {
     mat4 view_proj;

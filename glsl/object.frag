@@ -12,8 +12,9 @@ layout(location = 1) in vec3 world_normal;
 layout(location = 0) out vec4 diffuse;
 
 void main() {
-    // Above the highest wave an object is only ever seen directly, never through water.
-    if (world.y > frame.deep.w) discard;
+    // Above the highest wave an object is only ever seen directly, never through water
+    // (within WATER_CONTACT of it, only through water).
+    if (world.y > frame.deep.w + WATER_CONTACT) discard;
     ObjectFrame f = objects[pc.indices.x];
     vec3 n = normalize(world_normal);
     float c = max(0.0, dot(n, -frame.t_mean.xyz));

@@ -17,6 +17,28 @@ layout(location = 0) out vec4 colour;
 // threshold). Without the second rule a ray running oblique to v_r steps over the
 // surface at slab boundaries ("late miss", paper Fig. 1) in a fixed fraction of cases
 // however many planes there are; with it, holes close as N grows.
+//
+// The ray starts at the water, inside some slab. Where that slab's plane lies behind
+// the start, the slab is sampled at the start instead, and accepts a surface beyond it
+// (to within WATER_CONTACT): without that a surface just under the water (a plate
+// 0.5 mm down) was seen only in the slabs whose plane lay ahead of the water, in bands.
+// Whether the surface the depth texture holds at texel uv (depth d) lies beyond the ray's
+// start at depth z_start: to within WATER_CONTACT, and within how much the surface's
+// depth changes across one texel (the texel's depth is its centre's, the start lies
+// anywhere in it), but not across a step to another surface.
+bool beyond_start(uint o, vec2 uv, float d, float z_start, float spacing, ObjectFrame f) {
+    float texel = 1.0 / float(frame.counts.w);
+    float slope = 0.0;
+    for (int i = 0; i < 2; ++i) {
+        vec2 step = i == 0 ? vec2(texel, 0.0) : vec2(0.0, texel);
+        for (int side = -1; side <= 1; side += 2) {
+            float e = textureLod(depth_textures[o], uv + float(side) * step, 0.0).r;
+            if (e < 1.0 && abs(e - d) < spacing) slope = max(slope, abs(e - d));
+        }
+    }
+    return d >= z_start - WATER_CONTACT / f.extent.z - slope;
+}
+
 float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     ObjectFrame f = objects[o];
     uint n = planes();
@@ -48,9 +70,14 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     uint first = uint(clamp(floor(k_enter), 0.0, float(n)));
     uint last = uint(clamp(ceil(k_leave), -1.0, float(n) - 1.0) + 1.0);
     bool was_behind = false;
+    float z_start = (z0 - f.v.w) / f.extent.z;
     for (uint k = first; k < last; ++k) {
         float s = (f.v.w + plane_depth(k, n) * f.extent.z - z0) / dz;
-        if (s < 0.0) continue;
+        bool at_start = s < 0.0;
+        if (at_start) {
+            if (float(k + 1u) * spacing <= z_start) continue;
+            s = 0.0;
+        }
         vec3 t = to_texture(f, origin + s * r);
         if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) {
             was_behind = false;
@@ -58,7 +85,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
         }
         float d = textureLod(depth_textures[o], t.xy, 0.0).r;
         float slab_front = float(k) * spacing;
-        bool in_slab = slab_of(d, n) == k;
+        bool in_slab = slab_of(d, n) == k && (!at_start || beyond_start(o, t.xy, d, z_start, spacing, f));
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
         if (in_slab || crossed) {
             uv = t.xy;

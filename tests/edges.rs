@@ -208,3 +208,57 @@ fn beams_partly_above_the_water_are_clipped_not_dropped() {
         assert!(d < 1e-3, "{}: the 2 x 2 grid's map differs by {d}", a.name);
     }
 }
+
+/// A plate lying exactly at the level of flat water, or half a millimetre under it: seen
+/// through the water over its whole footprint. At the water level it fought the water
+/// surface for the same depth (speckles); half a millimetre down, the eye ray's march
+/// skipped the slabs whose plane lay above the water, and the floor showed through in
+/// bands. The pixels well inside the plate's outline on screen are the plate's red, all
+/// but at most two of 225 samples.
+#[test]
+fn a_plate_at_the_water_level_is_seen_whole() {
+    let ctx = common::context();
+    for depth in [0.0f32, 0.0005] {
+        // The default pool under flat water, without the teapot.
+        let mut text = caustics::scene::DEFAULT_SCENE.to_string();
+        let teapot = text.find("name = \"teapot\"").unwrap();
+        let header = text[..teapot].rfind("[[objects]]").unwrap();
+        text.truncate(header);
+        let waves = text.find("[[water.waves]]").unwrap();
+        let objects = text.find("[[objects]]").unwrap();
+        text.replace_range(waves..objects, "");
+        text += &format!(
+            "\n[[objects]]\nname = \"plate\"\nshape = {{ kind = \"plane\", size = [1.0, 1.0] }}\nposition = [0.5, {}, 0.5]\nalbedo = [0.9, 0.2, 0.2]\n",
+            -depth
+        );
+        let scene = common::scene(&text);
+        let s = Settings {
+            size: [160, 160],
+            ..settings(Method::Planes, 16)
+        };
+        let frame = common::render(&ctx, &scene, s, 0.0);
+        let camera = scene.camera(160, 160);
+        let to_screen = |x: f32, z: f32| {
+            let c = camera.proj * camera.view * glam::Vec4::new(x, -depth, z, 1.0);
+            glam::Vec2::new(c.x / c.w * 0.5 + 0.5, c.y / c.w * 0.5 + 0.5) * 160.0
+        };
+        // The outline shrunk to 60% about its centre: refraction moves the plate on
+        // screen by less than that margin, this close to the surface.
+        let (mut inside, mut red) = (0, 0);
+        for j in 0..15 {
+            for i in 0..15 {
+                let (u, v) = (i as f32 / 14.0 - 0.5, j as f32 / 14.0 - 0.5);
+                let p = to_screen(0.5 + 0.6 * u, 0.5 + 0.6 * v);
+                let px = frame.image.get_pixel(p.x as u32, p.y as u32);
+                inside += 1;
+                red += usize::from(px[0] as i32 > px[1] as i32 + 20);
+            }
+        }
+        println!("plate {depth} m under the water: {red} of {inside} samples red");
+        // One sample may fall where a slab boundary meets the plate's edge of a texel.
+        assert!(
+            red + 2 >= inside,
+            "plate {depth} m down: {red} of {inside} samples show the plate"
+        );
+    }
+}

@@ -370,7 +370,10 @@ impl FrameInputs {
             frames: scene
                 .objects
                 .iter()
-                .map(|o| TextureFrame::of_mesh(eye, &o.mesh, scene.surface.highest(), eta))
+                .map(|o| {
+                    let clip = scene.surface.highest() + optics::WATER_CONTACT;
+                    TextureFrame::of_mesh(eye, &o.mesh, clip, eta)
+                })
                 .collect(),
         }
     }

@@ -11,9 +11,8 @@
 // step puts the hit where the ray's depth meets the depth texture's between the final
 // bracket's ends (relief mapping's closing step: without it the hit lies anywhere in the
 // bracket, which at few samples is as wide as a water triangle's beam). A ray that
-// reaches the box's far face without such a sample, or does not advance along v_r,
-// meets nothing: s = -1 (one leaving through a side runs on over the texture's
-// clamped edge). With the hit goes the surface's normal there, from the depth texture's
+// leaves the box without such a sample, or does not advance along v_r, meets nothing:
+// s = -1. With the hit goes the surface's normal there, from the depth texture's
 // differences: once per vertex, for all the triangles that share it.
 // pc.indices: (object, water vertices, -, first object of the batch the hits hold).
 #define WRITES_HITS
@@ -61,60 +60,64 @@ float march(uint o, vec3 origin, vec3 r) {
         }
     }
     if (!(enter < leave)) return -1.0;
-    // A ray that leaves the box through a side, not its far face, runs on over the
-    // texture's edge (gap() clamps to it) until it reaches the far face: a vertex next to
-    // a wall the texture does not hold (a near wall, turned away from the eye) still gets
-    // a hit beyond the edge, and its triangles light the texels inside it, where dropping
-    // them left wedges of floor dark.
-    leave = max(leave, (f.extent.z - o3.z) / dz);
     // Planes after the entry, then the exit.
     float z_enter = (o3.z + enter * dz) / f.extent.z;
     uint first = uint(clamp(ceil(z_enter * float(n) - 0.5), 0.0, float(n)));
     float before = enter;
     float gap_before = gap(o, f, origin, r, enter);
+    // The first interval in which the ray passes from over the surface, in front of it,
+    // to over no surface: it may have passed behind the surface just before its edge (a
+    // floor's edge at a wall the texture does not hold) between the two samples.
+    // Without a closer look, few samples left wedges of floor along such walls dark.
+    // It is sub-sampled once, after the march, so that the cost is once per ray.
+    float edge_lo = -1.0;
+    float edge_hi = -1.0;
+    float lo = -1.0;
+    float hi = -1.0;
     for (uint k = first; k <= n; ++k) {
         float s = k < n ? (plane_depth(k, n) * f.extent.z - o3.z) / dz : leave;
         if (s < before) continue;
         s = min(s, leave);
         float g = gap(o, f, origin, r, s);
-        // From over the surface, in front of it, to over no surface: the ray may have
-        // passed behind the surface just before its edge (a floor's edge at a wall the
-        // texture does not hold), between two samples. Without a closer look, few
-        // samples left wedges of floor along such walls dark.
-        if (g < -1.5 && gap_before > -1.5) {
-            for (int j = 1; j < EDGE_STEPS; ++j) {
-                float sj = mix(before, s, float(j) / float(EDGE_STEPS));
-                float gj = gap(o, f, origin, r, sj);
-                if (gj >= 0.0) {
-                    s = sj;
-                    g = gj;
-                    break;
-                }
-            }
+        if (g < -1.5 && gap_before > -1.5 && edge_lo < 0.0) {
+            edge_lo = before;
+            edge_hi = s;
         }
         if (g >= 0.0) {
-            float lo = before;
-            float hi = s;
-            for (int i = 0; i < BISECTION_STEPS; ++i) {
-                float mid = 0.5 * (lo + hi);
-                if (behind_surface(o, f, origin, r, mid)) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            float g_lo = gap(o, f, origin, r, lo);
-            float g_hi = gap(o, f, origin, r, hi);
-            if (g_lo < 0.0 && g_lo > -1.5 && g_hi > g_lo) {
-                return clamp(lo + (hi - lo) * (-g_lo / (g_hi - g_lo)), lo, hi);
-            }
-            return 0.5 * (lo + hi);
+            lo = before;
+            hi = s;
+            break;
         }
         before = s;
         gap_before = g;
         if (s >= leave) break;
     }
-    return -1.0;
+    // A hit inside the edge interval comes before any later one.
+    if (edge_lo >= 0.0) {
+        for (int j = 1; j < EDGE_STEPS; ++j) {
+            float sj = mix(edge_lo, edge_hi, float(j) / float(EDGE_STEPS));
+            if (behind_surface(o, f, origin, r, sj)) {
+                lo = mix(edge_lo, edge_hi, float(j - 1) / float(EDGE_STEPS));
+                hi = sj;
+                break;
+            }
+        }
+    }
+    if (hi < 0.0) return -1.0;
+    for (int i = 0; i < BISECTION_STEPS; ++i) {
+        float mid = 0.5 * (lo + hi);
+        if (behind_surface(o, f, origin, r, mid)) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    float g_lo = gap(o, f, origin, r, lo);
+    float g_hi = gap(o, f, origin, r, hi);
+    if (g_lo < 0.0 && g_lo > -1.5 && g_hi > g_lo) {
+        return clamp(lo + (hi - lo) * (-g_lo / (g_hi - g_lo)), lo, hi);
+    }
+    return 0.5 * (lo + hi);
 }
 
 // dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided

@@ -19,26 +19,10 @@ layout(location = 0) out vec4 colour;
 // however many planes there are; with it, holes close as N grows.
 //
 // The ray starts at the water, inside some slab. Where that slab's plane lies behind
-// the start, the slab is sampled at the start instead, and accepts a surface beyond it
-// (to within WATER_CONTACT): without that a surface just under the water (a plate
-// 0.5 mm down) was seen only in the slabs whose plane lay ahead of the water, in bands.
-// Whether the surface the depth texture holds at texel uv (depth d) lies beyond the ray's
-// start at depth z_start: to within WATER_CONTACT, and within how much the surface's
-// depth changes across one texel (the texel's depth is its centre's, the start lies
-// anywhere in it), but not across a step to another surface.
-bool beyond_start(uint o, vec2 uv, float d, float z_start, float spacing, ObjectFrame f) {
-    float texel = 1.0 / float(frame.counts.w);
-    float slope = 0.0;
-    for (int i = 0; i < 2; ++i) {
-        vec2 step = i == 0 ? vec2(texel, 0.0) : vec2(0.0, texel);
-        for (int side = -1; side <= 1; side += 2) {
-            float e = textureLod(depth_textures[o], uv + float(side) * step, 0.0).r;
-            if (e < 1.0 && abs(e - d) < spacing) slope = max(slope, abs(e - d));
-        }
-    }
-    return d >= z_start - WATER_CONTACT / f.extent.z - slope;
-}
-
+// the start, the slab is sampled at the start instead: without that a surface just under
+// the water (a plate 0.5 mm down) was seen only in the slabs whose plane lay ahead of
+// the water, in bands. A surface of that slab in front of the start would lie above the
+// water there, where the eye sees it directly (the direct draw hides this fragment).
 float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     ObjectFrame f = objects[o];
     uint n = planes();
@@ -85,7 +69,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
         }
         float d = textureLod(depth_textures[o], t.xy, 0.0).r;
         float slab_front = float(k) * spacing;
-        bool in_slab = slab_of(d, n) == k && (!at_start || beyond_start(o, t.xy, d, z_start, spacing, f));
+        bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
         if (in_slab || crossed) {
             uv = t.xy;

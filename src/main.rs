@@ -297,8 +297,10 @@ struct ViewArgs {
     /// Start with the water paused (Space resumes it).
     #[arg(long)]
     paused: bool,
-    /// Window steps for tests, one every few frames: "resize 200x150; minimize; restore"
-    /// ("method" switches the caustic method, as M does).
+    /// Window steps for tests, one every 3 frames, separated by ";": resize WxH, minimize,
+    /// restore, method (switch the caustic method, as M does), planes N (1 to 256, as
+    /// +/-), ripple X,Z (a ripple at world X,Z), reload (the shader hot reload, now),
+    /// wait N (the next step N frames after the last one instead of 3).
     #[arg(long, value_name = "STEPS")]
     script: Option<String>,
     /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,
@@ -325,8 +327,9 @@ struct ViewArgs {
     /// Start with the water surface's wireframe drawn over the frame (W toggles).
     #[arg(long)]
     wireframe: bool,
-    /// Print `memory: WxH ALLOCATIONS BYTES` (live gpu-allocator allocations) on stdout
-    /// before each --script step and once more at the end of a --frames run.
+    /// Print `memory: WxH ALLOCATIONS BYTES` (live gpu-allocator allocations), then on
+    /// Linux `rss: KIB KiB` (the process's resident set size), on stdout before each
+    /// --script step and once more at the end of a --frames run.
     #[arg(long)]
     report_memory: bool,
     /// Save the last presented window image, UI included, to this PNG (needs --frames).

@@ -61,7 +61,7 @@ pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: plan
                             space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// One step of a `--script`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ScriptStep {
     /// Ask for this inner size, in physical pixels.
     Resize([u32; 2]),
@@ -69,9 +69,26 @@ pub enum ScriptStep {
     Restore,
     /// Switch the caustic method, as the M key does.
     Method,
+    /// Set the reference planes (1 to [`MAX_PLANES`]) and rebuild the renderer, as `+`
+    /// and `-` do.
+    Planes(u32),
+    /// Drop a ripple at world `(x, z)`, as a click on the water there does.
+    Ripple([f32; 2]),
+    /// Run the hot reload now: compile every shader from the source tree's `glsl/` and
+    /// rebuild the renderer from the new SPIR-V, as a changed file would.
+    Reload,
+    /// Run the next step this many presented frames after the step before the wait
+    /// (instead of 3 after it; waits in a row add up); at the end of a script, hold the
+    /// end of a `--frames` run until this many frames after the last step.
+    Wait(u32),
 }
 
-/// Parses `"resize 200x150; minimize; restore; method"`.
+/// What `--script` takes, for its help and its errors.
+pub const SCRIPT_HELP: &str = "resize WxH, minimize, restore, method, planes N, ripple X,Z, \
+                               reload, wait FRAMES";
+
+/// Parses `"resize 200x150; minimize; restore; method; planes 16; ripple 0.3,-0.2;
+/// reload; wait 30"` (see [`ScriptStep`]).
 pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
     text.split(';')
         .map(str::trim)
@@ -82,15 +99,36 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
                 (Some("minimize"), None, _) => Ok(ScriptStep::Minimize),
                 (Some("restore"), None, _) => Ok(ScriptStep::Restore),
                 (Some("method"), None, _) => Ok(ScriptStep::Method),
+                (Some("reload"), None, _) => Ok(ScriptStep::Reload),
                 (Some("resize"), Some(size), None) => size
                     .split_once('x')
                     .and_then(|(w, h)| Some([w.parse().ok()?, h.parse().ok()?]))
                     .filter(|s: &[u32; 2]| s.iter().all(|v| (1..=8192).contains(v)))
                     .map(ScriptStep::Resize)
                     .ok_or_else(|| format!("\"{step}\": expected resize WIDTHxHEIGHT")),
-                _ => Err(format!(
-                    "unknown script step \"{step}\" (resize WxH, minimize, restore, method)"
-                )),
+                (Some("planes"), Some(n), None) => n
+                    .parse()
+                    .ok()
+                    .filter(|n| (1..=MAX_PLANES).contains(n))
+                    .map(ScriptStep::Planes)
+                    .ok_or_else(|| {
+                        format!("\"{step}\": expected planes N, N from 1 to {MAX_PLANES}")
+                    }),
+                (Some("ripple"), Some(at), None) => at
+                    .split_once(',')
+                    .and_then(|(x, z)| {
+                        let number = |s: &str| s.parse::<f32>().ok().filter(|v| v.is_finite());
+                        Some([number(x)?, number(z)?])
+                    })
+                    .map(ScriptStep::Ripple)
+                    .ok_or_else(|| format!("\"{step}\": expected ripple X,Z (world metres)")),
+                (Some("wait"), Some(n), None) => n
+                    .parse()
+                    .ok()
+                    .filter(|n| (1..=1_000_000).contains(n))
+                    .map(ScriptStep::Wait)
+                    .ok_or_else(|| format!("\"{step}\": expected wait FRAMES (1 or more)")),
+                _ => Err(format!("unknown script step \"{step}\" ({SCRIPT_HELP})")),
             }
         })
         .collect()
@@ -153,7 +191,7 @@ pub fn run(event_loop: EventLoop, opts: ViewOptions) -> anyhow::Result<()> {
         opts,
         state: None,
         error: None,
-        validation_errors: 0,
+        validation: (0, 0),
     };
     event_loop
         .run_app(&mut app)
@@ -161,11 +199,13 @@ pub fn run(event_loop: EventLoop, opts: ViewOptions) -> anyhow::Result<()> {
     if let Some(e) = app.error {
         return Err(e);
     }
-    if app.opts.validate && app.validation_errors > 0 {
-        anyhow::bail!(
-            "the validation layers reported {} error(s)",
-            app.validation_errors
-        );
+    let (errors, warnings) = app.validation;
+    if app.opts.validate {
+        // For soaks and scripts: the count, not only the messages on stderr.
+        println!("validation: {errors} error(s), {warnings} warning(s)");
+    }
+    if app.opts.validate && errors > 0 {
+        anyhow::bail!("the validation layers reported {errors} error(s)");
     }
     Ok(())
 }
@@ -174,7 +214,8 @@ struct App {
     opts: ViewOptions,
     state: Option<State>,
     error: Option<anyhow::Error>,
-    validation_errors: usize,
+    /// Validation errors and warnings seen while the window was open.
+    validation: (usize, usize),
 }
 
 /// Everything that lives while the window is open. `ctx` holds the window's surface,
@@ -212,6 +253,8 @@ struct State {
     gpu_ms: Option<f64>,
     script_next: usize,
     script_at_frame: u32,
+    /// Presented frames from one script step to the next: 3, or what `wait` asked for.
+    script_gap: u32,
     script_at: Instant,
     screenshot_requested: bool,
     /// The object texture shown instead of the frame (`V`), or `None`.
@@ -352,7 +395,7 @@ impl ApplicationHandler for App {
 
     fn exiting(&mut self, _: &ActiveEventLoop) {
         if let Some(state) = self.state.take() {
-            self.validation_errors = state.destroy();
+            self.validation = state.destroy();
         }
     }
 }
@@ -447,6 +490,7 @@ impl State {
             gpu_ms: None,
             script_next: 0,
             script_at_frame: 0,
+            script_gap: SCRIPT_FRAMES,
             script_at: now,
             screenshot_requested: false,
             debug_view: opts.debug_view,
@@ -466,8 +510,8 @@ impl State {
 
     /// Waits for the device, then destroys the renderer, the swapchain, the context
     /// (and with it the surface) and the window, in that order. Returns the number of
-    /// validation errors seen.
-    fn destroy(mut self) -> usize {
+    /// validation errors and warnings seen.
+    fn destroy(mut self) -> (usize, usize) {
         let _ = self.ctx.wait_idle();
         if let Some(r) = self.renderer.take() {
             r.destroy(&self.ctx);
@@ -478,10 +522,11 @@ impl State {
         if let Some(s) = self.swapchain.take() {
             self.ctx.destroy_swapchain(s);
         }
-        let errors = self.ctx.validation().errors();
+        let v = self.ctx.validation();
+        let seen = (v.errors(), v.warnings());
         drop(self.ctx);
         drop(self.window);
-        errors
+        seen
     }
 
     fn key(
@@ -714,8 +759,15 @@ impl State {
             return Ok(());
         }
         self.shader_files = files;
+        self.reload_shaders(opts, &dir)
+    }
+
+    /// The hot reload: compiles every shader in `dir` again and rebuilds the renderer
+    /// (and so its pipelines) from them. A failed compile keeps the old shaders and
+    /// reports the compiler's error on stderr and in the title.
+    fn reload_shaders(&mut self, opts: &ViewOptions, dir: &std::path::Path) -> anyhow::Result<()> {
         let started = Instant::now();
-        match ShaderSet::compile(&dir) {
+        match ShaderSet::compile(dir) {
             Ok(shaders) => {
                 let old = std::mem::replace(&mut self.shaders, shaders);
                 if let Some(r) = self.renderer.take() {
@@ -859,6 +911,8 @@ impl State {
         } else {
             None
         };
+        // Whether the script will be done once this frame is presented.
+        let script_done = self.script_done(opts, self.presented + 1);
         let (Some(renderer), Some(swapchain)) = (self.renderer.as_mut(), self.swapchain.as_ref())
         else {
             return Ok(());
@@ -892,8 +946,7 @@ impl State {
         };
         // The last frame of a `--frames` run with `--screenshot-window`: copy the
         // swapchain image out at the end of its commands.
-        let last = opts.frames.is_some_and(|n| self.presented + 1 >= n)
-            && self.script_next >= opts.script.len();
+        let last = opts.frames.is_some_and(|n| self.presented + 1 >= n) && script_done;
         let copy_out = if last && opts.window_screenshot.is_some() && !self.window_saved {
             anyhow::ensure!(
                 swapchain.readable,
@@ -987,7 +1040,7 @@ impl State {
         self.update_title(false);
         if let Some(n) = opts.frames
             && self.presented >= n
-            && self.script_next >= opts.script.len()
+            && self.script_done(opts, self.presented)
             // The last script step ran this frame: one more for the window screenshot.
             && (opts.window_screenshot.is_none() || self.window_saved)
         {
@@ -1016,7 +1069,9 @@ impl State {
 
     /// Prints `memory: WxH ALLOCATIONS BYTES`: the renderer's size and the number and
     /// total size of the live gpu-allocator allocations (all of them, the renderer's and
-    /// any other).
+    /// any other); then, on Linux, `rss: KIB KiB`, the process's resident set size.
+    /// The RSS has a line of its own so that the `memory:` line stays comparable as a
+    /// whole (the RSS of two moments is rarely equal).
     fn report_memory(&self) {
         let size = self.renderer.as_ref().map_or_else(
             || "-".to_string(),
@@ -1025,17 +1080,21 @@ impl State {
         let report = self.ctx.memory_report();
         let bytes: u64 = report.iter().map(|(_, b)| b).sum();
         println!("memory: {size} {} {bytes}", report.len());
+        if let Some(kib) = resident_kib() {
+            println!("rss: {kib} KiB");
+        }
     }
 
     /// Runs the next script step once enough frames (or, minimised, time) have passed.
     fn run_script(&mut self, opts: &mut ViewOptions, idle: bool) -> anyhow::Result<()> {
+        self.take_waits(opts);
         let Some(&step) = opts.script.get(self.script_next) else {
             return Ok(());
         };
         let due = if idle {
-            self.script_at.elapsed() >= SCRIPT_IDLE
+            self.script_at.elapsed() >= SCRIPT_IDLE * self.script_gap / SCRIPT_FRAMES
         } else {
-            self.presented >= self.script_at_frame + SCRIPT_FRAMES
+            self.presented >= self.script_at_frame + self.script_gap
         };
         if !due {
             return Ok(());
@@ -1061,11 +1120,53 @@ impl State {
                 self.needs_recreate = true;
             }
             ScriptStep::Method => self.switch_method(opts)?,
+            ScriptStep::Planes(n) => {
+                if n != self.planes {
+                    self.planes = n;
+                    self.rebuild_renderer(opts)?;
+                }
+            }
+            ScriptStep::Ripple(at) => self.ripples.push(at),
+            ScriptStep::Reload => {
+                let dir = self.shader_dir.clone().context(
+                    "script step reload: no hot reload (the source tree's glsl/ is gone)",
+                )?;
+                // What the watcher has seen so far counts as seen.
+                self.shader_files = shader_compiler::snapshot(&dir);
+                self.reload_shaders(opts, &dir)?;
+            }
+            ScriptStep::Wait(_) => unreachable!("taken by take_waits"),
         }
+        self.script_gap = SCRIPT_FRAMES;
         self.script_next += 1;
         self.script_at_frame = self.presented;
         self.script_at = Instant::now();
+        self.take_waits(opts);
         Ok(())
+    }
+
+    /// `wait N` steps take no frame of their own: the next step (or, at the end of the
+    /// script, the end of the run) comes N presented frames after the step before them
+    /// (the sum of their N where several follow each other).
+    fn take_waits(&mut self, opts: &ViewOptions) {
+        let mut first = true;
+        while let Some(&ScriptStep::Wait(n)) = opts.script.get(self.script_next) {
+            self.script_gap = if first {
+                n
+            } else {
+                self.script_gap.saturating_add(n)
+            };
+            first = false;
+            self.script_next += 1;
+        }
+    }
+
+    /// Every script step has run, and a trailing `wait`'s frames have been presented
+    /// by the time `presented` frames have.
+    fn script_done(&self, opts: &ViewOptions, presented: u32) -> bool {
+        self.script_next >= opts.script.len()
+            && (!matches!(opts.script.last(), Some(ScriptStep::Wait(_)))
+                || presented >= self.script_at_frame + self.script_gap)
     }
 
     /// Shows fps, GPU frame time, planes and the keys, twice a second (or `now`).
@@ -1163,6 +1264,19 @@ fn save_window(
     Ok(())
 }
 
+/// The process's resident set size in KiB (`VmRSS` of `/proc/self/status`, the
+/// kernel's count of resident pages that `/proc/self/statm` gives in pages), or `None`
+/// where there is no such file. It includes heap pages the allocator holds free: a
+/// shader compile's temporary heap (about 14 MiB) may stay resident after it.
+fn resident_kib() -> Option<u64> {
+    if !cfg!(target_os = "linux") {
+        return None;
+    }
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find_map(|l| l.strip_prefix("VmRSS:"))?;
+    line.trim().strip_suffix("kB")?.trim().parse().ok()
+}
+
 /// `screenshot-001.png`, or the first number not taken, in the current folder.
 fn next_screenshot_path() -> PathBuf {
     (1..)
@@ -1189,5 +1303,34 @@ mod tests {
         assert!(parse_script("resize 0x10").is_err());
         assert!(parse_script("resize 10").is_err());
         assert!(parse_script("jump").is_err());
+    }
+
+    #[test]
+    fn soak_steps_parse() {
+        assert_eq!(
+            parse_script("planes 16; ripple 0.3,-0.2; reload; wait 30; method"),
+            Ok(vec![
+                ScriptStep::Planes(16),
+                ScriptStep::Ripple([0.3, -0.2]),
+                ScriptStep::Reload,
+                ScriptStep::Wait(30),
+                ScriptStep::Method,
+            ])
+        );
+        for bad in [
+            "planes 0",
+            "planes 257",
+            "planes",
+            "ripple 1",
+            "ripple x,1",
+            "ripple inf,0",
+            "reload now",
+            "wait 0",
+            "wait",
+        ] {
+            assert!(parse_script(bad).is_err(), "{bad}");
+        }
+        let e = parse_script("jump").unwrap_err();
+        assert!(e.contains(SCRIPT_HELP), "{e}");
     }
 }

@@ -88,7 +88,11 @@ fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    // 24 in the suite; CAUSTICS_RANDOM_SCENES=N for a longer run.
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("CAUSTICS_RANDOM_SCENES").ok().and_then(|n| n.parse().ok()).unwrap_or(24),
+        ..ProptestConfig::default()
+    })]
 
     /// No NaN or Inf in any map, light in the picture, no validation error (checked by
     /// `common::render`), and no object's map holding more than 1.1 times the flux

@@ -4,7 +4,6 @@
 
 mod common;
 
-use caustics::optics::Beam;
 use caustics::passes::{FrameInputs, Method, Settings};
 use caustics::scene::Scene;
 
@@ -95,23 +94,6 @@ fn grazing_scene() -> Scene {
     Scene::from_desc(desc, std::path::Path::new(".")).unwrap()
 }
 
-/// Flux through the water, `sum Phi` over its beams, in units of `E0 m^2`.
-fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
-    let water = &inputs.water;
-    let light = scene.light_dir();
-    water
-        .indices
-        .chunks_exact(3)
-        .filter_map(|t| {
-            let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
-            let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
-            let lit = t.iter().map(|i| inputs.sunlit[*i as usize]).sum::<f32>() / 3.0;
-            Beam::new(p, n, lit, light, 1.0, scene.desc.water.eta, false)
-        })
-        .map(|b| b.flux as f64)
-        .sum()
-}
-
 /// At a grazing sun the sunlit sides of the waves, less the troughs behind crests, take
 /// in what the sun delivers to the water's opening, `E0 |L.y| A` (weighting both sides
 /// of every triangle by `|n . L|`, without crest shadows, made it 1.28 times as much).
@@ -130,7 +112,7 @@ fn the_water_never_takes_in_more_light_than_the_sun_delivers() {
     for i in 0..24 {
         let time = i as f32 * 0.1;
         let inputs = FrameInputs::new(&scene, &settings(Method::Planes, 1), time);
-        let entering = entering_flux(&scene, &inputs);
+        let entering = common::entering_flux(&scene, &inputs);
         let shadowed = inputs.sunlit.iter().filter(|l| **l == 0.0).count();
         let ratio = entering / delivered;
         mean += ratio / 24.0;

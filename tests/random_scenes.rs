@@ -5,8 +5,7 @@
 
 mod common;
 
-use caustics::optics::Beam;
-use caustics::passes::{FrameInputs, Method, Settings};
+use caustics::passes::{Method, Settings};
 use caustics::scene::Scene;
 use proptest::prelude::*;
 
@@ -70,23 +69,6 @@ fn scene() -> impl Strategy<Value = String> {
         })
 }
 
-/// Flux through the water, `sum Phi`, in units of `E0 m^2`.
-fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
-    let water = &inputs.water;
-    water
-        .indices
-        .chunks_exact(3)
-        .filter_map(|t| {
-            let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
-            let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
-            let lit = t.iter().map(|i| inputs.sunlit[*i as usize]).sum::<f32>() / 3.0;
-            let (l, eta) = (scene.light_dir(), scene.desc.water.eta);
-            Beam::new(p, n, lit, l, 1.0, eta, scene.desc.water.fresnel)
-        })
-        .map(|b| b.flux as f64)
-        .sum()
-}
-
 proptest! {
     // 24 in the suite; CAUSTICS_RANDOM_SCENES=N for a longer run.
     #![proptest_config(ProptestConfig {
@@ -117,7 +99,7 @@ proptest! {
         };
         let ctx = common::context();
         let frame = common::render(&ctx, &scene, settings, time);
-        let entering = entering_flux(&scene, &frame.inputs);
+        let entering = common::entering_flux(&scene, &frame.inputs);
         for (m, f) in frame.maps.iter().zip(&frame.inputs.frames) {
             prop_assert!(m.depth.iter().all(|d| d.is_finite()), "{}: depth\n{text}", m.name);
             prop_assert!(m.diffuse.iter().flatten().all(|v| v.is_finite()), "{}\n{text}", m.name);

@@ -21,10 +21,13 @@
 //! CAUSTICS_SOAK_FRAMES=5000 cargo test --release --test soak -- --nocapture
 //! ```
 
+mod common;
+
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output};
+
+use common::Xvfb;
 
 /// Small settings, so that a validated frame takes little time on lavapipe.
 const SMALL: [&str; 4] = ["--texture-size", "128", "--water-grid", "32"];
@@ -66,47 +69,6 @@ const SHORT_CYCLES: usize = 5;
 /// held for any live handle of the viewer. So the validated run checks validation and
 /// the GPU allocations and only prints its RSS; the RSS is checked without the layer.
 const RSS_GROWTH_KIB: u64 = 8 * 1024;
-
-/// An Xvfb server of our own, killed when dropped (as in tests/view.rs).
-struct Xvfb {
-    child: Child,
-    display: String,
-}
-
-impl Xvfb {
-    /// Starts Xvfb; `-displayfd` lets it pick a free display number itself.
-    fn start() -> Self {
-        let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap_or_else(|e| {
-                panic!("cannot start Xvfb ({e}): install xvfb (apt-get install xvfb, or run tools/setup.sh)")
-            });
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("piped"))
-            .read_line(&mut line)
-            .expect("read Xvfb's display number");
-        let number = line.trim();
-        assert!(
-            !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
-            "Xvfb did not report a display (got \"{line}\"; exit: {:?})",
-            child.try_wait()
-        );
-        Self {
-            display: format!(":{number}"),
-            child,
-        }
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);

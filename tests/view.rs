@@ -4,9 +4,10 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output};
+
+use common::Xvfb;
 
 /// Small settings, so that a validated frame takes little time on lavapipe.
 const SMALL: [&str; 6] = [
@@ -17,48 +18,6 @@ const SMALL: [&str; 6] = [
     "--water-grid",
     "32",
 ];
-
-/// An Xvfb server of our own, killed when dropped.
-struct Xvfb {
-    child: Child,
-    display: String,
-}
-
-impl Xvfb {
-    /// Starts Xvfb; `-displayfd` lets it pick a free display number itself (no race
-    /// between tests running in parallel) and tells us which once it accepts clients.
-    fn start() -> Self {
-        let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap_or_else(|e| {
-                panic!("cannot start Xvfb ({e}): install xvfb (apt-get install xvfb, or run tools/setup.sh)")
-            });
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("piped"))
-            .read_line(&mut line)
-            .expect("read Xvfb's display number");
-        let number = line.trim();
-        assert!(
-            !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
-            "Xvfb did not report a display (got \"{line}\"; exit: {:?})",
-            child.try_wait()
-        );
-        Self {
-            display: format!(":{number}"),
-            child,
-        }
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 fn caustics(args: &[&str], display: Option<&str>, dir: &Path) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_caustics"));

@@ -182,3 +182,65 @@ pub fn inspect_capture(capture: &Path) -> serde_json::Value {
     );
     serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"))
 }
+
+/// An Xvfb server of the test's own, killed when dropped: the window tests' display.
+pub struct Xvfb {
+    child: std::process::Child,
+    pub display: String,
+}
+
+impl Xvfb {
+    /// Starts Xvfb; `-displayfd` lets it pick a free display number itself (no race
+    /// between tests running in parallel) and tells us which once it accepts clients.
+    pub fn start() -> Self {
+        use std::io::{BufRead, BufReader};
+        use std::process::{Command, Stdio};
+        let mut child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| {
+                panic!("cannot start Xvfb ({e}): install xvfb (apt-get install xvfb, or run tools/setup.sh)")
+            });
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("piped"))
+            .read_line(&mut line)
+            .expect("read Xvfb's display number");
+        let number = line.trim();
+        assert!(
+            !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
+            "Xvfb did not report a display (got \"{line}\"; exit: {:?})",
+            child.try_wait()
+        );
+        Self {
+            display: format!(":{number}"),
+            child,
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Flux through the water, `sum Phi` over its beams (sunlit sides, crest shadows and
+/// Fresnel as the scene has them), in units of `E0 m^2`.
+pub fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
+    let water = &inputs.water;
+    let (light, eta) = (scene.light_dir(), scene.desc.water.eta);
+    water
+        .indices
+        .chunks_exact(3)
+        .filter_map(|t| {
+            let p = [0, 1, 2].map(|i| water.positions[t[i] as usize]);
+            let n = [0, 1, 2].map(|i| water.normals[t[i] as usize]);
+            let lit = t.iter().map(|i| inputs.sunlit[*i as usize]).sum::<f32>() / 3.0;
+            caustics::optics::Beam::new(p, n, lit, light, 1.0, eta, scene.desc.water.fresnel)
+        })
+        .map(|b| b.flux as f64)
+        .sum()
+}

@@ -1,7 +1,8 @@
 #version 450
 // Caustic map, third step: the intersection triangle of one listed beam with reference
-// plane k (pc.indices.y), clipped where the plane meets the beam above the water, with paper eq. 3 at its corners (`caustic_corner` in
-// common.glsl, shared with image-space caustic mapping). Vertex 3j+i is corner i of the
+// plane k (pc.indices.y), clipped where the plane meets the beam above the water, with
+// paper eq. 3 at its corners (`caustic_corner` in common.glsl, shared with image-space
+// caustic mapping). Vertex 3j+i is corner i of the
 // j-th triangle on plane k's list; every corner computes the whole triangle so that all
 // three agree on its area A_d.
 //
@@ -70,8 +71,7 @@ void main() {
         // Partly above the water: eq. 3 at all three corners, then the part below. A
         // beam under a texel there (its one-texel splat) is left out: it lights the
         // plane right at the water, where no surface lies below the water.
-        float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
-        if (0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), f.v.xyz)) < texel_area) return;
+        if (area_across(q, f.v.xyz) < texel_area(f)) return;
         vec2 tx[3];
         float ic[3];
         float irr[3];

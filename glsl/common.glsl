@@ -188,9 +188,20 @@ uint clipped_triangles(float s[3]) {
     return below == 2u ? 2u : min(below, 1u);
 }
 
+// The area of one texel of object f's textures, across v_r.
+float texel_area(ObjectFrame f) {
+    return f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
+}
+
+// |A_d|: the area of triangle q across v (beams folded past a focus keep theirs).
+float area_across(vec3 q[3], vec3 v) {
+    return 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
+}
+
 // Paper eq. 3 at corner `corner` of the triangle a beam draws into object f's caustic
 // map: the beam of water triangle p with edge rays t meets the receiver at q, at
-// distances s along the rays. Phi = E0 A_w |n_W . L| T, and I_c is Phi over the beam's
+// distances s along the rays. Phi = E0 A_w max(0, n_W . -L) T times the sunlit share of
+// its corners, and I_c is Phi over the beam's
 // cross-section across the corner's ray, times e^{-K s}. The planes method's receiver
 // is a reference plane across v_r (`on_surface` false): the cross-section is
 // |A_d| |t . v_r|, A_d the area of q on the plane, as in the paper. Image-space caustic
@@ -210,11 +221,10 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
     vec3 v = f.v.xyz;
     vec3 w = cross(p[1] - p[0], p[2] - p[0]);
     float area_w = 0.5 * length(w);
-    // Beams folded past a focus keep |A_d| (no culling).
-    float area_d = 0.5 * abs(dot(cross(q[1] - q[0], q[2] - q[0]), v));
+    float area_d = area_across(q, v);
     // Across the ray per area across v_r, on the surface: |n . v| / |n . t|.
     float n_v = abs(dot(n, v));
-    float texel_area = f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);
+    float texel = texel_area(f);
     tex = vec2(0.0);
     intensity = 0.0;
     plane_irradiance = 0.0;
@@ -225,7 +235,7 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
     float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
     float flux = frame.light.w * area_w * cos_w * transmit * sunlit;
     if (!(flux > 0.0)) return false;
-    if (area_d >= texel_area) {
+    if (area_d >= texel) {
         float absorbed = exp(-frame.water.y * s[corner]);
         plane_irradiance = flux / area_d * absorbed;
         intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, t[corner])), MIN_CROSS_COS)
@@ -233,7 +243,7 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
         tex = to_texture(f, q[corner]).xy;
     } else {
         float absorbed = exp(-frame.water.y * (s[0] + s[1] + s[2]) / 3.0);
-        plane_irradiance = flux / texel_area * absorbed;
+        plane_irradiance = flux / texel * absorbed;
         vec3 mean_t = normalize(t[0] + t[1] + t[2]);
         intensity = on_surface ? plane_irradiance * n_v / max(abs(dot(n, mean_t)), MIN_CROSS_COS)
                                : plane_irradiance / abs(dot(mean_t, v));

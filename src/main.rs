@@ -848,7 +848,6 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
 
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
-    output::check_export_names(&scene)?;
     let files = output::export(&args.out, &scene, &settings, args.scene.frame.time)?;
     println!("wrote {}", files.join(", "));
     Ok(())

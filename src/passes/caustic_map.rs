@@ -182,6 +182,7 @@ impl CausticMap {
         names: &[String],
         objects: &ObjectTextures,
         settings: &Settings,
+        plan: BufferPlan,
     ) -> anyhow::Result<Self> {
         let stencil = ctx.info.slab_test == SlabTest::Stencil;
         ctx.require_format(
@@ -189,7 +190,6 @@ impl CausticMap {
             vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND | vk::FormatFeatureFlags::SAMPLED_IMAGE,
             "the caustic map's additive blending",
         )?;
-        let plan = plan_buffers(&ctx.info.limits, names.len(), settings)?;
         let with_depth = stencil || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         let pass = |clear: bool, name: &str| {

@@ -509,7 +509,7 @@ impl Renderer {
         settings.validate()?;
         // Checked before anything is created, so that a refusal leaves nothing behind.
         check_limits(&ctx.info.limits, &settings)?;
-        caustic_map::plan_buffers(&ctx.info.limits, scene.objects.len(), &settings)?;
+        let plan = caustic_map::plan_buffers(&ctx.info.limits, scene.objects.len(), &settings)?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
         let (pool, sets) = ctx.create_descriptor_sets(
@@ -542,7 +542,7 @@ impl Renderer {
             .collect::<vk::Result<Vec<_>>>()?;
 
         let object_textures = ObjectTextures::new(ctx, &layout, &names, settings.texture_size)?;
-        let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures, &settings)?;
+        let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures, &settings, plan)?;
         let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
         let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;

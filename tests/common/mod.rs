@@ -166,18 +166,34 @@ pub fn map<'a>(frame: &'a Frame, name: &str) -> &'a ObjectMaps {
 
 /// What `tools/inspect_capture.py` (RenderDoc's Python module, which only
 /// `/usr/bin/python3` loads) reads from a capture: its labels and their draws.
+///
+/// The script has been seen to fail with no output at all (no Python traceback: a crash
+/// inside RenderDoc's replay on lavapipe) once in about twenty runs, and the same
+/// capture to replay on the next try: such a failure is retried once and reported on
+/// stderr; any other failure, or a second one, fails the test.
 pub fn inspect_capture(capture: &Path) -> serde_json::Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/inspect_capture.py");
-    let out = std::process::Command::new("/usr/bin/python3")
-        .arg(&script)
-        .arg(capture)
-        .output()
-        .expect("the inspection script runs");
+    let run = || {
+        std::process::Command::new("/usr/bin/python3")
+            .arg(&script)
+            .arg(capture)
+            .output()
+            .expect("the inspection script runs")
+    };
+    let mut out = run();
+    if !out.status.success() && out.stdout.is_empty() && out.stderr.is_empty() {
+        eprintln!(
+            "the capture's inspection failed ({}) with no output; inspecting it again",
+            out.status
+        );
+        out = run();
+    }
     let json = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
-        "{} failed:\n{json}\n{}",
+        "{} failed ({}):\n{json}\n{}",
         script.display(),
+        out.status,
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_str(&json).unwrap_or_else(|e| panic!("not JSON ({e}):\n{json}"))

@@ -20,18 +20,21 @@ const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
 
 // The corners of the intersection triangle's part below the water (s >= 0), in order,
 // each with its texel position, I_c and plane irradiance: the corners the rays meet
-// below the water, and where its edges cross s = 0. Values along a cut edge are
-// interpolated, as the rasteriser interpolates them inside the triangle. Returns how
-// many there are (3 or 4).
+// below the water, and where its edges cross s = 0. `ic` and `irr` come without
+// absorption: along a cut edge they are interpolated, as the rasteriser interpolates
+// them inside the triangle, and each output corner is then absorbed along its own s
+// (none at a cut), so that e^{-K s} of a corner above the water (s < 0, a gain) never
+// enters. Returns how many there are (3 or 4).
 uint clip_at_water(float s[3], vec2 tex[3], float ic[3], float irr[3], out vec2 ctex[4],
                    out float cic[4], out float cirr[4]) {
     uint n = 0u;
     for (int i = 0; i < 3; ++i) {
         int j = (i + 1) % 3;
         if (s[i] >= 0.0 && n < 4u) {
+            float absorbed = exp(-frame.water.y * s[i]);
             ctex[n] = tex[i];
-            cic[n] = ic[i];
-            cirr[n] = irr[i];
+            cic[n] = ic[i] * absorbed;
+            cirr[n] = irr[i] * absorbed;
             n++;
         }
         if ((s[i] >= 0.0) != (s[j] >= 0.0) && n < 4u) {
@@ -68,15 +71,17 @@ void main() {
     if (min(min(s[0], s[1]), s[2]) >= 0.0) {
         if (!caustic_corner(f, p, t, sunlit, q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) return;
     } else {
-        // Partly above the water: eq. 3 at all three corners, then the part below. A
-        // beam under a texel there (its one-texel splat) is left out: it lights the
-        // plane right at the water, where no surface lies below the water.
+        // Partly above the water: eq. 3 at all three corners without absorption (s = 0),
+        // then the part below, absorbed corner by corner. A beam under a texel there
+        // (its one-texel splat) is left out: it lights the plane right at the water,
+        // where no surface lies below the water.
         if (area_across(q, f.v.xyz) < texel_area(f)) return;
+        const float AT_WATER[3] = float[](0.0, 0.0, 0.0);
         vec2 tx[3];
         float ic[3];
         float irr[3];
         for (uint i = 0u; i < 3u; ++i) {
-            if (!caustic_corner(f, p, t, sunlit, q, s, i, false, f.v.xyz, tx[i], ic[i], irr[i])) return;
+            if (!caustic_corner(f, p, t, sunlit, q, AT_WATER, i, false, f.v.xyz, tx[i], ic[i], irr[i])) return;
         }
         vec2 ctex[4];
         float cic[4];

@@ -69,6 +69,81 @@ fn scene() -> impl Strategy<Value = String> {
         })
 }
 
+/// No NaN or Inf in any map, light in the picture, no validation error (checked by
+/// `common::render`), and no more flux on a receiver than enters the water (2% over for
+/// the rasteriser's coverage of many small triangles): image-space caustic mapping draws
+/// each beam once, onto the surface, so an object's whole map holds at most the entering
+/// flux; the planes method draws each beam once per plane, and the paper's model lets one
+/// beam light surfaces of an object in several slabs (a pool's floor and its walls), so
+/// there the bound holds slab by slab, each slab's texels lit by its own plane.
+fn check(text: &str, planes: u32, image_space: bool, time: f32) -> Result<(), TestCaseError> {
+    let scene = Scene::from_toml(text, std::path::Path::new("."), "random scene")
+        .map_err(|e| TestCaseError::fail(format!("{e:#}\n{text}")))?;
+    let settings = Settings {
+        method: if image_space {
+            Method::ImageSpace
+        } else {
+            Method::Planes
+        },
+        planes,
+        size: [48, 40],
+        texture_size: 64,
+        water_grid: 24,
+    };
+    let ctx = common::context();
+    let frame = common::render(&ctx, &scene, settings, time);
+    let entering = common::entering_flux(&scene, &frame.inputs);
+    for (m, f) in frame.maps.iter().zip(&frame.inputs.frames) {
+        prop_assert!(
+            m.depth.iter().all(|d| d.is_finite()),
+            "{}: depth\n{text}",
+            m.name
+        );
+        prop_assert!(
+            m.diffuse.iter().flatten().all(|v| v.is_finite()),
+            "{}\n{text}",
+            m.name
+        );
+        prop_assert!(
+            m.caustic.iter().flatten().all(|v| v.is_finite()),
+            "{}\n{text}",
+            m.name
+        );
+        prop_assert!(
+            m.shaded.iter().flatten().all(|v| v.is_finite()),
+            "{}\n{text}",
+            m.name
+        );
+        let texel = f.texel_area([m.size, m.size]) as f64;
+        // Per slab (planes), or the whole map as one (image-space).
+        let slabs = if image_space { 1 } else { planes };
+        let mut landed = vec![0.0f64; slabs as usize];
+        for (c, d) in m.caustic.iter().zip(&m.depth) {
+            if let Some(k) = caustics::optics::slab_of(*d, slabs) {
+                landed[k as usize] += c[1] as f64 * texel;
+            }
+        }
+        let most = landed.iter().copied().fold(0.0, f64::max);
+        println!(
+            "{}: at most {:.4} of the entering flux on a slab",
+            m.name,
+            most / entering
+        );
+        prop_assert!(
+            most <= 1.02 * entering + 1e-6,
+            "{}: {most} landed (in one slab of {slabs}) of {entering} entering\n{text}",
+            m.name
+        );
+    }
+    let lit = frame
+        .image
+        .pixels()
+        .filter(|p| p.0[..3] != [0, 0, 0])
+        .count();
+    prop_assert!(lit > 0, "an empty picture\n{text}");
+    Ok(())
+}
+
 proptest! {
     // 24 in the suite; CAUSTICS_RANDOM_SCENES=N for a longer run.
     #![proptest_config(ProptestConfig {
@@ -76,11 +151,6 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// No NaN or Inf in any map, light in the picture, no validation error (checked by
-    /// `common::render`), and no object's map holding more than 1.1 times the flux
-    /// through the water: the paper's model lets one beam light every surface of an
-    /// object it crosses in a lit slab (the handle and the body), so a few percent more
-    /// than the entering flux is the model, not an error.
     #[test]
     fn random_scenes_render_finite_and_lit(
         text in scene(),
@@ -88,31 +158,16 @@ proptest! {
         image_space in any::<bool>(),
         time in -100.0f32..100.0,
     ) {
-        let scene = Scene::from_toml(&text, std::path::Path::new("."), "random scene")
-            .map_err(|e| TestCaseError::fail(format!("{e:#}\n{text}")))?;
-        let settings = Settings {
-            method: if image_space { Method::ImageSpace } else { Method::Planes },
-            planes,
-            size: [48, 40],
-            texture_size: 64,
-            water_grid: 24,
-        };
-        let ctx = common::context();
-        let frame = common::render(&ctx, &scene, settings, time);
-        let entering = common::entering_flux(&scene, &frame.inputs);
-        for (m, f) in frame.maps.iter().zip(&frame.inputs.frames) {
-            prop_assert!(m.depth.iter().all(|d| d.is_finite()), "{}: depth\n{text}", m.name);
-            prop_assert!(m.diffuse.iter().flatten().all(|v| v.is_finite()), "{}\n{text}", m.name);
-            prop_assert!(m.caustic.iter().flatten().all(|v| v.is_finite()), "{}\n{text}", m.name);
-            prop_assert!(m.shaded.iter().flatten().all(|v| v.is_finite()), "{}\n{text}", m.name);
-            let texel = f.texel_area([m.size, m.size]) as f64;
-            let landed = m.caustic.iter().map(|c| c[1] as f64).sum::<f64>() * texel;
-            prop_assert!(
-                landed <= 1.1 * entering + 1e-6,
-                "{}: {landed} landed of {entering} entering\n{text}", m.name
-            );
-        }
-        let lit = frame.image.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count();
-        prop_assert!(lit > 0, "an empty picture\n{text}");
+        check(&text, planes, image_space, time)?;
     }
+}
+
+/// Found by the random scenes: a plate under absorbing water at a 5-degree sun, one
+/// plane. The plane meets most beams partly above the water, where `s < 0` and
+/// `e^{-K s}` exceeds 1; interpolated from such a corner to the cut at the water, the
+/// absorption made the plate's map hold 1.33 times the entering flux (now 0.016).
+#[test]
+fn beams_clipped_at_the_water_are_not_amplified_by_absorption() {
+    let text = "[camera]\neye = [-0.7872559, 1.498141, -1.2462053]\ntarget = [0.0, -0.8, 0.0]\nfov_y_deg = 20\n\n[light]\ndirection = [-0.17560738, -0.08715574, -0.9805947]\n\n[water]\nsize = [2.0, 2.0]\neta = 1.05\nabsorption = 0.6018395\n\n[[water.waves]]\namplitude = 0.033921845\nwavelength = 0.2\ndirection = [0, 0.1]\nphase = 0\n\n[[objects]]\nname = \"object 0\"\nshape = { kind = \"plane\", size = [1.1478585, 1.1478585] }\nposition = [0, -1.4928243, -0.4210129]\nrotate_y_deg = 0\nalbedo = [0.05, 0.05, 0.05]\n";
+    check(text, 1, false, 0.0).unwrap();
 }

@@ -2,7 +2,7 @@
 
 use std::ffi::{CStr, c_char};
 use std::mem::ManuallyDrop;
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
@@ -12,6 +12,26 @@ use super::debug::{DebugUtils, ValidationReport, messenger_callback};
 use super::{Check, Error, Result};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// The Vulkan loader keeps every logical device of the process in one list. Up to
+/// KhronosGroup/Vulkan-Loader#2018 (Debian 12 ships 1.3.239) `vkCreateDevice` and
+/// `vkDestroyDevice` add and free its nodes without a lock, while
+/// `vkSetDebugUtilsObjectNameEXT`, device proc-address lookups and
+/// `vkCreateSwapchainKHR` walk it: contexts made and dropped on several threads at
+/// once (the test suite's) read freed nodes. Creating and destroying a device holds
+/// this lock for writing; the calls that walk the list hold it for reading.
+static LOADER_DEVICES: RwLock<()> = RwLock::new(());
+
+/// Held while a call walks the loader's device list (see [`LOADER_DEVICES`]).
+pub(super) fn loader_devices_read() -> RwLockReadGuard<'static, ()> {
+    // The lock guards no data of ours: a thread that panicked holding it left
+    // nothing half-done here.
+    LOADER_DEVICES.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn loader_devices_write() -> RwLockWriteGuard<'static, ()> {
+    LOADER_DEVICES.write().unwrap_or_else(|e| e.into_inner())
+}
 
 /// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
 /// is kept where the depth texture's value lies in plane k's slab).
@@ -313,6 +333,7 @@ impl Context {
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&device_ext_names)
             .enabled_features(&features);
+        let loader_devices = loader_devices_write();
         // SAFETY: the create info outlives the call; the extension was checked above.
         let device = unsafe { instance.create_device(physical, &device_info, None) }
             .check("vkCreateDevice")?;
@@ -338,6 +359,7 @@ impl Context {
             device: ash::ext::debug_utils::Device::new(&instance_handle, &device),
             instance,
         });
+        drop(loader_devices);
 
         // SAFETY: plain object creation on a live device.
         let command_pool = unsafe {
@@ -490,7 +512,9 @@ impl Drop for Context {
             self.device.destroy_fence(self.fence, None);
             self.device.destroy_command_pool(self.command_pool, None);
             ManuallyDrop::drop(&mut self.allocator);
+            let loader_devices = loader_devices_write();
             self.device.destroy_device(None);
+            drop(loader_devices);
             // The surface goes after the swapchains made from it (their owners destroyed
             // them) and before the instance.
             if let Some(s) = self.surface.take() {

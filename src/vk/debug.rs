@@ -92,6 +92,7 @@ impl DebugUtils {
         let info = vk::DebugUtilsObjectNameInfoEXT::default()
             .object_handle(handle)
             .object_name(&name);
+        let _loader_devices = super::context::loader_devices_read();
         // SAFETY: `handle` is a live object of this device; naming has no other effect.
         // A failure to name is not worth failing a frame for.
         let _ = unsafe { self.device.set_debug_utils_object_name(&info) };

@@ -58,6 +58,7 @@ impl SurfaceFns {
     }
 
     pub(super) fn with_device(mut self, instance: &ash::Instance, device: &ash::Device) -> Self {
+        let _loader_devices = super::context::loader_devices_read();
         self.swapchain_fns = Some(ash::khr::swapchain::Device::new(instance, device));
         self
     }
@@ -218,8 +219,11 @@ impl Context {
             .composite_alpha(alpha)
             .present_mode(present_mode)
             .clipped(true);
-        // SAFETY: the surface is live and supports every value chosen above.
-        let raw = unsafe { fns.create_swapchain(&info, None) }.check("vkCreateSwapchainKHR")?;
+        let raw = {
+            let _loader_devices = super::context::loader_devices_read();
+            // SAFETY: the surface is live and supports every value chosen above.
+            unsafe { fns.create_swapchain(&info, None) }.check("vkCreateSwapchainKHR")?
+        };
         self.name(raw, "swapchain");
         // SAFETY: `raw` was just created.
         let images = match unsafe { fns.get_swapchain_images(raw) } {

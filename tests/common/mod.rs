@@ -4,6 +4,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::sync::{Condvar, Mutex};
+use std::thread::ThreadId;
 
 use caustics::output::{self, ObjectMaps};
 use caustics::passes::{FrameInputs, Renderer, Settings};
@@ -12,17 +14,78 @@ use caustics::vk::{Context, ContextDesc, SlabTest};
 
 /// A context with the validation layers on: every test that renders also proves the
 /// frame is free of validation errors.
-pub fn context() -> Context {
+pub fn context() -> TestContext {
     context_with(None)
 }
 
-pub fn context_with(slab_test: Option<SlabTest>) -> Context {
-    Context::new(&ContextDesc {
+pub fn context_with(slab_test: Option<SlabTest>) -> TestContext {
+    // Taken before the context is made, released after it is dropped (field order).
+    let serial = ValidatedThread::acquire();
+    let ctx = Context::new(&ContextDesc {
         validate: true,
         device: None,
         slab_test,
     })
-    .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"))
+    .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"));
+    TestContext {
+        ctx,
+        _serial: serial,
+    }
+}
+
+/// A validated context that only one thread of the test binary holds at a time. The
+/// validation layer of Debian 12 (1.3.239) keeps per-device state in process-wide
+/// tables: a device made or destroyed on one thread while another thread calls into
+/// its own device crashed the suite (SIGSEGV inside the layer, during
+/// `vkCreateBuffer`). Tests in one binary still run on several threads; those that hold
+/// a validated context take turns. One thread may hold several.
+pub struct TestContext {
+    ctx: Context,
+    _serial: ValidatedThread,
+}
+
+impl std::ops::Deref for TestContext {
+    type Target = Context;
+    fn deref(&self) -> &Context {
+        &self.ctx
+    }
+}
+
+impl std::ops::DerefMut for TestContext {
+    fn deref_mut(&mut self) -> &mut Context {
+        &mut self.ctx
+    }
+}
+
+/// The thread that holds the validated contexts, and how many it holds.
+static VALIDATED: Mutex<(Option<ThreadId>, usize)> = Mutex::new((None, 0));
+static VALIDATED_FREE: Condvar = Condvar::new();
+
+/// One hold on the right to make validated contexts; re-entrant within a thread.
+pub struct ValidatedThread;
+
+impl ValidatedThread {
+    fn acquire() -> Self {
+        let me = std::thread::current().id();
+        // A test that panicked released its hold while unwinding: the state is whole.
+        let mut held = VALIDATED.lock().unwrap_or_else(|e| e.into_inner());
+        while held.0.is_some_and(|owner| owner != me) {
+            held = VALIDATED_FREE.wait(held).unwrap_or_else(|e| e.into_inner());
+        }
+        *held = (Some(me), held.1 + 1);
+        ValidatedThread
+    }
+}
+
+impl Drop for ValidatedThread {
+    fn drop(&mut self) {
+        let mut held = VALIDATED.lock().unwrap_or_else(|e| e.into_inner());
+        held.1 -= 1;
+        if held.1 == 0 {
+            held.0 = None;
+            VALIDATED_FREE.notify_all();
+        }
+    }
 }
 
 pub struct Frame {

@@ -5,16 +5,11 @@
 // maps a world point p to (x', y', z') = ((p.a, p.b, p.v_r) - min) / extent; x', y' are
 // the texel coordinates of all of its textures, z' the normalised depth.
 
-#define MAX_OBJECTS 8
-// Smallest |n . t| an intensity on a surface divides by (rays grazing it at 87 degrees):
-// MIN_CROSS_COS in src/optics.rs, which the reference uses.
-#define MIN_CROSS_COS 0.05
-// Metres: a surface this close above the water level counts as under the water (in the
-// object textures, seen through the water, not drawn directly: optics::WATER_CONTACT),
-// and the eye ray's march takes it from where it enters the water.
-#define WATER_CONTACT 1e-4
+// MAX_OBJECTS, MAX_PLANES, SLAB_TILES, MIN_CROSS_COS, WATER_CONTACT, CLIPPED_HALF and
+// the BINDING_* numbers come from src/gpu_shared.rs as macro definitions: see there for
+// what each means.
 
-layout(set = 0, binding = 0, std140) uniform Frame {
+layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     mat4 view_proj;
     vec4 eye;      // xyz: eye position, w: time
     vec4 light;    // xyz: L, w: E0
@@ -36,22 +31,20 @@ struct ObjectFrame {
     vec4 grout;    // rgb: grout albedo
 };
 
-layout(set = 0, binding = 1, std430) readonly buffer Objects { ObjectFrame objects[]; };
+layout(set = 0, binding = BINDING_OBJECTS, std430) readonly buffer Objects { ObjectFrame objects[]; };
 // Water vertices interleaved: position (xyz, 1), normal (xyz, w: 1 where the sun
 // reaches the vertex, 0 in a crest's shadow).
 #ifndef WRITES_WATER_VERTICES
 readonly
 #endif
-layout(set = 0, binding = 2, std430) buffer WaterVertices { vec4 water_vertices[]; };
-layout(set = 0, binding = 3, std430) readonly buffer WaterIndices { uint water_indices[]; };
-layout(set = 0, binding = 4) uniform sampler2D depth_textures[MAX_OBJECTS];
-layout(set = 0, binding = 5) uniform sampler2D diffuse_maps[MAX_OBJECTS];
-layout(set = 0, binding = 6) uniform sampler2D caustic_maps[MAX_OBJECTS];
-layout(set = 0, binding = 7) uniform sampler2D shaded_maps[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_WATER_VERTICES, std430) buffer WaterVertices { vec4 water_vertices[]; };
+layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIndices { uint water_indices[]; };
+layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textures[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX_OBJECTS];
 // Which slabs hold surface in each tile of an object's textures: per object, per tile
 // of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs (slab_tiles.comp writes it).
-#define MAX_PLANES 256u
-#define SLAB_TILES 32u
 #ifndef WRITES_BEAM_LISTS
 #define BEAM_ACCESS readonly
 #else
@@ -60,11 +53,11 @@ layout(set = 0, binding = 7) uniform sampler2D shaded_maps[MAX_OBJECTS];
 #ifndef WRITES_SLAB_TILES
 readonly
 #endif
-layout(set = 0, binding = 8, std430) buffer SlabTiles { uint slab_tiles[]; };
+layout(set = 0, binding = BINDING_SLAB_TILES, std430) buffer SlabTiles { uint slab_tiles[]; };
 // Per object and plane, the water triangles whose beams land where that plane's slab
 // has surface (beams.comp writes them), and the indirect draw of each list.
-layout(set = 0, binding = 9, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
-layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
+layout(set = 0, binding = BINDING_BEAM_LISTS, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
+layout(set = 0, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
 // The ripple height fields, one value per water vertex: ping-pong buffers of the
 // damped wave equation (ripples.comp steps and applies them).
 #ifndef WRITES_RIPPLES
@@ -72,8 +65,8 @@ layout(set = 0, binding = 10, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_
 #else
 #define RIPPLE_ACCESS
 #endif
-layout(set = 0, binding = 11, std430) RIPPLE_ACCESS buffer RippleA { float ripple_a[]; };
-layout(set = 0, binding = 12, std430) RIPPLE_ACCESS buffer RippleB { float ripple_b[]; };
+layout(set = 0, binding = BINDING_RIPPLE_A, std430) RIPPLE_ACCESS buffer RippleA { float ripple_a[]; };
+layout(set = 0, binding = BINDING_RIPPLE_B, std430) RIPPLE_ACCESS buffer RippleB { float ripple_b[]; };
 // Image-space caustic mapping: per object and water vertex (index o * vertices + i),
 // where the vertex's refracted light ray first meets the object's surface: world xyz
 // and the distance s along the ray, or s < 0 where it meets none, and the surface's
@@ -85,7 +78,7 @@ struct Hit {
 #ifndef WRITES_HITS
 readonly
 #endif
-layout(set = 0, binding = 13, std430) buffer Hits { Hit hits[]; };
+layout(set = 0, binding = BINDING_HITS, std430) buffer Hits { Hit hits[]; };
 
 // x: object index, y: reference plane k (image-space caustic mapping: water vertices),
 // z and w: the planes method's batch of beam lists (its first plane and its capacity;
@@ -145,7 +138,6 @@ uint beam_list_start(uint object, uint k, uint first, uint capacity) {
 
 // A beam-list entry is a water triangle's index; with this bit, the second triangle of
 // its intersection with the plane clipped at the water (a quadrilateral).
-#define CLIPPED_HALF 0x80000000u
 
 // The beam of water triangle `tri`: its corners p and refracted edge rays t
 // (DESIGN: t_i = refract(L, n_i, 1/eta)).

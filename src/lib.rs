@@ -7,6 +7,7 @@
 //! - [`vk`]: the Vulkan layer (all `unsafe` lives there).
 //! - [`scene`]: scene files, meshes, the teapot, the water surface, the camera.
 //! - [`optics`]: the method's formulas on the CPU, twins of `glsl/common.glsl`.
+//! - [`gpu_shared`]: the constants and binding numbers the shaders see, defined once.
 //! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
@@ -20,6 +21,7 @@
 pub mod accuracy;
 pub mod bench;
 pub mod capture;
+pub mod gpu_shared;
 pub mod optics;
 pub mod output;
 pub mod passes;

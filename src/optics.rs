@@ -133,15 +133,9 @@ impl TextureFrame {
     }
 }
 
-/// Smallest `|n . t|` an intensity on a surface divides by: rays grazing it at 87
-/// degrees (`MIN_CROSS_COS` in `glsl/common.glsl`; the reference uses it too).
-pub const MIN_CROSS_COS: f32 = 0.05;
-
-/// Metres: a surface this close above the water's level counts as under the water, in
-/// the object textures and not drawn directly (`WATER_CONTACT` in `glsl/common.glsl`),
-/// so that a surface lying in the plane of flat water neither fights the water surface
-/// for depth nor falls between the two.
-pub const WATER_CONTACT: f32 = 1e-4;
+/// Smallest `|n . t|` an intensity on a surface divides by, and the water contact
+/// distance under which a surface counts as under the water: shared with the shaders.
+pub use crate::gpu_shared::{MIN_CROSS_COS, WATER_CONTACT};
 
 /// `z'_k` of reference plane `k` of `n`: the middle of its slab `[k/n, (k+1)/n)`.
 pub fn plane_depth(k: u32, n: u32) -> f32 {

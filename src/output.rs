@@ -252,16 +252,12 @@ pub fn read_frame(ctx: &Context, renderer: &Renderer) -> anyhow::Result<image::R
 pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Vec<ObjectMaps>> {
     use vk::vk::{ImageAspectFlags as A, ImageLayout as L};
     let mut out = Vec::new();
-    let ot = &renderer.object_textures.targets;
-    for (o, name) in renderer.object_names().iter().enumerate() {
-        let (depth, diffuse, _) = &ot[o];
-        let caustic = &renderer.caustic_map.targets[o].0;
-        let shaded = &renderer.composite.targets[o].0;
-        let size = depth.extent().width;
-        let d = ctx.read_image(depth, A::DEPTH, L::DEPTH_STENCIL_READ_ONLY_OPTIMAL, 4)?;
-        let c = ctx.read_image(diffuse, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
-        let k = ctx.read_image(caustic, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
-        let s = ctx.read_image(shaded, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
+    for m in renderer.object_maps() {
+        let size = m.extent().width;
+        let d = ctx.read_image(&m.depth, A::DEPTH, L::DEPTH_STENCIL_READ_ONLY_OPTIMAL, 4)?;
+        let c = ctx.read_image(&m.diffuse, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
+        let k = ctx.read_image(&m.caustic, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
+        let s = ctx.read_image(&m.shaded, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
         let half4 = |bytes: &[u8]| -> Vec<[f32; 4]> {
             bytemuck::cast_slice::<u8, [u16; 4]>(bytes)
                 .iter()
@@ -269,7 +265,7 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
                 .collect()
         };
         out.push(ObjectMaps {
-            name: name.clone(),
+            name: m.name.clone(),
             size,
             depth: bytemuck::cast_slice::<u8, f32>(&d).to_vec(),
             diffuse: half4(&c),

@@ -27,7 +27,8 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
 ];
 
 /// Compiles `glsl/<source>` (read from `glsl`) with `defines` into SPIR-V bytes, as the
-/// build does: Vulkan 1.2, optimised, warnings as errors, `#include` from `glsl`. The
+/// build does: Vulkan 1.2, optimised, warnings as errors, `#include` from `glsl`, and
+/// every item of `src/gpu_shared.rs` defined as a macro. The
 /// error is glslang's message, which names the file and line.
 pub fn compile_shader(
     compiler: &shaderc::Compiler,
@@ -54,6 +55,9 @@ pub fn compile_shader(
     options.set_warnings_as_errors();
     for d in defines {
         options.add_macro_definition(d, None);
+    }
+    for (name, value) in crate::gpu_shared::macro_definitions() {
+        options.add_macro_definition(&name, Some(&value));
     }
     let dir = glsl.to_path_buf();
     options.set_include_callback(move |requested, _, _, _| {

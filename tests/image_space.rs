@@ -243,7 +243,7 @@ fn caustic_maps_against_the_finest_image_space_map() {
             .sum::<f64>()
             / total
     };
-    let mut image_space = Vec::new();
+    let (mut image_space, mut planes_method) = (Vec::new(), Vec::new());
     for planes in [1, 4, 16, 64] {
         let e = error(&map(Method::ImageSpace, planes));
         let p = error(&map(Method::Planes, planes));
@@ -253,11 +253,26 @@ fn caustic_maps_against_the_finest_image_space_map() {
             100.0 * p
         );
         image_space.push(e);
+        planes_method.push(p);
     }
     assert!(
         image_space[3] < image_space[0],
         "image-space caustic mapping must converge with N: {image_space:?}"
     );
+    // Measured on lavapipe: planes 81% at N = 1 down to 43% at 64, image-space 12% to
+    // 4%. The planes method's slab shifts shrink with N, but its model (a beam lights
+    // every surface in a lit slab) keeps it farther from the first-hit map than
+    // image-space caustic mapping at every N.
+    assert!(
+        planes_method[3] < planes_method[0],
+        "the planes method must come closer with N: {planes_method:?}"
+    );
+    for (n, (p, e)) in planes_method.iter().zip(&image_space).enumerate() {
+        assert!(
+            p > e,
+            "case {n}: the planes method ({p}) should differ more than image-space ({e})"
+        );
+    }
 }
 
 /// Under flat water every floor texel the sun reaches is lit. The march samples each

@@ -16,7 +16,10 @@ fn golden_settings() -> Settings {
     }
 }
 
-/// The default scene at t = 1 s, 256x256, default settings, against the golden image.
+/// The default scene at t = 1 s, 256x256, default settings, against the golden image,
+/// drawn with each slab test the device has: the stencil test (the default where
+/// `VK_EXT_shader_stencil_export` exists, and what made the golden image) and the
+/// discard test. The test prints which ran; a device without stencil export says so.
 ///
 /// Tolerance: lavapipe's rasteriser is exact fixed-point, but its shader math (exp,
 /// sqrt, refract in LLVM-compiled SIMD) may round differently on another CPU or Mesa
@@ -24,22 +27,47 @@ fn golden_settings() -> Settings {
 /// changes isolated pixels, not the picture. So: mean absolute error under 1.5/255 per
 /// channel and under 1% of pixels off by more than 24/255. A wrong pass (no caustics, a
 /// missing object, a wrong refraction) changes tens of per cent of the pixels by far more.
-/// `UPDATE_GOLDEN=1` rewrites the golden image.
+/// `UPDATE_GOLDEN=1` rewrites the golden image from the stencil path and then fails, so
+/// that a refresh is never reported as a pass.
 #[test]
 fn default_scene_matches_the_golden_image() {
-    let ctx = common::context();
     let scene = caustics::scene::Scene::default_scene().unwrap();
-    let frame = common::render(&ctx, &scene, golden_settings(), 1.0);
+    let default_path = common::context().info.slab_test;
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        assert_eq!(
+            default_path,
+            SlabTest::Stencil,
+            "the golden image is made with the stencil slab test, which this device lacks"
+        );
+        let frame = common::render(&common::context(), &scene, golden_settings(), 1.0);
         frame.image.save(GOLDEN).unwrap();
+        panic!("{GOLDEN} rewritten; run again without UPDATE_GOLDEN to compare");
     }
     let golden = image::open(GOLDEN)
         .expect("tests/golden/default-256.png exists (UPDATE_GOLDEN=1 makes it)")
         .to_rgba8();
-    assert_eq!(golden.dimensions(), frame.image.dimensions());
+    let mut compared = 0;
+    for slab in [SlabTest::Stencil, SlabTest::Discard] {
+        if slab == SlabTest::Stencil && default_path != SlabTest::Stencil {
+            println!("golden: no stencil export here: only the discard slab test is compared");
+            continue;
+        }
+        let ctx = common::context_with(Some(slab));
+        assert_eq!(ctx.info.slab_test, slab);
+        let frame = common::render(&ctx, &scene, golden_settings(), 1.0);
+        compare_with_golden(&frame.image, &golden, &format!("{slab:?}").to_lowercase());
+        compared += 1;
+    }
+    assert!(compared > 0, "no slab test ran");
+}
+
+/// Fails, writing the frame and a difference picture, unless `image` is within the
+/// golden test's tolerance of `golden`; prints the figures either way.
+fn compare_with_golden(image: &RgbaImage, golden: &RgbaImage, path: &str) {
+    assert_eq!(golden.dimensions(), image.dimensions());
     let mut diff = RgbaImage::new(256, 256);
     let (mut sum, mut far) = (0u64, 0usize);
-    for (x, y, a) in frame.image.enumerate_pixels() {
+    for (x, y, a) in image.enumerate_pixels() {
         let b = golden.get_pixel(x, y);
         let d: Vec<u8> = (0..3).map(|c| a[c].abs_diff(b[c])).collect();
         sum += d.iter().map(|v| *v as u64).sum::<u64>();
@@ -60,18 +88,18 @@ fn default_scene_matches_the_golden_image() {
     let mean = sum as f64 / (256.0 * 256.0 * 3.0);
     let far_fraction = far as f64 / (256.0 * 256.0);
     println!(
-        "golden: mean abs error {mean:.3}/255, {:.3}% of pixels off by > 24/255",
+        "golden, {path} slab test: mean abs error {mean:.3}/255, {:.3}% of pixels off by > 24/255",
         100.0 * far_fraction
     );
     if mean > 1.5 || far_fraction > 0.01 {
         let dir = common::output_dir();
-        frame
-            .image
-            .save(dir.join("default-256-actual.png"))
+        image
+            .save(dir.join(format!("default-256-{path}-actual.png")))
             .unwrap();
-        diff.save(dir.join("default-256-difference.png")).unwrap();
+        diff.save(dir.join(format!("default-256-{path}-difference.png")))
+            .unwrap();
         panic!(
-            "frame differs from the golden image (mean {mean:.3}/255, {:.2}% far); see {}",
+            "{path} slab test: frame differs from the golden image (mean {mean:.3}/255, {:.2}% far); see {}",
             100.0 * far_fraction,
             dir.display()
         );

@@ -6,5 +6,7 @@ cd "$(dirname "$0")/.."
 tools/setup.sh
 cargo fmt --all -- --check
 cargo clippy --all-targets --quiet -- -D warnings
+# The API docs build without a broken link or a malformed comment.
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --quiet
 # Release: the CPU reference traces millions of photons in the accuracy tests.
 cargo test --release

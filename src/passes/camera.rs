@@ -37,6 +37,8 @@ pub struct CameraPass {
 }
 
 impl CameraPass {
+    pub const NAME: &str = "camera pass";
+
     pub fn new(ctx: &Context, layout: &Layout, size: [u32; 2]) -> vk::Result<Self> {
         let render_pass = ctx.create_render_pass(
             &[AttachmentDesc {
@@ -157,20 +159,20 @@ impl CameraPass {
             self.frame.extent(),
             &[Clear::Colour(f.info.sky), Clear::DepthStencil(1.0, 0)],
         );
-        f.begin("camera pass: above water", f.info.fine);
+        f.begin(&format!("{}: above water", Self::NAME), f.info.fine);
         for (o, mesh) in meshes.iter().enumerate() {
             f.bind(self.direct, o as u32, 0);
             f.rec.bind_mesh(&mesh.vertices, &mesh.indices);
             f.rec.draw_indexed(mesh.index_count);
         }
         f.end();
-        f.begin("camera pass: water surface", f.info.fine);
+        f.begin(&format!("{}: water surface", Self::NAME), f.info.fine);
         f.bind(self.water, 0, 0);
         f.rec.bind_mesh(water_vertices, water_indices);
         f.rec.draw_indexed(water_index_count);
         f.end();
         if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
-            f.begin("camera pass: water wireframe", false);
+            f.begin(&format!("{}: water wireframe", Self::NAME), false);
             f.bind(wire, 0, 0);
             f.rec.draw_indexed(water_index_count);
             f.end();

@@ -39,21 +39,17 @@
 //! vertices. As in the paper's method, objects do not shadow each other.
 
 use crate::vk::{
-    self, AttachmentDesc, Blend, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
-    MemoryLocation, SlabTest,
+    self, AttachmentDesc, Blend, Buffer, Clear, Context, GraphicsPipelineDesc, MemoryLocation,
+    SlabTest,
 };
 
-use super::object_textures::ObjectTextures;
+use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, Layout, MAX_PLANES, Method, Settings};
+use crate::gpu_shared::{HIT_BYTES, SLAB_TILES};
 use crate::scene::MAX_OBJECTS;
-
-pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
 
 /// Planes per labelled (and, with `--fine`, timed) batch.
 pub const PLANE_BATCH: u32 = 8;
-
-/// Tiles per side of the slab-tile grid (`SLAB_TILES` in `glsl/common.glsl`).
-const SLAB_TILES: usize = 32;
 
 /// Largest beam-list or hit buffer a renderer allocates, whatever the device allows.
 const MAX_METHOD_BUFFER_BYTES: u64 = 512 << 20;
@@ -105,7 +101,7 @@ pub fn plan_buffers(
         Method::ImageSpace => {
             // Per vertex and object: the hit and s, and the surface normal (two vec4s).
             let vertices = grid * grid;
-            let per_object = vertices * 32;
+            let per_object = vertices * HIT_BYTES;
             let batch = (cap / per_object).min(objects) as u32;
             anyhow::ensure!(
                 batch > 0,
@@ -171,25 +167,22 @@ pub struct CausticMap {
     pub plan: BufferPlan,
     /// The same target kept, for the second and later batches of planes.
     load_pass: vk::RenderPass,
-    /// Per object: (caustic map, framebuffer).
-    pub targets: Vec<(Image, vk::Framebuffer)>,
+    /// Per object: the framebuffer over its caustic map (and depth texture, read-only).
+    framebuffers: Vec<vk::Framebuffer>,
 }
 
 impl CausticMap {
+    pub const NAME: &str = "caustic map";
+
     pub fn new(
         ctx: &Context,
         layout: &Layout,
-        names: &[String],
-        objects: &ObjectTextures,
+        maps: &[GpuObjectMaps],
         settings: &Settings,
         plan: BufferPlan,
     ) -> anyhow::Result<Self> {
         let stencil = ctx.info.slab_test == SlabTest::Stencil;
-        ctx.require_format(
-            CAUSTIC_FORMAT,
-            vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND | vk::FormatFeatureFlags::SAMPLED_IMAGE,
-            "the caustic map's additive blending",
-        )?;
+        let depth_format = GpuObjectMaps::depth_format(ctx)?;
         let with_depth = stencil || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         let pass = |clear: bool, name: &str| {
@@ -212,7 +205,7 @@ impl CausticMap {
                 // rejects them too: there, attaching it as well would make the render
                 // pass's store a write after the shader's reads.
                 with_depth.then_some(AttachmentDesc {
-                    format: objects.depth_format,
+                    format: depth_format,
                     clear: false,
                     store: true,
                     initial: read_only,
@@ -226,7 +219,7 @@ impl CausticMap {
         let load_pass = pass(false, "caustic map: render pass, later batches")?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let slab_tiles = ctx.create_buffer(
-            (MAX_OBJECTS * SLAB_TILES * SLAB_TILES * MAX_PLANES as usize / 8) as u64,
+            MAX_OBJECTS as u64 * (SLAB_TILES * SLAB_TILES) as u64 * MAX_PLANES as u64 / 8,
             storage,
             MemoryLocation::GpuOnly,
             "caustic map: slab tiles",
@@ -292,20 +285,15 @@ impl CausticMap {
                 draw,
             },
         };
-        let mut targets = Vec::new();
-        for (name, (depth, _, _)) in names.iter().zip(&objects.targets) {
-            let map = ctx.create_image(
-                ImageDesc::colour(CAUSTIC_FORMAT, depth.extent()),
-                &format!("{name}: caustic map"),
-            )?;
-            let views = [map.view, depth.view];
-            let fb = ctx.create_framebuffer(
+        let mut framebuffers = Vec::new();
+        for m in maps {
+            let views = [m.caustic.view, m.depth.view];
+            framebuffers.push(ctx.create_framebuffer(
                 render_pass,
                 &views[..if with_depth { 2 } else { 1 }],
-                depth.extent(),
-                &format!("{name}: caustic map framebuffer"),
-            )?;
-            targets.push((map, fb));
+                m.extent(),
+                &format!("{}: caustic map framebuffer", m.name),
+            )?);
         }
         Ok(Self {
             render_pass,
@@ -317,29 +305,31 @@ impl CausticMap {
             stencil,
             plan,
             load_pass,
-            targets,
+            framebuffers,
         })
     }
 
-    pub fn record(&self, f: &mut FrameRecorder<'_>) {
+    /// Reads every object's depth texture (and the water), writes its caustic map.
+    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
         match self.pipelines {
-            Pipelines::Planes { tiles, beams, draw } => self.record_planes(f, tiles, beams, draw),
-            Pipelines::ImageSpace { hits, draw } => self.record_image_space(f, hits, draw),
+            Pipelines::Planes { tiles, beams, draw } => {
+                self.record_planes(f, maps, tiles, beams, draw)
+            }
+            Pipelines::ImageSpace { hits, draw } => self.record_image_space(f, maps, hits, draw),
         }
     }
 
     /// Opens object `o`'s caustic map: cleared by the first batch, kept by later ones.
-    fn begin_map(&self, f: &FrameRecorder<'_>, o: usize, first_batch: bool) {
-        let (map, fb) = &self.targets[o];
-        let pass = if first_batch {
+    fn begin_map(&self, f: &FrameRecorder<'_>, maps: &[GpuObjectMaps], o: usize, first: bool) {
+        let pass = if first {
             self.render_pass
         } else {
             self.load_pass
         };
         f.rec.begin_render_pass(
             pass,
-            *fb,
-            map.extent(),
+            self.framebuffers[o],
+            maps[o].extent(),
             &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
         );
     }
@@ -349,12 +339,13 @@ impl CausticMap {
     fn record_image_space(
         &self,
         f: &mut FrameRecorder<'_>,
+        maps: &[GpuObjectMaps],
         hits: vk::Pipeline,
         draw: vk::Pipeline,
     ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let vertices = f.info.water_vertices;
-        let objects = self.targets.len() as u32;
+        let objects = maps.len() as u32;
         for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
             let last = (first + self.plan.objects_per_batch).min(objects);
             // Earlier draws (the previous frame's, or batch's) have read the hits, and
@@ -365,7 +356,7 @@ impl CausticMap {
                 S::COMPUTE_SHADER,
                 A::SHADER_WRITE,
             );
-            f.begin("caustic map: image-space hits", f.info.fine);
+            f.begin(&format!("{}: image-space hits", Self::NAME), f.info.fine);
             for o in first..last {
                 f.bind_compute_indices(hits, [o, vertices, first, 0]);
                 f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
@@ -378,11 +369,9 @@ impl CausticMap {
                 A::SHADER_READ,
             );
             for o in first..last {
-                f.begin(
-                    &format!("caustic map: {}", f.info.names[o as usize]),
-                    f.info.fine,
-                );
-                self.begin_map(f, o as usize, true);
+                let m = &maps[o as usize];
+                f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
+                self.begin_map(f, maps, o as usize, true);
                 f.bind_indices(draw, [o, vertices, first, 0]);
                 f.rec.draw(3 * f.info.water_triangles);
                 f.rec.end_render_pass();
@@ -397,20 +386,21 @@ impl CausticMap {
     fn record_planes(
         &self,
         f: &mut FrameRecorder<'_>,
+        maps: &[GpuObjectMaps],
         tiles: vk::Pipeline,
         beams: vk::Pipeline,
         draw: vk::Pipeline,
     ) {
-        self.record_slab_tiles(f, tiles);
+        self.record_slab_tiles(f, maps, tiles);
         let planes = f.info.planes;
         let capacity = self.plan.planes_per_batch;
         for first in (0..planes).step_by(capacity as usize) {
             let end = (first + capacity).min(planes);
-            self.record_beam_lists(f, beams, first);
-            for o in 0..self.targets.len() {
-                let object = format!("caustic map: {}", f.info.names[o]);
+            self.record_beam_lists(f, maps.len(), beams, first);
+            for (o, m) in maps.iter().enumerate() {
+                let object = format!("{}: {}", Self::NAME, m.name);
                 f.begin(&object, f.info.fine);
-                self.begin_map(f, o, first == 0);
+                self.begin_map(f, maps, o, first == 0);
                 // Labelled batches of planes; with `--fine` also timed, which gives the
                 // cost of one plane on GPUs that run draws as they are recorded.
                 for from in (first..end).step_by(PLANE_BATCH as usize) {
@@ -432,7 +422,12 @@ impl CausticMap {
     }
 
     /// Step 1: which slabs hold surface in each tile of every object's depth texture.
-    fn record_slab_tiles(&self, f: &mut FrameRecorder<'_>, tiles: vk::Pipeline) {
+    fn record_slab_tiles(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        maps: &[GpuObjectMaps],
+        tiles: vk::Pipeline,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // The previous frame's caustic pass has written and read the tiles before they
         // reset.
@@ -449,10 +444,10 @@ impl CausticMap {
             S::COMPUTE_SHADER,
             A::SHADER_READ | A::SHADER_WRITE,
         );
-        f.begin("caustic map: slab tiles", f.info.fine);
-        for (o, (map, _)) in self.targets.iter().enumerate() {
+        f.begin(&format!("{}: slab tiles", Self::NAME), f.info.fine);
+        for (o, m) in maps.iter().enumerate() {
             f.bind_compute(tiles, o as u32);
-            let e = map.extent();
+            let e = m.extent();
             f.rec.dispatch(e.width.div_ceil(8), e.height.div_ceil(8));
         }
         f.end();
@@ -466,7 +461,13 @@ impl CausticMap {
 
     /// Step 2, for the batch of planes from `first`: every object's beam lists and their
     /// draws.
-    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>, beams: vk::Pipeline, first: u32) {
+    fn record_beam_lists(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        objects: usize,
+        beams: vk::Pipeline,
+        first: u32,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // Earlier draws (the previous frame's, or batch's) have read the lists and their
         // draws, and the compute writes that made them are done, before they reset.
@@ -483,9 +484,9 @@ impl CausticMap {
             S::COMPUTE_SHADER,
             A::SHADER_READ | A::SHADER_WRITE,
         );
-        f.begin("caustic map: beam lists", f.info.fine);
+        f.begin(&format!("{}: beam lists", Self::NAME), f.info.fine);
         let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
-        for o in 0..self.targets.len() {
+        for o in 0..objects {
             f.bind_compute_indices(beams, [o as u32, 0, first, self.plan.planes_per_batch]);
             f.rec.dispatch(x, y);
         }
@@ -499,9 +500,8 @@ impl CausticMap {
     }
 
     pub fn destroy(self, ctx: &Context) {
-        for (map, fb) in self.targets {
+        for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
-            ctx.destroy_image(map);
         }
         ctx.destroy_buffer(self.hits);
         match self.pipelines {

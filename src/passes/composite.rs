@@ -4,21 +4,22 @@
 //! and write the same texel without a feedback loop, so the result goes to a third
 //! texture per object, the shaded map, which the camera pass samples.
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc};
 
+use super::object_maps::{GpuObjectMaps, SHADED_FORMAT};
 use super::{FrameRecorder, Layout};
-
-pub const SHADED_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 pub struct Composite {
     render_pass: vk::RenderPass,
     pipeline: vk::Pipeline,
-    /// Per object: (shaded map, framebuffer).
-    pub targets: Vec<(Image, vk::Framebuffer)>,
+    /// Per object: the framebuffer over its shaded map.
+    framebuffers: Vec<vk::Framebuffer>,
 }
 
 impl Composite {
-    pub fn new(ctx: &Context, layout: &Layout, names: &[String], size: u32) -> vk::Result<Self> {
+    pub const NAME: &str = "composite";
+
+    pub fn new(ctx: &Context, layout: &Layout, maps: &[GpuObjectMaps]) -> vk::Result<Self> {
         let render_pass = ctx.create_render_pass(
             &[AttachmentDesc {
                 format: SHADED_FORMAT,
@@ -44,38 +45,30 @@ impl Composite {
             layout.pipeline,
         );
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
-        let extent = vk::Extent2D {
-            width: size,
-            height: size,
-        };
-        let mut targets = Vec::new();
-        for name in names {
-            let map = ctx.create_image(
-                ImageDesc::colour(SHADED_FORMAT, extent),
-                &format!("{name}: shaded map"),
-            )?;
-            let fb = ctx.create_framebuffer(
+        let mut framebuffers = Vec::new();
+        for m in maps {
+            framebuffers.push(ctx.create_framebuffer(
                 render_pass,
-                &[map.view],
-                extent,
-                &format!("{name}: composite framebuffer"),
-            )?;
-            targets.push((map, fb));
+                &[m.shaded.view],
+                m.extent(),
+                &format!("{}: composite framebuffer", m.name),
+            )?);
         }
         Ok(Self {
             render_pass,
             pipeline,
-            targets,
+            framebuffers,
         })
     }
 
-    pub fn record(&self, f: &mut FrameRecorder<'_>) {
-        for (o, (map, fb)) in self.targets.iter().enumerate() {
-            f.begin(&format!("composite: {}", f.info.names[o]), f.info.fine);
+    /// Reads every object's diffuse and caustic maps, writes its shaded map.
+    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
+        for (o, (fb, m)) in self.framebuffers.iter().zip(maps).enumerate() {
+            f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
             f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
-                map.extent(),
+                m.extent(),
                 &[Clear::Colour([0.0; 4])],
             );
             f.bind(self.pipeline, o as u32, 0);
@@ -86,9 +79,8 @@ impl Composite {
     }
 
     pub fn destroy(self, ctx: &Context) {
-        for (map, fb) in self.targets {
+        for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
-            ctx.destroy_image(map);
         }
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);

@@ -15,12 +15,14 @@ pub mod camera;
 pub mod caustic_map;
 pub mod composite;
 pub mod debug_view;
+pub mod object_maps;
 pub mod object_textures;
 pub mod ripples;
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec3, Vec4};
 
+use crate::gpu_shared::{WATER_VERTEX_BYTES, binding};
 use crate::optics::{self, TextureFrame};
 use crate::scene::{MAX_OBJECTS, Mesh, Scene};
 use crate::shader_compiler::ShaderSet;
@@ -30,11 +32,12 @@ use camera::CameraPass;
 use caustic_map::CausticMap;
 use composite::Composite;
 use debug_view::DebugView;
+use object_maps::GpuObjectMaps;
 use object_textures::ObjectTextures;
 use ripples::Ripples;
 
 /// Most reference planes: the slab index must fit the 8-bit stencil.
-pub const MAX_PLANES: u32 = 256;
+pub use crate::gpu_shared::MAX_PLANES;
 
 /// How the caustic map finds where each beam lands (see [`caustic_map`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -157,26 +160,17 @@ impl Layout {
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
 
-/// The frame's bindings, in the order `glsl/common.glsl` numbers them.
-const BINDINGS: [(vk::DescriptorType, u32); 14] = {
+/// The frame's bindings: descriptor type and count, at index `binding::*`.
+const BINDINGS: [(vk::DescriptorType, u32); binding::COUNT] = {
     use vk::DescriptorType as D;
     let per_object = MAX_OBJECTS as u32;
-    [
-        (D::UNIFORM_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::COMBINED_IMAGE_SAMPLER, per_object),
-        (D::COMBINED_IMAGE_SAMPLER, per_object),
-        (D::COMBINED_IMAGE_SAMPLER, per_object),
-        (D::COMBINED_IMAGE_SAMPLER, per_object),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-        (D::STORAGE_BUFFER, 1),
-    ]
+    let mut all = [(D::STORAGE_BUFFER, 1); binding::COUNT];
+    all[binding::FRAME as usize] = (D::UNIFORM_BUFFER, 1);
+    all[binding::DEPTH_TEXTURES as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
+    all[binding::DIFFUSE_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
+    all[binding::CAUSTIC_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
+    all[binding::SHADED_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
+    all
 };
 
 /// A mesh on the GPU: interleaved vertices and 32-bit indices.
@@ -346,6 +340,25 @@ struct GpuObjectFrame {
     grout: [f32; 4],
 }
 
+// The blocks as `glsl/common.glsl` lays them out (std140 `Frame`, std430 `ObjectFrame`):
+// vec4s and a mat4 only, so each field sits at 16 bytes times its index.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<FrameUniforms>() == 192);
+    assert!(offset_of!(FrameUniforms, eye) == 64);
+    assert!(offset_of!(FrameUniforms, light) == 80);
+    assert!(offset_of!(FrameUniforms, t_mean) == 96);
+    assert!(offset_of!(FrameUniforms, water) == 112);
+    assert!(offset_of!(FrameUniforms, sky) == 128);
+    assert!(offset_of!(FrameUniforms, deep) == 144);
+    assert!(offset_of!(FrameUniforms, counts) == 160);
+    assert!(offset_of!(FrameUniforms, toggles) == 176);
+    assert!(size_of::<GpuObjectFrame>() == 7 * 16);
+    assert!(offset_of!(GpuObjectFrame, extent) == 48);
+    assert!(offset_of!(GpuObjectFrame, grout) == 96);
+    assert!(size_of::<[f32; 8]>() as u64 == WATER_VERTEX_BYTES);
+};
+
 /// Display exposure of the tone map `1 - exp(-exposure x)`.
 const EXPOSURE: f32 = 1.0;
 
@@ -407,7 +420,12 @@ impl FrameTimings {
 }
 
 /// The paper's steps, as scopes and labels name them.
-pub const PASSES: [&str; 4] = ["object textures", "caustic map", "composite", "camera pass"];
+pub const PASSES: [&str; 4] = [
+    ObjectTextures::NAME,
+    CausticMap::NAME,
+    Composite::NAME,
+    CameraPass::NAME,
+];
 
 /// What one frame in flight owns: its commands, its fence, its timestamps, and the
 /// host-written buffers the CPU fills while the GPU still renders the other frame.
@@ -438,6 +456,8 @@ pub struct Renderer {
     water_indices: Buffer,
     water_index_count: u32,
     meshes: Vec<GpuMesh>,
+    /// Every object's depth texture, diffuse, caustic and shaded maps.
+    maps: Vec<GpuObjectMaps>,
     pub object_textures: ObjectTextures,
     pub caustic_map: CausticMap,
     pub composite: Composite,
@@ -483,7 +503,7 @@ pub fn check_limits(limits: &vk::Limits, settings: &Settings) -> anyhow::Result<
         "this device allows {} bytes of push constants; the renderer needs 16",
         limits.max_push_constants_size
     );
-    let water_bytes = (settings.water_grid as u64).pow(2) * 32;
+    let water_bytes = (settings.water_grid as u64).pow(2) * WATER_VERTEX_BYTES;
     anyhow::ensure!(
         water_bytes <= limits.max_storage_buffer(),
         "the water grid {} needs {} MiB of water vertices, more than this device's storage buffers hold ({} MiB): lower --water-grid",
@@ -541,9 +561,10 @@ impl Renderer {
             .map(|o| GpuMesh::new(ctx, &o.mesh, &o.name))
             .collect::<vk::Result<Vec<_>>>()?;
 
-        let object_textures = ObjectTextures::new(ctx, &layout, &names, settings.texture_size)?;
-        let caustic_map = CausticMap::new(ctx, &layout, &names, &object_textures, &settings, plan)?;
-        let composite = Composite::new(ctx, &layout, &names, settings.texture_size)?;
+        let maps = GpuObjectMaps::create_all(ctx, &names, settings.texture_size)?;
+        let object_textures = ObjectTextures::new(ctx, &layout, &maps)?;
+        let caustic_map = CausticMap::new(ctx, &layout, &maps, &settings, plan)?;
+        let composite = Composite::new(ctx, &layout, &maps)?;
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
         let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
         let placeholder = if names.is_empty() {
@@ -576,7 +597,7 @@ impl Renderer {
                     &format!("frame {i}: object texture frames"),
                 )?,
                 water_vertices: ctx.create_buffer(
-                    (water_mesh.positions.len() * 32) as u64,
+                    water_mesh.positions.len() as u64 * WATER_VERTEX_BYTES,
                     vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
                     host,
                     &format!("frame {i}: water surface vertices"),
@@ -597,6 +618,7 @@ impl Renderer {
             water_indices,
             water_index_count: water_mesh.indices.len() as u32,
             meshes,
+            maps,
             object_textures,
             caustic_map,
             composite,
@@ -628,54 +650,45 @@ impl Renderer {
                 })
                 .collect::<Vec<_>>()
         };
-        let ot = &self.object_textures.targets;
+        let views = |image: fn(&GpuObjectMaps) -> &vk::Image| {
+            self.maps
+                .iter()
+                .map(|m| image(m).sampled_view)
+                .collect::<Vec<_>>()
+        };
         ctx.write_descriptors(
             slot.set,
             &[
-                DescriptorWrite::Uniform(0, &slot.uniforms),
-                DescriptorWrite::Storage(1, &slot.object_frames),
-                DescriptorWrite::Storage(2, &slot.water_vertices),
-                DescriptorWrite::Storage(3, &self.water_indices),
+                DescriptorWrite::Uniform(binding::FRAME, &slot.uniforms),
+                DescriptorWrite::Storage(binding::OBJECTS, &slot.object_frames),
+                DescriptorWrite::Storage(binding::WATER_VERTICES, &slot.water_vertices),
+                DescriptorWrite::Storage(binding::WATER_INDICES, &self.water_indices),
                 DescriptorWrite::Images(
-                    4,
+                    binding::DEPTH_TEXTURES,
                     self.nearest,
-                    fill(ot.iter().map(|t| t.0.sampled_view).collect(), depth_read),
+                    fill(views(|m| &m.depth), depth_read),
                 ),
                 DescriptorWrite::Images(
-                    5,
+                    binding::DIFFUSE_MAPS,
                     self.nearest,
-                    fill(ot.iter().map(|t| t.1.sampled_view).collect(), read_only),
+                    fill(views(|m| &m.diffuse), read_only),
                 ),
                 DescriptorWrite::Images(
-                    6,
+                    binding::CAUSTIC_MAPS,
                     self.nearest,
-                    fill(
-                        self.caustic_map
-                            .targets
-                            .iter()
-                            .map(|t| t.0.sampled_view)
-                            .collect(),
-                        read_only,
-                    ),
+                    fill(views(|m| &m.caustic), read_only),
                 ),
                 DescriptorWrite::Images(
-                    7,
+                    binding::SHADED_MAPS,
                     self.linear,
-                    fill(
-                        self.composite
-                            .targets
-                            .iter()
-                            .map(|t| t.0.sampled_view)
-                            .collect(),
-                        read_only,
-                    ),
+                    fill(views(|m| &m.shaded), read_only),
                 ),
-                DescriptorWrite::Storage(8, &self.caustic_map.slab_tiles),
-                DescriptorWrite::Storage(9, &self.caustic_map.beam_lists),
-                DescriptorWrite::Storage(10, &self.caustic_map.beam_draws),
-                DescriptorWrite::Storage(11, &self.ripples.fields[0]),
-                DescriptorWrite::Storage(12, &self.ripples.fields[1]),
-                DescriptorWrite::Storage(13, &self.caustic_map.hits),
+                DescriptorWrite::Storage(binding::SLAB_TILES, &self.caustic_map.slab_tiles),
+                DescriptorWrite::Storage(binding::BEAM_LISTS, &self.caustic_map.beam_lists),
+                DescriptorWrite::Storage(binding::BEAM_DRAWS, &self.caustic_map.beam_draws),
+                DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
+                DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
+                DescriptorWrite::Storage(binding::HITS, &self.caustic_map.hits),
             ],
         );
     }
@@ -896,19 +909,20 @@ impl Renderer {
 
         self.ripples.record(&mut f, ripple_step);
 
-        f.begin("object textures", true);
-        self.object_textures.record(&mut f, &self.meshes);
+        f.begin(ObjectTextures::NAME, true);
+        self.object_textures
+            .record(&mut f, &self.meshes, &self.maps);
         f.end();
 
-        f.begin("caustic map", true);
-        self.caustic_map.record(&mut f);
+        f.begin(CausticMap::NAME, true);
+        self.caustic_map.record(&mut f, &self.maps);
         f.end();
 
-        f.begin("composite", true);
-        self.composite.record(&mut f);
+        f.begin(Composite::NAME, true);
+        self.composite.record(&mut f, &self.maps);
         f.end();
 
-        f.begin("camera pass", true);
+        f.begin(CameraPass::NAME, true);
         self.camera.record(
             &mut f,
             &self.meshes,
@@ -929,6 +943,11 @@ impl Renderer {
 
     pub fn object_names(&self) -> &[String] {
         &self.names
+    }
+
+    /// Every object's textures, as the last frame left them.
+    pub fn object_maps(&self) -> &[GpuObjectMaps] {
+        &self.maps
     }
 
     /// Bytes of GPU memory each object's textures hold, from gpu-allocator's report:
@@ -979,6 +998,9 @@ impl Renderer {
         self.composite.destroy(ctx);
         self.caustic_map.destroy(ctx);
         self.object_textures.destroy(ctx);
+        for m in self.maps {
+            m.destroy(ctx);
+        }
         for m in self.meshes {
             m.destroy(ctx);
         }

@@ -6,42 +6,24 @@
 //! same pass writes each texel's slab index `floor(z' N)` to stencil, which is what lets
 //! the caustic pass reject fragments before shading.
 
-use crate::vk::{
-    self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc, SlabTest,
-};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, SlabTest};
 
+use super::object_maps::{DIFFUSE_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, GpuMesh, Layout};
-
-pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 pub struct ObjectTextures {
     render_pass: vk::RenderPass,
     pipeline: vk::Pipeline,
-    /// Per object: (depth texture, diffuse map, framebuffer).
-    pub targets: Vec<(Image, Image, vk::Framebuffer)>,
-    pub depth_format: vk::Format,
+    /// Per object: the framebuffer over its diffuse map and depth texture.
+    framebuffers: Vec<vk::Framebuffer>,
 }
 
 impl ObjectTextures {
-    pub fn new(ctx: &Context, layout: &Layout, names: &[String], size: u32) -> vk::Result<Self> {
+    pub const NAME: &str = "object textures";
+
+    pub fn new(ctx: &Context, layout: &Layout, maps: &[GpuObjectMaps]) -> vk::Result<Self> {
         let stencil = ctx.info.slab_test == SlabTest::Stencil;
-        let usage = vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT
-            | vk::FormatFeatureFlags::SAMPLED_IMAGE
-            | vk::FormatFeatureFlags::TRANSFER_SRC;
-        let depth_format = if stencil {
-            ctx.pick_format(
-                &[vk::Format::D32_SFLOAT_S8_UINT],
-                usage,
-                "the depth texture with slab stencil",
-            )?
-        } else {
-            ctx.pick_format(&[vk::Format::D32_SFLOAT], usage, "the depth texture")?
-        };
-        ctx.require_format(
-            DIFFUSE_FORMAT,
-            vk::FormatFeatureFlags::COLOR_ATTACHMENT | vk::FormatFeatureFlags::SAMPLED_IMAGE,
-            "the diffuse map",
-        )?;
+        let depth_format = GpuObjectMaps::depth_format(ctx)?;
         let render_pass = ctx.create_render_pass(
             &[AttachmentDesc {
                 format: DIFFUSE_FORMAT,
@@ -81,46 +63,30 @@ impl ObjectTextures {
         desc.stencil_export = stencil;
         let pipeline = ctx.create_graphics_pipeline(&desc)?;
 
-        let extent = vk::Extent2D {
-            width: size,
-            height: size,
-        };
-        let mut targets = Vec::new();
-        for name in names {
-            let depth = ctx.create_image(
-                ImageDesc::depth(depth_format, extent),
-                &format!("{name}: depth texture"),
-            )?;
-            let diffuse = ctx.create_image(
-                ImageDesc::colour(DIFFUSE_FORMAT, extent),
-                &format!("{name}: diffuse map"),
-            )?;
-            let fb = ctx.create_framebuffer(
+        let mut framebuffers = Vec::new();
+        for m in maps {
+            framebuffers.push(ctx.create_framebuffer(
                 render_pass,
-                &[diffuse.view, depth.view],
-                extent,
-                &format!("{name}: object textures framebuffer"),
-            )?;
-            targets.push((depth, diffuse, fb));
+                &[m.diffuse.view, m.depth.view],
+                m.extent(),
+                &format!("{}: object textures framebuffer", m.name),
+            )?);
         }
         Ok(Self {
             render_pass,
             pipeline,
-            targets,
-            depth_format,
+            framebuffers,
         })
     }
 
-    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh]) {
-        for (o, ((_, diffuse, fb), mesh)) in self.targets.iter().zip(meshes).enumerate() {
-            f.begin(
-                &format!("object textures: {}", f.info.names[o]),
-                f.info.fine,
-            );
+    /// Writes every object's depth texture and diffuse map.
+    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh], maps: &[GpuObjectMaps]) {
+        for (o, ((fb, mesh), m)) in self.framebuffers.iter().zip(meshes).zip(maps).enumerate() {
+            f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
             f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
-                diffuse.extent(),
+                m.extent(),
                 &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
             );
             f.bind(self.pipeline, o as u32, 0);
@@ -132,10 +98,8 @@ impl ObjectTextures {
     }
 
     pub fn destroy(self, ctx: &Context) {
-        for (depth, diffuse, fb) in self.targets {
+        for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
-            ctx.destroy_image(diffuse);
-            ctx.destroy_image(depth);
         }
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);

@@ -35,6 +35,8 @@ pub struct Ripples {
 }
 
 impl Ripples {
+    pub const NAME: &str = "water ripples";
+
     pub fn new(ctx: &Context, layout: &Layout, grid: u32) -> vk::Result<Self> {
         let step_pipeline = ctx.create_compute_pipeline(
             &layout.spirv("ripples.comp"),
@@ -107,7 +109,7 @@ impl Ripples {
         if !step.run && !step.clear {
             return;
         }
-        f.begin("water ripples", true);
+        f.begin(Self::NAME, true);
         if step.clear {
             // The previous frame's steps have read and written the fields.
             f.rec

@@ -23,7 +23,7 @@ pub use water::{Lens, Surface, Wave};
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/default.toml");
 
 /// Most underwater objects one scene may hold (the shaders index fixed-size arrays).
-pub const MAX_OBJECTS: usize = 8;
+pub use crate::gpu_shared::MAX_OBJECTS;
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]

@@ -1,0 +1,95 @@
+// What the renderer's Rust code and its shaders both see, defined once. build.rs and the
+// viewer's hot reload (through `src/shader_sources.rs`) hand every item here to glslang
+// as a macro definition, so `glsl/` holds no copy. Plain items only: build.rs
+// `include!`s this file.
+
+/// Most objects a scene holds: the length of the shaders' per-object texture arrays.
+pub const MAX_OBJECTS: usize = 8;
+
+/// Most reference planes: the slab index must fit the 8-bit stencil.
+pub const MAX_PLANES: u32 = 256;
+
+/// Tiles per side of the caustic map's slab-tile grid.
+pub const SLAB_TILES: u32 = 32;
+
+/// Smallest `|n . t|` an intensity on a surface divides by (rays grazing it at 87
+/// degrees); the reference uses it too.
+pub const MIN_CROSS_COS: f32 = 0.05;
+
+/// Metres: a surface this close above the water level counts as under the water: it is
+/// in the object textures, seen through the water, and not drawn directly; the eye
+/// ray's march takes it from where it enters the water.
+pub const WATER_CONTACT: f32 = 1e-4;
+
+/// The bit of a beam-list entry that marks the second triangle of a beam clipped at the
+/// water (a plane meets it partly above the water).
+pub const CLIPPED_HALF: u32 = 0x8000_0000;
+
+/// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
+pub const HIT_BYTES: u64 = 32;
+
+/// Bytes of one water vertex (position and normal as `vec4`s; normal.w: sunlit).
+pub const WATER_VERTEX_BYTES: u64 = 32;
+
+/// Binding numbers of the frame's descriptor set (`BINDING_*` in the shaders).
+pub mod binding {
+    /// `Frame` uniforms.
+    pub const FRAME: u32 = 0;
+    /// Per-object texture frames (`ObjectFrame`).
+    pub const OBJECTS: u32 = 1;
+    pub const WATER_VERTICES: u32 = 2;
+    pub const WATER_INDICES: u32 = 3;
+    /// The object maps, `MAX_OBJECTS` each.
+    pub const DEPTH_TEXTURES: u32 = 4;
+    pub const DIFFUSE_MAPS: u32 = 5;
+    pub const CAUSTIC_MAPS: u32 = 6;
+    pub const SHADED_MAPS: u32 = 7;
+    /// The planes method's slab tiles, beam lists and their indirect draws.
+    pub const SLAB_TILES: u32 = 8;
+    pub const BEAM_LISTS: u32 = 9;
+    pub const BEAM_DRAWS: u32 = 10;
+    /// The ripples' ping-pong height fields.
+    pub const RIPPLE_A: u32 = 11;
+    pub const RIPPLE_B: u32 = 12;
+    /// Image-space caustic mapping's hits.
+    pub const HITS: u32 = 13;
+    pub const COUNT: usize = 14;
+}
+
+/// Every shared item as a GLSL macro definition: name and literal.
+pub fn macro_definitions() -> Vec<(String, String)> {
+    let uint = |v: u32| format!("{v}u");
+    // `{:?}` keeps a decimal point (0.05, 0.0001), which GLSL needs for a float.
+    let float = |v: f32| format!("{v:?}");
+    let mut all = vec![
+        ("MAX_OBJECTS".to_string(), MAX_OBJECTS.to_string()),
+        ("MAX_PLANES".to_string(), uint(MAX_PLANES)),
+        ("SLAB_TILES".to_string(), uint(SLAB_TILES)),
+        ("MIN_CROSS_COS".to_string(), float(MIN_CROSS_COS)),
+        ("WATER_CONTACT".to_string(), float(WATER_CONTACT)),
+        ("CLIPPED_HALF".to_string(), format!("{CLIPPED_HALF:#x}u")),
+    ];
+    let bindings = [
+        ("FRAME", binding::FRAME),
+        ("OBJECTS", binding::OBJECTS),
+        ("WATER_VERTICES", binding::WATER_VERTICES),
+        ("WATER_INDICES", binding::WATER_INDICES),
+        ("DEPTH_TEXTURES", binding::DEPTH_TEXTURES),
+        ("DIFFUSE_MAPS", binding::DIFFUSE_MAPS),
+        ("CAUSTIC_MAPS", binding::CAUSTIC_MAPS),
+        ("SHADED_MAPS", binding::SHADED_MAPS),
+        ("SLAB_TILES", binding::SLAB_TILES),
+        ("BEAM_LISTS", binding::BEAM_LISTS),
+        ("BEAM_DRAWS", binding::BEAM_DRAWS),
+        ("RIPPLE_A", binding::RIPPLE_A),
+        ("RIPPLE_B", binding::RIPPLE_B),
+        ("HITS", binding::HITS),
+    ];
+    // Layout qualifiers take plain integers.
+    all.extend(
+        bindings
+            .iter()
+            .map(|(name, b)| (format!("BINDING_{name}"), b.to_string())),
+    );
+    all
+}

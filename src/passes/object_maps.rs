@@ -1,0 +1,133 @@
+//! Each object's four textures (paper 3.2), made, named and destroyed here.
+//!
+//! In the frame's order, who writes and who reads them:
+//! - **depth texture** (`z'` along `v_r`, and with the stencil slab test each texel's slab
+//!   index): written by [`super::object_textures`]; read by [`super::caustic_map`] (slab
+//!   test, or the image-space march), [`super::composite`] and [`super::camera`];
+//! - **diffuse map** (`I_d`, and `I_a` in alpha): written by [`super::object_textures`];
+//!   read by [`super::composite`];
+//! - **caustic map** (`I_c`, and flux per unit plane area): written by
+//!   [`super::caustic_map`]; read by [`super::composite`];
+//! - **shaded map** (`I_o`, eq. 4): written by [`super::composite`]; read by
+//!   [`super::camera`].
+//!
+//! Each pass keeps only its own framebuffers over these images.
+
+use crate::vk::{self, Context, Image, ImageDesc, SlabTest};
+
+pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
+pub const SHADED_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+/// One object's textures, all `texture_size` square.
+pub struct GpuObjectMaps {
+    pub name: String,
+    pub depth: Image,
+    pub diffuse: Image,
+    pub caustic: Image,
+    pub shaded: Image,
+}
+
+impl GpuObjectMaps {
+    /// The depth texture's format on this device: with an 8-bit stencil for the slab
+    /// indices where the stencil slab test runs.
+    pub fn depth_format(ctx: &Context) -> vk::Result<vk::Format> {
+        let usage = vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT
+            | vk::FormatFeatureFlags::SAMPLED_IMAGE
+            | vk::FormatFeatureFlags::TRANSFER_SRC;
+        if ctx.info.slab_test == SlabTest::Stencil {
+            ctx.pick_format(
+                &[vk::Format::D32_SFLOAT_S8_UINT],
+                usage,
+                "the depth texture with slab stencil",
+            )
+        } else {
+            ctx.pick_format(&[vk::Format::D32_SFLOAT], usage, "the depth texture")
+        }
+    }
+
+    /// Checks that the device renders every texture's format as the passes use it.
+    pub fn require_formats(ctx: &Context) -> vk::Result<vk::Format> {
+        let sampled = vk::FormatFeatureFlags::SAMPLED_IMAGE;
+        ctx.require_format(
+            DIFFUSE_FORMAT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT | sampled,
+            "the diffuse map",
+        )?;
+        ctx.require_format(
+            CAUSTIC_FORMAT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND | sampled,
+            "the caustic map's additive blending",
+        )?;
+        ctx.require_format(
+            SHADED_FORMAT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT | sampled,
+            "the shaded map",
+        )?;
+        Self::depth_format(ctx)
+    }
+
+    /// Every object's textures, named after the objects.
+    pub fn create_all(ctx: &Context, names: &[String], size: u32) -> vk::Result<Vec<Self>> {
+        let depth_format = Self::require_formats(ctx)?;
+        let mut all = Vec::with_capacity(names.len());
+        for name in names {
+            match Self::new(ctx, name, size, depth_format) {
+                Ok(maps) => all.push(maps),
+                Err(e) => {
+                    for maps in all.into_iter().rev() {
+                        maps.destroy(ctx);
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        Ok(all)
+    }
+
+    fn new(ctx: &Context, name: &str, size: u32, depth_format: vk::Format) -> vk::Result<Self> {
+        let extent = vk::Extent2D {
+            width: size,
+            height: size,
+        };
+        let mut made: Vec<Image> = Vec::with_capacity(4);
+        let descs = [
+            (ImageDesc::depth(depth_format, extent), "depth texture"),
+            (ImageDesc::colour(DIFFUSE_FORMAT, extent), "diffuse map"),
+            (ImageDesc::colour(CAUSTIC_FORMAT, extent), "caustic map"),
+            (ImageDesc::colour(SHADED_FORMAT, extent), "shaded map"),
+        ];
+        for (desc, what) in descs {
+            match ctx.create_image(desc, &format!("{name}: {what}")) {
+                Ok(image) => made.push(image),
+                Err(e) => {
+                    for image in made.into_iter().rev() {
+                        ctx.destroy_image(image);
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        let [depth, diffuse, caustic, shaded]: [Image; 4] = made
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("four images were made"));
+        Ok(Self {
+            name: name.to_string(),
+            depth,
+            diffuse,
+            caustic,
+            shaded,
+        })
+    }
+
+    pub fn extent(&self) -> vk::Extent2D {
+        self.depth.extent()
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_image(self.shaded);
+        ctx.destroy_image(self.caustic);
+        ctx.destroy_image(self.diffuse);
+        ctx.destroy_image(self.depth);
+    }
+}

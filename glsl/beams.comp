@@ -6,6 +6,7 @@
 // refraction is computed once per beam and batch, not once per plane. The dispatch may
 // be two-dimensional (more groups than maxComputeWorkGroupCount[0]).
 #define WRITES_BEAM_LISTS
+#define PLANES_METHOD
 #include "common.glsl"
 
 layout(local_size_x = 64) in;

@@ -10,6 +10,7 @@
 // hit-or-miss, and one below the rasteriser's sub-pixel precision not at all: its flux
 // would vanish. Such a beam is drawn instead as a small triangle that covers exactly
 // one sample, the texel centre nearest its centroid, carrying the beam's whole flux.
+#define PLANES_METHOD
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)

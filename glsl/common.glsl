@@ -43,8 +43,10 @@ layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textur
 layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX_OBJECTS];
-// Which slabs hold surface in each tile of an object's textures: per object, per tile
-// of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs (slab_tiles.comp writes it).
+#ifdef PLANES_METHOD
+// The planes method's own set. Which slabs hold surface in each tile of an object's
+// textures: per object, per tile of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs
+// (slab_tiles.comp writes it).
 #ifndef WRITES_BEAM_LISTS
 #define BEAM_ACCESS readonly
 #else
@@ -53,11 +55,12 @@ layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX
 #ifndef WRITES_SLAB_TILES
 readonly
 #endif
-layout(set = 0, binding = BINDING_SLAB_TILES, std430) buffer SlabTiles { uint slab_tiles[]; };
+layout(set = PASS_SET, binding = BINDING_SLAB_TILES, std430) buffer SlabTiles { uint slab_tiles[]; };
 // Per object and plane, the water triangles whose beams land where that plane's slab
 // has surface (beams.comp writes them), and the indirect draw of each list.
-layout(set = 0, binding = BINDING_BEAM_LISTS, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
-layout(set = 0, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
+layout(set = PASS_SET, binding = BINDING_BEAM_LISTS, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
+layout(set = PASS_SET, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
+#endif
 // The ripple height fields, one value per water vertex: ping-pong buffers of the
 // damped wave equation (ripples.comp steps and applies them).
 #ifndef WRITES_RIPPLES
@@ -75,10 +78,13 @@ struct Hit {
     vec4 point;   // xyz: hit, w: s
     vec4 normal;  // xyz: surface normal at the hit
 };
+#ifdef IMAGE_SPACE_METHOD
+// Image-space caustic mapping's own set.
 #ifndef WRITES_HITS
 readonly
 #endif
-layout(set = 0, binding = BINDING_HITS, std430) buffer Hits { Hit hits[]; };
+layout(set = PASS_SET, binding = BINDING_HITS, std430) buffer Hits { Hit hits[]; };
+#endif
 
 // x: object index, y: reference plane k (image-space caustic mapping: water vertices),
 // z and w: the planes method's batch of beam lists (its first plane and its capacity;
@@ -248,6 +254,7 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
     return true;
 }
 
+#ifdef PLANES_METHOD
 // Whether an intersection triangle with texel coordinates t0, t1, t2 touches a tile
 // where slab k of object o has surface (with a texel to spare). Triangles over more
 // than 4 x 4 tiles are kept without looking.
@@ -266,6 +273,7 @@ bool lands_on_slab(uint o, uint k, vec2 t0, vec2 t1, vec2 t2) {
     }
     return false;
 }
+#endif
 
 // Linear radiance to the display's range (applied before the sRGB target encodes).
 vec3 tone_map(vec3 c) { return vec3(1.0) - exp(-frame.sky.w * c); }

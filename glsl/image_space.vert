@@ -8,6 +8,7 @@
 // A_d. A triangle with a vertex
 // whose ray met no surface draws nothing. pc.indices: (object, water vertices, -, first
 // object of the batch the hit buffer holds).
+#define IMAGE_SPACE_METHOD
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)

@@ -16,6 +16,7 @@
 // differences: once per vertex, for all the triangles that share it.
 // pc.indices: (object, water vertices, -, first object of the batch the hits hold).
 #define WRITES_HITS
+#define IMAGE_SPACE_METHOD
 #include "common.glsl"
 
 layout(local_size_x = 256) in;

@@ -3,6 +3,7 @@
 // each tile. A beam's intersection triangle with plane k can only be accepted where
 // slab k has surface, so beams.comp lists only beams that land on such tiles.
 #define WRITES_SLAB_TILES
+#define PLANES_METHOD
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;

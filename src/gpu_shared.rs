@@ -31,7 +31,7 @@ pub const HIT_BYTES: u64 = 32;
 /// Bytes of one water vertex (position and normal as `vec4`s; normal.w: sunlit).
 pub const WATER_VERTEX_BYTES: u64 = 32;
 
-/// Binding numbers of the frame's descriptor set (`BINDING_*` in the shaders).
+/// Binding numbers of the frame's descriptor set, set 0 (`BINDING_*` in the shaders).
 pub mod binding {
     /// `Frame` uniforms.
     pub const FRAME: u32 = 0;
@@ -44,16 +44,23 @@ pub mod binding {
     pub const DIFFUSE_MAPS: u32 = 5;
     pub const CAUSTIC_MAPS: u32 = 6;
     pub const SHADED_MAPS: u32 = 7;
-    /// The planes method's slab tiles, beam lists and their indirect draws.
-    pub const SLAB_TILES: u32 = 8;
-    pub const BEAM_LISTS: u32 = 9;
-    pub const BEAM_DRAWS: u32 = 10;
     /// The ripples' ping-pong height fields.
-    pub const RIPPLE_A: u32 = 11;
-    pub const RIPPLE_B: u32 = 12;
-    /// Image-space caustic mapping's hits.
-    pub const HITS: u32 = 13;
-    pub const COUNT: usize = 14;
+    pub const RIPPLE_A: u32 = 8;
+    pub const RIPPLE_B: u32 = 9;
+    pub const COUNT: usize = 10;
+}
+
+/// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
+/// shaders that define `PLANES_METHOD` or `IMAGE_SPACE_METHOD`).
+pub mod method_binding {
+    /// The set index of a pass's own bindings, after the frame's set 0.
+    pub const PASS_SET: u32 = 1;
+    /// The planes method: slab tiles, beam lists and their indirect draws.
+    pub const SLAB_TILES: u32 = 0;
+    pub const BEAM_LISTS: u32 = 1;
+    pub const BEAM_DRAWS: u32 = 2;
+    /// Image-space caustic mapping: the hits.
+    pub const HITS: u32 = 0;
 }
 
 /// Every shared item as a GLSL macro definition: name and literal.
@@ -78,13 +85,14 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("DIFFUSE_MAPS", binding::DIFFUSE_MAPS),
         ("CAUSTIC_MAPS", binding::CAUSTIC_MAPS),
         ("SHADED_MAPS", binding::SHADED_MAPS),
-        ("SLAB_TILES", binding::SLAB_TILES),
-        ("BEAM_LISTS", binding::BEAM_LISTS),
-        ("BEAM_DRAWS", binding::BEAM_DRAWS),
         ("RIPPLE_A", binding::RIPPLE_A),
         ("RIPPLE_B", binding::RIPPLE_B),
-        ("HITS", binding::HITS),
+        ("SLAB_TILES", method_binding::SLAB_TILES),
+        ("BEAM_LISTS", method_binding::BEAM_LISTS),
+        ("BEAM_DRAWS", method_binding::BEAM_DRAWS),
+        ("HITS", method_binding::HITS),
     ];
+    all.push(("PASS_SET".to_string(), method_binding::PASS_SET.to_string()));
     // Layout qualifiers take plain integers.
     all.extend(
         bindings

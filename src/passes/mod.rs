@@ -288,31 +288,107 @@ impl FrameRecorder<'_> {
 
     /// Binds a compute `pipeline` with the frame's bindings for object `object`.
     pub fn bind_compute(&self, pipeline: vk::Pipeline, object: u32) {
-        self.rec
-            .bind_compute_pipeline(pipeline, self.layout, self.set);
-        self.rec.push_constants(self.layout, &[object, 0, 0, 0]);
+        self.bind_compute_indices(pipeline, [object, 0, 0, 0]);
     }
 
     /// Binds `pipeline` with the frame's bindings and selects object `object`, plane `plane`.
     pub fn bind(&self, pipeline: vk::Pipeline, object: u32, plane: u32) {
-        self.rec.bind_pipeline(pipeline, self.layout, self.set);
-        self.rec.push_constants(self.layout, &[object, plane, 0, 0]);
+        self.bind_indices(pipeline, [object, plane, 0, 0]);
     }
 
     /// Binds a compute `pipeline` with the frame's bindings and all four push-constant
     /// indices.
     pub fn bind_compute_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
         self.rec
-            .bind_compute_pipeline(pipeline, self.layout, self.set);
+            .bind_compute_pipeline(pipeline, self.layout, &[self.set]);
         self.rec.push_constants(self.layout, &indices);
     }
 
     /// Binds `pipeline` with the frame's bindings and all four push-constant indices.
     pub fn bind_indices(&self, pipeline: vk::Pipeline, indices: [u32; 4]) {
-        self.rec.bind_pipeline(pipeline, self.layout, self.set);
+        self.rec.bind_pipeline(pipeline, self.layout, &[self.set]);
         self.rec.push_constants(self.layout, &indices);
     }
+
+    /// Binds a compute `pipeline` built on `pass`'s layout: the frame's bindings (set 0),
+    /// the pass's own (set 1), and all four push-constant indices.
+    pub fn bind_compute_with(&self, pass: &PassSet, pipeline: vk::Pipeline, indices: [u32; 4]) {
+        self.rec
+            .bind_compute_pipeline(pipeline, pass.pipeline, &[self.set, pass.set]);
+        self.rec.push_constants(pass.pipeline, &indices);
+    }
+
+    /// As [`FrameRecorder::bind_compute_with`], for a graphics `pipeline`.
+    pub fn bind_with(&self, pass: &PassSet, pipeline: vk::Pipeline, indices: [u32; 4]) {
+        self.rec
+            .bind_pipeline(pipeline, pass.pipeline, &[self.set, pass.set]);
+        self.rec.push_constants(pass.pipeline, &indices);
+    }
 }
+
+/// Storage buffers a pass owns and binds as set 1 beside the frame's set 0, and the
+/// pipeline layout its pipelines are built on. The buffers are written by the GPU and
+/// read within the frame, so one set serves every frame in flight.
+pub struct PassSet {
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    pub pipeline: vk::PipelineLayout,
+}
+
+impl PassSet {
+    /// A set binding `buffers` as storage buffers 0, 1, ... (`PASS_SET` in the shaders).
+    pub fn new(
+        ctx: &Context,
+        layout: &Layout,
+        buffers: &[&Buffer],
+        name: &str,
+    ) -> vk::Result<Self> {
+        let bindings = vec![(vk::DescriptorType::STORAGE_BUFFER, 1); buffers.len()];
+        let set_layout = ctx.create_descriptor_set_layout(&bindings, name)?;
+        let (pool, sets) = match ctx.create_descriptor_sets(set_layout, &bindings, 1, name) {
+            Ok(made) => made,
+            Err(e) => {
+                ctx.destroy_descriptor_set_layout(set_layout);
+                return Err(e);
+            }
+        };
+        let pipeline = match ctx.create_pipeline_layout(
+            &[layout.set_layout, set_layout],
+            PUSH_CONSTANT_BYTES,
+            &format!("{name}: pipeline layout"),
+        ) {
+            Ok(p) => p,
+            Err(e) => {
+                ctx.destroy_descriptor_pool(pool);
+                ctx.destroy_descriptor_set_layout(set_layout);
+                return Err(e);
+            }
+        };
+        let set = sets[0];
+        let writes: Vec<_> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| DescriptorWrite::Storage(i as u32, b))
+            .collect();
+        ctx.write_descriptors(set, &writes);
+        Ok(Self {
+            set_layout,
+            pool,
+            set,
+            pipeline,
+        })
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_pipeline_layout(self.pipeline);
+        ctx.destroy_descriptor_pool(self.pool);
+        ctx.destroy_descriptor_set_layout(self.set_layout);
+    }
+}
+
+/// Bytes of push constants: four indices (glsl/common.glsl's `Push` block).
+const PUSH_CONSTANT_BYTES: u32 = 16;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -538,7 +614,11 @@ impl Renderer {
             FRAMES_IN_FLIGHT as u32,
             "frame bindings",
         )?;
-        let pipeline = ctx.create_pipeline_layout(&[set_layout], 16, "frame pipeline layout")?;
+        let pipeline = ctx.create_pipeline_layout(
+            &[set_layout],
+            PUSH_CONSTANT_BYTES,
+            "frame pipeline layout",
+        )?;
         let layout = Layout {
             set_layout,
             pool,
@@ -683,12 +763,8 @@ impl Renderer {
                     self.linear,
                     fill(views(|m| &m.shaded), read_only),
                 ),
-                DescriptorWrite::Storage(binding::SLAB_TILES, &self.caustic_map.slab_tiles),
-                DescriptorWrite::Storage(binding::BEAM_LISTS, &self.caustic_map.beam_lists),
-                DescriptorWrite::Storage(binding::BEAM_DRAWS, &self.caustic_map.beam_draws),
                 DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
                 DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
-                DescriptorWrite::Storage(binding::HITS, &self.caustic_map.hits),
             ],
         );
     }

@@ -73,22 +73,24 @@ impl<'a> Recorder<'a> {
         unsafe { self.ctx.device.cmd_end_render_pass(self.cmd) };
     }
 
+    /// Binds a graphics `pipeline` and `sets` from set 0 on.
     pub fn bind_pipeline(
         &self,
         pipeline: vk::Pipeline,
         layout: vk::PipelineLayout,
-        set: vk::DescriptorSet,
+        sets: &[vk::DescriptorSet],
     ) {
-        self.bind(vk::PipelineBindPoint::GRAPHICS, pipeline, layout, set);
+        self.bind(vk::PipelineBindPoint::GRAPHICS, pipeline, layout, sets);
     }
 
+    /// Binds a compute `pipeline` and `sets` from set 0 on.
     pub fn bind_compute_pipeline(
         &self,
         pipeline: vk::Pipeline,
         layout: vk::PipelineLayout,
-        set: vk::DescriptorSet,
+        sets: &[vk::DescriptorSet],
     ) {
-        self.bind(vk::PipelineBindPoint::COMPUTE, pipeline, layout, set);
+        self.bind(vk::PipelineBindPoint::COMPUTE, pipeline, layout, sets);
     }
 
     fn bind(
@@ -96,13 +98,14 @@ impl<'a> Recorder<'a> {
         point: vk::PipelineBindPoint,
         pipeline: vk::Pipeline,
         layout: vk::PipelineLayout,
-        set: vk::DescriptorSet,
+        sets: &[vk::DescriptorSet],
     ) {
-        // SAFETY: the set was allocated with the layout the pipeline was built with.
+        // SAFETY: each set was allocated with the layout the pipeline layout holds at its
+        // index, and the pipeline was built with that pipeline layout.
         unsafe {
             let d = &self.ctx.device;
             d.cmd_bind_pipeline(self.cmd, point, pipeline);
-            d.cmd_bind_descriptor_sets(self.cmd, point, layout, 0, &[set], &[]);
+            d.cmd_bind_descriptor_sets(self.cmd, point, layout, 0, sets, &[]);
         }
     }
 

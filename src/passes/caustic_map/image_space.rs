@@ -1,0 +1,146 @@
+//! Image-space caustic mapping (Shah et al., Wallace): every water vertex's refracted
+//! light ray marched through each object's depth texture to the surface it meets
+//! first, then one draw of every water triangle at its vertices' hits. It owns its
+//! pipelines, the hit buffer and the set that binds it.
+
+use crate::gpu_shared::{HIT_BYTES, method_binding};
+use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
+use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, MemoryLocation};
+
+use super::{BufferPlan, CausticMap, Targets};
+
+// The hit buffer is the set's only binding.
+const _: () = assert!(method_binding::HITS == 0);
+
+/// The batch of objects whose hits fit `cap` bytes.
+pub(super) fn plan(
+    limits: &vk::Limits,
+    cap: u64,
+    objects: u64,
+    settings: &Settings,
+) -> anyhow::Result<BufferPlan> {
+    let grid = settings.water_grid as u64;
+    // Per vertex and object: the hit and s, and the surface normal.
+    let vertices = grid * grid;
+    let per_object = vertices * HIT_BYTES;
+    let batch = (cap / per_object).min(objects) as u32;
+    anyhow::ensure!(
+        batch > 0,
+        "one object's ray hits ({vertices} water vertices) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
+        per_object >> 20,
+        cap >> 20,
+        limits.max_storage_buffer_range >> 20
+    );
+    Ok(BufferPlan {
+        planes_per_batch: settings.planes,
+        objects_per_batch: batch,
+        bytes: batch as u64 * per_object,
+    })
+}
+
+pub(super) struct ImageSpace {
+    hits_pipeline: vk::Pipeline,
+    draw: vk::Pipeline,
+    /// Per object of a batch and water vertex, where its light ray meets the surface
+    /// (`glsl/image_space_hits.comp`).
+    hits: Buffer,
+    set: PassSet,
+    pub(super) plan: BufferPlan,
+}
+
+impl ImageSpace {
+    pub(super) fn new(
+        ctx: &Context,
+        layout: &Layout,
+        render_pass: vk::RenderPass,
+        plan: BufferPlan,
+    ) -> anyhow::Result<Self> {
+        let hits = ctx.create_buffer(
+            plan.bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuOnly,
+            "caustic map: image-space hits",
+        )?;
+        let set = PassSet::new(ctx, layout, &[&hits], "caustic map: image-space bindings")?;
+        // Additive blending, and fragments at depth 1, the depth texture's clear value,
+        // so that `!=` rejects texels where no surface was drawn; no slab test.
+        let (vs, fs) = (
+            layout.spirv("image_space.vert"),
+            layout.spirv("caustic.frag"),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "caustic map: image-space pipeline",
+            &vs,
+            &fs,
+            render_pass,
+            set.pipeline,
+        );
+        desc.blend = Blend::Additive;
+        desc.depth_test = true;
+        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
+        let draw = ctx.create_graphics_pipeline(&desc)?;
+        let hits_pipeline = ctx.create_compute_pipeline(
+            &layout.spirv("image_space_hits.comp"),
+            set.pipeline,
+            "caustic map: image-space hits",
+        )?;
+        Ok(Self {
+            hits_pipeline,
+            draw,
+            hits,
+            set,
+            plan,
+        })
+    }
+
+    /// Image-space caustic mapping: per batch of objects, every vertex's ray hit, then
+    /// per object one draw of every water triangle at its vertices' hits.
+    pub(super) fn record(&self, f: &mut FrameRecorder<'_>, targets: &Targets<'_>) {
+        let maps = targets.maps;
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let vertices = f.info.water_vertices;
+        let objects = maps.len() as u32;
+        for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
+            let last = (first + self.plan.objects_per_batch).min(objects);
+            // Earlier draws (the previous frame's, or batch's) have read the hits, and
+            // earlier writes are done, before they are written again.
+            f.rec.memory_barrier(
+                S::VERTEX_SHADER | S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+            );
+            f.begin(
+                &format!("{}: image-space hits", CausticMap::NAME),
+                f.info.fine,
+            );
+            for o in first..last {
+                f.bind_compute_with(&self.set, self.hits_pipeline, [o, vertices, first, 0]);
+                f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
+            }
+            f.end();
+            f.rec.memory_barrier(
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::VERTEX_SHADER,
+                A::SHADER_READ,
+            );
+            for o in first..last {
+                let m = &maps[o as usize];
+                f.begin(&format!("{}: {}", CausticMap::NAME, m.name), f.info.fine);
+                targets.begin(f, o as usize, true);
+                f.bind_with(&self.set, self.draw, [o, vertices, first, 0]);
+                f.rec.draw(3 * f.info.water_triangles);
+                f.rec.end_render_pass();
+                f.end();
+            }
+        }
+    }
+
+    pub(super) fn destroy(self, ctx: &Context) {
+        ctx.destroy_pipeline(self.hits_pipeline);
+        ctx.destroy_pipeline(self.draw);
+        self.set.destroy(ctx);
+        ctx.destroy_buffer(self.hits);
+    }
+}

@@ -1,0 +1,241 @@
+//! Step 2 (paper 3.2, Fig. 4a): the caustic map of each object.
+//!
+//! Every water triangle's beam meets every reference plane `k` in an intersection
+//! triangle, drawn with eq. 3 at its corners and added into an `R32G32_SFLOAT` target
+//! (`r`: `I_c`; `g`: flux per unit plane area, which tests sum to check energy). The
+//! slab test keeps a fragment only where the depth texture lies in plane `k`'s slab.
+//!
+//! The paper's loop is planes x triangles; most of those pairs land where plane `k`'s
+//! slab has no surface at all. So the pass runs in three steps:
+//! 1. `slab tiles` (compute): which slabs hold surface in each 1/32 x 1/32 tile;
+//! 2. `beam lists` (compute): per water triangle, the planes where its intersection
+//!    triangle touches such a tile; it goes on those planes' lists, each with an
+//!    indirect draw;
+//! 3. per plane, one indirect draw of its list. With [`SlabTest::Stencil`] the slab test
+//!    is the stencil test `== k` against the slab indices the object pass wrote, run
+//!    before the fragment shader; otherwise the fragment shader reads the depth texture
+//!    and discards.
+//!
+//! Culling only drops triangles that could not pass the slab test anywhere, so the
+//! caustic map is the paper's. Beams whose intersection triangle is smaller than a texel
+//! are drawn into exactly one texel (see `glsl/caustic.vert`), so that foci keep their
+//! flux instead of falling between samples.
+//!
+//! With [`Method::ImageSpace`] the pass is image-space caustic mapping instead (Shah et
+//! al., Wallace), in two steps:
+//! 1. `image-space hits` (compute, `glsl/image_space_hits.comp`): per object, every water
+//!    vertex's refracted light ray is marched through the depth texture to the first
+//!    point behind its surface: samples at the `N` reference planes' depths (the two
+//!    methods share the knob), the first one behind the surface bracketed with the one
+//!    before and refined by bisection;
+//! 2. per object, one draw of every water triangle at its vertices' hit points
+//!    (`glsl/image_space.vert`), with the same eq. 3 corners and one-texel splats
+//!    (`caustic_corner` in `glsl/common.glsl`), and no slab test: the depth test alone
+//!    keeps texels where there is surface.
+//!
+//! Its known artefacts: a triangle whose vertices hit surfaces at different depths (a
+//! silhouette over the floor) is stretched across the gap between them, and light
+//! reaches only the first surface along each vertex's ray, whatever lies between the
+//! vertices. As in the paper's method, objects do not shadow each other.
+//!
+//! This module owns what both methods share: the caustic map's render passes and the
+//! framebuffers over each object's caustic map. Each method ([`planes`],
+//! [`image_space`]) owns its pipelines and buffers, and binds its buffers as a set of
+//! its own ([`PassSet`](super::PassSet)) beside the frame's.
+
+mod image_space;
+mod planes;
+
+use crate::vk::{self, AttachmentDesc, Clear, Context, SlabTest};
+
+use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
+use super::{FrameRecorder, Layout, Method, Settings};
+
+/// Planes per labelled (and, with `--fine`, timed) batch.
+pub const PLANE_BATCH: u32 = 8;
+
+/// Largest beam-list or hit buffer a renderer allocates, whatever the device allows.
+const MAX_METHOD_BUFFER_BYTES: u64 = 512 << 20;
+
+/// How the method's per-frame buffer is split so that it fits the device: the planes
+/// method's beam lists hold `planes_per_batch` planes of every object at a time (each
+/// batch listed, then drawn), image-space caustic mapping's hit buffer holds the hits of
+/// `objects_per_batch` objects at a time. One batch covers everything unless the
+/// buffer would exceed the device's `maxStorageBufferRange` or `maxMemoryAllocationSize`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BufferPlan {
+    pub planes_per_batch: u32,
+    pub objects_per_batch: u32,
+    /// Bytes of the method's buffer.
+    pub bytes: u64,
+}
+
+/// The split of the method's buffer for `objects` objects at `settings` on a device with
+/// `limits`, or why even one plane (one object) does not fit, with the flag to change.
+pub fn plan_buffers(
+    limits: &vk::Limits,
+    objects: usize,
+    settings: &Settings,
+) -> anyhow::Result<BufferPlan> {
+    let cap = limits.max_storage_buffer().min(MAX_METHOD_BUFFER_BYTES);
+    let objects = objects.max(1) as u64;
+    match settings.method {
+        Method::Planes => planes::plan(limits, cap, objects, settings),
+        Method::ImageSpace => image_space::plan(limits, cap, objects, settings),
+    }
+}
+
+/// Work groups `(x, y)` covering `groups` one-dimensional groups within the device's
+/// `maxComputeWorkGroupCount` (the shader folds `y` back into its index).
+fn groups_2d(limits: &vk::Limits, groups: u32) -> (u32, u32) {
+    let x = groups.clamp(1, limits.max_compute_work_groups[0]);
+    (x, groups.div_ceil(x).max(1))
+}
+
+/// The method a renderer is built for, with what it owns.
+enum MethodPass {
+    // Boxed: it holds three buffers to image-space's one.
+    Planes(Box<planes::Planes>),
+    ImageSpace(image_space::ImageSpace),
+}
+
+pub struct CausticMap {
+    render_pass: vk::RenderPass,
+    /// The same target kept, for the second and later batches of planes.
+    load_pass: vk::RenderPass,
+    /// Per object: the framebuffer over its caustic map (and depth texture, read-only).
+    framebuffers: Vec<vk::Framebuffer>,
+    method: MethodPass,
+}
+
+/// What a method records into: the caustic maps, opened per object.
+struct Targets<'a> {
+    map: &'a CausticMap,
+    maps: &'a [GpuObjectMaps],
+}
+
+impl Targets<'_> {
+    /// Opens object `o`'s caustic map: cleared by the first batch, kept by later ones.
+    fn begin(&self, f: &FrameRecorder<'_>, o: usize, first_batch: bool) {
+        let pass = if first_batch {
+            self.map.render_pass
+        } else {
+            self.map.load_pass
+        };
+        f.rec.begin_render_pass(
+            pass,
+            self.map.framebuffers[o],
+            self.maps[o].extent(),
+            &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
+        );
+    }
+}
+
+impl CausticMap {
+    pub const NAME: &str = "caustic map";
+
+    pub fn new(
+        ctx: &Context,
+        layout: &Layout,
+        maps: &[GpuObjectMaps],
+        settings: &Settings,
+        plan: BufferPlan,
+    ) -> anyhow::Result<Self> {
+        let stencil = ctx.info.slab_test == SlabTest::Stencil;
+        let depth_format = GpuObjectMaps::depth_format(ctx)?;
+        let with_depth = stencil || settings.method == Method::ImageSpace;
+        let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+        let pass = |clear: bool, name: &str| {
+            ctx.create_render_pass(
+                &[AttachmentDesc {
+                    format: CAUSTIC_FORMAT,
+                    clear,
+                    store: true,
+                    initial: if clear {
+                        vk::ImageLayout::UNDEFINED
+                    } else {
+                        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL
+                    },
+                    layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                    final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                }],
+                // The depth texture, read-only: its stencil holds the slab indices, and
+                // its depth test rejects texels without surface. The discard slab test
+                // samples the depth texture in the fragment shader instead, and that
+                // rejects them too: there, attaching it as well would make the render
+                // pass's store a write after the shader's reads.
+                with_depth.then_some(AttachmentDesc {
+                    format: depth_format,
+                    clear: false,
+                    store: true,
+                    initial: read_only,
+                    layout: read_only,
+                    final_layout: read_only,
+                }),
+                name,
+            )
+        };
+        let render_pass = pass(true, "caustic map: render pass")?;
+        let load_pass = pass(false, "caustic map: render pass, later batches")?;
+        let method = match settings.method {
+            Method::Planes => MethodPass::Planes(Box::new(planes::Planes::new(
+                ctx,
+                layout,
+                render_pass,
+                stencil,
+                plan,
+            )?)),
+            Method::ImageSpace => MethodPass::ImageSpace(image_space::ImageSpace::new(
+                ctx,
+                layout,
+                render_pass,
+                plan,
+            )?),
+        };
+        let mut framebuffers = Vec::new();
+        for m in maps {
+            let views = [m.caustic.view, m.depth.view];
+            framebuffers.push(ctx.create_framebuffer(
+                render_pass,
+                &views[..if with_depth { 2 } else { 1 }],
+                m.extent(),
+                &format!("{}: caustic map framebuffer", m.name),
+            )?);
+        }
+        Ok(Self {
+            render_pass,
+            load_pass,
+            framebuffers,
+            method,
+        })
+    }
+
+    /// How the method's buffer is split into batches.
+    pub fn plan(&self) -> BufferPlan {
+        match &self.method {
+            MethodPass::Planes(m) => m.plan,
+            MethodPass::ImageSpace(m) => m.plan,
+        }
+    }
+
+    /// Reads every object's depth texture (and the water), writes its caustic map.
+    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
+        let targets = Targets { map: self, maps };
+        match &self.method {
+            MethodPass::Planes(m) => m.record(f, &targets),
+            MethodPass::ImageSpace(m) => m.record(f, &targets),
+        }
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        for fb in self.framebuffers {
+            ctx.destroy_framebuffer(fb);
+        }
+        match self.method {
+            MethodPass::Planes(m) => (*m).destroy(ctx),
+            MethodPass::ImageSpace(m) => m.destroy(ctx),
+        }
+        ctx.destroy_render_pass(self.load_pass);
+        ctx.destroy_render_pass(self.render_pass);
+    }
+}

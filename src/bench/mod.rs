@@ -6,8 +6,12 @@
 //! with its own query pool, whose results are read when its slot comes round again,
 //! never with a stall per frame. The water keeps moving (time advances by 1/60 s a
 //! frame), so every frame rebuilds every texture from new water.
+//!
+//! [`sweep`] makes a sweep's points and measures them in turn; [`charts`] draws the
+//! results.
 
 pub mod charts;
+pub mod sweep;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -30,6 +34,18 @@ pub struct Config {
     pub settings: Settings,
     /// Objects in the scene (see [`with_objects`]).
     pub objects: usize,
+}
+
+impl std::fmt::Display for Config {
+    /// The point in one line, as the progress bar names it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self.settings;
+        write!(
+            f,
+            "{}, {} planes, {}x{}, textures {}, water {}, {} objects",
+            s.method, s.planes, s.size[0], s.size[1], s.texture_size, s.water_grid, self.objects
+        )
+    }
 }
 
 /// How long each point runs.

@@ -23,7 +23,8 @@
 //!   into landed flux;
 //! - the reference **image** ([`ReferenceImage`]): eye rays through the water, lit by a
 //!   photon-map density estimate of the irradiance;
-//! - the **flux budget** ([`Flux`]) of the photons, which closes exactly.
+//! - the **flux budget** ([`Flux`]) of the photons, which closes exactly;
+//! - the files a reference run writes and its report ([`summary`]).
 //!
 //! The model is the GPU's (`glsl/`): the same water triangles with interpolated normals,
 //! `eta`, absorption `K` and Fresnel choice, the same texture frames
@@ -56,6 +57,7 @@
 mod bvh;
 mod image;
 mod photons;
+pub mod summary;
 
 use std::time::Instant;
 

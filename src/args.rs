@@ -1,0 +1,644 @@
+//! The command line: clap's types for every subcommand and its flags, the parsers of
+//! their values, and their conversion into the library's scenes, settings and configs.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Parser, Subcommand};
+
+use caustics::bench;
+use caustics::capture::FrameCapture;
+use caustics::output;
+use caustics::passes::{MAX_PLANES, Method, Settings};
+use caustics::reference;
+use caustics::scene::Scene;
+use caustics::viewer;
+use caustics::vk::{PresentPacing, SlabTest};
+
+/// Most photons a reference may trace: each is kept for the picture's density estimate
+/// (32 bytes, 6.4 GB at this count).
+const MAX_PHOTONS: u64 = 200_000_000;
+
+/// Real-time refractive water caustics with colour and depth textures.
+///
+/// Each object under water is rendered into a depth texture and a diffuse map along its
+/// refracted viewing ray (the eye ray to it, bent at the water). Reference planes slice
+/// each object's box across that ray: a point belongs to the plane whose slab holds its
+/// depth. Sunlight through every water triangle forms a beam (illumination volume); its
+/// intersection triangle with each plane is added into the object's caustic map where
+/// the depth texture lies in that plane's slab. The eye then sees the objects through
+/// the moving water by marching refracted rays through the same planes.
+#[derive(Parser)]
+#[command(name = "caustics", version, about, long_about)]
+pub struct Cli {
+    /// Without a subcommand: `view` where there is a display, else `render`.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// More log output (-v info, -vv debug); RUST_LOG overrides.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Render one frame headless to a PNG and print the GPU time of each pass.
+    Render(RenderArgs),
+    /// Show the moving water in a window: drag to orbit, wheel to zoom, right-drag to
+    /// move the sun, +/- for planes, M for the caustic method, Space to pause, P or F12
+    /// for a screenshot, Esc to quit.
+    View(ViewArgs),
+    /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
+    Export(ExportArgs),
+    /// Sweep reference planes (and optionally sizes, textures, water grids, objects):
+    /// per-pass GPU times, frame rate and texture memory, as CSV, JSON and charts.
+    Bench(BenchArgs),
+    /// Compute the CPU ground truth of one frame by photon tracing with exact ray-mesh
+    /// intersections: every object's caustic map (PNG and EXR), the image, and
+    /// reference.json with the flux budget and each map's noise.
+    Reference(ReferenceArgs),
+    /// Trace the CPU reference of one frame, then render it on the GPU at each plane count
+    /// and method: caustic-map and picture errors beside GPU time, as CSV, JSON, charts
+    /// and side-by-side pictures.
+    Accuracy(AccuracyArgs),
+}
+
+#[derive(Args)]
+pub struct ReferenceArgs {
+    /// The frame: the reference has no planes and no method.
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    /// Photons traced (two independent halves of N/2 each).
+    #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
+          value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
+    pub photons: u64,
+    /// Seed of the photons' random streams: for one frame the result depends on N and S
+    /// alone, not on the number of threads.
+    #[arg(long, value_name = "S", default_value_t = reference::Config::default().seed)]
+    pub seed: u64,
+    /// Radius of the image's photon density estimate, metres (default: about 64
+    /// photons per disc on flat water).
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    pub radius: Option<f32>,
+    /// Only the caustic maps, no image.
+    #[arg(long)]
+    pub no_image: bool,
+    /// Folder for reference.png, <object>-caustic.png/.exr, <object>-depth.png/.exr and
+    /// reference.json.
+    #[arg(long, short, value_name = "DIR", default_value = "reference")]
+    pub out: PathBuf,
+}
+
+#[derive(Args)]
+#[command(mut_arg("device", |a| a.help("Use the Vulkan device whose name contains NAME")))]
+pub struct AccuracyArgs {
+    /// The frame compared (its planes and method are swept).
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    /// Plane counts to sweep (for the image-space method: march samples).
+    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
+          default_value = "1,2,5,10,20,50",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    pub planes: Vec<u32>,
+    /// Caustic methods to compare.
+    #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
+          value_parser = parse_method)]
+    pub method: Vec<Method>,
+    /// Photons the reference traces (half in each of its two independent halves).
+    #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
+          value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
+    pub photons: u64,
+    /// Seed of the reference's photons: the same seed gives the same reference.
+    #[arg(long, value_name = "S", default_value_t = reference::Config::default().seed)]
+    pub seed: u64,
+    /// Radius of the reference's photon density estimate, metres (default: from the
+    /// photon density).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub radius: Option<f32>,
+    /// Box-filter scale of the caustic-map errors, texels.
+    #[arg(long, value_name = "TEXELS", default_value_t = 8,
+          value_parser = clap::value_parser!(u32).range(1..=256))]
+    pub filter: u32,
+    /// Frames the harness times at each point (after 2 warm-up frames).
+    #[arg(long, value_name = "FRAMES", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    /// Folder for accuracy.csv, accuracy.json, the charts and the pictures.
+    #[arg(long, short, value_name = "DIR", default_value = "accuracy")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+}
+
+#[derive(Args)]
+#[command(
+    mut_arg("device", |a| a.help("Use the Vulkan device whose name contains NAME")),
+    mut_arg("validate", |a| a.help(
+        "Enable the Vulkan validation layers (slow; for checking, not for timing)"
+    ))
+)]
+pub struct BenchArgs {
+    /// Scene file (TOML); the embedded default scene if absent.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Caustic methods to sweep: planes (the paper's reference planes), image-space
+    /// (image-space caustic mapping: light rays marched through the depth texture).
+    #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes",
+          value_parser = parse_method)]
+    pub method: Vec<Method>,
+    /// Plane counts to sweep.
+    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
+          default_value = "1,2,5,10,20,50,100,200",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    pub planes: Vec<u32>,
+    /// Output sizes to sweep, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH,..", value_delimiter = ',', default_value = "512x512", value_parser = parse_size)]
+    pub size: Vec<[u32; 2]>,
+    /// Object texture sizes to sweep.
+    #[arg(long, value_name = "S,..", value_delimiter = ',', default_value = "512",
+          value_parser = clap::value_parser!(u32).range(8..=8192))]
+    pub texture_size: Vec<u32>,
+    /// Water grids (vertices per side) to sweep.
+    #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "128",
+          value_parser = clap::value_parser!(u32).range(2..=2048))]
+    pub water_grid: Vec<u32>,
+    /// Object counts to sweep: the scene's objects, the last one repeated or dropped.
+    #[arg(long, value_name = "K,..", value_delimiter = ',', default_value = "2",
+          value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub objects: Vec<u32>,
+    /// Frames rendered before measuring, at each point.
+    #[arg(long, value_name = "FRAMES", default_value_t = 3)]
+    pub warmup: u32,
+    /// Frames measured at each point.
+    #[arg(long, value_name = "FRAMES", default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    /// Measure each point for this many seconds instead of a frame count (at least 3 frames).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Also time every object and every batch of 8 planes inside each pass.
+    #[arg(long)]
+    pub fine: bool,
+    /// Folder for bench.csv, bench.json and the charts.
+    #[arg(long, short, value_name = "DIR", default_value = "bench")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+    #[command(flatten)]
+    pub capture: CaptureArgs,
+}
+
+/// The Vulkan device and its validation layers: the flags of every subcommand that opens
+/// a device. The help texts are the render's and the viewer's; a subcommand whose
+/// wording differs sets its own with `mut_arg`.
+#[derive(Args)]
+pub struct DeviceArgs {
+    /// Use the Vulkan device whose name contains NAME (default: discrete > integrated > CPU).
+    #[arg(long, value_name = "NAME")]
+    pub device: Option<String>,
+    /// Enable the Vulkan validation layers; exit non-zero if they report an error.
+    #[arg(long)]
+    pub validate: bool,
+}
+
+/// Which frame: the scene, the time, and the sizes of its targets and water.
+#[derive(Args)]
+pub struct FrameArgs {
+    /// Scene file (TOML); the embedded default scene (a pool and a teapot) if absent.
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Time in seconds: the water's waves are a deterministic function of it. Any finite
+    /// number, negative ones included (`-t -5`).
+    #[arg(long, short = 't', value_name = "T", default_value_t = 1.0,
+          allow_hyphen_values = true, value_parser = parse_time)]
+    pub time: f32,
+    /// Output size, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "512x512", value_parser = parse_size)]
+    pub size: [u32; 2],
+    /// Width and height of each object's depth texture, diffuse map and caustic map.
+    #[arg(long, value_name = "S", default_value_t = Settings::default().texture_size,
+          value_parser = clap::value_parser!(u32).range(8..=8192))]
+    pub texture_size: u32,
+    /// Water surface vertices per side (G x G vertices, 2 (G-1)^2 triangles, one beam each).
+    #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
+          value_parser = clap::value_parser!(u32).range(2..=2048))]
+    pub water_grid: u32,
+}
+
+/// A frame and how the renderer makes it: the caustic method and the planes.
+#[derive(Args)]
+pub struct SceneArgs {
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    /// How the caustic map is made: planes (the paper's reference planes) or image-space
+    /// (image-space caustic mapping: each water vertex's light ray marched through the
+    /// depth texture, at the planes' depths, to the surface it meets).
+    #[arg(long, value_name = "METHOD", default_value_t = Method::Planes, value_parser = parse_method)]
+    pub method: Method,
+    /// Number of reference planes N slicing each object along its refracted viewing ray.
+    #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
+    pub planes: u32,
+}
+
+#[derive(Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Output PNG.
+    #[arg(long, short, value_name = "FILE", default_value = "frame.png", value_parser = parse_png)]
+    pub out: PathBuf,
+    /// Also write every object's depth texture, diffuse map, caustic map and shaded map
+    /// (PNG to look at, EXR floats to compute with) into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub dump: Option<PathBuf>,
+    /// Which files `--dump` writes.
+    #[arg(long, value_enum, default_value_t = DumpFormat::Both, requires = "dump")]
+    pub dump_format: DumpFormat,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+    /// How the caustic pass tests fragments against a plane's slab.
+    #[arg(long, value_enum, default_value_t = SlabArg::Auto)]
+    pub slab_test: SlabArg,
+    #[command(flatten)]
+    pub capture: CaptureArgs,
+}
+
+#[derive(Args)]
+pub struct CaptureArgs {
+    /// Capture frame FRAME (0 is the first) with RenderDoc, if RenderDoc is installed.
+    #[arg(long, value_name = "FRAME")]
+    pub renderdoc_capture: Option<u32>,
+    /// Path template for RenderDoc captures (RenderDoc appends a frame suffix and .rdc).
+    #[arg(
+        long,
+        value_name = "PATH",
+        default_value = "captures/caustics",
+        requires = "renderdoc_capture"
+    )]
+    pub renderdoc_template: PathBuf,
+}
+
+impl CaptureArgs {
+    /// Loads RenderDoc when a capture is asked for; before any Vulkan object exists.
+    pub fn load(&self) -> anyhow::Result<Option<FrameCapture>> {
+        self.renderdoc_capture
+            .map(|_| FrameCapture::load(&self.renderdoc_template))
+            .transpose()
+    }
+}
+
+#[derive(Args)]
+pub struct ViewArgs {
+    /// Scene, planes, textures and water grid; --size is the window's initial size and
+    /// --time the time of the first frame.
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub device: DeviceArgs,
+    /// Present without waiting for vertical blank (MAILBOX or IMMEDIATE where available).
+    #[arg(long)]
+    pub no_vsync: bool,
+    /// Present N frames, then exit; time advances 1/60 s per frame, not by the clock.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: Option<u32>,
+    /// Save the last frame to this PNG before exiting.
+    #[arg(long, value_name = "FILE", value_parser = parse_png)]
+    pub screenshot: Option<PathBuf>,
+    /// Start with the water paused (Space resumes it).
+    #[arg(long)]
+    pub paused: bool,
+    /// Window steps for tests, one every 3 frames, separated by ";": resize WxH, minimize,
+    /// restore, method (switch the caustic method, as M does), planes N (1 to 256, as
+    /// +/-), ripple X,Z (a ripple at world X,Z), reload (the shader hot reload, now),
+    /// wait N (the next step N frames after the last one instead of 3).
+    #[arg(long, value_name = "STEPS")]
+    pub script: Option<String>,
+    /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,
+    /// diffuse, caustic, shaded (e.g. caustic:teapot; the first object if left out), or
+    /// frame. V and Tab change it while the viewer runs.
+    #[arg(long, value_name = "VIEW")]
+    pub view: Option<String>,
+    /// Capture frame FRAME (0 is the first presented) with RenderDoc, if installed.
+    #[arg(long, value_name = "FRAME")]
+    pub renderdoc_capture: Option<u32>,
+    /// Load RenderDoc without capturing a particular frame: F9 captures the next one.
+    #[arg(long)]
+    pub renderdoc: bool,
+    /// Path template for RenderDoc captures (RenderDoc appends a frame suffix and .rdc);
+    /// default captures/caustics. Needs --renderdoc or --renderdoc-capture.
+    #[arg(long, value_name = "PATH")]
+    pub renderdoc_template: Option<PathBuf>,
+    /// Start with caustics off: objects lit as flat water would light them (C toggles).
+    #[arg(long)]
+    pub no_caustics: bool,
+    /// Start with refraction off: eye rays go straight through the water (R toggles).
+    #[arg(long)]
+    pub no_refraction: bool,
+    /// Start with the water surface's wireframe drawn over the frame (W toggles).
+    #[arg(long)]
+    pub wireframe: bool,
+    /// Print `memory: WxH ALLOCATIONS BYTES` (live gpu-allocator allocations), then on
+    /// Linux `rss: KIB KiB` (the process's resident set size), on stdout before each
+    /// --script step and once more at the end of a --frames run.
+    #[arg(long)]
+    pub report_memory: bool,
+    /// Save the last presented window image, UI included, to this PNG (needs --frames).
+    #[arg(long, value_name = "FILE", requires = "frames", value_parser = parse_png)]
+    pub screenshot_window: Option<PathBuf>,
+    /// Start with the in-window UI hidden (F1 shows it).
+    #[arg(long)]
+    pub no_ui: bool,
+    /// Drop a ripple on the water at world X,Z on the first frame, as a click there
+    /// does (repeatable).
+    #[arg(long, value_name = "X,Z", value_parser = parse_ripple)]
+    pub ripple: Vec<[f32; 2]>,
+}
+
+/// `X,Z` of `--ripple`.
+fn parse_ripple(text: &str) -> Result<[f32; 2], String> {
+    let (x, z) = text
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Z, got {text:?}"))?;
+    let number = |s: &str| {
+        s.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("{s:?} is not a number"))
+    };
+    Ok([number(x)?, number(z)?])
+}
+
+#[derive(Args)]
+pub struct ExportArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Folder for the OBJ files and frame.json.
+    #[arg(long, short, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum DumpFormat {
+    Png,
+    Exr,
+    Both,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum SlabArg {
+    /// Stencil where the device exports stencil from shaders, discard elsewhere.
+    Auto,
+    /// Stencil test against slab indices: rejected before the fragment shader.
+    Stencil,
+    /// The fragment shader reads the depth texture and discards.
+    Discard,
+}
+
+/// A file name the program writes a PNG to: anything but `.png` is refused before any
+/// work is done, rather than failing (or writing another format) once the frame is made.
+fn parse_png(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    if output::is_png_path(&path) {
+        Ok(path)
+    } else {
+        Err("the frame is written as PNG; use a .png file name".into())
+    }
+}
+
+/// `planes` or `image-space`.
+fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse()
+}
+
+/// `--time`: a finite number of seconds (`nan` and `inf` parse as `f32` but are refused).
+fn parse_time(s: &str) -> Result<f32, String> {
+    let t: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number of seconds, got \"{s}\""))?;
+    if t.is_finite() {
+        Ok(t)
+    } else {
+        Err(format!(
+            "the time must be a finite number of seconds, got \"{s}\""
+        ))
+    }
+}
+
+fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got \"{s}\""))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (1..=8192).contains(n))
+            .ok_or_else(|| format!("\"{v}\" is not a size within 1..=8192"))
+    };
+    Ok([parse(w)?, parse(h)?])
+}
+
+/// `--scene`'s file, or the embedded default scene without one.
+fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
+    Ok(match path {
+        Some(path) => Scene::load(path)?,
+        None => Scene::default_scene()?,
+    })
+}
+
+impl FrameArgs {
+    /// The scene, and settings of these sizes (the default method and planes).
+    pub fn load(&self) -> anyhow::Result<(Scene, Settings)> {
+        let scene = load_scene(self.scene.as_deref())?;
+        let settings = Settings {
+            size: self.size,
+            texture_size: self.texture_size,
+            water_grid: self.water_grid,
+            ..Settings::default()
+        };
+        settings.validate()?;
+        Ok((scene, settings))
+    }
+}
+
+impl SceneArgs {
+    pub fn load(&self) -> anyhow::Result<(Scene, Settings)> {
+        let (scene, frame) = self.frame.load()?;
+        let settings = Settings {
+            method: self.method,
+            planes: self.planes,
+            ..frame
+        };
+        settings.validate()?;
+        Ok((scene, settings))
+    }
+}
+
+impl DumpFormat {
+    /// Whether `--dump` writes PNG files, and whether EXR files.
+    pub fn files(self) -> (bool, bool) {
+        match self {
+            DumpFormat::Png => (true, false),
+            DumpFormat::Exr => (false, true),
+            DumpFormat::Both => (true, true),
+        }
+    }
+}
+
+impl SlabArg {
+    /// The slab test asked for; `None` leaves the choice to the device.
+    pub fn slab_test(self) -> Option<SlabTest> {
+        match self {
+            SlabArg::Auto => None,
+            SlabArg::Stencil => Some(SlabTest::Stencil),
+            SlabArg::Discard => Some(SlabTest::Discard),
+        }
+    }
+}
+
+impl BenchArgs {
+    pub fn scene(&self) -> anyhow::Result<Scene> {
+        load_scene(self.scene.as_deref())
+    }
+
+    /// How long each point runs; refuses a `--duration` that is not a positive time.
+    pub fn run(&self) -> anyhow::Result<bench::Run> {
+        if let Some(d) = self.duration {
+            anyhow::ensure!(
+                d > 0.0 && d.is_finite(),
+                "--duration must be a positive number of seconds"
+            );
+        }
+        Ok(bench::Run {
+            warmup: self.warmup,
+            frames: self.frames,
+            duration: self.duration.map(std::time::Duration::from_secs_f64),
+            fine: self.fine,
+            capture_frame: self.capture.renderdoc_capture.map(u64::from),
+        })
+    }
+
+    /// The axes of the sweep, as given.
+    pub fn sweep(&self) -> bench::sweep::Sweep {
+        bench::sweep::Sweep {
+            objects: self.objects.iter().map(|&k| k as usize).collect(),
+            sizes: self.size.clone(),
+            texture_sizes: self.texture_size.clone(),
+            water_grids: self.water_grid.clone(),
+            methods: self.method.clone(),
+            planes: self.planes.clone(),
+        }
+    }
+}
+
+impl ReferenceArgs {
+    pub fn config(&self) -> reference::Config {
+        reference::Config {
+            photons: self.photons,
+            seed: self.seed,
+            radius: self.radius,
+            image: !self.no_image,
+        }
+    }
+}
+
+impl AccuracyArgs {
+    /// The sweep of the frame made with `settings`; refuses a `--radius` that is not a
+    /// positive length.
+    pub fn config(&self, settings: Settings) -> anyhow::Result<caustics::accuracy::Config> {
+        anyhow::ensure!(
+            self.radius.is_none_or(|r| r > 0.0 && r.is_finite()),
+            "--radius must be a positive number of metres"
+        );
+        Ok(caustics::accuracy::Config {
+            settings,
+            time: self.frame.time,
+            planes: self.planes.clone(),
+            methods: self.method.clone(),
+            filter: self.filter,
+            reference: reference::Config {
+                photons: self.photons,
+                seed: self.seed,
+                radius: self.radius,
+                image: true,
+            },
+            run: bench::Run {
+                warmup: 2,
+                frames: self.frames,
+                duration: None,
+                fine: false,
+                capture_frame: None,
+            },
+        })
+    }
+}
+
+impl ViewArgs {
+    /// The viewer's options: the scene, the parsed `--script` and `--view`, and RenderDoc
+    /// loaded when asked for.
+    pub fn options(&self) -> anyhow::Result<viewer::ViewOptions> {
+        let (scene, settings) = self.scene.load()?;
+        let script = match &self.script {
+            Some(text) => {
+                viewer::parse_script(text).map_err(|e| anyhow::anyhow!("--script: {e}"))?
+            }
+            None => Vec::new(),
+        };
+        let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
+        let debug_view = match &self.view {
+            Some(text) => caustics::passes::debug_view::parse_view(text, &names)
+                .map_err(|e| anyhow::anyhow!("--view: {e}"))?,
+            None => None,
+        };
+        if let (Some(frame), Some(frames)) = (self.renderdoc_capture, self.frames) {
+            anyhow::ensure!(
+                frame < frames,
+                "--renderdoc-capture {frame}: only {frames} frames are presented (--frames)"
+            );
+        }
+        let wants_renderdoc = self.renderdoc || self.renderdoc_capture.is_some();
+        anyhow::ensure!(
+            wants_renderdoc || self.renderdoc_template.is_none(),
+            "--renderdoc-template needs --renderdoc or --renderdoc-capture"
+        );
+        // Before the viewer creates any Vulkan object, so that RenderDoc's layer sees them.
+        let capture = if wants_renderdoc {
+            let template = self
+                .renderdoc_template
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("captures/caustics"));
+            let mut c = FrameCapture::load(&template)?;
+            c.leave_keys_to_the_application();
+            Some(c)
+        } else {
+            None
+        };
+        Ok(viewer::ViewOptions {
+            scene,
+            settings,
+            device: self.device.device.clone(),
+            validate: self.device.validate,
+            pacing: if self.no_vsync {
+                PresentPacing::Uncapped
+            } else {
+                PresentPacing::Vsync
+            },
+            frames: self.frames,
+            screenshot: self.screenshot.clone(),
+            time: self.scene.frame.time,
+            paused: self.paused,
+            script,
+            debug_view,
+            capture,
+            capture_frame: self.renderdoc_capture,
+            toggles: caustics::passes::Toggles {
+                caustics: !self.no_caustics,
+                refraction: !self.no_refraction,
+                wireframe: self.wireframe,
+            },
+            report_memory: self.report_memory,
+            ui: !self.no_ui,
+            window_screenshot: self.screenshot_window.clone(),
+            ripples: self.ripple.clone(),
+        })
+    }
+}

@@ -9,6 +9,7 @@ use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle, RawDisplayHandle, RawWindowHandle};
 
 use super::debug::{DebugUtils, ValidationReport, messenger_callback};
+use super::guard::Guard;
 use super::{Check, Error, Result};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
@@ -245,6 +246,14 @@ impl Context {
                 },
             })?;
 
+        // From here each object is guarded: an early return destroys, in reverse order,
+        // what was made so far.
+        let instance = Guard::new(instance, |instance| {
+            // SAFETY: only on an error path; everything made from the instance was
+            // destroyed first (its guards were declared later).
+            unsafe { instance.destroy_instance(None) }
+        });
+
         let debug_instance =
             debug_utils.then(|| ash::ext::debug_utils::Instance::new(&entry, &instance));
         let messenger = match (&debug_instance, desc.validate) {
@@ -253,43 +262,33 @@ impl Context {
                 .check("vkCreateDebugUtilsMessengerEXT")?,
             _ => vk::DebugUtilsMessengerEXT::null(),
         };
-
-        let surface = match window {
-            None => Ok(None),
-            Some((display, window)) => {
-                super::swapchain::SurfaceFns::new(&entry, &instance, display, window).map(Some)
-            }
-        };
-        let picked = surface.and_then(|surface| {
-            let chosen =
-                pick_device(&instance, desc.device.as_deref()).and_then(|(p, f)| match &surface {
-                    Some(s) => s.check_present(p, f).map(|()| (p, f)),
-                    None => Ok((p, f)),
-                });
-            match chosen {
-                Ok((p, f)) => Ok((p, f, surface)),
-                Err(e) => {
-                    if let Some(s) = surface {
-                        s.destroy();
-                    }
-                    Err(e)
+        let messenger = Guard::new(messenger, {
+            let debug_instance = debug_instance.clone();
+            move |messenger| {
+                if let Some(d) = debug_instance
+                    && messenger != vk::DebugUtilsMessengerEXT::null()
+                {
+                    // SAFETY: only on an error path, on the instance that made it.
+                    unsafe { d.destroy_debug_utils_messenger(messenger, None) }
                 }
             }
         });
-        let (physical, queue_family, surface) = match picked {
-            Ok(p) => p,
-            Err(e) => {
-                // SAFETY: nothing but the messenger (and maybe the surface, which
-                // `picked` dropped after destroying it) was created from the instance.
-                unsafe {
-                    if let Some(d) = &debug_instance {
-                        d.destroy_debug_utils_messenger(messenger, None);
-                    }
-                    instance.destroy_instance(None);
-                }
-                return Err(e);
-            }
+
+        let surface = match window {
+            None => None,
+            Some((display, window)) => Some(super::swapchain::SurfaceFns::new(
+                &entry, &instance, display, window,
+            )?),
         };
+        let surface = Guard::new(surface, |surface| {
+            if let Some(s) = surface {
+                s.destroy();
+            }
+        });
+        let (physical, queue_family) = pick_device(&instance, desc.device.as_deref())?;
+        if let Some(s) = &*surface {
+            s.check_present(physical, queue_family)?;
+        }
 
         // SAFETY: `physical` came from this instance.
         let props = unsafe { instance.get_physical_device_properties(physical) };
@@ -333,33 +332,41 @@ impl Context {
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&device_ext_names)
             .enabled_features(&features);
-        let loader_devices = loader_devices_write();
-        // SAFETY: the create info outlives the call; the extension was checked above.
-        let device = unsafe { instance.create_device(physical, &device_info, None) }
-            .check("vkCreateDevice")?;
-        // SAFETY: queue 0 of the family requested above.
-        let queue = unsafe { device.get_device_queue(queue_family, 0) };
-
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: physical,
-            // The defaults log leaks on shutdown.
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        })
-        .map_err(|source| Error::Allocation {
+        // The device's guard is made once the lock is released: it takes the lock to
+        // destroy the device.
+        let (device, queue, allocator, debug) = {
+            let _loader_devices = loader_devices_write();
+            // SAFETY: the create info outlives the call; the extension was checked above.
+            let device = unsafe { instance.create_device(physical, &device_info, None) }
+                .check("vkCreateDevice")?;
+            // SAFETY: queue 0 of the family requested above.
+            let queue = unsafe { device.get_device_queue(queue_family, 0) };
+            let allocator = Allocator::new(&AllocatorCreateDesc {
+                instance: (*instance).clone(),
+                device: device.clone(),
+                physical_device: physical,
+                // The defaults log leaks on shutdown.
+                debug_settings: Default::default(),
+                buffer_device_address: false,
+                allocation_sizes: Default::default(),
+            });
+            let debug = debug_instance.map(|debug_instance| DebugUtils {
+                device: ash::ext::debug_utils::Device::new(&instance, &device),
+                instance: debug_instance,
+            });
+            (device, queue, allocator, debug)
+        };
+        let device = Guard::new(device, |device| {
+            let _loader_devices = loader_devices_write();
+            // SAFETY: only on an error path; the allocator and every object made from
+            // the device were dropped or destroyed first.
+            unsafe { device.destroy_device(None) }
+        });
+        // Declared after the device's guard, so dropped (on an error path) before it.
+        let allocator = allocator.map_err(|source| Error::Allocation {
             name: "allocator".into(),
             source,
         })?;
-
-        let instance_handle = instance.clone();
-        let debug = debug_instance.map(|instance| DebugUtils {
-            device: ash::ext::debug_utils::Device::new(&instance_handle, &device),
-            instance,
-        });
-        drop(loader_devices);
 
         // SAFETY: plain object creation on a live device.
         let command_pool = unsafe {
@@ -371,31 +378,41 @@ impl Context {
             )
         }
         .check("vkCreateCommandPool")?;
+        let command_pool = Guard::new(command_pool, |pool| {
+            // SAFETY: only on an error path; nothing was submitted. Its command buffer
+            // goes with it.
+            unsafe { device.destroy_command_pool(pool, None) }
+        });
+        // SAFETY: the pool is live.
         let command_buffer = unsafe {
             device.allocate_command_buffers(
                 &vk::CommandBufferAllocateInfo::default()
-                    .command_pool(command_pool)
+                    .command_pool(*command_pool)
                     .level(vk::CommandBufferLevel::PRIMARY)
                     .command_buffer_count(1),
             )
         }
         .check("vkAllocateCommandBuffers")?[0];
+        // SAFETY: plain object creation on a live device.
         let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
             .check("vkCreateFence")?;
 
         let mut info = device_info_of(&instance, physical, &props, queue_family, slab_test);
         info.wireframe = wireframe;
-        let surface = surface.map(|s| s.with_device(&instance, &device));
+        let surface = surface.keep().map(|s| s.with_device(&instance, &device));
+        // Nothing below fails: the context takes everything over, and its `Drop`
+        // destroys it.
+        let command_pool = command_pool.keep();
         let ctx = Self {
             entry,
-            instance,
+            instance: instance.keep(),
             physical,
-            device,
+            device: device.keep(),
             queue,
             queue_family,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             debug,
-            messenger,
+            messenger: messenger.keep(),
             validation,
             command_pool,
             command_buffer,

@@ -8,6 +8,8 @@
 //!
 //! Lifetime: resources are destroyed explicitly, by their owners, in reverse order of
 //! creation; [`Context`] itself is dropped last and waits for the device to go idle.
+//! Construction that fails part way destroys what it made so far, in reverse order,
+//! through the scope guards of `guard`.
 //! Synchronisation is the classic render-pass model: every pass declares its
 //! attachments' initial and final layouts and its external dependencies, so the frame
 //! needs no free-standing barriers except around copies.
@@ -15,6 +17,7 @@
 mod commands;
 mod context;
 mod debug;
+mod guard;
 mod pipeline;
 mod resources;
 mod swapchain;

@@ -9,6 +9,7 @@ use std::ffi::CStr;
 
 use ash::vk;
 
+use super::guard::Guard;
 use super::{Check, Context, Result};
 
 const ENTRY: &CStr = c"main";
@@ -209,22 +210,36 @@ impl Context {
         Ok(m)
     }
 
+    /// Destroys a shader module when dropped: pipelines need theirs only while they
+    /// are created, whether that succeeds or not.
+    fn shader_module_guard(
+        &self,
+        module: vk::ShaderModule,
+    ) -> Guard<vk::ShaderModule, impl FnOnce(vk::ShaderModule) + '_> {
+        Guard::new(module, |m| {
+            // SAFETY: no pipeline creation that reads the module is in progress.
+            unsafe { self.device.destroy_shader_module(m, None) }
+        })
+    }
+
     pub fn create_graphics_pipeline(
         &self,
         desc: &GraphicsPipelineDesc<'_>,
     ) -> Result<vk::Pipeline> {
         let vs =
             self.create_shader_module(desc.vertex, &format!("{}: vertex shader", desc.name))?;
+        let vs = self.shader_module_guard(vs);
         let fs =
             self.create_shader_module(desc.fragment, &format!("{}: fragment shader", desc.name))?;
+        let fs = self.shader_module_guard(fs);
         let stages = [
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::VERTEX)
-                .module(vs)
+                .module(*vs)
                 .name(ENTRY),
             vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::FRAGMENT)
-                .module(fs)
+                .module(*fs)
                 .name(ENTRY),
         ];
         let (bindings, attributes): (Vec<_>, Vec<_>) = match desc.vertex_input {
@@ -330,10 +345,7 @@ impl Context {
             self.device
                 .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
         };
-        unsafe {
-            self.device.destroy_shader_module(vs, None);
-            self.device.destroy_shader_module(fs, None);
-        }
+        drop((fs, vs));
         let pipeline = result
             .map_err(|(_, r)| r)
             .check("vkCreateGraphicsPipelines")?[0];
@@ -348,9 +360,10 @@ impl Context {
         name: &str,
     ) -> Result<vk::Pipeline> {
         let module = self.create_shader_module(code, &format!("{name}: compute shader"))?;
+        let module = self.shader_module_guard(module);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
-            .module(module)
+            .module(*module)
             .name(ENTRY);
         let info = vk::ComputePipelineCreateInfo::default()
             .stage(stage)
@@ -360,7 +373,7 @@ impl Context {
             self.device
                 .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
         };
-        unsafe { self.device.destroy_shader_module(module, None) };
+        drop(module);
         let pipeline = result
             .map_err(|(_, r)| r)
             .check("vkCreateComputePipelines")?[0];
@@ -440,10 +453,11 @@ impl Context {
         // SAFETY: valid create info.
         let pool = unsafe { self.device.create_descriptor_pool(&info, None) }
             .check("vkCreateDescriptorPool")?;
-        self.name(pool, name);
+        let pool = Guard::new(pool, |pool| self.destroy_descriptor_pool(pool));
+        self.name(*pool, name);
         let layouts = vec![layout; sets as usize];
         let alloc = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(pool)
+            .descriptor_pool(*pool)
             .set_layouts(&layouts);
         // SAFETY: the pool was sized for exactly these sets.
         let sets = unsafe { self.device.allocate_descriptor_sets(&alloc) }
@@ -451,7 +465,7 @@ impl Context {
         for (i, s) in sets.iter().enumerate() {
             self.name(*s, &format!("{name} #{i}"));
         }
-        Ok((pool, sets))
+        Ok((pool.keep(), sets))
     }
 
     pub fn create_sampler(&self, filter: vk::Filter, name: &str) -> Result<vk::Sampler> {

@@ -4,6 +4,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 
+use super::guard::Guard;
 use super::{Check, Context, Error, Result};
 
 pub struct Buffer {
@@ -118,6 +119,11 @@ impl Context {
             })
     }
 
+    /// Gives an allocation back; a failure leaves nothing the renderer could act on.
+    fn free_allocation(&self, allocation: Allocation) {
+        let _ = self.allocator().free(allocation);
+    }
+
     pub fn create_buffer(
         &self,
         size: u64,
@@ -131,19 +137,25 @@ impl Context {
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid create info on a live device.
         let raw = unsafe { self.device.create_buffer(&info, None) }.check("vkCreateBuffer")?;
-        let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
+        let raw = Guard::new(raw, |raw| {
+            // SAFETY: only on an error path, before anything used the buffer.
+            unsafe { self.device.destroy_buffer(raw, None) }
+        });
+        // SAFETY: `raw` is a live buffer of this device.
+        let requirements = unsafe { self.device.get_buffer_memory_requirements(*raw) };
         let allocation = self.allocate(requirements, location, true, name)?;
+        let allocation = Guard::new(allocation, |a| self.free_allocation(a));
         // SAFETY: fresh buffer and allocation sized by its requirements.
         unsafe {
             self.device
-                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+                .bind_buffer_memory(*raw, allocation.memory(), allocation.offset())
         }
         .check("vkBindBufferMemory")?;
-        self.name(raw, name);
+        self.name(*raw, name);
         Ok(Buffer {
-            raw,
+            raw: raw.keep(),
             size,
-            allocation,
+            allocation: allocation.keep(),
         })
     }
 
@@ -161,6 +173,7 @@ impl Context {
             MemoryLocation::GpuOnly,
             name,
         )?;
+        let buffer = Guard::new(buffer, |b| self.destroy_buffer(b));
         let mut staging = self.create_buffer(
             size,
             vk::BufferUsageFlags::TRANSFER_SRC,
@@ -177,14 +190,16 @@ impl Context {
             };
             Ok(())
         });
+        // Whether or not it succeeded, nothing pending uses the buffers once
+        // `submit_and_wait` returns (or the device is lost, when destroying is allowed).
         self.destroy_buffer(staging);
-        result.map(|_| buffer)
+        result.map(|_| buffer.keep())
     }
 
     pub fn destroy_buffer(&self, buffer: Buffer) {
         // SAFETY: the caller guarantees the GPU no longer uses the buffer.
         unsafe { self.device.destroy_buffer(buffer.raw, None) };
-        let _ = self.allocator().free(buffer.allocation);
+        self.free_allocation(buffer.allocation);
     }
 
     pub fn create_image(&self, desc: ImageDesc, name: &str) -> Result<Image> {
@@ -205,33 +220,44 @@ impl Context {
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: valid create info on a live device.
         let raw = unsafe { self.device.create_image(&info, None) }.check("vkCreateImage")?;
-        let requirements = unsafe { self.device.get_image_memory_requirements(raw) };
+        let raw = Guard::new(raw, |raw| {
+            // SAFETY: only on an error path, before anything used the image; its views
+            // were destroyed first.
+            unsafe { self.device.destroy_image(raw, None) }
+        });
+        // SAFETY: `raw` is a live image of this device.
+        let requirements = unsafe { self.device.get_image_memory_requirements(*raw) };
         let allocation = self.allocate(requirements, MemoryLocation::GpuOnly, false, name)?;
+        let allocation = Guard::new(allocation, |a| self.free_allocation(a));
         // SAFETY: fresh image and allocation sized by its requirements.
         unsafe {
             self.device
-                .bind_image_memory(raw, allocation.memory(), allocation.offset())
+                .bind_image_memory(*raw, allocation.memory(), allocation.offset())
         }
         .check("vkBindImageMemory")?;
-        let view = self.create_view(raw, desc.format, desc.aspect, name)?;
+        let view = self.create_view(*raw, desc.format, desc.aspect, name)?;
+        let view = Guard::new(view, |view| {
+            // SAFETY: only on an error path, before anything used the view.
+            unsafe { self.device.destroy_image_view(view, None) }
+        });
         let sampled_aspect = if desc.aspect.contains(vk::ImageAspectFlags::DEPTH) {
             vk::ImageAspectFlags::DEPTH
         } else {
             desc.aspect
         };
         let sampled_view = self.create_view(
-            raw,
+            *raw,
             desc.format,
             sampled_aspect,
             &format!("{name} (sampled)"),
         )?;
-        self.name(raw, name);
+        self.name(*raw, name);
         Ok(Image {
-            raw,
-            view,
+            raw: raw.keep(),
+            view: view.keep(),
             sampled_view,
             desc,
-            allocation,
+            allocation: allocation.keep(),
         })
     }
 
@@ -328,7 +354,7 @@ impl Context {
             self.device.destroy_image_view(image.view, None);
             self.device.destroy_image(image.raw, None);
         }
-        let _ = self.allocator().free(image.allocation);
+        self.free_allocation(image.allocation);
     }
 
     /// Reads one aspect of an image back to the host, tightly packed, `texel_bytes` per

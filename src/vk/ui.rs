@@ -11,6 +11,7 @@ use ash::vk;
 use egui_ash_renderer::allocator::DefaultAllocator;
 use egui_ash_renderer::{Options, RenderMode, Renderer};
 
+use super::guard::Guard;
 use super::{Check, Context, Error, Recorder, Result, Swapchain};
 
 /// The UI pass for one swapchain format; [`UiPass::attach`] makes its framebuffers for
@@ -35,13 +36,18 @@ impl UiPass {
     pub fn new(ctx: &Context, swapchain: &Swapchain, frames: usize) -> Result<Self> {
         let format = swapchain.format;
         let render_pass = create_render_pass(ctx, format)?;
+        let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(ctx.queue_family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         // SAFETY: a plain create on the context's device.
         let command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }
             .check("vkCreateCommandPool")?;
-        ctx.name(command_pool, "ui: texture uploads");
+        let command_pool = Guard::new(command_pool, |pool| {
+            // SAFETY: only on an error path, before anything used the pool.
+            unsafe { ctx.device.destroy_command_pool(pool, None) }
+        });
+        ctx.name(*command_pool, "ui: texture uploads");
         let srgb = matches!(
             format,
             vk::Format::B8G8R8A8_SRGB | vk::Format::R8G8B8A8_SRGB
@@ -50,30 +56,26 @@ impl UiPass {
             &ctx.instance,
             ctx.physical,
             ctx.device.clone(),
-            RenderMode::RenderPass(render_pass),
+            RenderMode::RenderPass(*render_pass),
             Options {
                 in_flight_frames: frames,
                 srgb_framebuffer: srgb,
                 ..Options::default()
             },
-        );
-        let mut pass = Self {
-            render_pass,
+        )
+        .map_err(ui_error)?;
+        let pass = Self {
+            render_pass: render_pass.keep(),
             format,
-            command_pool,
-            renderer: None,
+            command_pool: command_pool.keep(),
+            renderer: Some(renderer),
             targets: Vec::new(),
             extent: swapchain.extent,
         };
-        match renderer {
-            Ok(r) => pass.renderer = Some(r),
-            Err(e) => {
-                pass.destroy(ctx);
-                return Err(ui_error(e));
-            }
-        }
+        // From here the pass owns everything, framebuffers made before a failure too.
+        let mut pass = Guard::new(pass, |pass| pass.destroy(ctx));
         pass.attach(ctx, swapchain)?;
-        Ok(pass)
+        Ok(pass.keep())
     }
 
     /// Whether this pass can draw into swapchains of `format`.
@@ -101,7 +103,11 @@ impl UiPass {
             // SAFETY: a view of a live swapchain image of this device.
             let view = unsafe { ctx.device.create_image_view(&view_info, None) }
                 .check("vkCreateImageView")?;
-            let attachments = [view];
+            let view = Guard::new(view, |view| {
+                // SAFETY: only on an error path, before anything used the view.
+                unsafe { ctx.device.destroy_image_view(view, None) }
+            });
+            let attachments = [*view];
             let fb_info = vk::FramebufferCreateInfo::default()
                 .render_pass(self.render_pass)
                 .attachments(&attachments)
@@ -109,18 +115,12 @@ impl UiPass {
                 .height(self.extent.height)
                 .layers(1);
             // SAFETY: the view matches the render pass's one attachment.
-            let fb = unsafe { ctx.device.create_framebuffer(&fb_info, None) };
-            let fb = match fb.check("vkCreateFramebuffer") {
-                Ok(fb) => fb,
-                Err(e) => {
-                    // SAFETY: just created, unused.
-                    unsafe { ctx.device.destroy_image_view(view, None) };
-                    return Err(e);
-                }
-            };
-            ctx.name(view, &format!("ui: swapchain image {i}"));
+            let fb = unsafe { ctx.device.create_framebuffer(&fb_info, None) }
+                .check("vkCreateFramebuffer")?;
+            ctx.name(*view, &format!("ui: swapchain image {i}"));
             ctx.name(fb, &format!("ui: swapchain image {i}"));
-            self.targets.push((view, fb));
+            // The pass destroys the targets it holds (`detach`).
+            self.targets.push((view.keep(), fb));
         }
         Ok(())
     }

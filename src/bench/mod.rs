@@ -254,7 +254,7 @@ pub fn measure_with(
     renderer.fine_timestamps = run.fine;
     let (timings, cpu_ms, wall) =
         run_frames(ctx, scene, renderer, run, capture, frame_counter, &mut tick)?;
-    let texture_bytes: u64 = renderer.texture_bytes(ctx).iter().map(|t| t.1).sum();
+    let texture_bytes: u64 = renderer.texture_bytes().iter().map(|t| t.1).sum();
     let beam_list_bytes = renderer.beam_list_bytes(ctx);
 
     let frames = timings.len();

@@ -3,7 +3,7 @@
 //! through every object's reference planes (`glsl/water.frag`).
 
 use crate::vk::{
-    self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Image, ImageDesc,
+    self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Guard, Image, ImageDesc,
 };
 
 use super::debug_view::DebugView;
@@ -59,37 +59,42 @@ impl CameraPass {
             }),
             "camera pass: render pass",
         )?;
+        let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
+        let pipeline = |desc: &GraphicsPipelineDesc<'_>| -> vk::Result<_> {
+            let pipeline = ctx.create_graphics_pipeline(desc)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
         let (dvs, dfs) = (layout.spirv("direct.vert"), layout.spirv("direct.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: above water",
             &dvs,
             &dfs,
-            render_pass,
+            *render_pass,
             layout.pipeline,
         );
         desc.vertex_input = Some(GpuMesh::VERTEX_INPUT);
         desc.depth_test = true;
         desc.depth_write = true;
-        let direct = ctx.create_graphics_pipeline(&desc)?;
+        let direct = pipeline(&desc)?;
         let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv("water.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: water surface",
             &wvs,
             &wfs,
-            render_pass,
+            *render_pass,
             layout.pipeline,
         );
         desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
         desc.depth_test = true;
         desc.depth_write = true;
-        let water = ctx.create_graphics_pipeline(&desc)?;
+        let water = pipeline(&desc)?;
         let wire_fs = layout.spirv("wireframe.frag");
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
                 "camera pass: water wireframe",
                 &wvs,
                 &wire_fs,
-                render_pass,
+                *render_pass,
                 layout.pipeline,
             );
             desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
@@ -98,6 +103,11 @@ impl CameraPass {
         } else {
             None
         };
+        let wireframe = Guard::new(wireframe, |p| {
+            if let Some(p) = p {
+                ctx.destroy_pipeline(p);
+            }
+        });
         let (fvs, dbg) = (
             layout.spirv("fullscreen.vert"),
             layout.spirv("debug_view.frag"),
@@ -106,32 +116,37 @@ impl CameraPass {
             "camera pass: debug view",
             &fvs,
             &dbg,
-            render_pass,
+            *render_pass,
             layout.pipeline,
         );
-        let debug = ctx.create_graphics_pipeline(&desc)?;
+        let debug = pipeline(&desc)?;
 
         let extent = vk::Extent2D {
             width: size[0],
             height: size[1],
         };
-        let frame = ctx.create_image(ImageDesc::colour(FRAME_FORMAT, extent), "frame")?;
-        let depth = ctx.create_image(ImageDesc::depth(DEPTH_FORMAT, extent), "camera depth")?;
+        let image = |desc: ImageDesc, name: &str| -> vk::Result<_> {
+            let image = ctx.create_image(desc, name)?;
+            Ok(Guard::new(image, move |image| ctx.destroy_image(image)))
+        };
+        let frame = image(ImageDesc::colour(FRAME_FORMAT, extent), "frame")?;
+        let depth = image(ImageDesc::depth(DEPTH_FORMAT, extent), "camera depth")?;
         let framebuffer = ctx.create_framebuffer(
-            render_pass,
+            *render_pass,
             &[frame.view, depth.view],
             extent,
             "camera pass framebuffer",
         )?;
+        let framebuffer = Guard::new(framebuffer, |fb| ctx.destroy_framebuffer(fb));
         Ok(Self {
-            render_pass,
-            direct,
-            water,
-            debug,
-            wireframe,
-            frame,
-            depth,
-            framebuffer,
+            render_pass: render_pass.keep(),
+            direct: direct.keep(),
+            water: water.keep(),
+            debug: debug.keep(),
+            wireframe: wireframe.keep(),
+            frame: frame.keep(),
+            depth: depth.keep(),
+            framebuffer: framebuffer.keep(),
         })
     }
 

@@ -4,7 +4,7 @@
 //! and write the same texel without a feedback loop, so the result goes to a third
 //! texture per object, the shaded map, which the camera pass samples.
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Guard};
 
 use super::object_maps::{GpuObjectMaps, SHADED_FORMAT};
 use super::{FrameRecorder, Layout};
@@ -33,6 +33,7 @@ impl Composite {
             None,
             "composite: render pass",
         )?;
+        let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
         let (vs, fs) = (
             layout.spirv("fullscreen.vert"),
             layout.spirv("composite.frag"),
@@ -41,23 +42,29 @@ impl Composite {
             "composite: pipeline",
             &vs,
             &fs,
-            render_pass,
+            *render_pass,
             layout.pipeline,
         );
-        let pipeline = ctx.create_graphics_pipeline(&desc)?;
-        let mut framebuffers = Vec::new();
+        let pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
+            ctx.destroy_pipeline(p)
+        });
+        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
+            fbs.into_iter()
+                .rev()
+                .for_each(|fb| ctx.destroy_framebuffer(fb))
+        });
         for m in maps {
             framebuffers.push(ctx.create_framebuffer(
-                render_pass,
+                *render_pass,
                 &[m.shaded.view],
                 m.extent(),
                 &format!("{}: composite framebuffer", m.name),
             )?);
         }
         Ok(Self {
-            render_pass,
-            pipeline,
-            framebuffers,
+            render_pass: render_pass.keep(),
+            pipeline: pipeline.keep(),
+            framebuffers: framebuffers.keep(),
         })
     }
 

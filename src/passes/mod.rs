@@ -26,7 +26,9 @@ use crate::gpu_shared::{WATER_VERTEX_BYTES, binding};
 use crate::optics::{self, TextureFrame};
 use crate::scene::{MAX_OBJECTS, Mesh, Scene};
 use crate::shader_compiler::ShaderSet;
-use crate::vk::{self, Buffer, Context, DescriptorWrite, MemoryLocation, Recorder, TimestampPool};
+use crate::vk::{
+    self, Buffer, Context, DescriptorWrite, Guard, MemoryLocation, Recorder, TimestampPool,
+};
 
 use camera::CameraPass;
 use caustic_map::CausticMap;
@@ -197,17 +199,23 @@ impl GpuMesh {
             .zip(&mesh.normals)
             .map(|(p, n)| [p.x, p.y, p.z, n.x, n.y, n.z])
             .collect();
+        let buffer = |data: &[u8], usage, what: &str| -> vk::Result<_> {
+            let buffer = ctx.create_buffer_with_data(data, usage, &format!("{name}: {what}"))?;
+            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+        };
+        let vertices = buffer(
+            bytemuck::cast_slice(&vertices),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            "vertices",
+        )?;
+        let indices = buffer(
+            bytemuck::cast_slice(&mesh.indices),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            "indices",
+        )?;
         Ok(Self {
-            vertices: ctx.create_buffer_with_data(
-                bytemuck::cast_slice(&vertices),
-                vk::BufferUsageFlags::VERTEX_BUFFER,
-                &format!("{name}: vertices"),
-            )?,
-            indices: ctx.create_buffer_with_data(
-                bytemuck::cast_slice(&mesh.indices),
-                vk::BufferUsageFlags::INDEX_BUFFER,
-                &format!("{name}: indices"),
-            )?,
+            vertices: vertices.keep(),
+            indices: indices.keep(),
             index_count: mesh.indices.len() as u32,
         })
     }
@@ -272,9 +280,12 @@ pub struct FrameRecorder<'a> {
 }
 
 impl FrameRecorder<'_> {
-    /// Opens a labelled scope; `timed` also brackets it with timestamps.
+    /// Opens a labelled scope, in its pass's colour; `timed` also brackets it with
+    /// timestamps.
     pub fn begin(&mut self, name: &str, timed: bool) {
-        self.scopes.begin(self.rec.ctx, self.rec.cmd, name, timed);
+        let colour = label_colour(name);
+        self.scopes
+            .begin(self.rec.ctx, self.rec.cmd, name, colour, timed);
     }
 
     pub fn end(&mut self) {
@@ -346,25 +357,15 @@ impl PassSet {
     ) -> vk::Result<Self> {
         let bindings = vec![(vk::DescriptorType::STORAGE_BUFFER, 1); buffers.len()];
         let set_layout = ctx.create_descriptor_set_layout(&bindings, name)?;
-        let (pool, sets) = match ctx.create_descriptor_sets(set_layout, &bindings, 1, name) {
-            Ok(made) => made,
-            Err(e) => {
-                ctx.destroy_descriptor_set_layout(set_layout);
-                return Err(e);
-            }
-        };
-        let pipeline = match ctx.create_pipeline_layout(
-            &[layout.set_layout, set_layout],
+        let set_layout = Guard::new(set_layout, |l| ctx.destroy_descriptor_set_layout(l));
+        let (pool, sets) = ctx.create_descriptor_sets(*set_layout, &bindings, 1, name)?;
+        let pool = Guard::new(pool, |p| ctx.destroy_descriptor_pool(p));
+        let pipeline = ctx.create_pipeline_layout(
+            &[layout.set_layout, *set_layout],
             PUSH_CONSTANT_BYTES,
             &format!("{name}: pipeline layout"),
-        ) {
-            Ok(p) => p,
-            Err(e) => {
-                ctx.destroy_descriptor_pool(pool);
-                ctx.destroy_descriptor_set_layout(set_layout);
-                return Err(e);
-            }
-        };
+        )?;
+        let pipeline = Guard::new(pipeline, |p| ctx.destroy_pipeline_layout(p));
         let set = sets[0];
         let writes: Vec<_> = buffers
             .iter()
@@ -373,10 +374,10 @@ impl PassSet {
             .collect();
         ctx.write_descriptors(set, &writes);
         Ok(Self {
-            set_layout,
-            pool,
+            set_layout: set_layout.keep(),
+            pool: pool.keep(),
             set,
-            pipeline,
+            pipeline: pipeline.keep(),
         })
     }
 
@@ -503,6 +504,23 @@ pub const PASSES: [&str; 4] = [
     CameraPass::NAME,
 ];
 
+/// Each step's label colour, so that the passes are easy to tell apart in RenderDoc.
+const PASS_COLOURS: [[f32; 4]; 4] = [
+    [0.2, 0.6, 1.0, 1.0],
+    [1.0, 0.85, 0.2, 1.0],
+    [0.4, 0.9, 0.4, 1.0],
+    [0.9, 0.4, 0.8, 1.0],
+];
+
+/// The colour of a scope: its pass's (the name's part before the first `:`), or grey.
+fn label_colour(scope: &str) -> [f32; 4] {
+    let pass = scope.split(':').next().unwrap_or(scope);
+    PASSES
+        .iter()
+        .position(|p| *p == pass)
+        .map_or([0.7, 0.7, 0.7, 1.0], |i| PASS_COLOURS[i])
+}
+
 /// What one frame in flight owns: its commands, its fence, its timestamps, and the
 /// host-written buffers the CPU fills while the GPU still renders the other frame.
 struct FrameSlot {
@@ -515,6 +533,19 @@ struct FrameSlot {
     set: vk::DescriptorSet,
     /// Scene time of the frame it holds, while that frame is on the GPU.
     pending: Option<f32>,
+}
+
+impl FrameSlot {
+    /// Destroys what the slot owns, in reverse order of creation; its set goes with the
+    /// renderer's pool.
+    fn destroy(self, ctx: &Context) {
+        ctx.destroy_buffer(self.water_vertices);
+        ctx.destroy_buffer(self.object_frames);
+        ctx.destroy_buffer(self.uniforms);
+        self.timestamps.destroy(ctx);
+        ctx.destroy_fence(self.fence);
+        ctx.free_command_buffer(self.cmd);
+    }
 }
 
 /// Every pass and the buffers they share, for one scene and one set of settings.
@@ -607,27 +638,36 @@ impl Renderer {
         check_limits(&ctx.info.limits, &settings)?;
         let plan = caustic_map::plan_buffers(&ctx.info.limits, scene.objects.len(), &settings)?;
         let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
+        // Each object is guarded as it is made, so that a failure part way destroys what
+        // was made so far, in reverse order.
         let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
+        let set_layout = Guard::new(set_layout, |l| ctx.destroy_descriptor_set_layout(l));
         let (pool, sets) = ctx.create_descriptor_sets(
-            set_layout,
+            *set_layout,
             &BINDINGS,
             FRAMES_IN_FLIGHT as u32,
             "frame bindings",
         )?;
+        let pool = Guard::new(pool, |p| ctx.destroy_descriptor_pool(p));
         let pipeline = ctx.create_pipeline_layout(
-            &[set_layout],
+            &[*set_layout],
             PUSH_CONSTANT_BYTES,
             "frame pipeline layout",
         )?;
+        let pipeline = Guard::new(pipeline, |p| ctx.destroy_pipeline_layout(p));
+        // The passes' view of the layout; the guards above still own its handles.
         let layout = Layout {
-            set_layout,
-            pool,
-            pipeline,
+            set_layout: *set_layout,
+            pool: *pool,
+            pipeline: *pipeline,
             shaders: shaders.clone(),
         };
-        let nearest =
-            ctx.create_sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
-        let linear = ctx.create_sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
+        let sampler = |filter, name: &str| -> vk::Result<_> {
+            let sampler = ctx.create_sampler(filter, name)?;
+            Ok(Guard::new(sampler, move |s| ctx.destroy_sampler(s)))
+        };
+        let nearest = sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
+        let linear = sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
 
         let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
         let water_indices = ctx.create_buffer_with_data(
@@ -635,79 +675,112 @@ impl Renderer {
             vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
             "water surface: indices",
         )?;
-        let meshes = scene
-            .objects
-            .iter()
-            .map(|o| GpuMesh::new(ctx, &o.mesh, &o.name))
-            .collect::<vk::Result<Vec<_>>>()?;
+        let water_indices = Guard::new(water_indices, |b| ctx.destroy_buffer(b));
+        let mut meshes = Guard::new(
+            Vec::with_capacity(scene.objects.len()),
+            |meshes: Vec<GpuMesh>| meshes.into_iter().rev().for_each(|m| m.destroy(ctx)),
+        );
+        for o in &scene.objects {
+            meshes.push(GpuMesh::new(ctx, &o.mesh, &o.name)?);
+        }
 
         let maps = GpuObjectMaps::create_all(ctx, &names, settings.texture_size)?;
+        let maps = Guard::new(maps, |maps| {
+            maps.into_iter().rev().for_each(|m| m.destroy(ctx))
+        });
         let object_textures = ObjectTextures::new(ctx, &layout, &maps)?;
+        let object_textures = Guard::new(object_textures, |p| p.destroy(ctx));
         let caustic_map = CausticMap::new(ctx, &layout, &maps, &settings, plan)?;
+        let caustic_map = Guard::new(caustic_map, |p| p.destroy(ctx));
         let composite = Composite::new(ctx, &layout, &maps)?;
+        let composite = Guard::new(composite, |p| p.destroy(ctx));
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
+        let camera = Guard::new(camera, |p| p.destroy(ctx));
         let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
+        let ripples = Guard::new(ripples, |p| p.destroy(ctx));
         let placeholder = if names.is_empty() {
             Some(ctx.create_placeholder_texture("no objects: placeholder texture")?)
         } else {
             None
         };
+        let placeholder = Guard::new(placeholder, |p| {
+            if let Some(p) = p {
+                ctx.destroy_image(p);
+            }
+        });
 
-        let mut slots = Vec::with_capacity(FRAMES_IN_FLIGHT);
+        let mut slots = Guard::new(
+            Vec::with_capacity(FRAMES_IN_FLIGHT),
+            |slots: Vec<FrameSlot>| slots.into_iter().rev().for_each(|s| s.destroy(ctx)),
+        );
         for (i, set) in sets.into_iter().enumerate() {
             let host = MemoryLocation::CpuToGpu;
+            let cmd = ctx.allocate_command_buffer(&format!("frame {i}: commands"))?;
+            let cmd = Guard::new(cmd, |c| ctx.free_command_buffer(c));
+            let fence = ctx.create_fence(&format!("frame {i}: fence"))?;
+            let fence = Guard::new(fence, |f| ctx.destroy_fence(f));
+            let timestamps =
+                TimestampPool::new(ctx, timestamp_scopes(), &format!("frame {i}: timestamps"))?;
+            let timestamps = Guard::new(timestamps, |t| t.destroy(ctx));
+            let buffer = |bytes: u64, usage, name: String| -> vk::Result<_> {
+                let buffer = ctx.create_buffer(bytes, usage, host, &name)?;
+                Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+            };
+            let uniforms = buffer(
+                std::mem::size_of::<FrameUniforms>() as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                format!("frame {i}: uniforms"),
+            )?;
+            let object_frames = buffer(
+                (std::mem::size_of::<GpuObjectFrame>() * names.len().max(1)) as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                format!("frame {i}: object texture frames"),
+            )?;
+            let water_vertices = buffer(
+                water_mesh.positions.len() as u64 * WATER_VERTEX_BYTES,
+                vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+                format!("frame {i}: water surface vertices"),
+            )?;
+            // From here the slot owns them, and `slots` destroys it on a later failure.
             slots.push(FrameSlot {
-                cmd: ctx.allocate_command_buffer(&format!("frame {i}: commands"))?,
-                fence: ctx.create_fence(&format!("frame {i}: fence"))?,
-                timestamps: TimestampPool::new(
-                    ctx,
-                    timestamp_scopes(),
-                    &format!("frame {i}: timestamps"),
-                )?,
-                uniforms: ctx.create_buffer(
-                    std::mem::size_of::<FrameUniforms>() as u64,
-                    vk::BufferUsageFlags::UNIFORM_BUFFER,
-                    host,
-                    &format!("frame {i}: uniforms"),
-                )?,
-                object_frames: ctx.create_buffer(
-                    (std::mem::size_of::<GpuObjectFrame>() * names.len().max(1)) as u64,
-                    vk::BufferUsageFlags::STORAGE_BUFFER,
-                    host,
-                    &format!("frame {i}: object texture frames"),
-                )?,
-                water_vertices: ctx.create_buffer(
-                    water_mesh.positions.len() as u64 * WATER_VERTEX_BYTES,
-                    vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
-                    host,
-                    &format!("frame {i}: water surface vertices"),
-                )?,
+                cmd: cmd.keep(),
+                fence: fence.keep(),
+                timestamps: timestamps.keep(),
+                uniforms: uniforms.keep(),
+                object_frames: object_frames.keep(),
+                water_vertices: water_vertices.keep(),
                 set,
                 pending: None,
             });
         }
 
+        // Nothing fails from here on: the renderer takes everything over.
         let renderer = Self {
             settings,
             fine_timestamps: false,
             debug_view: None,
             toggles: Toggles::default(),
-            layout,
-            nearest,
-            linear,
-            water_indices,
+            layout: Layout {
+                set_layout: set_layout.keep(),
+                pool: pool.keep(),
+                pipeline: pipeline.keep(),
+                shaders: layout.shaders,
+            },
+            nearest: nearest.keep(),
+            linear: linear.keep(),
+            water_indices: water_indices.keep(),
             water_index_count: water_mesh.indices.len() as u32,
-            meshes,
-            maps,
-            object_textures,
-            caustic_map,
-            composite,
-            camera,
-            ripples,
-            slots,
+            meshes: meshes.keep(),
+            maps: maps.keep(),
+            object_textures: object_textures.keep(),
+            caustic_map: caustic_map.keep(),
+            composite: composite.keep(),
+            camera: camera.keep(),
+            ripples: ripples.keep(),
+            slots: slots.keep(),
             next_slot: 0,
             names,
-            placeholder,
+            placeholder: placeholder.keep(),
         };
         for slot in &renderer.slots {
             renderer.write_descriptors(ctx, slot);
@@ -1026,23 +1099,12 @@ impl Renderer {
         &self.maps
     }
 
-    /// Bytes of GPU memory each object's textures hold, from gpu-allocator's report:
+    /// Bytes of GPU memory each object's textures hold:
     /// `(object, depth texture + diffuse map + caustic map + shaded map)`.
-    pub fn texture_bytes(&self, ctx: &Context) -> Vec<(String, u64)> {
-        let report = ctx.memory_report();
-        self.names
+    pub fn texture_bytes(&self) -> Vec<(String, u64)> {
+        self.maps
             .iter()
-            .map(|name| {
-                let prefix = format!("{name}: ");
-                let bytes = report
-                    .iter()
-                    .filter(|(n, _)| {
-                        n.starts_with(&prefix) && TEXTURES.iter().any(|t| n.ends_with(t))
-                    })
-                    .map(|(_, b)| b)
-                    .sum();
-                (name.clone(), bytes)
-            })
+            .map(|m| (m.name.clone(), m.bytes()))
             .collect()
     }
 
@@ -1059,12 +1121,7 @@ impl Renderer {
     pub fn destroy(mut self, ctx: &Context) {
         let _ = self.finish(ctx);
         for slot in self.slots {
-            ctx.destroy_buffer(slot.water_vertices);
-            ctx.destroy_buffer(slot.object_frames);
-            ctx.destroy_buffer(slot.uniforms);
-            slot.timestamps.destroy(ctx);
-            ctx.destroy_fence(slot.fence);
-            ctx.free_command_buffer(slot.cmd);
+            slot.destroy(ctx);
         }
         if let Some(p) = self.placeholder {
             ctx.destroy_image(p);
@@ -1088,9 +1145,6 @@ impl Renderer {
         ctx.destroy_descriptor_set_layout(self.layout.set_layout);
     }
 }
-
-/// The per-object textures, as their allocations are named.
-const TEXTURES: [&str; 4] = ["depth texture", "diffuse map", "caustic map", "shaded map"];
 
 /// The tone map of `glsl/common.glsl`, for the clear colour.
 pub fn tone_map(c: Vec3) -> Vec3 {

@@ -13,7 +13,7 @@
 //!
 //! Each pass keeps only its own framebuffers over these images.
 
-use crate::vk::{self, Context, Image, ImageDesc, SlabTest};
+use crate::vk::{self, Context, Guard, Image, ImageDesc, SlabTest};
 
 pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
@@ -70,19 +70,13 @@ impl GpuObjectMaps {
     /// Every object's textures, named after the objects.
     pub fn create_all(ctx: &Context, names: &[String], size: u32) -> vk::Result<Vec<Self>> {
         let depth_format = Self::require_formats(ctx)?;
-        let mut all = Vec::with_capacity(names.len());
+        let mut all = Guard::new(Vec::with_capacity(names.len()), |all: Vec<Self>| {
+            all.into_iter().rev().for_each(|maps| maps.destroy(ctx))
+        });
         for name in names {
-            match Self::new(ctx, name, size, depth_format) {
-                Ok(maps) => all.push(maps),
-                Err(e) => {
-                    for maps in all.into_iter().rev() {
-                        maps.destroy(ctx);
-                    }
-                    return Err(e);
-                }
-            }
+            all.push(Self::new(ctx, name, size, depth_format)?);
         }
-        Ok(all)
+        Ok(all.keep())
     }
 
     fn new(ctx: &Context, name: &str, size: u32, depth_format: vk::Format) -> vk::Result<Self> {
@@ -90,38 +84,33 @@ impl GpuObjectMaps {
             width: size,
             height: size,
         };
-        let mut made: Vec<Image> = Vec::with_capacity(4);
-        let descs = [
-            (ImageDesc::depth(depth_format, extent), "depth texture"),
-            (ImageDesc::colour(DIFFUSE_FORMAT, extent), "diffuse map"),
-            (ImageDesc::colour(CAUSTIC_FORMAT, extent), "caustic map"),
-            (ImageDesc::colour(SHADED_FORMAT, extent), "shaded map"),
-        ];
-        for (desc, what) in descs {
-            match ctx.create_image(desc, &format!("{name}: {what}")) {
-                Ok(image) => made.push(image),
-                Err(e) => {
-                    for image in made.into_iter().rev() {
-                        ctx.destroy_image(image);
-                    }
-                    return Err(e);
-                }
-            }
-        }
-        let [depth, diffuse, caustic, shaded]: [Image; 4] = made
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("four images were made"));
+        let image = |desc: ImageDesc, what: &str| -> vk::Result<_> {
+            let image = ctx.create_image(desc, &format!("{name}: {what}"))?;
+            Ok(Guard::new(image, move |image| ctx.destroy_image(image)))
+        };
+        let depth = image(ImageDesc::depth(depth_format, extent), "depth texture")?;
+        let diffuse = image(ImageDesc::colour(DIFFUSE_FORMAT, extent), "diffuse map")?;
+        let caustic = image(ImageDesc::colour(CAUSTIC_FORMAT, extent), "caustic map")?;
+        let shaded = image(ImageDesc::colour(SHADED_FORMAT, extent), "shaded map")?;
         Ok(Self {
             name: name.to_string(),
-            depth,
-            diffuse,
-            caustic,
-            shaded,
+            depth: depth.keep(),
+            diffuse: diffuse.keep(),
+            caustic: caustic.keep(),
+            shaded: shaded.keep(),
         })
     }
 
     pub fn extent(&self) -> vk::Extent2D {
         self.depth.extent()
+    }
+
+    /// Bytes of device memory the four textures hold.
+    pub fn bytes(&self) -> u64 {
+        [&self.depth, &self.diffuse, &self.caustic, &self.shaded]
+            .iter()
+            .map(|i| i.bytes())
+            .sum()
     }
 
     pub fn destroy(self, ctx: &Context) {

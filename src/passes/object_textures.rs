@@ -6,7 +6,7 @@
 //! same pass writes each texel's slab index `floor(z' N)` to stencil, which is what lets
 //! the caustic pass reject fragments before shading.
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, SlabTest};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Guard, SlabTest};
 
 use super::object_maps::{DIFFUSE_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, GpuMesh, Layout};
@@ -43,6 +43,7 @@ impl ObjectTextures {
             }),
             "object textures: render pass",
         )?;
+        let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
         let fragment = if stencil {
             "object_stencil.frag"
         } else {
@@ -53,7 +54,7 @@ impl ObjectTextures {
             "object textures: pipeline",
             &vs,
             &fs,
-            render_pass,
+            *render_pass,
             layout.pipeline,
         );
         desc.vertex_input = Some(GpuMesh::VERTEX_INPUT);
@@ -61,21 +62,27 @@ impl ObjectTextures {
         desc.depth_test = true;
         desc.depth_write = true;
         desc.stencil_export = stencil;
-        let pipeline = ctx.create_graphics_pipeline(&desc)?;
+        let pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
+            ctx.destroy_pipeline(p)
+        });
 
-        let mut framebuffers = Vec::new();
+        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
+            fbs.into_iter()
+                .rev()
+                .for_each(|fb| ctx.destroy_framebuffer(fb))
+        });
         for m in maps {
             framebuffers.push(ctx.create_framebuffer(
-                render_pass,
+                *render_pass,
                 &[m.diffuse.view, m.depth.view],
                 m.extent(),
                 &format!("{}: object textures framebuffer", m.name),
             )?);
         }
         Ok(Self {
-            render_pass,
-            pipeline,
-            framebuffers,
+            render_pass: render_pass.keep(),
+            pipeline: pipeline.keep(),
+            framebuffers: framebuffers.keep(),
         })
     }
 

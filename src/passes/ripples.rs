@@ -11,7 +11,7 @@
 use std::collections::VecDeque;
 
 use super::{FrameRecorder, Layout};
-use crate::vk::{self, Buffer, Context};
+use crate::vk::{self, Buffer, Context, Guard};
 
 /// What one frame records: nothing, or a step from field `current` (0 or 1).
 #[derive(Clone, Copy, Debug, Default)]
@@ -38,24 +38,25 @@ impl Ripples {
     pub const NAME: &str = "water ripples";
 
     pub fn new(ctx: &Context, layout: &Layout, grid: u32) -> vk::Result<Self> {
-        let step_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("ripples.comp"),
-            layout.pipeline,
-            "water ripples: step",
-        )?;
-        let apply_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("ripples_apply.comp"),
-            layout.pipeline,
-            "water ripples: apply",
-        )?;
+        let pipeline = |shader: &str, name: &str| -> vk::Result<_> {
+            let pipeline =
+                ctx.create_compute_pipeline(&layout.spirv(shader), layout.pipeline, name)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
+        let step_pipeline = pipeline("ripples.comp", "water ripples: step")?;
+        let apply_pipeline = pipeline("ripples_apply.comp", "water ripples: apply")?;
         let zeros = vec![0u8; (grid * grid) as usize * 4];
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        let a = ctx.create_buffer_with_data(&zeros, usage, "water ripples: height field a")?;
-        let b = ctx.create_buffer_with_data(&zeros, usage, "water ripples: height field b")?;
+        let field = |name: &str| -> vk::Result<_> {
+            let buffer = ctx.create_buffer_with_data(&zeros, usage, name)?;
+            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+        };
+        let a = field("water ripples: height field a")?;
+        let b = field("water ripples: height field b")?;
         Ok(Self {
-            step_pipeline,
-            apply_pipeline,
-            fields: [a, b],
+            step_pipeline: step_pipeline.keep(),
+            apply_pipeline: apply_pipeline.keep(),
+            fields: [a.keep(), b.keep()],
             grid,
             current: 0,
             active: false,

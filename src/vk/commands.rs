@@ -341,6 +341,7 @@ impl Context {
 /// Command buffers and fences for frames in flight.
 impl Context {
     pub fn allocate_command_buffer(&self, name: &str) -> Result<vk::CommandBuffer> {
+        self.creation("vkAllocateCommandBuffers")?;
         let info = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
@@ -358,6 +359,7 @@ impl Context {
     }
 
     pub fn create_fence(&self, name: &str) -> Result<vk::Fence> {
+        self.creation("vkCreateFence")?;
         // SAFETY: plain object creation.
         let fence = unsafe {
             self.device

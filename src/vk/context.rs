@@ -2,6 +2,7 @@
 
 use std::ffi::{CStr, c_char};
 use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 use ash::vk;
@@ -121,6 +122,9 @@ pub struct Context {
     /// made by [`Context::for_window`].
     pub(super) surface: Option<super::swapchain::SurfaceFns>,
     pub info: DeviceInfo,
+    /// Creations left before one is made to fail ([`Context::fail_creation_after`]);
+    /// `u64::MAX`: none is.
+    fail_countdown: AtomicU64,
 }
 
 impl Context {
@@ -419,6 +423,7 @@ impl Context {
             fence,
             surface,
             info,
+            fail_countdown: AtomicU64::new(u64::MAX),
         };
         ctx.name(ctx.device.handle(), "caustics device");
         ctx.name(ctx.queue, "graphics queue");
@@ -440,6 +445,37 @@ impl Context {
         &self.validation
     }
 
+    /// The validation report, kept past the context: what the layers say while the
+    /// device is destroyed (objects left alive) arrives after the last use of `self`.
+    pub fn validation_report(&self) -> Arc<ValidationReport> {
+        Arc::clone(&self.validation)
+    }
+
+    /// For tests of construction that fails part way: after `creations` more Vulkan
+    /// objects are created through this context, the next creation fails with
+    /// [`Error::Injected`] (once); `None` turns it off.
+    #[doc(hidden)]
+    pub fn fail_creation_after(&self, creations: Option<u64>) {
+        self.fail_countdown
+            .store(creations.unwrap_or(u64::MAX), Ordering::Relaxed);
+    }
+
+    /// Called before each creation: the failure [`Context::fail_creation_after`] asked for.
+    pub(super) fn creation(&self, call: &'static str) -> Result<()> {
+        let left = self.fail_countdown.load(Ordering::Relaxed);
+        match left {
+            u64::MAX => Ok(()),
+            0 => {
+                self.fail_countdown.store(u64::MAX, Ordering::Relaxed);
+                Err(Error::Injected(call))
+            }
+            _ => {
+                self.fail_countdown.store(left - 1, Ordering::Relaxed);
+                Ok(())
+            }
+        }
+    }
+
     pub(super) fn allocator(&self) -> MutexGuard<'_, Allocator> {
         // A poisoned lock means a panic elsewhere already; the allocator itself is intact.
         self.allocator.lock().unwrap_or_else(|e| e.into_inner())
@@ -453,9 +489,9 @@ impl Context {
     }
 
     /// Opens a labelled region of a command buffer (a pass or a step inside it).
-    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str) {
+    pub fn begin_label(&self, cmd: vk::CommandBuffer, name: &str, colour: [f32; 4]) {
         if let Some(d) = &self.debug {
-            d.begin_label(cmd, name, label_colour(name));
+            d.begin_label(cmd, name, colour);
         }
     }
 
@@ -666,17 +702,5 @@ fn device_info_of(
             ],
             max_push_constants_size: props.limits.max_push_constants_size,
         },
-    }
-}
-
-/// A stable colour per label, so passes are easy to tell apart in RenderDoc.
-fn label_colour(name: &str) -> [f32; 4] {
-    let step = name.split(':').next().unwrap_or(name);
-    match step {
-        "object textures" => [0.2, 0.6, 1.0, 1.0],
-        "caustic map" => [1.0, 0.85, 0.2, 1.0],
-        "composite" => [0.4, 0.9, 0.4, 1.0],
-        "camera pass" => [0.9, 0.4, 0.8, 1.0],
-        _ => [0.7, 0.7, 0.7, 1.0],
     }
 }

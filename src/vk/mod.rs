@@ -32,6 +32,7 @@ pub use commands::{Clear, DescriptorWrite, Recorder};
 pub use context::{Context, ContextDesc, DeviceInfo, Limits, SlabTest};
 pub use debug::ValidationReport;
 pub use gpu_allocator::MemoryLocation;
+pub(crate) use guard::Guard;
 pub use pipeline::{AttachmentDesc, Blend, GraphicsPipelineDesc, VertexInput};
 pub use resources::{Buffer, Image, ImageDesc, has_stencil};
 pub use swapchain::{PresentPacing, Swapchain, SwapchainState};
@@ -56,6 +57,8 @@ pub enum Error {
         "Vulkan validation layers requested but VK_LAYER_KHRONOS_validation is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"
     )]
     NoValidationLayer,
+    #[error("{0} failed: a failure injected for a test")]
+    Injected(&'static str),
     #[error("the Vulkan device was lost during {0}")]
     DeviceLost(&'static str),
     #[error("{call} failed: {result}")]

@@ -101,6 +101,7 @@ impl Context {
         depth: Option<AttachmentDesc>,
         name: &str,
     ) -> Result<vk::RenderPass> {
+        self.creation("vkCreateRenderPass")?;
         let describe = |a: &AttachmentDesc, is_depth: bool| {
             let load = if a.clear {
                 vk::AttachmentLoadOp::CLEAR
@@ -188,6 +189,7 @@ impl Context {
         extent: vk::Extent2D,
         name: &str,
     ) -> Result<vk::Framebuffer> {
+        self.creation("vkCreateFramebuffer")?;
         let info = vk::FramebufferCreateInfo::default()
             .render_pass(render_pass)
             .attachments(views)
@@ -226,6 +228,7 @@ impl Context {
         &self,
         desc: &GraphicsPipelineDesc<'_>,
     ) -> Result<vk::Pipeline> {
+        self.creation("vkCreateGraphicsPipelines")?;
         let vs =
             self.create_shader_module(desc.vertex, &format!("{}: vertex shader", desc.name))?;
         let vs = self.shader_module_guard(vs);
@@ -359,6 +362,7 @@ impl Context {
         layout: vk::PipelineLayout,
         name: &str,
     ) -> Result<vk::Pipeline> {
+        self.creation("vkCreateComputePipelines")?;
         let module = self.create_shader_module(code, &format!("{name}: compute shader"))?;
         let module = self.shader_module_guard(module);
         let stage = vk::PipelineShaderStageCreateInfo::default()
@@ -387,6 +391,7 @@ impl Context {
         push_constant_bytes: u32,
         name: &str,
     ) -> Result<vk::PipelineLayout> {
+        self.creation("vkCreatePipelineLayout")?;
         let ranges = [vk::PushConstantRange {
             stage_flags: ALL_STAGES,
             offset: 0,
@@ -413,6 +418,7 @@ impl Context {
         bindings: &[(vk::DescriptorType, u32)],
         name: &str,
     ) -> Result<vk::DescriptorSetLayout> {
+        self.creation("vkCreateDescriptorSetLayout")?;
         let bindings: Vec<_> = bindings
             .iter()
             .enumerate()
@@ -440,6 +446,7 @@ impl Context {
         sets: u32,
         name: &str,
     ) -> Result<(vk::DescriptorPool, Vec<vk::DescriptorSet>)> {
+        self.creation("vkCreateDescriptorPool")?;
         let sizes: Vec<_> = bindings
             .iter()
             .map(|&(ty, count)| vk::DescriptorPoolSize {
@@ -469,6 +476,7 @@ impl Context {
     }
 
     pub fn create_sampler(&self, filter: vk::Filter, name: &str) -> Result<vk::Sampler> {
+        self.creation("vkCreateSampler")?;
         let info = vk::SamplerCreateInfo::default()
             .mag_filter(filter)
             .min_filter(filter)

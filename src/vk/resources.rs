@@ -94,6 +94,11 @@ impl Image {
     pub fn extent(&self) -> vk::Extent2D {
         self.desc.extent
     }
+
+    /// Bytes of device memory the image holds.
+    pub fn bytes(&self) -> u64 {
+        self.allocation.size()
+    }
 }
 
 impl Context {
@@ -131,6 +136,7 @@ impl Context {
         location: MemoryLocation,
         name: &str,
     ) -> Result<Buffer> {
+        self.creation("vkCreateBuffer")?;
         let info = vk::BufferCreateInfo::default()
             .size(size.max(4))
             .usage(usage)
@@ -203,6 +209,7 @@ impl Context {
     }
 
     pub fn create_image(&self, desc: ImageDesc, name: &str) -> Result<Image> {
+        self.creation("vkCreateImage")?;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(desc.format)

@@ -20,6 +20,7 @@ pub struct TimestampPool {
 
 impl TimestampPool {
     pub fn new(ctx: &Context, scopes: u32, name: &str) -> Result<Self> {
+        ctx.creation("vkCreateQueryPool")?;
         let capacity = 2 * scopes;
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
@@ -47,10 +48,18 @@ impl TimestampPool {
         };
     }
 
-    /// Opens the scope `name`; `timed` adds timestamps (if the pool has room left and
-    /// the queue has timestamps at all: `timestampValidBits` 0 means none).
-    pub fn begin(&mut self, ctx: &Context, cmd: vk::CommandBuffer, name: &str, timed: bool) {
-        ctx.begin_label(cmd, name);
+    /// Opens the scope `name`, labelled in `colour`; `timed` adds timestamps (if the
+    /// pool has room left and the queue has timestamps at all: `timestampValidBits` 0
+    /// means none).
+    pub fn begin(
+        &mut self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        name: &str,
+        colour: [f32; 4],
+        timed: bool,
+    ) {
+        ctx.begin_label(cmd, name, colour);
         let first = 2 * self.names.len() as u32;
         let supported = ctx.info.timestamp_valid_bits > 0;
         let slot = (timed && supported && first + 1 < self.capacity).then_some(first);

@@ -175,7 +175,7 @@ impl UiPass {
             return Ok(());
         };
         let fb = self.targets[index as usize].1;
-        rec.ctx.begin_label(rec.cmd, "ui");
+        rec.ctx.begin_label(rec.cmd, "ui", [0.7, 0.7, 0.7, 1.0]);
         rec.begin_render_pass(self.render_pass, fb, self.extent, &[]);
         let drawn = renderer.cmd_draw(rec.cmd, self.extent, pixels_per_point, primitives);
         rec.end_render_pass();

@@ -5,7 +5,7 @@
 
 use crate::gpu_shared::{HIT_BYTES, method_binding};
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
-use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, MemoryLocation};
+use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
 use super::{BufferPlan, CausticMap, Targets};
 
@@ -61,7 +61,9 @@ impl ImageSpace {
             MemoryLocation::GpuOnly,
             "caustic map: image-space hits",
         )?;
+        let hits = Guard::new(hits, |b| ctx.destroy_buffer(b));
         let set = PassSet::new(ctx, layout, &[&hits], "caustic map: image-space bindings")?;
+        let set = Guard::new(set, |s| s.destroy(ctx));
         // Additive blending, and fragments at depth 1, the depth texture's clear value,
         // so that `!=` rejects texels where no surface was drawn; no slab test.
         let (vs, fs) = (
@@ -79,16 +81,18 @@ impl ImageSpace {
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let draw = ctx.create_graphics_pipeline(&desc)?;
+        let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
         let hits_pipeline = ctx.create_compute_pipeline(
             &layout.spirv("image_space_hits.comp"),
             set.pipeline,
             "caustic map: image-space hits",
         )?;
+        let hits_pipeline = Guard::new(hits_pipeline, |p| ctx.destroy_pipeline(p));
         Ok(Self {
-            hits_pipeline,
-            draw,
-            hits,
-            set,
+            hits_pipeline: hits_pipeline.keep(),
+            draw: draw.keep(),
+            hits: hits.keep(),
+            set: set.keep(),
             plan,
         })
     }

@@ -39,14 +39,14 @@
 //! vertices. As in the paper's method, objects do not shadow each other.
 //!
 //! This module owns what both methods share: the caustic map's render passes and the
-//! framebuffers over each object's caustic map. Each method ([`planes`],
-//! [`image_space`]) owns its pipelines and buffers, and binds its buffers as a set of
+//! framebuffers over each object's caustic map. Each method (`planes.rs`,
+//! `image_space.rs`) owns its pipelines and buffers, and binds its buffers as a set of
 //! its own ([`PassSet`](super::PassSet)) beside the frame's.
 
 mod image_space;
 mod planes;
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, SlabTest};
+use crate::vk::{self, AttachmentDesc, Clear, Context, Guard, SlabTest};
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, Layout, Method, Settings};
@@ -99,6 +99,15 @@ enum MethodPass {
     ImageSpace(image_space::ImageSpace),
 }
 
+impl MethodPass {
+    fn destroy(self, ctx: &Context) {
+        match self {
+            MethodPass::Planes(m) => (*m).destroy(ctx),
+            MethodPass::ImageSpace(m) => m.destroy(ctx),
+        }
+    }
+}
+
 pub struct CausticMap {
     render_pass: vk::RenderPass,
     /// The same target kept, for the second and later batches of planes.
@@ -145,8 +154,8 @@ impl CausticMap {
         let depth_format = GpuObjectMaps::depth_format(ctx)?;
         let with_depth = stencil || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
-        let pass = |clear: bool, name: &str| {
-            ctx.create_render_pass(
+        let pass = |clear: bool, name: &str| -> vk::Result<_> {
+            let render_pass = ctx.create_render_pass(
                 &[AttachmentDesc {
                     format: CAUSTIC_FORMAT,
                     clear,
@@ -173,7 +182,10 @@ impl CausticMap {
                     final_layout: read_only,
                 }),
                 name,
-            )
+            )?;
+            Ok(Guard::new(render_pass, move |rp| {
+                ctx.destroy_render_pass(rp)
+            }))
         };
         let render_pass = pass(true, "caustic map: render pass")?;
         let load_pass = pass(false, "caustic map: render pass, later batches")?;
@@ -181,32 +193,37 @@ impl CausticMap {
             Method::Planes => MethodPass::Planes(Box::new(planes::Planes::new(
                 ctx,
                 layout,
-                render_pass,
+                *render_pass,
                 stencil,
                 plan,
             )?)),
             Method::ImageSpace => MethodPass::ImageSpace(image_space::ImageSpace::new(
                 ctx,
                 layout,
-                render_pass,
+                *render_pass,
                 plan,
             )?),
         };
-        let mut framebuffers = Vec::new();
+        let method = Guard::new(method, |m| m.destroy(ctx));
+        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
+            fbs.into_iter()
+                .rev()
+                .for_each(|fb| ctx.destroy_framebuffer(fb))
+        });
         for m in maps {
             let views = [m.caustic.view, m.depth.view];
             framebuffers.push(ctx.create_framebuffer(
-                render_pass,
+                *render_pass,
                 &views[..if with_depth { 2 } else { 1 }],
                 m.extent(),
                 &format!("{}: caustic map framebuffer", m.name),
             )?);
         }
         Ok(Self {
-            render_pass,
-            load_pass,
-            framebuffers,
-            method,
+            render_pass: render_pass.keep(),
+            load_pass: load_pass.keep(),
+            framebuffers: framebuffers.keep(),
+            method: method.keep(),
         })
     }
 
@@ -231,10 +248,7 @@ impl CausticMap {
         for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
         }
-        match self.method {
-            MethodPass::Planes(m) => (*m).destroy(ctx),
-            MethodPass::ImageSpace(m) => m.destroy(ctx),
-        }
+        self.method.destroy(ctx);
         ctx.destroy_render_pass(self.load_pass);
         ctx.destroy_render_pass(self.render_pass);
     }

@@ -6,7 +6,7 @@
 use crate::gpu_shared::{MAX_OBJECTS, MAX_PLANES, SLAB_TILES, method_binding};
 use crate::passes::object_maps::GpuObjectMaps;
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
-use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, MemoryLocation};
+use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
 use super::{BufferPlan, CausticMap, PLANE_BATCH, Targets, groups_2d};
 
@@ -72,29 +72,27 @@ impl Planes {
         plan: BufferPlan,
     ) -> anyhow::Result<Self> {
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        let slab_tiles = ctx.create_buffer(
+        let buffer = |bytes: u64, usage: vk::BufferUsageFlags, name: &str| -> vk::Result<_> {
+            let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
+            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+        };
+        let slab_tiles = buffer(
             MAX_OBJECTS as u64 * (SLAB_TILES * SLAB_TILES) as u64 * MAX_PLANES as u64 / 8,
             storage,
-            MemoryLocation::GpuOnly,
             "caustic map: slab tiles",
         )?;
-        let beam_lists = ctx.create_buffer(
-            plan.bytes,
-            storage,
-            MemoryLocation::GpuOnly,
-            "caustic map: beam lists",
-        )?;
-        let beam_draws = ctx.create_buffer(
+        let beam_lists = buffer(plan.bytes, storage, "caustic map: beam lists")?;
+        let beam_draws = buffer(
             (MAX_OBJECTS * MAX_PLANES as usize * 16) as u64,
             storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
-            MemoryLocation::GpuOnly,
             "caustic map: beam draws",
         )?;
         // The set's bindings, at the shaders' numbers.
-        let mut buffers = [&slab_tiles; 3];
+        let mut buffers = [&*slab_tiles; 3];
         buffers[method_binding::BEAM_LISTS as usize] = &beam_lists;
         buffers[method_binding::BEAM_DRAWS as usize] = &beam_draws;
         let set = PassSet::new(ctx, layout, &buffers, "caustic map: planes method bindings")?;
+        let set = Guard::new(set, |s| s.destroy(ctx));
         // Additive blending, and fragments at depth 1, the depth texture's clear value,
         // so that `!=` rejects texels where no surface was drawn before the fragment
         // shader runs; the slab test keeps plane k's slab.
@@ -111,19 +109,22 @@ impl Planes {
         desc.depth_test = stencil;
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let draw = ctx.create_graphics_pipeline(&desc)?;
-        let compute = |shader: &str, name: &str| {
-            ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)
+        let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
+        let compute = |shader: &str, name: &str| -> vk::Result<_> {
+            let pipeline =
+                ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
         };
         let tiles = compute("slab_tiles.comp", "caustic map: slab tiles")?;
         let beams = compute("beams.comp", "caustic map: beam lists")?;
         Ok(Self {
-            tiles,
-            beams,
-            draw,
-            slab_tiles,
-            beam_lists,
-            beam_draws,
-            set,
+            tiles: tiles.keep(),
+            beams: beams.keep(),
+            draw: draw.keep(),
+            slab_tiles: slab_tiles.keep(),
+            beam_lists: beam_lists.keep(),
+            beam_draws: beam_draws.keep(),
+            set: set.keep(),
             stencil,
             plan,
         })

@@ -48,23 +48,13 @@ impl Composite {
         let pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
             ctx.destroy_pipeline(p)
         });
-        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
-            fbs.into_iter()
-                .rev()
-                .for_each(|fb| ctx.destroy_framebuffer(fb))
-        });
-        for m in maps {
-            framebuffers.push(ctx.create_framebuffer(
-                *render_pass,
-                &[m.shaded.view],
-                m.extent(),
-                &format!("{}: composite framebuffer", m.name),
-            )?);
-        }
+        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
+            vec![m.shaded.view]
+        })?;
         Ok(Self {
             render_pass: render_pass.keep(),
             pipeline: pipeline.keep(),
-            framebuffers: framebuffers.keep(),
+            framebuffers,
         })
     }
 

@@ -105,6 +105,31 @@ impl GpuObjectMaps {
         self.depth.extent()
     }
 
+    /// One framebuffer of `render_pass` per object, over the views `views` picks of its
+    /// maps, named `"{object}: {pass} framebuffer"`; on failure none is left.
+    pub fn framebuffers(
+        ctx: &Context,
+        render_pass: vk::RenderPass,
+        maps: &[Self],
+        pass: &str,
+        views: impl Fn(&Self) -> Vec<vk::ImageView>,
+    ) -> vk::Result<Vec<vk::Framebuffer>> {
+        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
+            fbs.into_iter()
+                .rev()
+                .for_each(|fb| ctx.destroy_framebuffer(fb))
+        });
+        for m in maps {
+            framebuffers.push(ctx.create_framebuffer(
+                render_pass,
+                &views(m),
+                m.extent(),
+                &format!("{}: {pass} framebuffer", m.name),
+            )?);
+        }
+        Ok(framebuffers.keep())
+    }
+
     /// Bytes of device memory the four textures hold.
     pub fn bytes(&self) -> u64 {
         [&self.depth, &self.diffuse, &self.caustic, &self.shaded]

@@ -66,23 +66,13 @@ impl ObjectTextures {
             ctx.destroy_pipeline(p)
         });
 
-        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
-            fbs.into_iter()
-                .rev()
-                .for_each(|fb| ctx.destroy_framebuffer(fb))
-        });
-        for m in maps {
-            framebuffers.push(ctx.create_framebuffer(
-                *render_pass,
-                &[m.diffuse.view, m.depth.view],
-                m.extent(),
-                &format!("{}: object textures framebuffer", m.name),
-            )?);
-        }
+        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
+            vec![m.diffuse.view, m.depth.view]
+        })?;
         Ok(Self {
             render_pass: render_pass.keep(),
             pipeline: pipeline.keep(),
-            framebuffers: framebuffers.keep(),
+            framebuffers,
         })
     }
 

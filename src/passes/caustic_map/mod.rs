@@ -205,24 +205,14 @@ impl CausticMap {
             )?),
         };
         let method = Guard::new(method, |m| m.destroy(ctx));
-        let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
-            fbs.into_iter()
-                .rev()
-                .for_each(|fb| ctx.destroy_framebuffer(fb))
-        });
-        for m in maps {
+        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
             let views = [m.caustic.view, m.depth.view];
-            framebuffers.push(ctx.create_framebuffer(
-                *render_pass,
-                &views[..if with_depth { 2 } else { 1 }],
-                m.extent(),
-                &format!("{}: caustic map framebuffer", m.name),
-            )?);
-        }
+            views[..if with_depth { 2 } else { 1 }].to_vec()
+        })?;
         Ok(Self {
             render_pass: render_pass.keep(),
             load_pass: load_pass.keep(),
-            framebuffers: framebuffers.keep(),
+            framebuffers,
             method: method.keep(),
         })
     }

@@ -8,11 +8,12 @@ use clap::{Args, Parser, Subcommand};
 use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::output;
+use caustics::passes::SlabTest;
 use caustics::passes::{MAX_PLANES, Method, Settings};
 use caustics::reference;
 use caustics::scene::Scene;
 use caustics::viewer;
-use caustics::vk::{PresentPacing, SlabTest};
+use caustics::vk::PresentPacing;
 
 /// Most photons a reference may trace: each is kept for the picture's density estimate
 /// (32 bytes, 6.4 GB at this count).

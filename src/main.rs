@@ -10,11 +10,12 @@ use clap::Parser;
 
 use caustics::bench::{self, sweep};
 use caustics::output;
+use caustics::passes::SlabTest;
 use caustics::passes::{Renderer, Settings};
 use caustics::reference::{self, summary::ReferenceSummary};
 use caustics::scene::Scene;
 use caustics::viewer;
-use caustics::vk::{Context, ContextDesc, SlabTest};
+use caustics::vk::{Context, ContextDesc};
 
 use args::{
     AccuracyArgs, BenchArgs, Cli, Command, DeviceArgs, ExportArgs, ReferenceArgs, RenderArgs,
@@ -89,7 +90,7 @@ fn open_context(device: &DeviceArgs, slab_test: Option<SlabTest>) -> anyhow::Res
     Ok(Context::new(&ContextDesc {
         validate: device.validate,
         device: device.device.clone(),
-        slab_test,
+        stencil_export: SlabTest::stencil_export(slab_test),
     })?)
 }
 
@@ -133,7 +134,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         ctx.info.kind,
         ctx.info.api_version,
         ctx.info.driver_version,
-        ctx.info.slab_test
+        SlabTest::of(&ctx)
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
     if let Some(c) = capture.as_mut() {

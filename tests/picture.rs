@@ -4,7 +4,7 @@
 mod common;
 
 use caustics::passes::Settings;
-use caustics::vk::SlabTest;
+use caustics::passes::SlabTest;
 use image::{Rgba, RgbaImage};
 
 const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/default-256.png");
@@ -32,7 +32,7 @@ fn golden_settings() -> Settings {
 #[test]
 fn default_scene_matches_the_golden_image() {
     let scene = caustics::scene::Scene::default_scene().unwrap();
-    let default_path = common::context().info.slab_test;
+    let default_path = SlabTest::of(&common::context());
     if std::env::var_os("UPDATE_GOLDEN").is_some() {
         assert_eq!(
             default_path,
@@ -53,7 +53,7 @@ fn default_scene_matches_the_golden_image() {
             continue;
         }
         let ctx = common::context_with(Some(slab));
-        assert_eq!(ctx.info.slab_test, slab);
+        assert_eq!(SlabTest::of(&ctx), slab);
         let frame = common::render(&ctx, &scene, golden_settings(), 1.0);
         compare_with_golden(&frame.image, &golden, &format!("{slab:?}").to_lowercase());
         compared += 1;
@@ -174,7 +174,7 @@ fn stencil_and_discard_slab_tests_draw_the_same_caustic_map() {
     };
     let scene = caustics::scene::Scene::default_scene().unwrap();
     let stencil_ctx = common::context_with(None);
-    if stencil_ctx.info.slab_test != SlabTest::Stencil {
+    if SlabTest::of(&stencil_ctx) != SlabTest::Stencil {
         eprintln!("skipped: {} has no stencil export", stencil_ctx.info.name);
         return;
     }

@@ -99,7 +99,7 @@ impl DeviceRecord {
             device: ctx.info.name.clone(),
             driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
             api_version: ctx.info.api_version.clone(),
-            slab_test: format!("{:?}", ctx.info.slab_test),
+            slab_test: format!("{:?}", crate::passes::SlabTest::of(ctx)),
         }
     }
 }

@@ -41,6 +41,36 @@ use ripples::Ripples;
 /// Most reference planes: the slab index must fit the 8-bit stencil.
 pub use crate::gpu_shared::MAX_PLANES;
 
+/// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
+/// is kept where the depth texture's value lies in plane k's slab).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SlabTest {
+    /// The object pass writes each texel's slab index into stencil
+    /// (`VK_EXT_shader_stencil_export`), and the caustic pass draws plane k with
+    /// stencil test `== k`: rejected fragments never reach the fragment shader.
+    Stencil,
+    /// The caustic fragment shader reads the depth texture and discards (the paper's
+    /// formulation), for devices without stencil export.
+    Discard,
+}
+
+impl SlabTest {
+    /// The slab test a context runs: the stencil test where it enabled stencil export.
+    pub fn of(ctx: &Context) -> Self {
+        if ctx.info.stencil_export {
+            SlabTest::Stencil
+        } else {
+            SlabTest::Discard
+        }
+    }
+
+    /// What a context must enable for `test` ([`vk::ContextDesc::stencil_export`]);
+    /// `None` leaves the choice to the device.
+    pub fn stencil_export(test: Option<SlabTest>) -> Option<bool> {
+        test.map(|t| t == SlabTest::Stencil)
+    }
+}
+
 /// How the caustic map finds where each beam lands (see [`caustic_map`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]

@@ -13,7 +13,8 @@
 //!
 //! Each pass keeps only its own framebuffers over these images.
 
-use crate::vk::{self, Context, Guard, Image, ImageDesc, SlabTest};
+use super::SlabTest;
+use crate::vk::{self, Context, Guard, Image, ImageDesc};
 
 pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
@@ -35,7 +36,7 @@ impl GpuObjectMaps {
         let usage = vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT
             | vk::FormatFeatureFlags::SAMPLED_IMAGE
             | vk::FormatFeatureFlags::TRANSFER_SRC;
-        if ctx.info.slab_test == SlabTest::Stencil {
+        if SlabTest::of(ctx) == SlabTest::Stencil {
             ctx.pick_format(
                 &[vk::Format::D32_SFLOAT_S8_UINT],
                 usage,

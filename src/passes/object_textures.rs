@@ -6,10 +6,10 @@
 //! same pass writes each texel's slab index `floor(z' N)` to stencil, which is what lets
 //! the caustic pass reject fragments before shading.
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Guard, SlabTest};
+use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Guard};
 
 use super::object_maps::{DIFFUSE_FORMAT, GpuObjectMaps};
-use super::{FrameRecorder, GpuMesh, Layout};
+use super::{FrameRecorder, GpuMesh, Layout, SlabTest};
 
 pub struct ObjectTextures {
     render_pass: vk::RenderPass,
@@ -22,7 +22,7 @@ impl ObjectTextures {
     pub const NAME: &str = "object textures";
 
     pub fn new(ctx: &Context, layout: &Layout, maps: &[GpuObjectMaps]) -> vk::Result<Self> {
-        let stencil = ctx.info.slab_test == SlabTest::Stencil;
+        let stencil = SlabTest::of(ctx) == SlabTest::Stencil;
         let depth_format = GpuObjectMaps::depth_format(ctx)?;
         let render_pass = ctx.create_render_pass(
             &[AttachmentDesc {

@@ -310,7 +310,7 @@ impl State {
             &ContextDesc {
                 validate: opts.validate,
                 device: opts.device.clone(),
-                slab_test: None,
+                stencil_export: None,
             },
             &*window,
         )?;
@@ -318,7 +318,7 @@ impl State {
             "device: {} ({}), slab test: {:?}",
             ctx.info.name,
             ctx.info.driver_version,
-            ctx.info.slab_test
+            crate::passes::SlabTest::of(&ctx)
         );
         let d = &opts.scene.desc;
         let now = Instant::now();

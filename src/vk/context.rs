@@ -35,19 +35,6 @@ fn loader_devices_write() -> RwLockWriteGuard<'static, ()> {
     LOADER_DEVICES.write().unwrap_or_else(|e| e.into_inner())
 }
 
-/// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
-/// is kept where the depth texture's value lies in plane k's slab).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SlabTest {
-    /// The object pass writes each texel's slab index into stencil
-    /// (`VK_EXT_shader_stencil_export`), and the caustic pass draws plane k with
-    /// stencil test `== k`: rejected fragments never reach the fragment shader.
-    Stencil,
-    /// The caustic fragment shader reads the depth texture and discards (the paper's
-    /// formulation), for devices without stencil export.
-    Discard,
-}
-
 /// What the caller wants of the context.
 #[derive(Clone, Debug, Default)]
 pub struct ContextDesc {
@@ -56,8 +43,9 @@ pub struct ContextDesc {
     pub validate: bool,
     /// Case-insensitive substring of the device name; `None` picks the best device.
     pub device: Option<String>,
-    /// Force the slab test (`None`: stencil where supported).
-    pub slab_test: Option<SlabTest>,
+    /// `VK_EXT_shader_stencil_export` (the stencil slab test): `None` enables it where
+    /// the device has it, `Some(true)` requires it, `Some(false)` leaves it off.
+    pub stencil_export: Option<bool>,
 }
 
 /// What was chosen, for printing and for results files.
@@ -70,8 +58,9 @@ pub struct DeviceInfo {
     pub driver_name: String,
     pub timestamp_period_ns: f32,
     pub timestamp_valid_bits: u32,
+    /// `VK_EXT_shader_stencil_export` is enabled.
     #[serde(skip)]
-    pub slab_test: SlabTest,
+    pub stencil_export: bool,
     /// `fillModeNonSolid` is supported (and enabled): line polygon mode for wireframes.
     #[serde(skip)]
     pub wireframe: bool,
@@ -301,20 +290,19 @@ impl Context {
         let has_stencil_export = device_exts
             .iter()
             .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::shader_stencil_export::NAME));
-        let slab_test = match desc.slab_test {
-            Some(SlabTest::Stencil) if !has_stencil_export => {
+        let stencil_export = match desc.stencil_export {
+            Some(true) if !has_stencil_export => {
                 return Err(Error::Unsupported("VK_EXT_shader_stencil_export".into()));
             }
-            Some(t) => t,
-            None if has_stencil_export => SlabTest::Stencil,
-            None => SlabTest::Discard,
+            Some(wanted) => wanted,
+            None => has_stencil_export,
         };
 
         let priorities = [1.0];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let mut device_ext_names: Vec<*const c_char> = if slab_test == SlabTest::Stencil {
+        let mut device_ext_names: Vec<*const c_char> = if stencil_export {
             vec![ash::ext::shader_stencil_export::NAME.as_ptr()]
         } else {
             vec![]
@@ -401,7 +389,7 @@ impl Context {
         let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
             .check("vkCreateFence")?;
 
-        let mut info = device_info_of(&instance, physical, &props, queue_family, slab_test);
+        let mut info = device_info_of(&instance, physical, &props, queue_family, stencil_export);
         info.wireframe = wireframe;
         let surface = surface.keep().map(|s| s.with_device(&instance, &device));
         // Nothing below fails: the context takes everything over, and its `Drop`
@@ -645,7 +633,7 @@ fn device_info_of(
     physical: vk::PhysicalDevice,
     props: &vk::PhysicalDeviceProperties,
     family: u32,
-    slab_test: SlabTest,
+    stencil_export: bool,
 ) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut maintenance3 = vk::PhysicalDeviceMaintenance3Properties::default();
@@ -690,7 +678,7 @@ fn device_info_of(
         driver_name,
         timestamp_period_ns: props.limits.timestamp_period,
         timestamp_valid_bits: families[family as usize].timestamp_valid_bits,
-        slab_test,
+        stencil_export,
         wireframe: false,
         limits: Limits {
             max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,

@@ -29,7 +29,7 @@ pub use ash::vk;
 // passes write `vk::Format`; the layer's own `Buffer`, `Image`, `Result` take precedence.
 pub use ash::vk::*;
 pub use commands::{Clear, DescriptorWrite, Recorder};
-pub use context::{Context, ContextDesc, DeviceInfo, Limits, SlabTest};
+pub use context::{Context, ContextDesc, DeviceInfo, Limits};
 pub use debug::ValidationReport;
 pub use gpu_allocator::MemoryLocation;
 pub(crate) use guard::Guard;

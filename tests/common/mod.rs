@@ -8,9 +8,10 @@ use std::sync::{Condvar, Mutex};
 use std::thread::ThreadId;
 
 use caustics::output::{self, ObjectMaps};
+use caustics::passes::SlabTest;
 use caustics::passes::{FrameInputs, Renderer, Settings};
 use caustics::scene::Scene;
-use caustics::vk::{Context, ContextDesc, SlabTest};
+use caustics::vk::{Context, ContextDesc};
 
 /// A context with the validation layers on: every test that renders also proves the
 /// frame is free of validation errors.
@@ -24,7 +25,7 @@ pub fn context_with(slab_test: Option<SlabTest>) -> TestContext {
     let ctx = Context::new(&ContextDesc {
         validate: true,
         device: None,
-        slab_test,
+        stencil_export: SlabTest::stencil_export(slab_test),
     })
     .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"));
     TestContext {

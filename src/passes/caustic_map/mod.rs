@@ -46,10 +46,10 @@
 mod image_space;
 mod planes;
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, Guard, SlabTest};
+use crate::vk::{self, AttachmentDesc, Clear, Context, Guard};
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
-use super::{FrameRecorder, Layout, Method, Settings};
+use super::{FrameRecorder, Layout, Method, Settings, SlabTest};
 
 /// Planes per labelled (and, with `--fine`, timed) batch.
 pub const PLANE_BATCH: u32 = 8;
@@ -150,7 +150,7 @@ impl CausticMap {
         settings: &Settings,
         plan: BufferPlan,
     ) -> anyhow::Result<Self> {
-        let stencil = ctx.info.slab_test == SlabTest::Stencil;
+        let stencil = SlabTest::of(ctx) == SlabTest::Stencil;
         let depth_format = GpuObjectMaps::depth_format(ctx)?;
         let with_depth = stencil || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;

@@ -158,6 +158,8 @@ struct Pending {
     screenshot: bool,
     /// F9: capture the next frame with RenderDoc.
     capture: bool,
+    /// UI textures egui let go of, per frame slot: freed once that slot's frame is done.
+    ui_frees: [Vec<egui::TextureId>; crate::passes::FRAMES_IN_FLIGHT],
 }
 
 /// Everything that lives while the window is open. `ctx` holds the window's surface,

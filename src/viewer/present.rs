@@ -19,6 +19,17 @@ impl State {
     /// changed. Nothing may be in flight, so it waits for the device first.
     fn recreate(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
         self.ctx.wait_idle()?;
+        // Nothing is in flight: what egui let go of can go now, before the UI pass may
+        // be replaced.
+        let freed: Vec<_> = self
+            .pending
+            .ui_frees
+            .iter_mut()
+            .flat_map(std::mem::take)
+            .collect();
+        if let Some(p) = self.ui_pass.as_mut().filter(|_| !freed.is_empty()) {
+            p.free_textures(&freed)?;
+        }
         let size = self.window.inner_size();
         let wanted = [size.width, size.height];
         let extent = self.ctx.surface_extent(wanted)?;
@@ -107,6 +118,11 @@ impl State {
             self.ui.push_timings(&t.passes());
         }
         let slot = renderer.next_slot();
+        // That frame was the last to draw the textures egui let go of with it.
+        let freed = std::mem::take(&mut self.pending.ui_frees[slot]);
+        if let Some(pass) = self.ui_pass.as_mut().filter(|_| !freed.is_empty()) {
+            pass.free_textures(&freed)?;
+        }
         let Some((index, acquired)) = ctx.acquire_image(swapchain, slot)? else {
             self.needs_recreate = true;
             return Ok(());
@@ -166,12 +182,9 @@ impl State {
             return Err(e);
         }
         ui_drawn?;
-        if let Some((_, _, free)) = ui_frame.filter(|f| !f.2.is_empty())
-            && let Some(pass) = self.ui_pass.as_mut()
-        {
-            // Rare (egui replaces a texture): wait until no frame uses the old one.
-            ctx.wait_idle()?;
-            pass.free_textures(&free)?;
+        if let Some((_, _, free)) = ui_frame {
+            // Freed when this slot's frame is done (egui replaced a texture).
+            self.pending.ui_frees[slot].extend(free);
         }
         let presented = ctx.present(swapchain, index);
         if let Some(buffer) = copy_out {

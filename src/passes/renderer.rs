@@ -1,0 +1,580 @@
+//! The [`Renderer`]: every pass and the buffers they share for one scene and one set
+//! of settings, the frames in flight, and `record_frame`, which shows a frame in order.
+
+use glam::Vec3;
+
+use crate::gpu_shared::{WATER_VERTEX_BYTES, binding};
+use crate::optics::{self, TextureFrame};
+use crate::scene::{MAX_OBJECTS, Mesh, Scene};
+use crate::shader_compiler::ShaderSet;
+use crate::vk::{
+    self, Buffer, Context, DescriptorWrite, Guard, MemoryLocation, Recorder, TimestampPool,
+};
+
+use super::camera::{self, CameraPass};
+use super::caustic_map::{self, CausticMap};
+use super::composite::Composite;
+use super::debug_view::DebugView;
+use super::frame::{
+    BINDINGS, FRAMES_IN_FLIGHT, FrameInfo, FrameRecorder, FrameTimings, Layout,
+    PUSH_CONSTANT_BYTES, timestamp_scopes,
+};
+use super::gpu_layout::{self, GpuMesh, tone_map};
+use super::object_maps::GpuObjectMaps;
+use super::object_textures::ObjectTextures;
+use super::ripples::{self, Ripples};
+use super::{Settings, Toggles, check_limits};
+
+/// One frame's inputs, computed on the CPU: what `export` writes and tests inspect.
+pub struct FrameInputs {
+    pub time: f32,
+    pub water: Mesh,
+    /// Per water vertex, 1 where the sun reaches it and 0 in a crest's shadow.
+    pub sunlit: Vec<f32>,
+    pub frames: Vec<TextureFrame>,
+}
+
+impl FrameInputs {
+    pub fn new(scene: &Scene, settings: &Settings, time: f32) -> Self {
+        let eye = scene.camera(settings.size[0], settings.size[1]).eye;
+        let eta = scene.desc.water.eta;
+        let water = scene.surface.mesh(settings.water_grid, time);
+        Self {
+            time,
+            sunlit: scene.surface.sunlit(&water, scene.light_dir(), time),
+            water,
+            frames: scene
+                .objects
+                .iter()
+                .map(|o| {
+                    let clip = scene.surface.highest() + optics::WATER_CONTACT;
+                    TextureFrame::of_mesh(eye, &o.mesh, clip, eta)
+                })
+                .collect(),
+        }
+    }
+}
+
+/// What one frame in flight owns: its commands, its fence, its timestamps, and the
+/// host-written buffers the CPU fills while the GPU still renders the other frame.
+struct FrameSlot {
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    timestamps: TimestampPool,
+    uniforms: Buffer,
+    object_frames: Buffer,
+    water_vertices: Buffer,
+    set: vk::DescriptorSet,
+    /// Scene time of the frame it holds, while that frame is on the GPU.
+    pending: Option<f32>,
+}
+
+impl FrameSlot {
+    /// Destroys what the slot owns, in reverse order of creation; its set goes with the
+    /// renderer's pool.
+    fn destroy(self, ctx: &Context) {
+        ctx.destroy_buffer(self.water_vertices);
+        ctx.destroy_buffer(self.object_frames);
+        ctx.destroy_buffer(self.uniforms);
+        self.timestamps.destroy(ctx);
+        ctx.destroy_fence(self.fence);
+        ctx.free_command_buffer(self.cmd);
+    }
+}
+
+/// Every pass and the buffers they share, for one scene and one set of settings.
+pub struct Renderer {
+    pub settings: Settings,
+    /// Time every object and batch of planes too (see [`FrameTimings`]).
+    pub fine_timestamps: bool,
+    /// Draw this object texture over the frame instead of the eye's view.
+    pub debug_view: Option<DebugView>,
+    /// What the viewer turns on and off; `render` keeps the defaults.
+    pub toggles: Toggles,
+    layout: Layout,
+    nearest: vk::Sampler,
+    linear: vk::Sampler,
+    water_indices: Buffer,
+    water_index_count: u32,
+    meshes: Vec<GpuMesh>,
+    /// Every object's depth texture, diffuse, caustic and shaded maps.
+    maps: Vec<GpuObjectMaps>,
+    pub object_textures: ObjectTextures,
+    pub caustic_map: CausticMap,
+    pub composite: Composite,
+    pub camera: CameraPass,
+    /// Clicked ripples on the water, stepped on the GPU (see [`ripples`]).
+    pub ripples: Ripples,
+    slots: Vec<FrameSlot>,
+    next_slot: usize,
+    names: Vec<String>,
+    /// What the per-object textures bind in a scene with no objects.
+    placeholder: Option<vk::Image>,
+}
+
+pub(crate) fn spirv(bytes: &[u8]) -> Vec<u32> {
+    ash::util::read_spv(&mut std::io::Cursor::new(bytes)).expect("build.rs emits valid SPIR-V")
+}
+
+impl Renderer {
+    pub fn new(ctx: &Context, scene: &Scene, settings: Settings) -> anyhow::Result<Self> {
+        Self::with_shaders(ctx, scene, settings, &ShaderSet::built_in())
+    }
+
+    /// As [`Renderer::new`], with pipelines built from `shaders` (the viewer's hot reload).
+    pub fn with_shaders(
+        ctx: &Context,
+        scene: &Scene,
+        settings: Settings,
+        shaders: &ShaderSet,
+    ) -> anyhow::Result<Self> {
+        settings.validate()?;
+        // Checked before anything is created, so that a refusal leaves nothing behind.
+        check_limits(&ctx.info.limits, &settings)?;
+        let plan = caustic_map::plan_buffers(&ctx.info.limits, scene.objects.len(), &settings)?;
+        let names: Vec<String> = scene.objects.iter().map(|o| o.name.clone()).collect();
+        // Each object is guarded as it is made, so that a failure part way destroys what
+        // was made so far, in reverse order.
+        let set_layout = ctx.create_descriptor_set_layout(&BINDINGS, "frame bindings")?;
+        let set_layout = Guard::new(set_layout, |l| ctx.destroy_descriptor_set_layout(l));
+        let (pool, sets) = ctx.create_descriptor_sets(
+            *set_layout,
+            &BINDINGS,
+            FRAMES_IN_FLIGHT as u32,
+            "frame bindings",
+        )?;
+        let pool = Guard::new(pool, |p| ctx.destroy_descriptor_pool(p));
+        let pipeline = ctx.create_pipeline_layout(
+            &[*set_layout],
+            PUSH_CONSTANT_BYTES,
+            "frame pipeline layout",
+        )?;
+        let pipeline = Guard::new(pipeline, |p| ctx.destroy_pipeline_layout(p));
+        // The passes' view of the layout; the guards above still own its handles.
+        let layout = Layout {
+            set_layout: *set_layout,
+            pool: *pool,
+            pipeline: *pipeline,
+            shaders: shaders.clone(),
+        };
+        let sampler = |filter, name: &str| -> vk::Result<_> {
+            let sampler = ctx.create_sampler(filter, name)?;
+            Ok(Guard::new(sampler, move |s| ctx.destroy_sampler(s)))
+        };
+        let nearest = sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
+        let linear = sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
+
+        let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
+        let water_indices = ctx.create_buffer_with_data(
+            bytemuck::cast_slice(&water_mesh.indices),
+            vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+            "water surface: indices",
+        )?;
+        let water_indices = Guard::new(water_indices, |b| ctx.destroy_buffer(b));
+        let mut meshes = Guard::new(
+            Vec::with_capacity(scene.objects.len()),
+            |meshes: Vec<GpuMesh>| meshes.into_iter().rev().for_each(|m| m.destroy(ctx)),
+        );
+        for o in &scene.objects {
+            meshes.push(GpuMesh::new(ctx, &o.mesh, &o.name)?);
+        }
+
+        let maps = GpuObjectMaps::create_all(ctx, &names, settings.texture_size)?;
+        let maps = Guard::new(maps, |maps| {
+            maps.into_iter().rev().for_each(|m| m.destroy(ctx))
+        });
+        let object_textures = ObjectTextures::new(ctx, &layout, &maps)?;
+        let object_textures = Guard::new(object_textures, |p| p.destroy(ctx));
+        let caustic_map = CausticMap::new(ctx, &layout, &maps, &settings, plan)?;
+        let caustic_map = Guard::new(caustic_map, |p| p.destroy(ctx));
+        let composite = Composite::new(ctx, &layout, &maps)?;
+        let composite = Guard::new(composite, |p| p.destroy(ctx));
+        let camera = CameraPass::new(ctx, &layout, settings.size)?;
+        let camera = Guard::new(camera, |p| p.destroy(ctx));
+        let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
+        let ripples = Guard::new(ripples, |p| p.destroy(ctx));
+        let placeholder = if names.is_empty() {
+            Some(ctx.create_placeholder_texture("no objects: placeholder texture")?)
+        } else {
+            None
+        };
+        let placeholder = Guard::new(placeholder, |p| {
+            if let Some(p) = p {
+                ctx.destroy_image(p);
+            }
+        });
+
+        let mut slots = Guard::new(
+            Vec::with_capacity(FRAMES_IN_FLIGHT),
+            |slots: Vec<FrameSlot>| slots.into_iter().rev().for_each(|s| s.destroy(ctx)),
+        );
+        for (i, set) in sets.into_iter().enumerate() {
+            let host = MemoryLocation::CpuToGpu;
+            let cmd = ctx.allocate_command_buffer(&format!("frame {i}: commands"))?;
+            let cmd = Guard::new(cmd, |c| ctx.free_command_buffer(c));
+            let fence = ctx.create_fence(&format!("frame {i}: fence"))?;
+            let fence = Guard::new(fence, |f| ctx.destroy_fence(f));
+            let timestamps =
+                TimestampPool::new(ctx, timestamp_scopes(), &format!("frame {i}: timestamps"))?;
+            let timestamps = Guard::new(timestamps, |t| t.destroy(ctx));
+            let buffer = |bytes: u64, usage, name: String| -> vk::Result<_> {
+                let buffer = ctx.create_buffer(bytes, usage, host, &name)?;
+                Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+            };
+            let uniforms = buffer(
+                std::mem::size_of::<gpu_layout::FrameUniforms>() as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                format!("frame {i}: uniforms"),
+            )?;
+            let object_frames = buffer(
+                (std::mem::size_of::<gpu_layout::GpuObjectFrame>() * names.len().max(1)) as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+                format!("frame {i}: object texture frames"),
+            )?;
+            let water_vertices = buffer(
+                water_mesh.positions.len() as u64 * WATER_VERTEX_BYTES,
+                vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER,
+                format!("frame {i}: water surface vertices"),
+            )?;
+            // From here the slot owns them, and `slots` destroys it on a later failure.
+            slots.push(FrameSlot {
+                cmd: cmd.keep(),
+                fence: fence.keep(),
+                timestamps: timestamps.keep(),
+                uniforms: uniforms.keep(),
+                object_frames: object_frames.keep(),
+                water_vertices: water_vertices.keep(),
+                set,
+                pending: None,
+            });
+        }
+
+        // Nothing fails from here on: the renderer takes everything over.
+        let renderer = Self {
+            settings,
+            fine_timestamps: false,
+            debug_view: None,
+            toggles: Toggles::default(),
+            layout: Layout {
+                set_layout: set_layout.keep(),
+                pool: pool.keep(),
+                pipeline: pipeline.keep(),
+                shaders: layout.shaders,
+            },
+            nearest: nearest.keep(),
+            linear: linear.keep(),
+            water_indices: water_indices.keep(),
+            water_index_count: water_mesh.indices.len() as u32,
+            meshes: meshes.keep(),
+            maps: maps.keep(),
+            object_textures: object_textures.keep(),
+            caustic_map: caustic_map.keep(),
+            composite: composite.keep(),
+            camera: camera.keep(),
+            ripples: ripples.keep(),
+            slots: slots.keep(),
+            next_slot: 0,
+            names,
+            placeholder: placeholder.keep(),
+        };
+        for slot in &renderer.slots {
+            renderer.write_descriptors(ctx, slot);
+        }
+        Ok(renderer)
+    }
+
+    fn write_descriptors(&self, ctx: &Context, slot: &FrameSlot) {
+        let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+        let depth_read = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+        // Unused array elements repeat the first object's views so that every
+        // descriptor is valid; a scene with no objects binds a placeholder instead.
+        let placeholder = self.placeholder.as_ref().map(|p| p.sampled_view);
+        let fill = |views: Vec<vk::ImageView>, layout: vk::ImageLayout| {
+            (0..MAX_OBJECTS)
+                .map(|i| match (views.get(i).or(views.first()), placeholder) {
+                    (Some(v), _) => (*v, layout),
+                    (None, Some(p)) => (p, read_only),
+                    (None, None) => unreachable!("a scene without objects has a placeholder"),
+                })
+                .collect::<Vec<_>>()
+        };
+        let views = |image: fn(&GpuObjectMaps) -> &vk::Image| {
+            self.maps
+                .iter()
+                .map(|m| image(m).sampled_view)
+                .collect::<Vec<_>>()
+        };
+        ctx.write_descriptors(
+            slot.set,
+            &[
+                DescriptorWrite::Uniform(binding::FRAME, &slot.uniforms),
+                DescriptorWrite::Storage(binding::OBJECTS, &slot.object_frames),
+                DescriptorWrite::Storage(binding::WATER_VERTICES, &slot.water_vertices),
+                DescriptorWrite::Storage(binding::WATER_INDICES, &self.water_indices),
+                DescriptorWrite::Images(
+                    binding::DEPTH_TEXTURES,
+                    self.nearest,
+                    fill(views(|m| &m.depth), depth_read),
+                ),
+                DescriptorWrite::Images(
+                    binding::DIFFUSE_MAPS,
+                    self.nearest,
+                    fill(views(|m| &m.diffuse), read_only),
+                ),
+                DescriptorWrite::Images(
+                    binding::CAUSTIC_MAPS,
+                    self.nearest,
+                    fill(views(|m| &m.caustic), read_only),
+                ),
+                DescriptorWrite::Images(
+                    binding::SHADED_MAPS,
+                    self.linear,
+                    fill(views(|m| &m.shaded), read_only),
+                ),
+                DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
+                DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
+            ],
+        );
+    }
+
+    /// Writes one frame's inputs into the slot's host-visible buffers.
+    fn upload(
+        slot: &mut FrameSlot,
+        scene: &Scene,
+        settings: &Settings,
+        toggles: Toggles,
+        inputs: &FrameInputs,
+    ) {
+        let uniforms = gpu_layout::frame_uniforms(scene, settings, toggles, inputs);
+        slot.uniforms.write(bytemuck::bytes_of(&uniforms));
+        let frames = gpu_layout::object_frames(scene, inputs);
+        if !frames.is_empty() {
+            slot.object_frames.write(bytemuck::cast_slice(&frames));
+        }
+        let vertices = gpu_layout::water_vertices(inputs);
+        slot.water_vertices.write(bytemuck::cast_slice(&vertices));
+    }
+
+    /// Submits the frame at `time` without waiting for it, as a real-time renderer
+    /// does: the CPU prepares this frame while the GPU renders the previous one. Returns
+    /// the timings of the frame that last used this slot, now complete.
+    pub fn submit(
+        &mut self,
+        ctx: &Context,
+        scene: &Scene,
+        time: f32,
+    ) -> anyhow::Result<Option<FrameTimings>> {
+        self.submit_with(ctx, scene, time, &[], &[], |_, _| {})
+    }
+
+    /// The frame slot the next [`Renderer::submit_with`] uses.
+    pub fn next_slot(&self) -> usize {
+        self.next_slot
+    }
+
+    /// Waits for the frame that last used the next slot, so that what belongs to that
+    /// slot outside the renderer (a swapchain's acquire semaphore) is free; its timings.
+    pub fn wait_next(&mut self, ctx: &Context) -> anyhow::Result<Option<FrameTimings>> {
+        self.wait_slot(ctx, self.next_slot)
+    }
+
+    /// As [`Renderer::submit`], for a window: the submission waits for `waits` (each
+    /// before its stage) and signals `signals`, and `extra` records commands after the
+    /// camera pass, outside the timed frame (the blit to a swapchain image). It gets the
+    /// frame image, in [`camera::FRAME_LAYOUT`].
+    pub fn submit_with(
+        &mut self,
+        ctx: &Context,
+        scene: &Scene,
+        time: f32,
+        waits: &[(vk::Semaphore, vk::PipelineStageFlags)],
+        signals: &[vk::Semaphore],
+        extra: impl FnOnce(&Recorder<'_>, &vk::Image),
+    ) -> anyhow::Result<Option<FrameTimings>> {
+        let index = self.next_slot;
+        self.next_slot = (index + 1) % self.slots.len();
+        let finished = self.wait_slot(ctx, index)?;
+
+        let inputs = FrameInputs::new(scene, &self.settings, time);
+        let sky = tone_map(Vec3::from(scene.desc.light.sky) * scene.desc.light.irradiance);
+        let info = FrameInfo {
+            names: &self.names,
+            planes: self.settings.planes,
+            water_vertices: inputs.water.positions.len() as u32,
+            water_triangles: inputs.water.triangle_count() as u32,
+            sky: [sky.x, sky.y, sky.z, 1.0],
+            fine: self.fine_timestamps,
+        };
+        // The slots leave `self` while one is recorded, so that the passes can be borrowed.
+        let mut slots = std::mem::take(&mut self.slots);
+        let slot = &mut slots[index];
+        Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
+        let ripple_step = self.ripples.next_step();
+        let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
+            self.record_frame(ctx, slot, &info, ripple_step);
+            extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
+            ctx.end_and_submit_with(slot.cmd, slot.fence, waits, signals)
+        });
+        if recorded.is_ok() {
+            slot.pending = Some(time);
+        }
+        self.slots = slots;
+        recorded?;
+        Ok(finished)
+    }
+
+    /// Waits for the frame in slot `index`, if any, and reads its timestamps.
+    fn wait_slot(&mut self, ctx: &Context, index: usize) -> anyhow::Result<Option<FrameTimings>> {
+        let slot = &mut self.slots[index];
+        let Some(time) = slot.pending.take() else {
+            return Ok(None);
+        };
+        ctx.wait_and_reset(slot.fence)?;
+        Ok(Some(FrameTimings {
+            time,
+            scopes: slot.timestamps.read(ctx)?,
+        }))
+    }
+
+    /// Waits for every frame in flight; their timings, oldest first.
+    pub fn finish(&mut self, ctx: &Context) -> anyhow::Result<Vec<FrameTimings>> {
+        let n = self.slots.len();
+        let mut done = Vec::new();
+        for i in 0..n {
+            if let Some(t) = self.wait_slot(ctx, (self.next_slot + i) % n)? {
+                done.push(t);
+            }
+        }
+        Ok(done)
+    }
+
+    /// Renders the frame at `time` and waits for it: what `render` and the tests run.
+    pub fn render(
+        &mut self,
+        ctx: &Context,
+        scene: &Scene,
+        time: f32,
+    ) -> anyhow::Result<FrameTimings> {
+        self.finish(ctx)?;
+        self.submit(ctx, scene, time)?;
+        self.finish(ctx)?
+            .pop()
+            .ok_or_else(|| anyhow::anyhow!("the frame was not submitted"))
+    }
+
+    /// The whole frame, in the paper's order.
+    fn record_frame(
+        &self,
+        ctx: &Context,
+        slot: &mut FrameSlot,
+        info: &FrameInfo<'_>,
+        ripple_step: ripples::Step,
+    ) {
+        let FrameSlot {
+            cmd,
+            timestamps,
+            water_vertices,
+            set,
+            ..
+        } = slot;
+        let rec = Recorder::new(ctx, *cmd);
+        timestamps.reset(ctx, *cmd);
+        rec.host_to_shaders_barrier();
+        let mut f = FrameRecorder {
+            rec,
+            info,
+            layout: self.layout.pipeline,
+            set: *set,
+            scopes: timestamps,
+        };
+        f.begin("frame", true);
+
+        self.ripples.record(&mut f, ripple_step);
+
+        f.begin(ObjectTextures::NAME, true);
+        self.object_textures
+            .record(&mut f, &self.meshes, &self.maps);
+        f.end();
+
+        f.begin(CausticMap::NAME, true);
+        self.caustic_map.record(&mut f, &self.maps);
+        f.end();
+
+        f.begin(Composite::NAME, true);
+        self.composite.record(&mut f, &self.maps);
+        f.end();
+
+        f.begin(CameraPass::NAME, true);
+        self.camera.record(
+            &mut f,
+            &self.meshes,
+            water_vertices,
+            &self.water_indices,
+            self.water_index_count,
+            camera::Overlays {
+                wireframe: self.toggles.wireframe,
+                debug_view: self
+                    .debug_view
+                    .filter(|d| (d.object as usize) < self.meshes.len()),
+            },
+        );
+        f.end();
+
+        f.end();
+    }
+
+    pub fn object_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Every object's textures, as the last frame left them.
+    pub fn object_maps(&self) -> &[GpuObjectMaps] {
+        &self.maps
+    }
+
+    /// Bytes of GPU memory each object's textures hold:
+    /// `(object, depth texture + diffuse map + caustic map + shaded map)`.
+    pub fn texture_bytes(&self) -> Vec<(String, u64)> {
+        self.maps
+            .iter()
+            .map(|m| (m.name.clone(), m.bytes()))
+            .collect()
+    }
+
+    /// Bytes of the caustic pass's beam lists, which grow with planes x water triangles.
+    pub fn beam_list_bytes(&self, ctx: &Context) -> u64 {
+        ctx.memory_report()
+            .iter()
+            .filter(|(n, _)| n == "caustic map: beam lists")
+            .map(|(_, b)| b)
+            .sum()
+    }
+
+    /// Waits for the GPU, then destroys everything in reverse order of creation.
+    pub fn destroy(mut self, ctx: &Context) {
+        let _ = self.finish(ctx);
+        for slot in self.slots {
+            slot.destroy(ctx);
+        }
+        if let Some(p) = self.placeholder {
+            ctx.destroy_image(p);
+        }
+        self.ripples.destroy(ctx);
+        self.camera.destroy(ctx);
+        self.composite.destroy(ctx);
+        self.caustic_map.destroy(ctx);
+        self.object_textures.destroy(ctx);
+        for m in self.maps {
+            m.destroy(ctx);
+        }
+        for m in self.meshes {
+            m.destroy(ctx);
+        }
+        ctx.destroy_buffer(self.water_indices);
+        ctx.destroy_sampler(self.linear);
+        ctx.destroy_sampler(self.nearest);
+        ctx.destroy_pipeline_layout(self.layout.pipeline);
+        ctx.destroy_descriptor_pool(self.layout.pool);
+        ctx.destroy_descriptor_set_layout(self.layout.set_layout);
+    }
+}

@@ -1,0 +1,193 @@
+//! What a frame is rendered with, apart from the scene: the caustic method, the slab
+//! test, the sizes, the toggles the viewer flips, and their checks against the device.
+
+use crate::gpu_shared::WATER_VERTEX_BYTES;
+use crate::vk::{self, Context};
+
+use super::MAX_PLANES;
+
+/// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
+/// is kept where the depth texture's value lies in plane k's slab).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SlabTest {
+    /// The object pass writes each texel's slab index into stencil
+    /// (`VK_EXT_shader_stencil_export`), and the caustic pass draws plane k with
+    /// stencil test `== k`: rejected fragments never reach the fragment shader.
+    Stencil,
+    /// The caustic fragment shader reads the depth texture and discards (the paper's
+    /// formulation), for devices without stencil export.
+    Discard,
+}
+
+impl SlabTest {
+    /// The slab test a context runs: the stencil test where it enabled stencil export.
+    pub fn of(ctx: &Context) -> Self {
+        if ctx.info.stencil_export {
+            SlabTest::Stencil
+        } else {
+            SlabTest::Discard
+        }
+    }
+
+    /// What a context must enable for `test` ([`vk::ContextDesc::stencil_export`]);
+    /// `None` leaves the choice to the device.
+    pub fn stencil_export(test: Option<SlabTest>) -> Option<bool> {
+        test.map(|t| t == SlabTest::Stencil)
+    }
+}
+
+/// How the caustic map finds where each beam lands (see [`caustic_map`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's: every beam meets every reference plane; a plane keeps the fragments
+    /// whose depth lies in its slab.
+    #[default]
+    Planes,
+    /// Image-space caustic mapping (Shah et al., Wallace): every water vertex's light ray
+    /// is marched through the depth texture to the surface it meets first, and each water
+    /// triangle is drawn at its vertices' hit points.
+    ImageSpace,
+}
+
+impl Method {
+    pub const ALL: [Method; 2] = [Method::Planes, Method::ImageSpace];
+
+    /// The name the command line and the results files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Planes => "planes",
+            Method::ImageSpace => "image-space",
+        }
+    }
+
+    /// The other method (the viewer's M key).
+    pub fn other(self) -> Method {
+        match self {
+            Method::Planes => Method::ImageSpace,
+            Method::ImageSpace => Method::Planes,
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown method {s:?}: expected planes or image-space"))
+    }
+}
+
+/// What a frame is rendered with, apart from the scene.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Settings {
+    /// How the caustic map is made.
+    pub method: Method,
+    /// Number of reference planes `N` per object (with [`Method::ImageSpace`]: samples of
+    /// each light ray's march, at the planes' depths).
+    pub planes: u32,
+    /// Output width and height.
+    pub size: [u32; 2],
+    /// Width and height of every object texture.
+    pub texture_size: u32,
+    /// Water vertices per side.
+    pub water_grid: u32,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            method: Method::Planes,
+            planes: 16,
+            size: [512, 512],
+            texture_size: 512,
+            water_grid: 128,
+        }
+    }
+}
+
+impl Settings {
+    pub fn validate(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            (1..=MAX_PLANES).contains(&self.planes),
+            "the number of reference planes must be within 1..={MAX_PLANES}, got {}",
+            self.planes
+        );
+        anyhow::ensure!(
+            self.size.iter().all(|s| (1..=8192).contains(s)),
+            "the output size must be within 1..=8192 per side"
+        );
+        anyhow::ensure!(
+            (8..=8192).contains(&self.texture_size),
+            "the texture size must be within 8..=8192"
+        );
+        anyhow::ensure!(
+            (2..=2048).contains(&self.water_grid),
+            "the water grid must be within 2..=2048 vertices per side"
+        );
+        Ok(())
+    }
+}
+
+/// Steps of the picture the viewer turns on and off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Toggles {
+    /// Off: the composite lights objects as flat water would, evenly (`glsl/composite.frag`).
+    pub caustics: bool,
+    /// Off: eye rays go straight through the water surface.
+    pub refraction: bool,
+    /// A wireframe of the water surface over the frame, where the device draws lines
+    /// (`fillModeNonSolid`).
+    pub wireframe: bool,
+}
+
+impl Default for Toggles {
+    fn default() -> Self {
+        Self {
+            caustics: true,
+            refraction: true,
+            wireframe: false,
+        }
+    }
+}
+
+/// Checks the sizes `settings` ask for against the device's limits (the method's
+/// buffers are checked by [`caustic_map::plan_buffers`], which splits them first).
+pub fn check_limits(limits: &vk::Limits, settings: &Settings) -> anyhow::Result<()> {
+    let max = limits.max_image_dimension_2d;
+    anyhow::ensure!(
+        settings.size.iter().all(|s| *s <= max),
+        "the output size {}x{} exceeds this device's largest image side (maxImageDimension2D {max}): lower --size",
+        settings.size[0],
+        settings.size[1]
+    );
+    anyhow::ensure!(
+        settings.texture_size <= max,
+        "the texture size {} exceeds this device's largest image side (maxImageDimension2D {max}): lower --texture-size",
+        settings.texture_size
+    );
+    // The push constants: four indices (glsl/common.glsl's Push block).
+    anyhow::ensure!(
+        limits.max_push_constants_size >= 16,
+        "this device allows {} bytes of push constants; the renderer needs 16",
+        limits.max_push_constants_size
+    );
+    let water_bytes = (settings.water_grid as u64).pow(2) * WATER_VERTEX_BYTES;
+    anyhow::ensure!(
+        water_bytes <= limits.max_storage_buffer(),
+        "the water grid {} needs {} MiB of water vertices, more than this device's storage buffers hold ({} MiB): lower --water-grid",
+        settings.water_grid,
+        water_bytes >> 20,
+        limits.max_storage_buffer() >> 20
+    );
+    Ok(())
+}

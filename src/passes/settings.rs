@@ -36,7 +36,7 @@ impl SlabTest {
     }
 }
 
-/// How the caustic map finds where each beam lands (see [`caustic_map`]).
+/// How the caustic map finds where each beam lands (see [`caustic_map`](super::caustic_map)).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
@@ -161,7 +161,7 @@ impl Default for Toggles {
 }
 
 /// Checks the sizes `settings` ask for against the device's limits (the method's
-/// buffers are checked by [`caustic_map::plan_buffers`], which splits them first).
+/// buffers are checked by [`plan_buffers`](super::caustic_map::plan_buffers), which splits them first).
 pub fn check_limits(limits: &vk::Limits, settings: &Settings) -> anyhow::Result<()> {
     let max = limits.max_image_dimension_2d;
     anyhow::ensure!(

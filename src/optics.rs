@@ -4,7 +4,7 @@
 //! object's texture frame (once a frame), for `export`, and in tests that check the
 //! GPU against analytic values. Keep the two files in step: tests compare them.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use serde::Serialize;
 
 use crate::scene::Mesh;
@@ -149,6 +149,39 @@ pub fn slab_of(z: f32, n: u32) -> Option<u32> {
         .then(|| ((z * n as f32) as u32).min(n - 1))
 }
 
+/// `|A_d|`: the area of triangle `q` across `v` (beams folded past a focus keep theirs).
+pub fn area_across(q: [Vec3; 3], v: Vec3) -> f32 {
+    0.5 * (q[1] - q[0]).cross(q[2] - q[0]).dot(v).abs()
+}
+
+/// Paper eq. 3's `I_c` (flux per unit area across the ray) where the receiver is a
+/// surface of normal `n` rather than the plane across `v`: `plane` is the flux per unit
+/// area of that plane. The surface over a unit of plane area has area `1 / |n . v|` and
+/// meets light along `t` at `|n . t|` (clamped at [`MIN_CROSS_COS`] for grazing rays).
+/// In `f64` for the reference's sums; the shaders' `caustic_corner` does the same in `f32`.
+pub fn surface_intensity(plane: f64, n: Vec3, v: Vec3, t: Vec3) -> f64 {
+    plane * n.dot(v).abs() as f64 / n.dot(t).abs().max(MIN_CROSS_COS) as f64
+}
+
+/// The one-texel splat's corners around the texel centre, in texels: legs of 1.35
+/// texels, so that the centre is inside and every other centre outside.
+pub const SPLAT_OFFSETS: [Vec2; 3] = [
+    Vec2::new(-0.45, -0.45),
+    Vec2::new(0.9, -0.45),
+    Vec2::new(-0.45, 0.9),
+];
+
+/// One corner of the triangle a beam draws into an object's caustic map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CausticCorner {
+    /// Where the corner lies in the map (`x'`, `y'`).
+    pub tex: Vec2,
+    /// `I_c`: flux per unit area across the corner's ray (or the beam's mean ray).
+    pub intensity: f32,
+    /// Flux per unit area of the plane across `v_r`.
+    pub plane_irradiance: f32,
+}
+
 /// Sunlight entering the water through one triangle, the source of one beam.
 #[derive(Clone, Copy, Debug)]
 pub struct Beam {
@@ -215,8 +248,59 @@ impl Beam {
     /// Paper eq. 3 at corner `i` of the intersection triangle `q` on a plane of normal `v`:
     /// `I_c = Phi / (|A_d| |t_i . v|) exp(-K s_i)`.
     pub fn intensity(&self, q: [Vec3; 3], s: [f32; 3], v: Vec3, absorption: f32, i: usize) -> f32 {
-        let area = 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).dot(v).abs();
-        self.flux / (area * self.rays[i].dot(v).abs()) * (-absorption * s[i]).exp()
+        self.flux / (area_across(q, v) * self.rays[i].dot(v).abs()) * (-absorption * s[i]).exp()
+    }
+}
+
+impl Beam {
+    /// `caustic_corner` of `glsl/common.glsl`: paper eq. 3 at corner `i` of the receiver
+    /// triangle `q` (distances `s` along the rays) in `frame`'s `size` x `size` caustic
+    /// map. The receiver is the plane across `v_r` (`surface` `None`) or a surface of
+    /// normal `n` through `q` ([`surface_intensity`]). A beam whose `|A_d|` is under a
+    /// texel becomes the one-texel splat: the texel centre nearest the centroid plus
+    /// [`SPLAT_OFFSETS`], the whole flux over one texel, absorbed along the mean `s`, and
+    /// the mean ray. `None` where the beam carries no flux.
+    #[allow(clippy::too_many_arguments)]
+    pub fn caustic_corner(
+        &self,
+        frame: &TextureFrame,
+        size: u32,
+        q: [Vec3; 3],
+        s: [f32; 3],
+        i: usize,
+        absorption: f32,
+        surface: Option<Vec3>,
+    ) -> Option<CausticCorner> {
+        // NaN flux draws nothing too, as the shader's `!(flux > 0.0)`.
+        if self.flux.is_nan() || self.flux <= 0.0 {
+            return None;
+        }
+        let v = frame.v;
+        let area_d = area_across(q, v);
+        let texel = frame.texel_area([size, size]);
+        let receive = |plane: f32, t: Vec3| match surface {
+            Some(n) => surface_intensity(plane as f64, n, v, t) as f32,
+            None => plane / t.dot(v).abs(),
+        };
+        if area_d >= texel {
+            let plane = self.flux / area_d * (-absorption * s[i]).exp();
+            Some(CausticCorner {
+                tex: frame.to_texture(q[i]).truncate(),
+                intensity: receive(plane, self.rays[i]),
+                plane_irradiance: plane,
+            })
+        } else {
+            let plane = self.flux / texel * (-absorption * (s[0] + s[1] + s[2]) / 3.0).exp();
+            let mean_t = (self.rays[0] + self.rays[1] + self.rays[2]).normalize();
+            let size = size as f32;
+            let centroid = frame.to_texture((q[0] + q[1] + q[2]) / 3.0).truncate();
+            let centre = ((centroid * size).floor() + 0.5) / size;
+            Some(CausticCorner {
+                tex: centre + SPLAT_OFFSETS[i] / size,
+                intensity: receive(plane, mean_t),
+                plane_irradiance: plane,
+            })
+        }
     }
 }
 

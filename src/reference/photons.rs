@@ -267,8 +267,7 @@ impl Context<'_> {
                     // area is `texel_area / |n . v_r|`, its irradiance `|n . t|` of that.
                     let c = g.corners[hit.triangle as usize];
                     let n = (c[1] - c[0]).cross(c[2] - c[0]).normalize_or(Vec3::Y);
-                    let intensity = plane * n.dot(f.v).abs() as f64
-                        / n.dot(t).abs().max(crate::optics::MIN_CROSS_COS) as f64;
+                    let intensity = crate::optics::surface_intensity(plane, n, f.v, t);
                     out.deposits
                         .push((o as u32, texel, intensity as f32, plane as f32));
                     out.flux.in_maps += landed;

@@ -30,6 +30,7 @@ mod common;
 
 use bytemuck::{Pod, Zeroable};
 use caustics::optics::{self, Beam, TextureFrame};
+use caustics::passes::{FrameUniforms, GpuObjectFrame};
 use caustics::vk::{self, DescriptorWrite, MemoryLocation, Recorder};
 use glam::Vec3;
 
@@ -65,34 +66,6 @@ struct GpuResult {
     loaded_t: [[f32; 4]; 3],
     corner: [f32; 4],
     tone: [f32; 4],
-}
-
-/// `Frame` of common.glsl (std140: a mat4 and vec4s).
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct FrameUniforms {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    light: [f32; 4],
-    t_mean: [f32; 4],
-    water: [f32; 4],
-    sky: [f32; 4],
-    deep: [f32; 4],
-    counts: [u32; 4],
-    toggles: [u32; 4],
-}
-
-/// `ObjectFrame` of common.glsl (std430).
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct GpuObjectFrame {
-    a: [f32; 4],
-    b: [f32; 4],
-    v: [f32; 4],
-    extent: [f32; 4],
-    albedo: [f32; 4],
-    tiles: [f32; 4],
-    grout: [f32; 4],
 }
 
 const _: () = {

@@ -73,30 +73,32 @@ pub const WATER_VERTEX_INPUT: vk::VertexInput = (
     ],
 );
 
+/// `Frame` of `glsl/common.glsl` (std140: a mat4 and vec4s), as the CPU fills it.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-pub(super) struct FrameUniforms {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    light: [f32; 4],
-    t_mean: [f32; 4],
-    water: [f32; 4],
-    sky: [f32; 4],
-    deep: [f32; 4],
-    counts: [u32; 4],
-    toggles: [u32; 4],
+pub struct FrameUniforms {
+    pub view_proj: [[f32; 4]; 4],
+    pub eye: [f32; 4],
+    pub light: [f32; 4],
+    pub t_mean: [f32; 4],
+    pub water: [f32; 4],
+    pub sky: [f32; 4],
+    pub deep: [f32; 4],
+    pub counts: [u32; 4],
+    pub toggles: [u32; 4],
 }
 
+/// `ObjectFrame` of `glsl/common.glsl` (std430: vec4s), one per object.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-pub(super) struct GpuObjectFrame {
-    a: [f32; 4],
-    b: [f32; 4],
-    v: [f32; 4],
-    extent: [f32; 4],
-    albedo: [f32; 4],
-    tiles: [f32; 4],
-    grout: [f32; 4],
+pub struct GpuObjectFrame {
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    pub v: [f32; 4],
+    pub extent: [f32; 4],
+    pub albedo: [f32; 4],
+    pub tiles: [f32; 4],
+    pub grout: [f32; 4],
 }
 
 // The blocks as `glsl/common.glsl` lays them out (std140 `Frame`, std430 `ObjectFrame`):

@@ -43,6 +43,27 @@ pub(super) fn plan(
     })
 }
 
+/// Zeroes `buffer` for the compute shaders that follow. The first barrier orders the
+/// fill after `done` (the stages and accesses that last used the buffer) with `before`
+/// as its destination (the transfer, and any compute that must wait too); the second
+/// makes the zeros visible to compute reads and writes.
+fn zero_for_compute(
+    f: &FrameRecorder<'_>,
+    buffer: &Buffer,
+    done: (vk::PipelineStageFlags, vk::AccessFlags),
+    before: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    use vk::{AccessFlags as A, PipelineStageFlags as S};
+    f.rec.memory_barrier(done.0, done.1, before.0, before.1);
+    f.rec.fill_buffer(buffer, 0);
+    f.rec.memory_barrier(
+        S::TRANSFER,
+        A::TRANSFER_WRITE,
+        S::COMPUTE_SHADER,
+        A::SHADER_READ | A::SHADER_WRITE,
+    );
+}
+
 /// Byte offset of the indirect draw of object `o`'s list for plane `k`.
 fn draw_offset(o: usize, k: u32) -> u64 {
     ((o * MAX_PLANES as usize + k as usize) * 16) as u64
@@ -170,18 +191,11 @@ impl Planes {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // The previous frame's caustic pass has written and read the tiles before they
         // reset.
-        f.rec.memory_barrier(
-            S::COMPUTE_SHADER,
-            A::SHADER_WRITE,
-            S::TRANSFER,
-            A::TRANSFER_WRITE,
-        );
-        f.rec.fill_buffer(&self.slab_tiles, 0);
-        f.rec.memory_barrier(
-            S::TRANSFER,
-            A::TRANSFER_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_READ | A::SHADER_WRITE,
+        zero_for_compute(
+            f,
+            &self.slab_tiles,
+            (S::COMPUTE_SHADER, A::SHADER_WRITE),
+            (S::TRANSFER, A::TRANSFER_WRITE),
         );
         f.begin(&format!("{}: slab tiles", CausticMap::NAME), f.info.fine);
         for (o, m) in maps.iter().enumerate() {
@@ -204,18 +218,17 @@ impl Planes {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // Earlier draws (the previous frame's, or batch's) have read the lists and their
         // draws, and the compute writes that made them are done, before they reset.
-        f.rec.memory_barrier(
-            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
-            A::SHADER_WRITE,
-            S::TRANSFER | S::COMPUTE_SHADER,
-            A::TRANSFER_WRITE | A::SHADER_WRITE,
-        );
-        f.rec.fill_buffer(&self.beam_draws, 0);
-        f.rec.memory_barrier(
-            S::TRANSFER,
-            A::TRANSFER_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_READ | A::SHADER_WRITE,
+        zero_for_compute(
+            f,
+            &self.beam_draws,
+            (
+                S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+            ),
+            (
+                S::TRANSFER | S::COMPUTE_SHADER,
+                A::TRANSFER_WRITE | A::SHADER_WRITE,
+            ),
         );
         f.begin(&format!("{}: beam lists", CausticMap::NAME), f.info.fine);
         let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));

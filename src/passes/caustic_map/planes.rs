@@ -10,7 +10,12 @@ use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, Memor
 
 use super::{BufferPlan, CausticMap, PLANE_BATCH, Targets, groups_2d};
 
-const _: () = assert!(method_binding::SLAB_TILES == 0, "binding 0 starts the set");
+// The set binds the three buffers in this order (`PassSet::new` numbers them from 0).
+const _: () = assert!(
+    method_binding::SLAB_TILES == 0
+        && method_binding::BEAM_LISTS == 1
+        && method_binding::BEAM_DRAWS == 2
+);
 
 /// Bytes of one beam-list entry (a water triangle's index, maybe with `CLIPPED_HALF`).
 const ENTRY_BYTES: u64 = 4;
@@ -108,10 +113,7 @@ impl Planes {
             storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
             "caustic map: beam draws",
         )?;
-        // The set's bindings, at the shaders' numbers.
-        let mut buffers = [&*slab_tiles; 3];
-        buffers[method_binding::BEAM_LISTS as usize] = &beam_lists;
-        buffers[method_binding::BEAM_DRAWS as usize] = &beam_draws;
+        let buffers = [&*slab_tiles, &*beam_lists, &*beam_draws];
         let set = PassSet::new(ctx, layout, &buffers, "caustic map: planes method bindings")?;
         let set = Guard::new(set, |s| s.destroy(ctx));
         // Additive blending, and fragments at depth 1, the depth texture's clear value,

@@ -1,7 +1,9 @@
 #version 450
 // Caustic map: additive blending of every accepted fragment. A fragment is accepted
 // where the depth texture's value lies in plane k's slab: with SLAB_DISCARD by reading
-// the depth texture here, otherwise by the stencil test before this shader runs.
+// the depth texture here, otherwise by the stencil test before this shader runs. With
+// shadows on, only the share of the texel the refracted sun reaches takes the beam in
+// (its visibility map).
 #include "common.glsl"
 
 #ifndef SLAB_DISCARD
@@ -14,8 +16,9 @@ layout(location = 0) out vec2 caustic;
 
 void main() {
 #ifdef SLAB_DISCARD
-    float d = texelFetch(depth_textures[pc.indices.x], ivec2(gl_FragCoord.xy), 0).r;
+    float d = texelFetch(depth_texture(pc.indices.x), ivec2(gl_FragCoord.xy), 0).r;
     if (slab_of(d, planes()) != pc.indices.y) discard;
 #endif
-    caustic = vec2(intensity, plane_irradiance);
+    float visible = shadows_on() ? texelFetch(visibility_map(pc.indices.x), ivec2(gl_FragCoord.xy), 0).r : 1.0;
+    caustic = visible * vec2(intensity, plane_irradiance);
 }

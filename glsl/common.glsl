@@ -9,6 +9,16 @@
 // the BINDING_* numbers come from src/gpu_shared.rs as macro definitions: see there for
 // what each means.
 
+// A light frame: an orthographic box along direction v (the sun's L in air, t_mean
+// under the water), mapping world p to ((p.a, p.b, p.v) - min) / extent as an object's
+// texture frame does; its depth map holds the first surface along v.
+struct LightFrame {
+    vec4 a;        // xyz: axis a, w: a_min
+    vec4 b;        // xyz: axis b, w: b_min
+    vec4 v;        // xyz: direction, w: z_min
+    vec4 extent;   // xyz: (a_ext, b_ext, z_ext)
+};
+
 layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     mat4 view_proj;
     vec4 eye;      // xyz: eye position, w: time
@@ -18,7 +28,10 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit, w: highest water height
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
-    uvec4 toggles; // x: caustics on (1) or flat-water light (0), y: refraction on (1) or off (0)
+    uvec4 toggles; // x: caustics on (1) or flat-water light (0), y: refraction on (1) or off (0),
+                   // z: light visibility (shadows) on (1) or the paper's model (0)
+    LightFrame sun;          // along L, over the water and what stands above it
+    LightFrame under_water;  // along t_mean, over every object under the water
 } frame;
 
 struct ObjectFrame {
@@ -39,10 +52,30 @@ readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_VERTICES, std430) buffer WaterVertices { vec4 water_vertices[]; };
 layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIndices { uint water_indices[]; };
-layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textures[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX_OBJECTS];
+// Sampled images and two samplers, combined where they are read (depth_texture(o) and
+// the like): combined image samplers would count against the 32 samplers a stage may
+// see on some devices.
+layout(set = 0, binding = BINDING_NEAREST_SAMPLER) uniform sampler nearest_sampler;
+layout(set = 0, binding = BINDING_LINEAR_SAMPLER) uniform sampler linear_sampler;
+layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform texture2D depth_images[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform texture2D diffuse_images[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform texture2D caustic_images[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_SHADED_MAPS) uniform texture2D shaded_images[MAX_OBJECTS];
+#define depth_texture(o) sampler2D(depth_images[o], nearest_sampler)
+#define diffuse_map(o) sampler2D(diffuse_images[o], nearest_sampler)
+#define caustic_map(o) sampler2D(caustic_images[o], nearest_sampler)
+#define shaded_map(o) sampler2D(shaded_images[o], linear_sampler)
+// Light visibility (light_visibility.rs): the depth maps along the sun and along t_mean,
+// each object's visibility map (the share of each texel the refracted sun reaches), and
+// per water triangle the share of it the sun reaches.
+layout(set = 0, binding = BINDING_SUN_DEPTH) uniform texture2D sun_depth_image;
+layout(set = 0, binding = BINDING_UNDER_WATER_DEPTH) uniform texture2D under_water_depth_image;
+layout(set = 0, binding = BINDING_VISIBILITY_MAPS) uniform texture2D visibility_images[MAX_OBJECTS];
+#define visibility_map(o) sampler2D(visibility_images[o], nearest_sampler)
+#ifndef WRITES_WATER_SUNLIT
+readonly
+#endif
+layout(set = 0, binding = BINDING_WATER_SUNLIT, std430) buffer WaterSunlit { float water_sunlit[]; };
 #ifdef PLANES_METHOD
 // The planes method's own set. Which slabs hold surface in each tile of an object's
 // textures: per object, per tile of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs
@@ -94,10 +127,65 @@ layout(push_constant) uniform Push { uvec4 indices; } pc;
 uint planes() { return frame.counts.x; }
 bool caustics_on() { return frame.toggles.x != 0u; }
 bool refraction_on() { return frame.toggles.y != 0u; }
+bool shadows_on() { return frame.toggles.z != 0u; }
 
-vec3 to_texture(ObjectFrame f, vec3 p) {
-    return (vec3(dot(p, f.a.xyz), dot(p, f.b.xyz), dot(p, f.v.xyz)) - vec3(f.a.w, f.b.w, f.v.w))
-        / f.extent.xyz;
+vec3 to_box(vec4 a, vec4 b, vec4 v, vec4 extent, vec3 p) {
+    return (vec3(dot(p, a.xyz), dot(p, b.xyz), dot(p, v.xyz)) - vec3(a.w, b.w, v.w)) / extent.xyz;
+}
+
+vec3 to_texture(ObjectFrame f, vec3 p) { return to_box(f.a, f.b, f.v, f.extent, p); }
+
+// The world point at (x', y', z') of object frame f.
+vec3 from_texture(ObjectFrame f, vec3 t) {
+    vec3 q = vec3(f.a.w, f.b.w, f.v.w) + t * f.extent.xyz;
+    return f.a.xyz * q.x + f.b.xyz * q.y + f.v.xyz * q.z;
+}
+
+vec3 to_light(LightFrame f, vec3 p) { return to_box(f.a, f.b, f.v, f.extent, p); }
+
+// The tolerance of a depth-map test at a surface whose normal makes cosine cos_n with
+// the light, so that a surface does not shadow itself where its depth changes across
+// the taps (1.5 texels apart at most): 2 mm, plus two texels' width times the slope's
+// tangent (at most 8), in the frame's normalised depth.
+float light_tolerance(texture2D depth, LightFrame f, float cos_n) {
+    vec2 size = vec2(textureSize(sampler2D(depth, nearest_sampler), 0));
+    float c = clamp(cos_n, 0.01, 1.0);
+    float tangent = min(sqrt(1.0 - c * c) / c, 8.0);
+    float texel = max(f.extent.x / size.x, f.extent.y / size.y);
+    return (0.002 + 2.0 * texel * tangent) / f.extent.z;
+}
+
+// Whether the depth map of light frame f shows world point p first, within `tolerance`
+// (the texel holding p). Outside the box's sides nothing is in the way.
+bool light_reaches_point(texture2D depth, LightFrame f, vec3 p, float tolerance) {
+    vec3 c = to_light(f, p);
+    if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThanEqual(c.xy, vec2(1.0)))) return true;
+    ivec2 texel = ivec2(c.xy * vec2(textureSize(sampler2D(depth, nearest_sampler), 0)));
+    return texelFetch(sampler2D(depth, nearest_sampler), texel, 0).r >= c.z - tolerance;
+}
+
+// How much of world point p, on a surface whose normal makes cosine cos_n with the
+// light, the light of frame f reaches: the share of the four depth-map texels around p
+// (bilinear weights) that do not hold a surface in front of it (percentage-closer
+// filtering: a shadow's edge is a ramp one texel wide).
+float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
+    vec3 c = to_light(f, p);
+    if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThan(c.xy, vec2(1.0)))) return 1.0;
+    float tolerance = light_tolerance(depth, f, cos_n);
+    ivec2 size = textureSize(sampler2D(depth, nearest_sampler), 0);
+    vec2 x = c.xy * vec2(size) - 0.5;
+    vec2 base = floor(x);
+    vec2 w = x - base;
+    float lit = 0.0;
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 2; ++i) {
+            ivec2 tap = clamp(ivec2(base) + ivec2(i, j), ivec2(0), size - 1);
+            float d = texelFetch(sampler2D(depth, nearest_sampler), tap, 0).r;
+            float weight = (i == 0 ? 1.0 - w.x : w.x) * (j == 0 ? 1.0 - w.y : w.y);
+            lit += d >= c.z - tolerance ? weight : 0.0;
+        }
+    }
+    return lit;
 }
 
 // z'_k: the middle of plane k's slab [k/N, (k+1)/N).
@@ -156,12 +244,18 @@ void load_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
     }
 }
 
-// The share of water triangle `tri`'s corners that the sun reaches (Surface::sunlit).
-float beam_sunlit(uint tri) {
+// The share of water triangle `tri`'s corners that no crest hides from the sun
+// (Surface::sunlit).
+float crest_sunlit(uint tri) {
     float lit = 0.0;
     for (int i = 0; i < 3; ++i) lit += water_vertices[2u * water_indices[3u * tri + uint(i)] + 1u].w;
     return lit / 3.0;
 }
+
+// The share of water triangle `tri` that the sun reaches: with shadows on, what the
+// light visibility pass measured (crests and whatever stands above the water), else
+// the crests' share alone.
+float beam_sunlit(uint tri) { return shadows_on() ? water_sunlit[tri] : crest_sunlit(tri); }
 
 // Where the beam's edge rays, extended both ways, meet the plane dot(x, v) = depth:
 // corners q and signed distances s along the rays (s < 0: the plane meets that ray above
@@ -252,6 +346,33 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
         tex = centre + OFFSETS[corner] / size;
     }
     return true;
+}
+
+// dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
+// where one neighbour lies across an edge (no surface, or a jump of more than four
+// texels' width in depth), 0 where both do.
+float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
+    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
+    float plus = textureLod(depth_texture(o), uv + step, 0.0).r;
+    float minus = textureLod(depth_texture(o), uv - step, 0.0).r;
+    bool has_plus = plus < 1.0 && abs(plus - d) < jump;
+    bool has_minus = minus < 1.0 && abs(minus - d) < jump;
+    float texel = length(step);
+    if (has_plus && has_minus) return (plus - minus) / (2.0 * texel);
+    if (has_plus) return (plus - d) / texel;
+    if (has_minus) return (d - minus) / texel;
+    return 0.0;
+}
+
+// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
+vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
+    float size = float(frame.counts.w);
+    float d = textureLod(depth_texture(o), uv, 0.0).r;
+    if (d >= 1.0) return f.v.xyz;
+    // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
+    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
+    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
+    return normalize(cross(dx, dy));
 }
 
 #ifdef PLANES_METHOD

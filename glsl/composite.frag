@@ -2,7 +2,8 @@
 // Composite, step 3 (paper eq. 4): I_o = I_c * I_d + I_a, with I_d = albedo * cos and
 // I_a = albedo * ambient, in units of E0. With caustics off, I_c is that of flat water
 // lit evenly: E0 |L.y| T / |t_mean.y|, T the Fresnel transmittance at the sun's angle (no
-// absorption), so that the picture keeps its brightness without the caustic pattern.
+// absorption), so that the picture keeps its brightness without the caustic pattern,
+// and with shadows on only where the refracted sun reaches (the visibility map).
 #include "common.glsl"
 
 layout(location = 0) out vec4 shaded;
@@ -10,12 +11,13 @@ layout(location = 0) out vec4 shaded;
 void main() {
     uint o = pc.indices.x;
     ivec2 texel = ivec2(gl_FragCoord.xy);
-    vec4 d = texelFetch(diffuse_maps[o], texel, 0);
-    float ic = texelFetch(caustic_maps[o], texel, 0).r;
+    vec4 d = texelFetch(diffuse_map(o), texel, 0);
+    float ic = texelFetch(caustic_map(o), texel, 0).r;
     if (!caustics_on()) {
         float cos_l = abs(frame.light.y);
         float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;
         ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
+        if (shadows_on()) ic *= texelFetch(visibility_map(o), texel, 0).r;
     }
     vec3 i_d = d.rgb * d.a;
     vec3 i_a = d.rgb * frame.t_mean.w * frame.light.w;

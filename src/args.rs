@@ -635,6 +635,7 @@ impl ViewArgs {
                 caustics: !self.no_caustics,
                 refraction: !self.no_refraction,
                 wireframe: self.wireframe,
+                shadows: true,
             },
             report_memory: self.report_memory,
             ui: !self.no_ui,

@@ -25,6 +25,10 @@ pub const WATER_CONTACT: f32 = 1e-4;
 /// water (a plane meets it partly above the water).
 pub const CLIPPED_HALF: u32 = 0x8000_0000;
 
+/// Points per water triangle at which the sun's depth map is tested: the centroids of
+/// the triangle's 16 equal sub-triangles (each side cut in four).
+pub const SUN_SAMPLES_PER_SIDE: u32 = 4;
+
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
 pub const HIT_BYTES: u64 = 32;
 
@@ -39,7 +43,9 @@ pub mod binding {
     pub const OBJECTS: u32 = 1;
     pub const WATER_VERTICES: u32 = 2;
     pub const WATER_INDICES: u32 = 3;
-    /// The object maps, `MAX_OBJECTS` each.
+    /// The object maps, `MAX_OBJECTS` sampled images each (combined in the shaders with
+    /// the two samplers below: sampled images are not held to the 32 samplers a stage
+    /// may see on some devices, lavapipe's among them).
     pub const DEPTH_TEXTURES: u32 = 4;
     pub const DIFFUSE_MAPS: u32 = 5;
     pub const CAUSTIC_MAPS: u32 = 6;
@@ -47,7 +53,17 @@ pub mod binding {
     /// The ripples' ping-pong height fields.
     pub const RIPPLE_A: u32 = 8;
     pub const RIPPLE_B: u32 = 9;
-    pub const COUNT: usize = 10;
+    /// Light visibility: the depth maps along the sun in air and along `t_mean` under
+    /// the water, each object's visibility map (`MAX_OBJECTS`), and the sunlit share of
+    /// each water triangle.
+    pub const SUN_DEPTH: u32 = 10;
+    pub const UNDER_WATER_DEPTH: u32 = 11;
+    pub const VISIBILITY_MAPS: u32 = 12;
+    pub const WATER_SUNLIT: u32 = 13;
+    /// Nearest (depth textures and maps read texel by texel) and linear (shaded maps).
+    pub const NEAREST_SAMPLER: u32 = 14;
+    pub const LINEAR_SAMPLER: u32 = 15;
+    pub const COUNT: usize = 16;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -75,6 +91,10 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("MIN_CROSS_COS".to_string(), float(MIN_CROSS_COS)),
         ("WATER_CONTACT".to_string(), float(WATER_CONTACT)),
         ("CLIPPED_HALF".to_string(), format!("{CLIPPED_HALF:#x}u")),
+        (
+            "SUN_SAMPLES_PER_SIDE".to_string(),
+            uint(SUN_SAMPLES_PER_SIDE),
+        ),
     ];
     let bindings = [
         ("FRAME", binding::FRAME),
@@ -87,6 +107,12 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("SHADED_MAPS", binding::SHADED_MAPS),
         ("RIPPLE_A", binding::RIPPLE_A),
         ("RIPPLE_B", binding::RIPPLE_B),
+        ("SUN_DEPTH", binding::SUN_DEPTH),
+        ("UNDER_WATER_DEPTH", binding::UNDER_WATER_DEPTH),
+        ("VISIBILITY_MAPS", binding::VISIBILITY_MAPS),
+        ("WATER_SUNLIT", binding::WATER_SUNLIT),
+        ("NEAREST_SAMPLER", binding::NEAREST_SAMPLER),
+        ("LINEAR_SAMPLER", binding::LINEAR_SAMPLER),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

@@ -55,20 +55,7 @@ impl TextureFrame {
     /// what is above is seen directly, never through the water), seen from `eye` through
     /// the rest plane of water with index `eta`.
     pub fn of_mesh(eye: Vec3, mesh: &Mesh, clip_y: f32, eta: f32) -> TextureFrame {
-        let mut points: Vec<Vec3> = mesh
-            .positions
-            .iter()
-            .copied()
-            .filter(|p| p.y <= clip_y)
-            .collect();
-        for t in mesh.indices.chunks_exact(3) {
-            for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-                let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
-                if (p.y - clip_y) * (q.y - clip_y) < 0.0 {
-                    points.push(p + (q - p) * ((clip_y - p.y) / (q.y - p.y)));
-                }
-            }
-        }
+        let mut points = clipped_points(mesh, clip_y, true);
         if points.is_empty() {
             points = mesh.positions.clone();
         }
@@ -90,6 +77,11 @@ impl TextureFrame {
         } else {
             view
         };
+        Self::along(v, points)
+    }
+
+    /// The box along direction `v` (normalised) around `points`: a light's frame.
+    pub fn along(v: Vec3, points: &[Vec3]) -> TextureFrame {
         let hint = if v.cross(Vec3::Y).length() < 1e-3 {
             Vec3::NEG_Z
         } else {
@@ -131,6 +123,22 @@ impl TextureFrame {
     pub fn texel_area(&self, size: [u32; 2]) -> f32 {
         self.extent.x / size[0] as f32 * self.extent.y / size[1] as f32
     }
+}
+
+/// The part of `mesh` below height `y` (`below`) or above it: its vertices there, and
+/// where its edges cross `y`.
+pub fn clipped_points(mesh: &Mesh, y: f32, below: bool) -> Vec<Vec3> {
+    let keep = |p: &Vec3| if below { p.y <= y } else { p.y >= y };
+    let mut points: Vec<Vec3> = mesh.positions.iter().copied().filter(keep).collect();
+    for t in mesh.indices.chunks_exact(3) {
+        for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
+            if (p.y - y) * (q.y - y) < 0.0 {
+                points.push(p + (q - p) * ((y - p.y) / (q.y - p.y)));
+            }
+        }
+    }
+    points
 }
 
 /// Smallest `|n . t|` an intensity on a surface divides by, and the water contact

@@ -24,6 +24,10 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("image_space.vert", &[], "image_space.vert"),
     ("ripples.comp", &[], "ripples.comp"),
     ("ripples.comp", &["APPLY"], "ripples_apply.comp"),
+    ("light_depth.vert", &[], "light_depth.vert"),
+    ("light_depth.frag", &[], "light_depth.frag"),
+    ("water_sunlit.comp", &[], "water_sunlit.comp"),
+    ("visibility.frag", &[], "visibility.frag"),
 ];
 
 /// Compiles `glsl/<source>` (read from `glsl`) with `defines` into SPIR-V bytes, as the

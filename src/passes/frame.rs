@@ -11,6 +11,7 @@ use super::MAX_PLANES;
 use super::camera::CameraPass;
 use super::caustic_map::{self, CausticMap};
 use super::composite::Composite;
+use super::light_visibility::LightVisibility;
 use super::object_textures::ObjectTextures;
 
 /// The bindings every pass shares (one descriptor set per frame in flight), the
@@ -38,10 +39,15 @@ pub(super) const BINDINGS: [(vk::DescriptorType, u32); binding::COUNT] = {
     let per_object = MAX_OBJECTS as u32;
     let mut all = [(D::STORAGE_BUFFER, 1); binding::COUNT];
     all[binding::FRAME as usize] = (D::UNIFORM_BUFFER, 1);
-    all[binding::DEPTH_TEXTURES as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
-    all[binding::DIFFUSE_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
-    all[binding::CAUSTIC_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
-    all[binding::SHADED_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
+    all[binding::DEPTH_TEXTURES as usize] = (D::SAMPLED_IMAGE, per_object);
+    all[binding::DIFFUSE_MAPS as usize] = (D::SAMPLED_IMAGE, per_object);
+    all[binding::CAUSTIC_MAPS as usize] = (D::SAMPLED_IMAGE, per_object);
+    all[binding::SHADED_MAPS as usize] = (D::SAMPLED_IMAGE, per_object);
+    all[binding::SUN_DEPTH as usize] = (D::SAMPLED_IMAGE, 1);
+    all[binding::UNDER_WATER_DEPTH as usize] = (D::SAMPLED_IMAGE, 1);
+    all[binding::VISIBILITY_MAPS as usize] = (D::SAMPLED_IMAGE, per_object);
+    all[binding::NEAREST_SAMPLER as usize] = (D::SAMPLER, 1);
+    all[binding::LINEAR_SAMPLER as usize] = (D::SAMPLER, 1);
     all
 };
 
@@ -178,7 +184,7 @@ impl PassSet {
 /// Bytes of push constants: four indices (glsl/common.glsl's `Push` block).
 pub(super) const PUSH_CONSTANT_BYTES: u32 = 16;
 
-/// GPU milliseconds of each timed scope of one frame: `frame`, then the four passes,
+/// GPU milliseconds of each timed scope of one frame: `frame`, then the five passes,
 /// then (with `fine`) objects and batches of planes, named `pass: object: planes a-b`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FrameTimings {
@@ -196,7 +202,7 @@ impl FrameTimings {
         self.scopes.iter().find(|s| s.0 == scope).map(|s| s.1)
     }
 
-    /// The four steps of the paper, in order.
+    /// The passes, in order.
     pub fn passes(&self) -> Vec<(String, f64)> {
         PASSES
             .iter()
@@ -205,17 +211,20 @@ impl FrameTimings {
     }
 }
 
-/// The paper's steps, as scopes and labels name them.
-pub const PASSES: [&str; 4] = [
+/// The paper's steps and light visibility, in the frame's order, as scopes and labels
+/// name them.
+pub const PASSES: [&str; 5] = [
     ObjectTextures::NAME,
+    LightVisibility::NAME,
     CausticMap::NAME,
     Composite::NAME,
     CameraPass::NAME,
 ];
 
 /// Each step's label colour, so that the passes are easy to tell apart in RenderDoc.
-const PASS_COLOURS: [[f32; 4]; 4] = [
+const PASS_COLOURS: [[f32; 4]; 5] = [
     [0.2, 0.6, 1.0, 1.0],
+    [0.45, 0.3, 0.8, 1.0],
     [1.0, 0.85, 0.2, 1.0],
     [0.4, 0.9, 0.4, 1.0],
     [0.9, 0.4, 0.8, 1.0],
@@ -230,9 +239,9 @@ fn label_colour(scope: &str) -> [f32; 4] {
         .map_or([0.7, 0.7, 0.7, 1.0], |i| PASS_COLOURS[i])
 }
 
-/// Timed scopes a frame may open: the frame, four passes, and per object one scope in
-/// each pass plus one per batch of planes.
+/// Timed scopes a frame may open: the frame, five passes, per object one scope in each
+/// pass plus one per batch of planes, and the light visibility's three shared steps.
 pub(super) fn timestamp_scopes() -> u32 {
     let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
-    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (4 + batches) + 3
+    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (5 + batches) + 3 + 3
 }

@@ -29,6 +29,9 @@ impl GpuMesh {
         ],
     );
 
+    /// Object meshes read for their positions only (the light's depth maps).
+    pub const POSITION_INPUT: vk::VertexInput = (24, &[(0, vk::Format::R32G32B32_SFLOAT, 0)]);
+
     pub(super) fn new(ctx: &Context, mesh: &Mesh, name: &str) -> vk::Result<Self> {
         let vertices: Vec<[f32; 6]> = mesh
             .positions
@@ -86,6 +89,30 @@ pub struct FrameUniforms {
     pub deep: [f32; 4],
     pub counts: [u32; 4],
     pub toggles: [u32; 4],
+    pub sun: GpuLightFrame,
+    pub under_water: GpuLightFrame,
+}
+
+/// `LightFrame` of `glsl/common.glsl`: a light frame's basis and box, as an
+/// `ObjectFrame` begins.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct GpuLightFrame {
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    pub v: [f32; 4],
+    pub extent: [f32; 4],
+}
+
+impl GpuLightFrame {
+    fn of(f: &optics::TextureFrame) -> Self {
+        Self {
+            a: f.a.extend(f.min.x).to_array(),
+            b: f.b.extend(f.min.y).to_array(),
+            v: f.v.extend(f.min.z).to_array(),
+            extent: f.extent.extend(0.0).to_array(),
+        }
+    }
 }
 
 /// `ObjectFrame` of `glsl/common.glsl` (std430: vec4s), one per object.
@@ -105,7 +132,9 @@ pub struct GpuObjectFrame {
 // vec4s and a mat4 only, so each field sits at 16 bytes times its index.
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(size_of::<FrameUniforms>() == 192);
+    assert!(size_of::<FrameUniforms>() == 320);
+    assert!(offset_of!(FrameUniforms, sun) == 192);
+    assert!(offset_of!(FrameUniforms, under_water) == 256);
     assert!(offset_of!(FrameUniforms, eye) == 64);
     assert!(offset_of!(FrameUniforms, light) == 80);
     assert!(offset_of!(FrameUniforms, t_mean) == 96);
@@ -163,9 +192,11 @@ pub(super) fn frame_uniforms(
         toggles: [
             u32::from(toggles.caustics),
             u32::from(toggles.refraction),
-            0,
+            u32::from(toggles.shadows),
             0,
         ],
+        sun: GpuLightFrame::of(&inputs.light.sun),
+        under_water: GpuLightFrame::of(&inputs.light.under_water),
     }
 }
 
@@ -177,11 +208,12 @@ pub(super) fn object_frames(scene: &Scene, inputs: &FrameInputs) -> Vec<GpuObjec
         .zip(&scene.objects)
         .map(|(f, o)| {
             let tiles = o.tiles;
+            let basis = GpuLightFrame::of(f);
             GpuObjectFrame {
-                a: f.a.extend(f.min.x).to_array(),
-                b: f.b.extend(f.min.y).to_array(),
-                v: f.v.extend(f.min.z).to_array(),
-                extent: f.extent.extend(0.0).to_array(),
+                a: basis.a,
+                b: basis.b,
+                v: basis.v,
+                extent: basis.extent,
                 albedo: o
                     .albedo
                     .extend(if tiles.is_some() { 1.0 } else { 0.0 })

@@ -2,6 +2,9 @@
 //!
 //! `Renderer::record_frame` shows a frame in order:
 //! 1. [`object_textures`]: depth texture and diffuse map of every object;
+//!    then [`light_visibility`] (not in the paper): depth maps along the sun and along
+//!    the refracted sun, the share of each water triangle the sun reaches, and each
+//!    object's visibility map;
 //! 2. [`caustic_map`]: beams of every water triangle through every reference plane (or,
 //!    with [`Method::ImageSpace`], to where their light rays meet the depth texture);
 //! 3. [`composite`]: eq. 4 into each object's shaded map;
@@ -10,7 +13,7 @@
 //! Every texture is rebuilt every frame, as in the paper; the water mesh is evaluated on
 //! the CPU each frame and written to a host-visible buffer the passes read.
 //!
-//! Beside the steps: [`object_maps`] makes each object's four textures; `settings.rs`
+//! Beside the steps: [`object_maps`] makes each object's five textures; `settings.rs`
 //! holds what a frame is rendered with; `frame.rs` the frame's bindings (set 0, shared
 //! by every pass; numbers in [`crate::gpu_shared`]), a pass's own set ([`PassSet`], set
 //! 1), the [`FrameRecorder`] and the timings; `gpu_layout.rs` the blocks the GPU reads as
@@ -22,6 +25,7 @@ pub mod composite;
 pub mod debug_view;
 mod frame;
 mod gpu_layout;
+pub mod light_visibility;
 pub mod object_maps;
 pub mod object_textures;
 mod renderer;

@@ -20,6 +20,7 @@ use super::frame::{
     PUSH_CONSTANT_BYTES, timestamp_scopes,
 };
 use super::gpu_layout::{self, GpuMesh, tone_map};
+use super::light_visibility::{LightFrames, LightVisibility};
 use super::object_maps::GpuObjectMaps;
 use super::object_textures::ObjectTextures;
 use super::ripples::{self, Ripples};
@@ -32,6 +33,8 @@ pub struct FrameInputs {
     /// Per water vertex, 1 where the sun reaches it and 0 in a crest's shadow.
     pub sunlit: Vec<f32>,
     pub frames: Vec<TextureFrame>,
+    /// The boxes of the light visibility's depth maps.
+    pub light: LightFrames,
 }
 
 impl FrameInputs {
@@ -51,6 +54,7 @@ impl FrameInputs {
                     TextureFrame::of_mesh(eye, &o.mesh, clip, eta)
                 })
                 .collect(),
+            light: LightFrames::new(scene),
         }
     }
 }
@@ -97,9 +101,10 @@ pub struct Renderer {
     water_indices: Buffer,
     water_index_count: u32,
     meshes: Vec<GpuMesh>,
-    /// Every object's depth texture, diffuse, caustic and shaded maps.
+    /// Every object's depth texture, diffuse, caustic, shaded and visibility maps.
     maps: Vec<GpuObjectMaps>,
     pub object_textures: ObjectTextures,
+    pub light_visibility: LightVisibility,
     pub caustic_map: CausticMap,
     pub composite: Composite,
     pub camera: CameraPass,
@@ -185,6 +190,14 @@ impl Renderer {
         });
         let object_textures = ObjectTextures::new(ctx, &layout, &maps)?;
         let object_textures = Guard::new(object_textures, |p| p.destroy(ctx));
+        let light_visibility = LightVisibility::new(
+            ctx,
+            &layout,
+            &maps,
+            settings.texture_size,
+            water_mesh.triangle_count() as u32,
+        )?;
+        let light_visibility = Guard::new(light_visibility, |p| p.destroy(ctx));
         let caustic_map = CausticMap::new(ctx, &layout, &maps, &settings, plan)?;
         let caustic_map = Guard::new(caustic_map, |p| p.destroy(ctx));
         let composite = Composite::new(ctx, &layout, &maps)?;
@@ -268,6 +281,7 @@ impl Renderer {
             meshes: meshes.keep(),
             maps: maps.keep(),
             object_textures: object_textures.keep(),
+            light_visibility: light_visibility.keep(),
             caustic_map: caustic_map.keep(),
             composite: composite.keep(),
             camera: camera.keep(),
@@ -313,26 +327,43 @@ impl Renderer {
                 DescriptorWrite::Storage(binding::WATER_INDICES, &self.water_indices),
                 DescriptorWrite::Images(
                     binding::DEPTH_TEXTURES,
-                    self.nearest,
                     fill(views(|m| &m.depth), depth_read),
                 ),
                 DescriptorWrite::Images(
                     binding::DIFFUSE_MAPS,
-                    self.nearest,
                     fill(views(|m| &m.diffuse), read_only),
                 ),
                 DescriptorWrite::Images(
                     binding::CAUSTIC_MAPS,
-                    self.nearest,
                     fill(views(|m| &m.caustic), read_only),
                 ),
                 DescriptorWrite::Images(
                     binding::SHADED_MAPS,
-                    self.linear,
                     fill(views(|m| &m.shaded), read_only),
                 ),
                 DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
                 DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
+                DescriptorWrite::Images(
+                    binding::SUN_DEPTH,
+                    vec![(self.light_visibility.sun_depth.sampled_view, depth_read)],
+                ),
+                DescriptorWrite::Images(
+                    binding::UNDER_WATER_DEPTH,
+                    vec![(
+                        self.light_visibility.under_water_depth.sampled_view,
+                        depth_read,
+                    )],
+                ),
+                DescriptorWrite::Images(
+                    binding::VISIBILITY_MAPS,
+                    fill(views(|m| &m.visibility), read_only),
+                ),
+                DescriptorWrite::Storage(
+                    binding::WATER_SUNLIT,
+                    &self.light_visibility.water_sunlit,
+                ),
+                DescriptorWrite::Sampler(binding::NEAREST_SAMPLER, self.nearest),
+                DescriptorWrite::Sampler(binding::LINEAR_SAMPLER, self.linear),
             ],
         );
     }
@@ -496,6 +527,13 @@ impl Renderer {
             .record(&mut f, &self.meshes, &self.maps);
         f.end();
 
+        if self.toggles.shadows {
+            f.begin(LightVisibility::NAME, true);
+            self.light_visibility
+                .record(&mut f, &self.meshes, &self.maps);
+            f.end();
+        }
+
         f.begin(CausticMap::NAME, true);
         self.caustic_map.record(&mut f, &self.maps);
         f.end();
@@ -533,12 +571,17 @@ impl Renderer {
     }
 
     /// Bytes of GPU memory each object's textures hold:
-    /// `(object, depth texture + diffuse map + caustic map + shaded map)`.
+    /// `(object, depth texture + diffuse, caustic, shaded and visibility maps)`.
     pub fn texture_bytes(&self) -> Vec<(String, u64)> {
         self.maps
             .iter()
             .map(|m| (m.name.clone(), m.bytes()))
             .collect()
+    }
+
+    /// Bytes of the light visibility's depth maps and water shares.
+    pub fn light_visibility_bytes(&self) -> u64 {
+        self.light_visibility.bytes()
     }
 
     /// Bytes of the caustic pass's beam lists, which grow with planes x water triangles.
@@ -563,6 +606,7 @@ impl Renderer {
         self.camera.destroy(ctx);
         self.composite.destroy(ctx);
         self.caustic_map.destroy(ctx);
+        self.light_visibility.destroy(ctx);
         self.object_textures.destroy(ctx);
         for m in self.maps {
             m.destroy(ctx);

@@ -148,6 +148,9 @@ pub struct Toggles {
     /// A wireframe of the water surface over the frame, where the device draws lines
     /// (`fillModeNonSolid`).
     pub wireframe: bool,
+    /// Off: the paper's model, where nothing shadows the light ([`super::light_visibility`]
+    /// is not run).
+    pub shadows: bool,
 }
 
 impl Default for Toggles {
@@ -156,6 +159,7 @@ impl Default for Toggles {
             caustics: true,
             refraction: true,
             wireframe: false,
+            shadows: true,
         }
     }
 }

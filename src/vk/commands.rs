@@ -239,8 +239,10 @@ impl<'a> Recorder<'a> {
 pub enum DescriptorWrite<'a> {
     Uniform(u32, &'a Buffer),
     Storage(u32, &'a Buffer),
-    /// Binding, sampler, then `(view, layout)` per array element.
-    Images(u32, vk::Sampler, Vec<(vk::ImageView, vk::ImageLayout)>),
+    /// Sampled images (no sampler): binding, then `(view, layout)` per array element.
+    Images(u32, Vec<(vk::ImageView, vk::ImageLayout)>),
+    /// A sampler the shaders combine with sampled images.
+    Sampler(u32, vk::Sampler),
 }
 
 impl Context {
@@ -256,17 +258,24 @@ impl Context {
                         range: vk::WHOLE_SIZE,
                     }]);
                 }
-                DescriptorWrite::Images(_, sampler, views) => {
+                DescriptorWrite::Images(_, views) => {
                     image_infos.push(
                         views
                             .iter()
                             .map(|&(view, layout)| vk::DescriptorImageInfo {
-                                sampler: *sampler,
+                                sampler: vk::Sampler::null(),
                                 image_view: view,
                                 image_layout: layout,
                             })
                             .collect::<Vec<_>>(),
                     );
+                }
+                DescriptorWrite::Sampler(_, sampler) => {
+                    image_infos.push(vec![vk::DescriptorImageInfo {
+                        sampler: *sampler,
+                        image_view: vk::ImageView::null(),
+                        image_layout: vk::ImageLayout::UNDEFINED,
+                    }]);
                 }
             }
         }
@@ -288,10 +297,16 @@ impl Context {
                             .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
                             .buffer_info(&buffer_infos[bi - 1])
                     }
-                    DescriptorWrite::Images(binding, _, _) => {
+                    DescriptorWrite::Images(binding, _) => {
                         ii += 1;
                         base.dst_binding(*binding)
-                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                            .image_info(&image_infos[ii - 1])
+                    }
+                    DescriptorWrite::Sampler(binding, _) => {
+                        ii += 1;
+                        base.dst_binding(*binding)
+                            .descriptor_type(vk::DescriptorType::SAMPLER)
                             .image_info(&image_infos[ii - 1])
                     }
                 }

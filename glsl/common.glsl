@@ -176,16 +176,19 @@ float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
     vec2 x = c.xy * vec2(size) - 0.5;
     vec2 base = floor(x);
     vec2 w = x - base;
-    float lit = 0.0;
+    // The shadowed share, so that a point with no tap in shadow is lit by exactly 1 (and
+    // one with every tap in shadow by exactly 0, below the weights' rounding).
+    float shadowed = 0.0;
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
             ivec2 tap = clamp(ivec2(base) + ivec2(i, j), ivec2(0), size - 1);
             float d = texelFetch(sampler2D(depth, nearest_sampler), tap, 0).r;
             float weight = (i == 0 ? 1.0 - w.x : w.x) * (j == 0 ? 1.0 - w.y : w.y);
-            lit += d >= c.z - tolerance ? weight : 0.0;
+            shadowed += d >= c.z - tolerance ? 0.0 : weight;
         }
     }
-    return lit;
+    float lit = 1.0 - shadowed;
+    return lit < 1e-5 ? 0.0 : min(lit, 1.0);
 }
 
 // z'_k: the middle of plane k's slab [k/N, (k+1)/N).

@@ -12,7 +12,9 @@
 // bracket's ends (relief mapping's closing step: without it the hit lies anywhere in the
 // bracket, which at few samples is as wide as a water triangle's beam). A ray that
 // leaves the box without such a sample, or does not advance along v_r, meets nothing:
-// s = -1. With the hit goes the surface's normal there, from the depth texture's
+// s = -1; so does one that ends the refinement still far behind the surface (it passed
+// behind a silhouette: light shadowed, with the visibility map, by what the texture
+// shows in front). With the hit goes the surface's normal there, from the depth texture's
 // differences: once per vertex, for all the triangles that share it.
 // pc.indices: (object, water vertices, -, first object of the batch the hits hold).
 #define WRITES_HITS
@@ -115,6 +117,15 @@ float march(uint o, vec3 origin, vec3 r) {
     }
     float g_lo = gap(o, f, origin, r, lo);
     float g_hi = gap(o, f, origin, r, hi);
+    // Still far behind the surface at the end of the final bracket: the ray did not
+    // cross the surface the texture holds but passed behind it, beside a silhouette or
+    // behind a nearer part (the light lands on a surface the texture does not show, or
+    // on another object). A surface crossed is within the bracket's own depth span plus
+    // 24 texels' width of it (steep sides step by several texels' depth per texel; the
+    // teapot's landed flux against the reference: +38% with no limit, -19% at 8
+    // texels, -5% at 24, +12% at 64).
+    float texel = max(f.extent.x, f.extent.y) / float(frame.counts.w);
+    if (g_hi > ((hi - lo) * dz + 24.0 * texel) / f.extent.z) return -1.0;
     if (g_lo < 0.0 && g_lo > -1.5 && g_hi > g_lo) {
         return clamp(lo + (hi - lo) * (-g_lo / (g_hi - g_lo)), lo, hi);
     }

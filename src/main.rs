@@ -123,7 +123,10 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     // the way leaves no file. What can be refused without the GPU is refused first.
     let mut staged = output::Staged::new();
     if let Some(dir) = &args.dump {
-        output::check_file_stems(scene.objects.iter().map(|o| o.name.as_str()), &[])?;
+        output::check_file_stems(
+            scene.objects.iter().map(|o| o.name.as_str()),
+            &output::LIGHT_MAP_STEMS,
+        )?;
         staged.create_dir(dir)?;
     }
     let mut capture = args.capture.load()?;
@@ -137,6 +140,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         SlabTest::of(&ctx)
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
+    renderer.toggles.shadows = !args.scene.no_shadows;
     if let Some(c) = capture.as_mut() {
         c.start();
     }
@@ -191,8 +195,9 @@ fn render_frame(
     );
     if let Some(dir) = &args.dump {
         let maps = output::read_object_maps(ctx, renderer)?;
+        let light = output::read_light_maps(ctx, renderer)?;
         let (png, exr) = args.dump_format.files();
-        return Ok(output::write_dump(staged, dir, &maps, png, exr)?.len());
+        return Ok(output::write_dump(staged, dir, &maps, &light, png, exr)?.len());
     }
     Ok(0)
 }

@@ -223,7 +223,26 @@ pub struct ObjectMaps {
     pub caustic: Vec<[f32; 2]>,
     /// `I_o`.
     pub shaded: Vec<[f32; 4]>,
+    /// The share of each texel's surface the refracted sun reaches (light visibility).
+    pub visibility: Vec<f32>,
 }
+
+/// The light visibility's depth maps read back (`size` square, row-major, texel `(i, j)`
+/// at `((i + 1/2) / size, (j + 1/2) / size)` of its light frame; 1 where nothing is).
+pub struct LightMaps {
+    pub size: u32,
+    /// Along the sun in air (`LightFrames::sun`).
+    pub sun: Vec<f32>,
+    /// Along `t_mean` under the water (`LightFrames::under_water`).
+    pub under_water: Vec<f32>,
+}
+
+/// Object names whose dump files would overwrite the light maps' `sun-depth` and
+/// `under-water-depth` files.
+pub const LIGHT_MAP_STEMS: [(&str, &str); 2] = [
+    ("sun", "the sun's depth map sun-depth"),
+    ("under-water", "the under-water depth map under-water-depth"),
+];
 
 impl ObjectMaps {
     /// `I_d = albedo * cos` at each texel.
@@ -258,6 +277,7 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
         let c = ctx.read_image(&m.diffuse, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
         let k = ctx.read_image(&m.caustic, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
         let s = ctx.read_image(&m.shaded, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
+        let v = ctx.read_image(&m.visibility, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 2)?;
         let half4 = |bytes: &[u8]| -> Vec<[f32; 4]> {
             bytemuck::cast_slice::<u8, [u16; 4]>(bytes)
                 .iter()
@@ -271,9 +291,28 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
             diffuse: half4(&c),
             caustic: bytemuck::cast_slice::<u8, [f32; 2]>(&k).to_vec(),
             shaded: half4(&s),
+            visibility: bytemuck::cast_slice::<u8, u16>(&v)
+                .iter()
+                .map(|h| half::f16::from_bits(*h).to_f32())
+                .collect(),
         });
     }
     Ok(out)
+}
+
+/// Reads back the light visibility's two depth maps of the last frame.
+pub fn read_light_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<LightMaps> {
+    use vk::vk::{ImageAspectFlags as A, ImageLayout as L};
+    let pass = &renderer.light_visibility;
+    let read = |image| -> anyhow::Result<Vec<f32>> {
+        let bytes = ctx.read_image(image, A::DEPTH, L::DEPTH_STENCIL_READ_ONLY_OPTIMAL, 4)?;
+        Ok(bytemuck::cast_slice::<u8, f32>(&bytes).to_vec())
+    };
+    Ok(LightMaps {
+        size: pass.sun_depth.extent().width,
+        sun: read(&pass.sun_depth)?,
+        under_water: read(&pass.under_water_depth)?,
+    })
 }
 
 /// A linear picture in units of `E0` (row-major), tone-mapped and encoded as the camera
@@ -322,21 +361,40 @@ fn write_exr(
     staged.image(path, &img)
 }
 
-/// Writes each object's depth texture, diffuse map, caustic map and shaded map as PNG
-/// (tone-mapped for the eye) and/or EXR (raw floats: depth in every channel; diffuse as
-/// albedo and cosine; caustic as `I_c`, plane irradiance, 0, 1; shaded as `I_o`), staged
-/// into `staged`; the files staged. Objects whose files would collide are refused
-/// before anything is staged.
+/// Writes each object's depth texture, diffuse map, caustic map, shaded map and
+/// visibility map, and the light's two depth maps, as PNG (tone-mapped for the eye)
+/// and/or EXR (raw floats: depth in every channel; diffuse as albedo and cosine; caustic
+/// as `I_c`, plane irradiance, 0, 1; shaded as `I_o`; visibility in every channel),
+/// staged into `staged`; the files staged. Objects whose files would collide are
+/// refused before anything is staged.
 pub fn write_dump(
     staged: &mut Staged,
     dir: &Path,
     maps: &[ObjectMaps],
+    light: &LightMaps,
     png: bool,
     exr: bool,
 ) -> anyhow::Result<Vec<String>> {
-    check_file_stems(maps.iter().map(|m| m.name.as_str()), &[])?;
+    check_file_stems(maps.iter().map(|m| m.name.as_str()), &LIGHT_MAP_STEMS)?;
     staged.create_dir(dir)?;
     let mut written = Vec::new();
+    for (stem, depth) in [("sun", &light.sun), ("under-water", &light.under_water)] {
+        if png {
+            let path = dir.join(format!("{stem}-depth.png"));
+            write_png_rgb(staged, &path, light.size, depth_picture(depth).into_iter())?;
+            written.push(path.display().to_string());
+        }
+        if exr {
+            let path = dir.join(format!("{stem}-depth.exr"));
+            write_exr(
+                staged,
+                &path,
+                light.size,
+                depth.iter().map(|d| [*d, *d, *d, 1.0]),
+            )?;
+            written.push(path.display().to_string());
+        }
+    }
     for m in maps {
         let stem = file_stem(&m.name);
         let size = m.size;
@@ -375,6 +433,12 @@ pub fn write_dump(
             .map(|s| crate::passes::tone_map(Vec3::new(s[0], s[1], s[2])))
             .collect();
         save("shaded", shaded_picture, m.shaded.clone())?;
+
+        save(
+            "visibility",
+            m.visibility.iter().map(|v| Vec3::splat(*v)).collect(),
+            m.visibility.iter().map(|v| [*v, *v, *v, 1.0]).collect(),
+        )?;
     }
     Ok(written)
 }
@@ -470,6 +534,10 @@ struct ExportFrame<'a> {
     camera: ExportCamera,
     water: ExportWater,
     objects: Vec<ExportObject<'a>>,
+    /// The light visibility's depth maps: their frames (as an object's texture frame,
+    /// `v` the light's direction) and their size in texels.
+    light_frames: crate::passes::light_visibility::LightFrames,
+    light_map_size: u32,
 }
 
 #[derive(Serialize)]
@@ -575,6 +643,8 @@ pub fn export(
             triangles: inputs.water.triangle_count(),
         },
         objects,
+        light_frames: inputs.light,
+        light_map_size: settings.texture_size,
     };
     staged.write(
         &dir.join("frame.json"),

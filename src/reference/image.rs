@@ -160,8 +160,19 @@ pub(crate) fn render_image(
             let p = near + o.t * dir;
             let n = geometry.normal(o.triangle, p);
             let obj = &geometry.objects[geometry.owner[o.triangle as usize] as usize];
-            let lit = n.dot(-light).max(0.0) + ambient;
-            [albedo_at(obj, p, n) * lit * e0; 2]
+            // Sunlit only where nothing stands between the point and the sun.
+            let cos = n.dot(-light).max(0.0);
+            let sun = if cos > 0.0
+                && geometry
+                    .all
+                    .first(p + 1e-4 * n, -light, 1e-4, f32::INFINITY)
+                    .is_some()
+            {
+                0.0
+            } else {
+                cos
+            };
+            [albedo_at(obj, p, n) * (sun + ambient) * e0; 2]
         } else if let Some(w) = water {
             let p = near + w.t * dir;
             let tri = w.triangle as usize;

@@ -9,7 +9,7 @@ use std::thread::ThreadId;
 
 use caustics::output::{self, ObjectMaps};
 use caustics::passes::SlabTest;
-use caustics::passes::{FrameInputs, Renderer, Settings};
+use caustics::passes::{FrameInputs, Renderer, Settings, Toggles};
 use caustics::scene::Scene;
 use caustics::vk::{Context, ContextDesc};
 
@@ -97,7 +97,19 @@ pub struct Frame {
 
 /// Renders the frame at `time` and reads back the picture and every object texture.
 pub fn render(ctx: &Context, scene: &Scene, settings: Settings, time: f32) -> Frame {
+    render_with(ctx, scene, settings, time, Toggles::default())
+}
+
+/// As [`render`], with `toggles` (shadows off: the paper's model).
+pub fn render_with(
+    ctx: &Context,
+    scene: &Scene,
+    settings: Settings,
+    time: f32,
+    toggles: Toggles,
+) -> Frame {
     let mut renderer = Renderer::new(ctx, scene, settings).expect("renderer builds");
+    renderer.toggles = toggles;
     renderer.render(ctx, scene, time).expect("frame renders");
     let image = output::read_frame(ctx, &renderer).expect("frame reads back");
     let maps = output::read_object_maps(ctx, &renderer).expect("textures read back");

@@ -19,6 +19,26 @@ struct LightFrame {
     vec4 extent;   // xyz: (a_ext, b_ext, z_ext)
 };
 
+#extension GL_EXT_samplerless_texture_functions : require
+
+// What a nearest sampler with clamp-to-edge reads from texture t at texel coordinates uv.
+vec4 nearest(texture2D t, vec2 uv) {
+    ivec2 size = textureSize(t, 0);
+    return texelFetch(t, clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1), 0);
+}
+
+// What a linear sampler with clamp-to-edge reads from texture t at texel coordinates uv.
+vec4 bilinear(texture2D t, vec2 uv) {
+    ivec2 size = textureSize(t, 0);
+    vec2 x = uv * vec2(size) - 0.5;
+    ivec2 i = ivec2(floor(x));
+    vec2 w = x - floor(x);
+    ivec2 hi = size - 1;
+    vec4 a = mix(texelFetch(t, clamp(i, ivec2(0), hi), 0), texelFetch(t, clamp(i + ivec2(1, 0), ivec2(0), hi), 0), w.x);
+    vec4 b = mix(texelFetch(t, clamp(i + ivec2(0, 1), ivec2(0), hi), 0), texelFetch(t, clamp(i + ivec2(1, 1), ivec2(0), hi), 0), w.x);
+    return mix(a, b, w.y);
+}
+
 layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     mat4 view_proj;
     vec4 eye;      // xyz: eye position, w: time
@@ -52,26 +72,24 @@ readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_VERTICES, std430) buffer WaterVertices { vec4 water_vertices[]; };
 layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIndices { uint water_indices[]; };
-// Sampled images and two samplers, combined where they are read (depth_texture(o) and
-// the like): combined image samplers would count against the 32 samplers a stage may
-// see on some devices.
-layout(set = 0, binding = BINDING_NEAREST_SAMPLER) uniform sampler nearest_sampler;
-layout(set = 0, binding = BINDING_LINEAR_SAMPLER) uniform sampler linear_sampler;
+// The maps are sampled images, read without a sampler (`nearest`, `bilinear`): as
+// combined image samplers they would count against the 32 samplers a stage may see on
+// some devices, lavapipe's among them.
 layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform texture2D depth_images[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform texture2D diffuse_images[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform texture2D caustic_images[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_SHADED_MAPS) uniform texture2D shaded_images[MAX_OBJECTS];
-#define depth_texture(o) sampler2D(depth_images[o], nearest_sampler)
-#define diffuse_map(o) sampler2D(diffuse_images[o], nearest_sampler)
-#define caustic_map(o) sampler2D(caustic_images[o], nearest_sampler)
-#define shaded_map(o) sampler2D(shaded_images[o], linear_sampler)
+#define depth_texture(o) depth_images[o]
+#define diffuse_map(o) diffuse_images[o]
+#define caustic_map(o) caustic_images[o]
+#define shaded_map(o) shaded_images[o]
 // Light visibility (light_visibility.rs): the depth maps along the sun and along t_mean,
 // each object's visibility map (the share of each texel the refracted sun reaches), and
 // per water triangle the share of it the sun reaches.
 layout(set = 0, binding = BINDING_SUN_DEPTH) uniform texture2D sun_depth_image;
 layout(set = 0, binding = BINDING_UNDER_WATER_DEPTH) uniform texture2D under_water_depth_image;
 layout(set = 0, binding = BINDING_VISIBILITY_MAPS) uniform texture2D visibility_images[MAX_OBJECTS];
-#define visibility_map(o) sampler2D(visibility_images[o], nearest_sampler)
+#define visibility_map(o) visibility_images[o]
 #ifndef WRITES_WATER_SUNLIT
 readonly
 #endif
@@ -148,7 +166,7 @@ vec3 to_light(LightFrame f, vec3 p) { return to_box(f.a, f.b, f.v, f.extent, p);
 // the taps (1.5 texels apart at most): 2 mm, plus two texels' width times the slope's
 // tangent (at most 8), in the frame's normalised depth.
 float light_tolerance(texture2D depth, LightFrame f, float cos_n) {
-    vec2 size = vec2(textureSize(sampler2D(depth, nearest_sampler), 0));
+    vec2 size = vec2(textureSize(depth, 0));
     float c = clamp(cos_n, 0.01, 1.0);
     float tangent = min(sqrt(1.0 - c * c) / c, 8.0);
     float texel = max(f.extent.x / size.x, f.extent.y / size.y);
@@ -160,8 +178,8 @@ float light_tolerance(texture2D depth, LightFrame f, float cos_n) {
 bool light_reaches_point(texture2D depth, LightFrame f, vec3 p, float tolerance) {
     vec3 c = to_light(f, p);
     if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThanEqual(c.xy, vec2(1.0)))) return true;
-    ivec2 texel = ivec2(c.xy * vec2(textureSize(sampler2D(depth, nearest_sampler), 0)));
-    return texelFetch(sampler2D(depth, nearest_sampler), texel, 0).r >= c.z - tolerance;
+    ivec2 texel = ivec2(c.xy * vec2(textureSize(depth, 0)));
+    return texelFetch(depth, texel, 0).r >= c.z - tolerance;
 }
 
 // How much of world point p, on a surface whose normal makes cosine cos_n with the
@@ -172,7 +190,7 @@ float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
     vec3 c = to_light(f, p);
     if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThan(c.xy, vec2(1.0)))) return 1.0;
     float tolerance = light_tolerance(depth, f, cos_n);
-    ivec2 size = textureSize(sampler2D(depth, nearest_sampler), 0);
+    ivec2 size = textureSize(depth, 0);
     vec2 x = c.xy * vec2(size) - 0.5;
     vec2 base = floor(x);
     vec2 w = x - base;
@@ -182,7 +200,7 @@ float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
             ivec2 tap = clamp(ivec2(base) + ivec2(i, j), ivec2(0), size - 1);
-            float d = texelFetch(sampler2D(depth, nearest_sampler), tap, 0).r;
+            float d = texelFetch(depth, tap, 0).r;
             float weight = (i == 0 ? 1.0 - w.x : w.x) * (j == 0 ? 1.0 - w.y : w.y);
             shadowed += d >= c.z - tolerance ? 0.0 : weight;
         }
@@ -356,8 +374,8 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
 // texels' width in depth), 0 where both do.
 float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
     float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
-    float plus = textureLod(depth_texture(o), uv + step, 0.0).r;
-    float minus = textureLod(depth_texture(o), uv - step, 0.0).r;
+    float plus = nearest(depth_texture(o), uv + step).r;
+    float minus = nearest(depth_texture(o), uv - step).r;
     bool has_plus = plus < 1.0 && abs(plus - d) < jump;
     bool has_minus = minus < 1.0 && abs(minus - d) < jump;
     float texel = length(step);
@@ -370,7 +388,7 @@ float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float exte
 // The normal of object o's surface seen at texel coordinates uv, from its depth texture.
 vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
     float size = float(frame.counts.w);
-    float d = textureLod(depth_texture(o), uv, 0.0).r;
+    float d = nearest(depth_texture(o), uv).r;
     if (d >= 1.0) return f.v.xyz;
     // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
     vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);

@@ -32,7 +32,7 @@ const int EDGE_STEPS = 16;
 // range by construction; the clamp only absorbs rounding at its faces.
 float gap(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
     vec3 c = to_texture(f, origin + s * r);
-    float d = textureLod(depth_texture(o), clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6)), 0.0).r;
+    float d = nearest(depth_texture(o), clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6))).r;
     return d < 1.0 ? c.z - d : -2.0;
 }
 

@@ -67,7 +67,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
             was_behind = false;
             continue;
         }
-        float d = textureLod(depth_texture(o), t.xy, 0.0).r;
+        float d = nearest(depth_texture(o), t.xy).r;
         float slab_front = float(k) * spacing;
         bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
@@ -93,7 +93,7 @@ void main() {
         float s = march(o, world, r, uv);
         if (s >= 0.0 && s < nearest) {
             nearest = s;
-            seen = textureLod(shaded_map(o), uv, 0.0).rgb;
+            seen = bilinear(shaded_map(o), uv).rgb;
         }
     }
     if (frame.water.z > 0.5) {

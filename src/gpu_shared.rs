@@ -43,9 +43,9 @@ pub mod binding {
     pub const OBJECTS: u32 = 1;
     pub const WATER_VERTICES: u32 = 2;
     pub const WATER_INDICES: u32 = 3;
-    /// The object maps, `MAX_OBJECTS` sampled images each (combined in the shaders with
-    /// the two samplers below: sampled images are not held to the 32 samplers a stage
-    /// may see on some devices, lavapipe's among them).
+    /// The object maps, `MAX_OBJECTS` each: sampled images the shaders read without a
+    /// sampler (they are not held to the 32 samplers a stage may see on some devices,
+    /// lavapipe's among them).
     pub const DEPTH_TEXTURES: u32 = 4;
     pub const DIFFUSE_MAPS: u32 = 5;
     pub const CAUSTIC_MAPS: u32 = 6;
@@ -60,10 +60,7 @@ pub mod binding {
     pub const UNDER_WATER_DEPTH: u32 = 11;
     pub const VISIBILITY_MAPS: u32 = 12;
     pub const WATER_SUNLIT: u32 = 13;
-    /// Nearest (depth textures and maps read texel by texel) and linear (shaded maps).
-    pub const NEAREST_SAMPLER: u32 = 14;
-    pub const LINEAR_SAMPLER: u32 = 15;
-    pub const COUNT: usize = 16;
+    pub const COUNT: usize = 14;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -111,8 +108,6 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("UNDER_WATER_DEPTH", binding::UNDER_WATER_DEPTH),
         ("VISIBILITY_MAPS", binding::VISIBILITY_MAPS),
         ("WATER_SUNLIT", binding::WATER_SUNLIT),
-        ("NEAREST_SAMPLER", binding::NEAREST_SAMPLER),
-        ("LINEAR_SAMPLER", binding::LINEAR_SAMPLER),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

@@ -3,11 +3,18 @@
 
 mod common;
 
-use caustics::passes::Settings;
 use caustics::passes::SlabTest;
+use caustics::passes::{Settings, Toggles};
 use image::{Rgba, RgbaImage};
 
+/// With light visibility (the default): the teapot's shadow on the floor.
 const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/default-256.png");
+/// The paper's model (`--no-shadows`): the golden image from before light visibility,
+/// kept unchanged.
+const GOLDEN_NO_SHADOWS: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/golden/default-256-no-shadows.png"
+);
 
 fn golden_settings() -> Settings {
     Settings {
@@ -27,24 +34,35 @@ fn golden_settings() -> Settings {
 /// changes isolated pixels, not the picture. So: mean absolute error under 1.5/255 per
 /// channel and under 1% of pixels off by more than 24/255. A wrong pass (no caustics, a
 /// missing object, a wrong refraction) changes tens of per cent of the pixels by far more.
-/// `UPDATE_GOLDEN=1` rewrites the golden image from the stencil path and then fails, so
-/// that a refresh is never reported as a pass.
+/// `UPDATE_GOLDEN=1` rewrites the golden image (with shadows) from the stencil path and
+/// then fails, so that a refresh is never reported as a pass; the `--no-shadows` golden
+/// is never rewritten.
 #[test]
 fn default_scene_matches_the_golden_image() {
+    let no_shadows = Toggles {
+        shadows: false,
+        ..Toggles::default()
+    };
+    check_golden(GOLDEN, Toggles::default(), true);
+    check_golden(GOLDEN_NO_SHADOWS, no_shadows, false);
+}
+
+fn check_golden(path: &str, toggles: Toggles, may_update: bool) {
     let scene = caustics::scene::Scene::default_scene().unwrap();
     let default_path = SlabTest::of(&common::context());
-    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+    if may_update && std::env::var_os("UPDATE_GOLDEN").is_some() {
         assert_eq!(
             default_path,
             SlabTest::Stencil,
             "the golden image is made with the stencil slab test, which this device lacks"
         );
-        let frame = common::render(&common::context(), &scene, golden_settings(), 1.0);
-        frame.image.save(GOLDEN).unwrap();
-        panic!("{GOLDEN} rewritten; run again without UPDATE_GOLDEN to compare");
+        let frame =
+            common::render_with(&common::context(), &scene, golden_settings(), 1.0, toggles);
+        frame.image.save(path).unwrap();
+        panic!("{path} rewritten; run again without UPDATE_GOLDEN to compare");
     }
-    let golden = image::open(GOLDEN)
-        .expect("tests/golden/default-256.png exists (UPDATE_GOLDEN=1 makes it)")
+    let golden = image::open(path)
+        .unwrap_or_else(|e| panic!("{path}: {e} (UPDATE_GOLDEN=1 makes the default one)"))
         .to_rgba8();
     let mut compared = 0;
     for slab in [SlabTest::Stencil, SlabTest::Discard] {
@@ -54,8 +72,13 @@ fn default_scene_matches_the_golden_image() {
         }
         let ctx = common::context_with(Some(slab));
         assert_eq!(SlabTest::of(&ctx), slab);
-        let frame = common::render(&ctx, &scene, golden_settings(), 1.0);
-        compare_with_golden(&frame.image, &golden, &format!("{slab:?}").to_lowercase());
+        let frame = common::render_with(&ctx, &scene, golden_settings(), 1.0, toggles);
+        let name = if toggles.shadows { "" } else { ", no shadows" };
+        compare_with_golden(
+            &frame.image,
+            &golden,
+            &format!("{}{name}", format!("{slab:?}").to_lowercase()),
+        );
         compared += 1;
     }
     assert!(compared > 0, "no slab test ran");
@@ -131,19 +154,31 @@ fn waves_make_caustics_and_flat_water_none() {
         texture_size: 256,
         ..Settings::default()
     };
-    // Without absorption, so that only focusing can vary I_c across a surface.
+    // Without absorption and without shadows (the teapot's on the floor, the lid's knob's
+    // on the lid), so that only focusing can vary I_c across a surface.
+    let no_shadows = Toggles {
+        shadows: false,
+        ..Toggles::default()
+    };
     let clear = |scene: caustics::scene::Scene| {
         let mut desc = scene.desc;
         desc.water.absorption = 0.0;
         caustics::scene::Scene::from_desc(desc, std::path::Path::new(".")).unwrap()
     };
-    let wavy = common::render(
+    let wavy = common::render_with(
         &ctx,
         &clear(caustics::scene::Scene::default_scene().unwrap()),
         settings,
         1.0,
+        no_shadows,
     );
-    let flat = common::render(&ctx, &clear(common::default_with_waves("")), settings, 1.0);
+    let flat = common::render_with(
+        &ctx,
+        &clear(common::default_with_waves("")),
+        settings,
+        1.0,
+        no_shadows,
+    );
     for object in ["pool", "teapot"] {
         let (w, f) = (
             caustic_contrast(&wavy, object),

@@ -46,8 +46,6 @@ pub(super) const BINDINGS: [(vk::DescriptorType, u32); binding::COUNT] = {
     all[binding::SUN_DEPTH as usize] = (D::SAMPLED_IMAGE, 1);
     all[binding::UNDER_WATER_DEPTH as usize] = (D::SAMPLED_IMAGE, 1);
     all[binding::VISIBILITY_MAPS as usize] = (D::SAMPLED_IMAGE, per_object);
-    all[binding::NEAREST_SAMPLER as usize] = (D::SAMPLER, 1);
-    all[binding::LINEAR_SAMPLER as usize] = (D::SAMPLER, 1);
     all
 };
 

@@ -96,8 +96,6 @@ pub struct Renderer {
     /// What the viewer turns on and off; `render` keeps the defaults.
     pub toggles: Toggles,
     layout: Layout,
-    nearest: vk::Sampler,
-    linear: vk::Sampler,
     water_indices: Buffer,
     water_index_count: u32,
     meshes: Vec<GpuMesh>,
@@ -162,13 +160,6 @@ impl Renderer {
             pipeline: *pipeline,
             shaders: shaders.clone(),
         };
-        let sampler = |filter, name: &str| -> vk::Result<_> {
-            let sampler = ctx.create_sampler(filter, name)?;
-            Ok(Guard::new(sampler, move |s| ctx.destroy_sampler(s)))
-        };
-        let nearest = sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
-        let linear = sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
-
         let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
         let water_indices = ctx.create_buffer_with_data(
             bytemuck::cast_slice(&water_mesh.indices),
@@ -274,8 +265,6 @@ impl Renderer {
                 pipeline: pipeline.keep(),
                 shaders: layout.shaders,
             },
-            nearest: nearest.keep(),
-            linear: linear.keep(),
             water_indices: water_indices.keep(),
             water_index_count: water_mesh.indices.len() as u32,
             meshes: meshes.keep(),
@@ -362,8 +351,6 @@ impl Renderer {
                     binding::WATER_SUNLIT,
                     &self.light_visibility.water_sunlit,
                 ),
-                DescriptorWrite::Sampler(binding::NEAREST_SAMPLER, self.nearest),
-                DescriptorWrite::Sampler(binding::LINEAR_SAMPLER, self.linear),
             ],
         );
     }
@@ -615,8 +602,6 @@ impl Renderer {
             m.destroy(ctx);
         }
         ctx.destroy_buffer(self.water_indices);
-        ctx.destroy_sampler(self.linear);
-        ctx.destroy_sampler(self.nearest);
         ctx.destroy_pipeline_layout(self.layout.pipeline);
         ctx.destroy_descriptor_pool(self.layout.pool);
         ctx.destroy_descriptor_set_layout(self.layout.set_layout);

@@ -241,8 +241,6 @@ pub enum DescriptorWrite<'a> {
     Storage(u32, &'a Buffer),
     /// Sampled images (no sampler): binding, then `(view, layout)` per array element.
     Images(u32, Vec<(vk::ImageView, vk::ImageLayout)>),
-    /// A sampler the shaders combine with sampled images.
-    Sampler(u32, vk::Sampler),
 }
 
 impl Context {
@@ -270,13 +268,6 @@ impl Context {
                             .collect::<Vec<_>>(),
                     );
                 }
-                DescriptorWrite::Sampler(_, sampler) => {
-                    image_infos.push(vec![vk::DescriptorImageInfo {
-                        sampler: *sampler,
-                        image_view: vk::ImageView::null(),
-                        image_layout: vk::ImageLayout::UNDEFINED,
-                    }]);
-                }
             }
         }
         let (mut bi, mut ii) = (0, 0);
@@ -301,12 +292,6 @@ impl Context {
                         ii += 1;
                         base.dst_binding(*binding)
                             .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                            .image_info(&image_infos[ii - 1])
-                    }
-                    DescriptorWrite::Sampler(binding, _) => {
-                        ii += 1;
-                        base.dst_binding(*binding)
-                            .descriptor_type(vk::DescriptorType::SAMPLER)
                             .image_info(&image_infos[ii - 1])
                     }
                 }

@@ -103,6 +103,14 @@ pub struct AccuracyArgs {
     #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
           value_parser = parse_method)]
     pub method: Vec<Method>,
+    /// Light visibility to compare: on (objects and the pool's rim shadow the light, as
+    /// in the reference), off (the paper's model: nothing shadows the light), or both.
+    #[arg(long, value_name = "on|off,..", value_delimiter = ',', default_value = "on",
+          value_parser = parse_on_off)]
+    pub shadows: Vec<bool>,
+    /// Only the paper's model, without shadows: --shadows off.
+    #[arg(long, conflicts_with = "shadows")]
+    pub no_shadows: bool,
     /// Photons the reference traces (half in each of its two independent halves).
     #[arg(long, value_name = "N", default_value_t = reference::Config::default().photons,
           value_parser = clap::value_parser!(u64).range(2..=MAX_PHOTONS))]
@@ -164,6 +172,10 @@ pub struct BenchArgs {
     #[arg(long, value_name = "K,..", value_delimiter = ',', default_value = "2",
           value_parser = clap::value_parser!(u32).range(1..=8))]
     pub objects: Vec<u32>,
+    /// Measure the paper's model at every point: nothing shadows the light (no light
+    /// visibility pass).
+    #[arg(long)]
+    pub no_shadows: bool,
     /// Frames rendered before measuring, at each point.
     #[arg(long, value_name = "FRAMES", default_value_t = 3)]
     pub warmup: u32,
@@ -236,6 +248,9 @@ pub struct SceneArgs {
     #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
           value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
     pub planes: u32,
+    /// Draw the paper's model: nothing shadows the light (no light visibility pass).
+    #[arg(long)]
+    pub no_shadows: bool,
 }
 
 #[derive(Args)]
@@ -287,8 +302,9 @@ impl CaptureArgs {
 
 #[derive(Args)]
 pub struct ViewArgs {
-    /// Scene, planes, textures and water grid; --size is the window's initial size and
-    /// --time the time of the first frame.
+    /// Scene, planes, textures and water grid; --size is the window's initial size,
+    /// --time the time of the first frame, and --no-shadows starts with shadows off (S
+    /// toggles).
     #[command(flatten)]
     pub scene: SceneArgs,
     #[command(flatten)]
@@ -367,7 +383,9 @@ fn parse_ripple(text: &str) -> Result<[f32; 2], String> {
     Ok([number(x)?, number(z)?])
 }
 
+/// `--no-shadows` of the scene flags is accepted but hidden: export draws nothing.
 #[derive(Args)]
+#[command(mut_arg("no_shadows", |a| a.hide(true)))]
 pub struct ExportArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
@@ -407,6 +425,15 @@ fn parse_png(s: &str) -> Result<PathBuf, String> {
 /// `planes` or `image-space`.
 fn parse_method(s: &str) -> Result<Method, String> {
     s.parse()
+}
+
+/// `on` or `off` (`--shadows`).
+fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s.trim() {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err("expected on or off".into()),
+    }
 }
 
 /// `--time`: a finite number of seconds (`nan` and `inf` parse as `f32` but are refused).
@@ -527,6 +554,7 @@ impl BenchArgs {
             water_grids: self.water_grid.clone(),
             methods: self.method.clone(),
             planes: self.planes.clone(),
+            shadows: !self.no_shadows,
         }
     }
 }
@@ -543,6 +571,22 @@ impl ReferenceArgs {
 }
 
 impl AccuracyArgs {
+    /// The light visibility settings to sweep, in the order given, each once
+    /// (`--no-shadows`: off only).
+    pub fn shadows(&self) -> Vec<bool> {
+        if self.no_shadows {
+            return vec![false];
+        }
+        let mut shadows = self.shadows.clone();
+        let mut seen = Vec::new();
+        shadows.retain(|s| {
+            let new = !seen.contains(s);
+            seen.push(*s);
+            new
+        });
+        shadows
+    }
+
     /// The sweep of the frame made with `settings`; refuses a `--radius` that is not a
     /// positive length.
     pub fn config(&self, settings: Settings) -> anyhow::Result<caustics::accuracy::Config> {
@@ -555,6 +599,7 @@ impl AccuracyArgs {
             time: self.frame.time,
             planes: self.planes.clone(),
             methods: self.method.clone(),
+            shadows: self.shadows(),
             filter: self.filter,
             reference: reference::Config {
                 photons: self.photons,
@@ -635,12 +680,129 @@ impl ViewArgs {
                 caustics: !self.no_caustics,
                 refraction: !self.no_refraction,
                 wireframe: self.wireframe,
-                shadows: true,
+                shadows: !self.scene.no_shadows,
             },
             report_memory: self.report_memory,
             ui: !self.no_ui,
             window_screenshot: self.screenshot_window.clone(),
             ripples: self.ripple.clone(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("caustics").chain(args.iter().copied()))
+    }
+
+    fn command(args: &[&str]) -> Command {
+        parse(args)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}"))
+            .command
+            .expect("a subcommand")
+    }
+
+    #[test]
+    fn the_command_line_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn render_and_view_take_no_shadows() {
+        for (args, no_shadows) in [
+            (&["render"][..], false),
+            (&["render", "--no-shadows"][..], true),
+        ] {
+            let Command::Render(a) = command(args) else {
+                panic!("{args:?}")
+            };
+            assert_eq!(a.scene.no_shadows, no_shadows, "{args:?}");
+        }
+        for (args, shadows) in [
+            (&["view"][..], true),
+            (&["view", "--no-shadows"][..], false),
+        ] {
+            let Command::View(a) = command(args) else {
+                panic!("{args:?}")
+            };
+            let toggles = a.options().unwrap().toggles;
+            assert_eq!(toggles.shadows, shadows, "{args:?}");
+            assert!(toggles.caustics && toggles.refraction && !toggles.wireframe);
+        }
+        // Accepted (the scene flags are shared) but hidden: export draws nothing.
+        assert!(matches!(
+            command(&["export", "--no-shadows", "--out", "x"]),
+            Command::Export(_)
+        ));
+    }
+
+    #[test]
+    fn bench_no_shadows_turns_them_off_at_every_point() {
+        for (args, shadows) in [
+            (
+                &["bench", "-n", "1,2", "--method", "planes,image-space"][..],
+                true,
+            ),
+            (
+                &[
+                    "bench",
+                    "-n",
+                    "1,2",
+                    "--method",
+                    "planes,image-space",
+                    "--no-shadows",
+                ][..],
+                false,
+            ),
+        ] {
+            let Command::Bench(a) = command(args) else {
+                panic!("{args:?}")
+            };
+            let configs = a.sweep().configs().unwrap();
+            assert_eq!(configs.len(), 4);
+            assert!(configs.iter().all(|c| c.shadows == shadows), "{args:?}");
+        }
+    }
+
+    #[test]
+    fn accuracy_sweeps_shadows() {
+        for (args, shadows) in [
+            (&["accuracy"][..], vec![true]),
+            (&["accuracy", "--shadows", "on,off"][..], vec![true, false]),
+            (
+                &["accuracy", "--shadows", "off,on,off"][..],
+                vec![false, true],
+            ),
+            (&["accuracy", "--shadows=off"][..], vec![false]),
+            (&["accuracy", "--no-shadows"][..], vec![false]),
+        ] {
+            let Command::Accuracy(a) = command(args) else {
+                panic!("{args:?}")
+            };
+            let config = a.config(Settings::default()).unwrap();
+            assert_eq!(config.shadows, shadows, "{args:?}");
+            assert_eq!(
+                config.points(),
+                config.methods.len() * shadows.len() * config.planes.len()
+            );
+        }
+        let e = parse(&["accuracy", "--shadows", "maybe"]).err().unwrap();
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation);
+        assert!(e.to_string().contains("expected on or off"), "{e}");
+        for args in [
+            &["accuracy", "--no-shadows", "--shadows", "on"][..],
+            &["accuracy", "--shadows", "off", "--no-shadows"][..],
+        ] {
+            let e = parse(args).err().unwrap();
+            assert_eq!(
+                e.kind(),
+                clap::error::ErrorKind::ArgumentConflict,
+                "{args:?}"
+            );
+        }
     }
 }

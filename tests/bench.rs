@@ -1,11 +1,17 @@
 //! The profiling harness end to end at tiny sizes: results files parse with their
 //! documented fields, every pass is timed, timestamps are positive and nest inside the
-//! frame, and the charts are written.
+//! frame, and the charts are written; `--no-shadows` skips the light visibility pass.
 
 use std::path::Path;
 use std::process::Command;
 
-const PASSES: [&str; 4] = ["object textures", "caustic map", "composite", "camera pass"];
+const PASSES: [&str; 5] = [
+    "object textures",
+    "light visibility",
+    "caustic map",
+    "composite",
+    "camera pass",
+];
 
 #[test]
 fn bench_writes_results_and_charts() {
@@ -61,13 +67,16 @@ fn bench_writes_results_and_charts() {
     columns.extend([
         "water_grid",
         "objects",
+        "shadows",
         "frames",
         "fps",
         "texture_bytes",
+        "light_visibility_bytes",
         "volumetric_bytes",
     ]);
     let stats: Vec<String> = [
         "object_textures",
+        "light_visibility",
         "caustic_map",
         "composite",
         "camera_pass",
@@ -103,6 +112,11 @@ fn bench_writes_results_and_charts() {
         assert!(col(row, "gpu_frame_p5_ms") <= col(row, "gpu_frame_median_ms"));
         assert!(col(row, "gpu_frame_median_ms") <= col(row, "gpu_frame_p95_ms"));
         assert!(col(row, "texture_bytes") > 0.0);
+        assert!(col(row, "light_visibility_bytes") > 0.0);
+        assert_eq!(
+            &row[headers.iter().position(|h| h == "shadows").unwrap()],
+            "true"
+        );
     }
 
     // JSON: per frame, every pass timed, positive, and inside the frame's own span.
@@ -110,6 +124,8 @@ fn bench_writes_results_and_charts() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
     assert!(!json["device"]["device"].as_str().unwrap().is_empty());
     for result in json["results"].as_array().unwrap() {
+        assert_eq!(result["config"]["shadows"], true);
+        assert!(result["light_visibility_bytes"].as_u64().unwrap() > 0);
         for p in PASSES {
             assert!(
                 result["passes"][p]["median"].as_f64().unwrap() > 0.0,
@@ -119,6 +135,7 @@ fn bench_writes_results_and_charts() {
         let frames = result["per_frame"].as_array().unwrap();
         assert_eq!(frames.len(), 4);
         for f in frames {
+            assert_eq!(f["passes_ms"].as_array().unwrap().len(), PASSES.len());
             let frame = f["gpu_frame_ms"].as_f64().unwrap();
             let passes: Vec<f64> = f["passes_ms"]
                 .as_array()
@@ -153,6 +170,72 @@ fn bench_writes_results_and_charts() {
         assert_eq!((png.width(), png.height()), (900, 560));
         let svg = std::fs::read_to_string(dir.join(format!("{chart}.svg"))).unwrap();
         assert!(svg.contains("<svg"), "{chart}.svg");
+    }
+}
+
+/// `--no-shadows`: every point is recorded without shadows, the light visibility pass
+/// takes no time (it is not run), every other pass does, and its memory is still held.
+#[test]
+fn bench_without_shadows_skips_the_light_visibility_pass() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-no-shadows");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+        .args(["bench", "--no-shadows", "--planes", "2", "--method"])
+        .args([
+            "planes,image-space",
+            "--size",
+            "48x32",
+            "--texture-size",
+            "32",
+        ])
+        .args([
+            "--water-grid",
+            "8",
+            "--warmup",
+            "1",
+            "--frames",
+            "2",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("the binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
+    let headers = csv.headers().unwrap().clone();
+    let col = |row: &csv::StringRecord, name: &str| -> String {
+        row[headers.iter().position(|h| h == name).unwrap()].to_string()
+    };
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        assert_eq!(col(row, "shadows"), "false");
+        assert_eq!(
+            col(row, "light_visibility_median_ms")
+                .parse::<f64>()
+                .unwrap(),
+            0.0
+        );
+        assert!(col(row, "caustic_map_median_ms").parse::<f64>().unwrap() > 0.0);
+        assert!(col(row, "light_visibility_bytes").parse::<u64>().unwrap() > 0);
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    for result in json["results"].as_array().unwrap() {
+        assert_eq!(result["config"]["shadows"], false);
+        for f in result["per_frame"].as_array().unwrap() {
+            let passes = f["passes_ms"].as_array().unwrap();
+            assert_eq!(passes.len(), PASSES.len());
+            for (p, ms) in PASSES.iter().zip(passes) {
+                let ms = ms.as_f64().unwrap();
+                assert_eq!(ms == 0.0, *p == "light visibility", "{p}: {ms} ms");
+            }
+        }
     }
 }
 

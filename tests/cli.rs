@@ -130,7 +130,13 @@ fn render_writes_the_frame_and_every_texture() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for pass in ["object textures", "caustic map", "composite", "camera pass"] {
+    for pass in [
+        "object textures",
+        "light visibility",
+        "caustic map",
+        "composite",
+        "camera pass",
+    ] {
         assert!(
             stdout.contains(pass),
             "per-pass time of {pass} missing:\n{stdout}"
@@ -147,6 +153,39 @@ fn render_writes_the_frame_and_every_texture() {
             assert!(exr.pixels().all(|p| p.0.iter().all(|v| v.is_finite())));
         }
     }
+    assert_no_temporaries(&dir);
+}
+
+/// `--no-shadows`: the paper's model, without the light visibility pass.
+#[test]
+fn render_without_shadows_writes_the_frame() {
+    let dir = temp_dir("render-no-shadows");
+    let png = dir.join("frame.png");
+    let out = caustics(
+        &[
+            "render",
+            "--no-shadows",
+            "--validate",
+            "--size",
+            "64x48",
+            "--texture-size",
+            "32",
+            "--water-grid",
+            "8",
+            "--planes",
+            "2",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(image::open(&png).unwrap().to_rgba8().dimensions(), (64, 48));
     assert_no_temporaries(&dir);
 }
 
@@ -265,6 +304,19 @@ fn accuracy_and_reference_refuse_bad_input() {
     assert_clear_error(&out, "volumetric");
     let out = caustics(&["accuracy", "--planes", "0"], &[]);
     assert_clear_error(&out, "--planes");
+    for bad in ["maybe", "on,yes", ""] {
+        let out = caustics(&["accuracy", "--shadows", bad], &[]);
+        assert_clear_error(&out, "--shadows");
+        assert_clear_error(&out, "expected on or off");
+    }
+    for args in [
+        ["accuracy", "--no-shadows", "--shadows", "on"],
+        ["accuracy", "--shadows", "off", "--no-shadows"],
+    ] {
+        let out = caustics(&args, &[]);
+        assert_clear_error(&out, "cannot be used with");
+        assert_clear_error(&out, "--no-shadows");
+    }
     let out = caustics(&["reference", "--scene", "/no/such/scene.toml"], &[]);
     assert_clear_error(&out, "cannot read scene file /no/such/scene.toml");
 }
@@ -289,6 +341,8 @@ fn accuracy_writes_its_results_charts_and_pictures() {
             "1",
             "--filter",
             "4",
+            "--shadows",
+            "on,off",
             "--out",
             dir.to_str().unwrap(),
         ],
@@ -305,6 +359,7 @@ fn accuracy_writes_its_results_charts_and_pictures() {
     let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
     for column in [
         "method",
+        "shadows",
         "planes",
         "caustic_rel_rmse",
         "caustic_flux_error",
@@ -319,7 +374,17 @@ fn accuracy_writes_its_results_charts_and_pictures() {
         );
     }
     let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 4, "two methods x two plane counts");
+    assert_eq!(
+        rows.len(),
+        8,
+        "two methods x shadows on and off x two plane counts"
+    );
+    let shadows = header.iter().position(|h| h == "shadows").unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        // Per method: shadows on at both plane counts, then off.
+        let on = (i / 2) % 2 == 0;
+        assert_eq!(&row[shadows], if on { "true" } else { "false" }, "row {i}");
+    }
     let at = |row: &csv::StringRecord, column: &str| -> f64 {
         row[header.iter().position(|h| h == column).unwrap()]
             .parse()
@@ -334,7 +399,13 @@ fn accuracy_writes_its_results_charts_and_pictures() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();
     assert_eq!(json["photons"], 40000);
-    assert_eq!(json["points"].as_array().unwrap().len(), 4);
+    let points = json["points"].as_array().unwrap();
+    assert_eq!(points.len(), 8);
+    assert_eq!(
+        points.iter().filter(|p| p["shadows"] == false).count(),
+        4,
+        "half the points without shadows"
+    );
     for file in [
         "error.png",
         "error.svg",
@@ -342,6 +413,8 @@ fn accuracy_writes_its_results_charts_and_pictures() {
         "pareto.svg",
         "compare-planes-1.png",
         "compare-image-space-4.png",
+        "compare-planes-no-shadows-1.png",
+        "compare-image-space-no-shadows-4.png",
     ] {
         let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(meta.len() > 1000, "{file} is nearly empty");

@@ -348,8 +348,8 @@ fn renderdoc_template_needs_renderdoc() {
     assert!(stderr.contains("--renderdoc-template needs"), "{stderr}");
 }
 
-/// `--no-caustics`, `--no-refraction` and `--wireframe` (the `C`, `R` and `W` keys at
-/// start) each change the picture, validated; the defaults are the headless frame (see
+/// `--no-caustics`, `--no-refraction`, `--wireframe` and `--no-shadows` (the `C`, `R`,
+/// `W` and `S` keys at start) each change the picture, validated; the defaults are the headless frame (see
 /// `presented_frame_matches_headless_render`).
 #[test]
 fn toggles_change_the_frame() {
@@ -375,7 +375,12 @@ fn toggles_change_the_frame() {
         load(&dir.join(file))
     };
     let plain = run(None, "plain.png");
-    for flag in ["--no-caustics", "--no-refraction", "--wireframe"] {
+    for flag in [
+        "--no-caustics",
+        "--no-refraction",
+        "--wireframe",
+        "--no-shadows",
+    ] {
         let changed = run(Some(flag), &format!("{}.png", &flag[2..]));
         let differing = plain
             .pixels()
@@ -384,6 +389,25 @@ fn toggles_change_the_frame() {
             .count();
         assert!(differing > 500, "{flag} changed only {differing} pixels");
     }
+    // Without shadows the viewer draws `render --no-shadows`'s frame, pixel for pixel.
+    let mut render = vec![
+        "render",
+        "--no-shadows",
+        "-t",
+        "1.5",
+        "--size",
+        "192x160",
+        "-o",
+        "render-no-shadows.png",
+    ];
+    render.extend(SMALL);
+    assert_ok(&caustics(&render, None, &dir), "render --no-shadows");
+    let (v, r) = (
+        load(&dir.join("no-shadows.png")),
+        load(&dir.join("render-no-shadows.png")),
+    );
+    let differing = v.pixels().zip(r.pixels()).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "view and render differ without shadows");
 }
 
 /// Resizing away and back does not grow GPU memory: with `--report-memory` the viewer

@@ -1,12 +1,14 @@
 //! Accuracy charts (PNG to look at, SVG to scale) and side-by-side pictures.
 //!
-//! - `error`: caustic-map and picture error against planes, one line per method, the
-//!   reference's noise floor dashed;
+//! - `error`: caustic-map and picture error against planes, one line per method and
+//!   light visibility setting (without shadows: dashed, hollow dots), the reference's
+//!   noise floor dashed grey;
 //! - `pareto`: caustic-map and picture error against GPU frame time, every point
 //!   labelled with its plane count, the points no other beats in both joined (the
 //!   Pareto front);
-//! - `compare-<method>-<planes>.png`: GPU, reference and difference, for the first
-//!   object's caustic map (top) and for the picture (bottom, FLIP's error map).
+//! - `compare-<method>-<planes>.png` (`compare-<method>-no-shadows-<planes>.png` without
+//!   shadows): GPU, reference and difference, for the first object's caustic map (top)
+//!   and for the picture (bottom, FLIP's error map).
 
 use std::path::Path;
 
@@ -103,33 +105,67 @@ impl Quantity {
     }
 }
 
-/// The methods measured, in sweep order, each with its points sorted by planes.
-fn by_method(report: &Report) -> Vec<(Method, Vec<&Point>)> {
-    let mut groups: Vec<(Method, Vec<&Point>)> = Vec::new();
+/// One line of the charts: a method with shadows on or off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Series {
+    method: Method,
+    shadows: bool,
+}
+
+impl Series {
+    /// `planes`, `planes, no shadows` in words: the legend's label.
+    fn label(self) -> String {
+        let method = match self.method {
+            Method::Planes => "paper: reference planes",
+            Method::ImageSpace => "image-space caustic mapping",
+        };
+        if self.shadows {
+            method.to_string()
+        } else {
+            format!("{method}, no shadows")
+        }
+    }
+
+    /// One colour per method, whether or not with shadows.
+    fn colour(self) -> RGBColor {
+        let i = Method::ALL
+            .iter()
+            .position(|m| *m == self.method)
+            .unwrap_or_default();
+        [RGBColor(40, 110, 220), RGBColor(220, 90, 40)]
+            .get(i)
+            .copied()
+            .unwrap_or_else(|| palette(i))
+    }
+
+    /// A dot of the series at `at`: filled with shadows, ringed without.
+    fn dot<C>(self, at: C, size: i32) -> Circle<C, i32> {
+        let style = if self.shadows {
+            self.colour().filled()
+        } else {
+            self.colour().stroke_width(2)
+        };
+        Circle::new(at, size, style)
+    }
+}
+
+/// The series measured, in sweep order, each with its points sorted by planes.
+fn by_series(report: &Report) -> Vec<(Series, Vec<&Point>)> {
+    let mut groups: Vec<(Series, Vec<&Point>)> = Vec::new();
     for p in &report.points {
-        match groups.iter_mut().find(|g| g.0 == p.method) {
+        let series = Series {
+            method: p.method,
+            shadows: p.shadows,
+        };
+        match groups.iter_mut().find(|g| g.0 == series) {
             Some(g) => g.1.push(p),
-            None => groups.push((p.method, vec![p])),
+            None => groups.push((series, vec![p])),
         }
     }
     for g in &mut groups {
         g.1.sort_by_key(|p| p.planes);
     }
     groups
-}
-
-fn method_label(m: Method) -> &'static str {
-    match m {
-        Method::Planes => "paper: reference planes",
-        Method::ImageSpace => "image-space caustic mapping",
-    }
-}
-
-fn method_colour(i: usize) -> RGBColor {
-    [RGBColor(40, 110, 220), RGBColor(220, 90, 40)]
-        .get(i)
-        .copied()
-        .unwrap_or_else(|| palette(i))
 }
 
 /// A positive log range around `values`.
@@ -181,17 +217,31 @@ where
         .y_desc(y_desc)
         .label_style(("sans-serif", 13))
         .draw()?;
-    for (i, (method, points)) in by_method(report).iter().enumerate() {
-        let colour = method_colour(i);
+    for (series, points) in by_series(report) {
+        let colour = series.colour();
         let line: Vec<(f64, f64)> = points
             .iter()
             .map(|p| (p.planes as f64, q.of(p).max(lo)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
-            .label(method_label(*method))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(2)));
-        chart.draw_series(line.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
+        let drawn = if series.shadows {
+            chart.draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
+        } else {
+            chart.draw_series(DashedLineSeries::new(
+                line.clone(),
+                8,
+                5,
+                colour.stroke_width(2),
+            ))?
+        };
+        // Solid with shadows, a dashed stroke without; the dot as on the line.
+        let gap = if series.shadows { 0 } else { 4 };
+        drawn.label(series.label()).legend(move |(x, y)| {
+            EmptyElement::at((x, y))
+                + PathElement::new([(0, 0), (7 - gap / 2, 0)], colour.stroke_width(2))
+                + PathElement::new([(11 + gap / 2, 0), (18, 0)], colour.stroke_width(2))
+                + series.dot((9, 0), 3)
+        });
+        chart.draw_series(line.iter().map(|p| series.dot(*p, 4)))?;
     }
     let noise = report.points.first().map(|p| q.noise(p)).unwrap_or(0.0);
     if noise > 0.0 {
@@ -270,16 +320,16 @@ where
     for &i in &front {
         chart.draw_series([Circle::new(pts[i], 8, black.stroke_width(1))])?;
     }
-    for (i, (method, points)) in by_method(report).iter().enumerate() {
-        let colour = method_colour(i);
+    for (series, points) in by_series(report) {
+        let colour = series.colour();
         let xy: Vec<(f64, f64)> = points
             .iter()
             .map(|p| (p.gpu_frame_ms.median, q.of(p)))
             .collect();
         chart
-            .draw_series(xy.iter().map(|p| Circle::new(*p, 5, colour.filled())))?
-            .label(format!("{}: N beside each point", method_label(*method)))
-            .legend(move |(x, y)| Circle::new((x + 9, y), 5, colour.filled()));
+            .draw_series(xy.iter().map(|p| series.dot(*p, 5)))?
+            .label(format!("{}: N beside each point", series.label()))
+            .legend(move |(x, y)| series.dot((x + 9, y), 5));
         let font = ("sans-serif", 12).into_font().color(&colour);
         chart.draw_series(points.iter().zip(&xy).map(|(p, xy)| {
             EmptyElement::at(*xy) + Text::new(format!("{}", p.planes), (7, -14), font.clone())
@@ -431,4 +481,69 @@ fn compose(
     }
     let img = RgbImage::from_raw(w, h, buf).context("canvas has the wrong size")?;
     staged.image(path, &img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accuracy::{ImageError, MapError};
+    use crate::bench::Stats;
+
+    fn point(method: Method, shadows: bool, planes: u32) -> Point {
+        Point {
+            method,
+            shadows,
+            planes,
+            caustic: MapError::NONE,
+            objects: Vec::new(),
+            image: ImageError::NONE,
+            gpu_frame_ms: Stats::default(),
+            caustic_map_ms: Stats::default(),
+            fps: 0.0,
+        }
+    }
+
+    #[test]
+    fn series_tell_shadows_apart() {
+        let report = Report {
+            device: crate::bench::DeviceRecord {
+                device: "d".into(),
+                driver: "r".into(),
+                api_version: "1.3".into(),
+                slab_test: "Stencil".into(),
+            },
+            settings: crate::passes::Settings::default(),
+            time: 1.0,
+            filter: 4,
+            photons: 2,
+            seed: 1,
+            radius: 0.1,
+            reference_seconds: 0.0,
+            reference_flux: Default::default(),
+            points: vec![
+                point(Method::Planes, true, 4),
+                point(Method::Planes, true, 1),
+                point(Method::Planes, false, 1),
+                point(Method::ImageSpace, false, 1),
+            ],
+        };
+        let groups = by_series(&report);
+        let planes: Vec<Vec<u32>> = groups
+            .iter()
+            .map(|g| g.1.iter().map(|p| p.planes).collect())
+            .collect();
+        assert_eq!(planes, [vec![1, 4], vec![1], vec![1]]);
+        let labels: Vec<String> = groups.iter().map(|g| g.0.label()).collect();
+        assert_eq!(
+            labels,
+            [
+                "paper: reference planes",
+                "paper: reference planes, no shadows",
+                "image-space caustic mapping, no shadows",
+            ]
+        );
+        // One colour per method.
+        assert_eq!(groups[0].0.colour(), groups[1].0.colour());
+        assert_ne!(groups[1].0.colour(), groups[2].0.colour());
+    }
 }

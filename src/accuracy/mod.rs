@@ -1,8 +1,9 @@
 //! `caustics accuracy`: each setting's error against the CPU reference of the same frame,
 //! beside its GPU time measured in the same run by the harness.
 //!
-//! The reference ([`crate::reference`]) is traced once; then for every method and plane
-//! count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
+//! The reference ([`crate::reference`]) is traced once (it always models shadows); then
+//! for every method, light visibility setting (shadows on, or off: the paper's model)
+//! and plane count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
 //! picture are read back and compared ([`metrics`]), and the harness times the same
 //! settings on the same renderer ([`crate::bench::measure_with`]). Results go to CSV and
 //! JSON, charts (error against planes, error against GPU frame time with the Pareto
@@ -33,6 +34,9 @@ pub struct Config {
     pub time: f32,
     pub planes: Vec<u32>,
     pub methods: Vec<Method>,
+    /// Light visibility at each point: on ([`crate::passes::Toggles::shadows`]), off (the
+    /// paper's model, nothing shadows the light), or both.
+    pub shadows: Vec<bool>,
     /// Box-filter scale of the caustic-map errors, texels.
     pub filter: u32,
     pub reference: reference::Config,
@@ -40,10 +44,19 @@ pub struct Config {
     pub run: bench::Run,
 }
 
+impl Config {
+    /// The points of the sweep: every method, shadows setting and plane count.
+    pub fn points(&self) -> usize {
+        self.methods.len() * self.shadows.len() * self.planes.len()
+    }
+}
+
 /// One point of the sweep: its errors and its cost.
 #[derive(Clone, Debug, Serialize)]
 pub struct Point {
     pub method: Method,
+    /// Whether light visibility was on (off: the paper's model).
+    pub shadows: bool,
     pub planes: u32,
     /// Every object's caustic maps pooled.
     pub caustic: MapError,
@@ -153,7 +166,8 @@ pub fn compare(
     (pooled, objects, image)
 }
 
-/// Runs the sweep: the reference, then every method and plane count on the GPU. `tick`
+/// Runs the sweep: the reference, then every method, shadows setting and plane count on
+/// the GPU (in that order, the plane count innermost). `tick`
 /// is called after every GPU frame (the progress bar), with what is being measured. The
 /// side-by-side pictures are staged into `staged`, in `out`.
 pub fn run(
@@ -178,56 +192,65 @@ pub fn run(
     let mut frame_counter = 0;
     let pictures = picture_planes(&config.planes);
     for &method in &config.methods {
-        for &planes in &config.planes {
-            let settings = Settings {
-                planes,
-                method,
-                ..config.settings
-            };
-            let label = format!("{} {planes} planes", method.name());
-            // One renderer per point: the frame compared, then the harness's frames.
-            let mut renderer = Renderer::new(ctx, scene, settings)?;
-            let mut at_point = |renderer: &mut Renderer| -> anyhow::Result<Point> {
-                let gpu = render_with(ctx, renderer, scene, config.time)?;
-                let (caustic, objects, image) =
-                    compare(&gpu, &reference, halves.as_ref(), config.filter);
-                if pictures.contains(&planes) {
-                    charts::side_by_side(
-                        staged,
-                        &out.join(format!("compare-{}-{planes}.png", method.name())),
-                        &label,
-                        &gpu,
-                        &reference,
-                        config.filter,
-                    )?;
-                }
-                let m = bench::measure_with(
-                    ctx,
-                    scene,
-                    renderer,
-                    bench::Config {
-                        settings,
-                        objects: scene.objects.len(),
-                    },
-                    &config.run,
-                    &mut None,
-                    &mut frame_counter,
-                    || tick(&label),
-                )?;
-                Ok(Point {
-                    method,
+        for &shadows in &config.shadows {
+            for &planes in &config.planes {
+                let settings = Settings {
                     planes,
-                    caustic,
-                    objects,
-                    image,
-                    gpu_frame_ms: m.gpu_frame_ms,
-                    caustic_map_ms: m.passes.get("caustic map").copied().unwrap_or_default(),
-                    fps: m.fps,
-                })
-            };
-            let point = at_point(&mut renderer);
-            renderer.destroy(ctx);
-            points.push(point?);
+                    method,
+                    ..config.settings
+                };
+                let label = point_label(method, shadows, planes);
+                // One renderer per point: the frame compared, then the harness's frames.
+                let mut renderer = Renderer::new(ctx, scene, settings)?;
+                renderer.toggles.shadows = shadows;
+                let mut at_point = |renderer: &mut Renderer| -> anyhow::Result<Point> {
+                    let gpu = render_with(ctx, renderer, scene, config.time)?;
+                    let (caustic, objects, image) =
+                        compare(&gpu, &reference, halves.as_ref(), config.filter);
+                    if pictures.contains(&planes) {
+                        charts::side_by_side(
+                            staged,
+                            &out.join(picture_name(method, shadows, planes)),
+                            &label,
+                            &gpu,
+                            &reference,
+                            config.filter,
+                        )?;
+                    }
+                    let m = bench::measure_with(
+                        ctx,
+                        scene,
+                        renderer,
+                        bench::Config {
+                            settings,
+                            objects: scene.objects.len(),
+                            shadows,
+                        },
+                        &config.run,
+                        &mut None,
+                        &mut frame_counter,
+                        || tick(&label),
+                    )?;
+                    Ok(Point {
+                        method,
+                        shadows,
+                        planes,
+                        caustic,
+                        objects,
+                        image,
+                        gpu_frame_ms: m.gpu_frame_ms,
+                        caustic_map_ms: m
+                            .passes
+                            .get(crate::passes::caustic_map::CausticMap::NAME)
+                            .copied()
+                            .unwrap_or_default(),
+                        fps: m.fps,
+                    })
+                };
+                let point = at_point(&mut renderer);
+                renderer.destroy(ctx);
+                points.push(point?);
+            }
         }
     }
     Ok(Report {
@@ -242,6 +265,20 @@ pub fn run(
         reference_flux: reference.flux,
         points,
     })
+}
+
+/// What the progress bar and the side-by-side picture call a point:
+/// `planes 4 planes`, `image-space 4 planes, no shadows`.
+fn point_label(method: Method, shadows: bool, planes: u32) -> String {
+    let no_shadows = if shadows { "" } else { ", no shadows" };
+    format!("{} {planes} planes{no_shadows}", method.name())
+}
+
+/// The side-by-side picture of a point: `compare-planes-4.png`, with shadows off
+/// `compare-planes-no-shadows-4.png`.
+pub fn picture_name(method: Method, shadows: bool, planes: u32) -> String {
+    let no_shadows = if shadows { "" } else { "-no-shadows" };
+    format!("compare-{}{no_shadows}-{planes}.png", method.name())
 }
 
 /// The plane counts whose side-by-side pictures are written: the fewest, the most, and
@@ -260,6 +297,7 @@ fn picture_planes(planes: &[u32]) -> Vec<u32> {
 #[derive(Serialize)]
 struct CsvRow {
     method: &'static str,
+    shadows: bool,
     planes: u32,
     filter_texels: u32,
     caustic_rel_rmse: f64,
@@ -302,6 +340,7 @@ fn write_csv(file: &mut impl std::io::Write, report: &Report) -> anyhow::Result<
     for p in &report.points {
         w.serialize(CsvRow {
             method: p.method.name(),
+            shadows: p.shadows,
             planes: p.planes,
             filter_texels: report.filter,
             caustic_rel_rmse: p.caustic.rel_rmse,
@@ -329,13 +368,23 @@ pub fn summary(report: &Report) -> String {
         report.photons, report.seed, report.reference_seconds, report.filter, report.filter
     );
     s += &format!(
-        "{:<12} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
-        "method", "planes", "rel RMSE", "MARE", "flux", "img RMSE", "FLIP", "GPU ms", "map ms"
+        "{:<12} {:>7} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
+        "method",
+        "shadows",
+        "planes",
+        "rel RMSE",
+        "MARE",
+        "flux",
+        "img RMSE",
+        "FLIP",
+        "GPU ms",
+        "map ms"
     );
     for p in &report.points {
         s += &format!(
-            "{:<12} {:>6} {:>10.4} {:>8.4} {:>+9.4} {:>10.4} {:>8.4} {:>9.2} {:>9.2}\n",
+            "{:<12} {:>7} {:>6} {:>10.4} {:>8.4} {:>+9.4} {:>10.4} {:>8.4} {:>9.2} {:>9.2}\n",
             p.method.name(),
+            if p.shadows { "on" } else { "off" },
             p.planes,
             p.caustic.rel_rmse,
             p.caustic.mare,
@@ -348,8 +397,9 @@ pub fn summary(report: &Report) -> String {
     }
     if let Some(p) = report.points.first() {
         s += &format!(
-            "{:<12} {:>6} {:>10.4} {:>8.4} {:>9} {:>10.4} {:>8.4}\n",
+            "{:<12} {:>7} {:>6} {:>10.4} {:>8.4} {:>9} {:>10.4} {:>8.4}\n",
             "ref. noise",
+            "",
             "",
             p.caustic.noise_rel_rmse,
             p.caustic.noise_mare,

@@ -1,6 +1,7 @@
 //! The harness's charts, as PNG (to look at) and SVG (to scale): frame rate against
-//! planes with the paper's figures beside it, per-pass time stacked against planes, and
-//! texture memory against planes beside the volumetric-slice method.
+//! planes with the paper's figures beside it, per-pass time stacked against planes (the
+//! paper's four steps and light visibility), and texture memory against planes beside
+//! the volumetric-slice method.
 
 use std::path::Path;
 
@@ -14,8 +15,10 @@ use crate::passes::PASSES;
 
 pub(crate) const SIZE: (u32, u32) = (900, 560);
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-const PASS_COLOURS: [RGBColor; 4] = [
+/// In [`PASSES`] order.
+const PASS_COLOURS: [RGBColor; PASSES.len()] = [
     RGBColor(51, 153, 255),
+    RGBColor(130, 90, 210),
     RGBColor(255, 190, 40),
     RGBColor(90, 200, 90),
     RGBColor(220, 90, 200),
@@ -99,8 +102,14 @@ fn series(results: &[Measurement]) -> Vec<(String, Vec<&Measurement>)> {
     for m in results {
         let s = m.config.settings;
         let key = format!(
-            "{}, {}x{}, textures {}, water {}, {} objects",
-            s.method, s.size[0], s.size[1], s.texture_size, s.water_grid, m.config.objects
+            "{}, {}x{}, textures {}, water {}, {} objects{}",
+            s.method,
+            s.size[0],
+            s.size[1],
+            s.texture_size,
+            s.water_grid,
+            m.config.objects,
+            if m.config.shadows { "" } else { ", no shadows" }
         );
         match groups.iter_mut().find(|g| g.0 == key) {
             Some(g) => g.1.push(m),
@@ -265,7 +274,7 @@ where
     let median = |m: &Measurement, i: usize| m.passes.get(PASSES[i]).map_or(0.0, |s| s.median);
     let top = ms
         .iter()
-        .map(|m| (0..4).map(|i| median(m, i)).sum::<f64>())
+        .map(|m| (0..PASSES.len()).map(|i| median(m, i)).sum::<f64>())
         .fold(1e-3, f64::max);
     let mut chart = ChartBuilder::on(root)
         .caption(
@@ -285,7 +294,7 @@ where
         .label_style(("sans-serif", 14))
         .draw()?;
     // Draw the cumulative sums from the top down so each band shows one pass.
-    for i in (0..4).rev() {
+    for i in (0..PASSES.len()).rev() {
         let colour = PASS_COLOURS[i];
         let points: Vec<(f64, f64)> = ms
             .iter()
@@ -323,7 +332,12 @@ where
     let mib = |b: u64| b as f64 / (1 << 20) as f64;
     let top = ms
         .iter()
-        .map(|m| mib((m.texture_bytes + m.beam_list_bytes).max(m.volumetric_bytes)))
+        .map(|m| {
+            mib(
+                (m.texture_bytes + m.light_visibility_bytes + m.beam_list_bytes)
+                    .max(m.volumetric_bytes),
+            )
+        })
         .fold(1.0, f64::max);
     let mut chart = ChartBuilder::on(root)
         .caption(
@@ -351,13 +365,19 @@ where
         &mut chart,
         line(&|m| m.texture_bytes),
         RGBColor(40, 110, 220),
-        "this method: depth texture, diffuse, caustic and shaded maps (gpu-allocator)",
+        "this method: depth texture, diffuse, caustic, shaded and visibility maps (gpu-allocator)",
     )?;
     dotted_line(
         &mut chart,
-        line(&|m| m.texture_bytes + m.beam_list_bytes),
+        line(&|m| m.texture_bytes + m.light_visibility_bytes),
+        RGBColor(130, 90, 210),
+        "with the light visibility's depth maps and water shares",
+    )?;
+    dotted_line(
+        &mut chart,
+        line(&|m| m.texture_bytes + m.light_visibility_bytes + m.beam_list_bytes),
         RGBColor(20, 150, 140),
-        "this method with the caustic pass's beam lists (planes x water triangles)",
+        "with the caustic pass's beam lists too (planes x water triangles)",
     )?;
     dotted_line(
         &mut chart,

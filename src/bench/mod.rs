@@ -34,6 +34,9 @@ pub struct Config {
     pub settings: Settings,
     /// Objects in the scene (see [`with_objects`]).
     pub objects: usize,
+    /// Light visibility on ([`crate::passes::Toggles::shadows`]); off, the paper's model
+    /// is drawn and the light visibility pass skipped.
+    pub shadows: bool,
 }
 
 impl std::fmt::Display for Config {
@@ -42,8 +45,15 @@ impl std::fmt::Display for Config {
         let s = self.settings;
         write!(
             f,
-            "{}, {} planes, {}x{}, textures {}, water {}, {} objects",
-            s.method, s.planes, s.size[0], s.size[1], s.texture_size, s.water_grid, self.objects
+            "{}, {} planes, {}x{}, textures {}, water {}, {} objects{}",
+            s.method,
+            s.planes,
+            s.size[0],
+            s.size[1],
+            s.texture_size,
+            s.water_grid,
+            self.objects,
+            if self.shadows { "" } else { ", no shadows" }
         )
     }
 }
@@ -116,8 +126,12 @@ pub struct Measurement {
     pub cpu_frame_ms: Stats,
     /// Frames per second of wall time over the measured run.
     pub fps: f64,
-    /// Bytes each object's textures hold (gpu-allocator's report), summed over objects.
+    /// Bytes each object's textures hold (gpu-allocator's report), summed over objects;
+    /// their visibility maps included.
     pub texture_bytes: u64,
+    /// Bytes of the light visibility's depth maps and water shares (held whether or not
+    /// shadows are on).
+    pub light_visibility_bytes: u64,
     /// Bytes of the caustic pass's beam lists (planes x water triangles x objects x 4).
     pub beam_list_bytes: u64,
     /// What the volumetric-slice method would hold: one RGBA8 texture per plane, at the
@@ -133,7 +147,9 @@ pub struct Measurement {
 #[derive(Clone, Debug, Serialize)]
 pub struct FrameRecord {
     pub gpu_frame_ms: f64,
-    pub passes_ms: [f64; 4],
+    /// In [`PASSES`] order; 0 for a pass that did not run (light visibility without
+    /// shadows).
+    pub passes_ms: [f64; PASSES.len()],
     pub cpu_frame_ms: f64,
 }
 
@@ -151,10 +167,14 @@ struct CsvRow<'a> {
     texture_size: u32,
     water_grid: u32,
     objects: usize,
+    shadows: bool,
     frames: usize,
     object_textures_median_ms: f64,
     object_textures_p5_ms: f64,
     object_textures_p95_ms: f64,
+    light_visibility_median_ms: f64,
+    light_visibility_p5_ms: f64,
+    light_visibility_p95_ms: f64,
     caustic_map_median_ms: f64,
     caustic_map_p5_ms: f64,
     caustic_map_p95_ms: f64,
@@ -172,6 +192,7 @@ struct CsvRow<'a> {
     cpu_frame_p95_ms: f64,
     fps: f64,
     texture_bytes: u64,
+    light_visibility_bytes: u64,
     beam_list_bytes: u64,
     volumetric_bytes: u64,
 }
@@ -239,7 +260,7 @@ pub fn measure(
 }
 
 /// As [`measure`], with a renderer built for `scene` (which holds `config.objects`
-/// objects) and `config.settings`.
+/// objects) and `config.settings`; its shadows toggle is set to `config.shadows`.
 #[allow(clippy::too_many_arguments)]
 pub fn measure_with(
     ctx: &Context,
@@ -252,10 +273,12 @@ pub fn measure_with(
     mut tick: impl FnMut(),
 ) -> anyhow::Result<Measurement> {
     renderer.fine_timestamps = run.fine;
+    renderer.toggles.shadows = config.shadows;
     let (timings, cpu_ms, wall) =
         run_frames(ctx, scene, renderer, run, capture, frame_counter, &mut tick)?;
     let texture_bytes: u64 = renderer.texture_bytes().iter().map(|t| t.1).sum();
     let beam_list_bytes = renderer.beam_list_bytes(ctx);
+    let light_visibility_bytes = renderer.light_visibility_bytes();
 
     let frames = timings.len();
     let gpu: Vec<f64> = timings.iter().map(FrameTimings::frame_ms).collect();
@@ -287,7 +310,7 @@ pub fn measure_with(
             let p = t.passes();
             FrameRecord {
                 gpu_frame_ms: t.frame_ms(),
-                passes_ms: [p[0].1, p[1].1, p[2].1, p[3].1],
+                passes_ms: std::array::from_fn(|i| p[i].1),
                 cpu_frame_ms: *cpu,
             }
         })
@@ -301,6 +324,7 @@ pub fn measure_with(
         cpu_frame_ms: Stats::of(&cpu_ms),
         fps: frames as f64 / wall.as_secs_f64().max(1e-9),
         texture_bytes,
+        light_visibility_bytes,
         beam_list_bytes,
         volumetric_bytes: config.objects as u64
             * s.planes as u64
@@ -414,7 +438,7 @@ fn write_csv(
     for m in results {
         let s = m.config.settings;
         let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
-        let (ot, cm, co, cp) = (p(PASSES[0]), p(PASSES[1]), p(PASSES[2]), p(PASSES[3]));
+        let [ot, lv, cm, co, cp] = PASSES.map(p);
         w.serialize(CsvRow {
             device: &device.device,
             driver: &device.driver,
@@ -427,10 +451,14 @@ fn write_csv(
             texture_size: s.texture_size,
             water_grid: s.water_grid,
             objects: m.config.objects,
+            shadows: m.config.shadows,
             frames: m.frames,
             object_textures_median_ms: ot.median,
             object_textures_p5_ms: ot.p5,
             object_textures_p95_ms: ot.p95,
+            light_visibility_median_ms: lv.median,
+            light_visibility_p5_ms: lv.p5,
+            light_visibility_p95_ms: lv.p95,
             caustic_map_median_ms: cm.median,
             caustic_map_p5_ms: cm.p5,
             caustic_map_p95_ms: cm.p95,
@@ -448,6 +476,7 @@ fn write_csv(
             cpu_frame_p95_ms: m.cpu_frame_ms.p95,
             fps: m.fps,
             texture_bytes: m.texture_bytes,
+            light_visibility_bytes: m.light_visibility_bytes,
             beam_list_bytes: m.beam_list_bytes,
             volumetric_bytes: m.volumetric_bytes,
         })?;
@@ -456,19 +485,22 @@ fn write_csv(
     Ok(())
 }
 
-/// The summary table printed on stdout.
+/// The summary table printed on stdout: per point its settings, frame rate, GPU frame
+/// time and the median of each of [`PASSES`], and memory.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
         "method",
         "planes",
         "size",
         "texture",
         "grid",
         "obj",
+        "shadows",
         "fps",
         "GPU ms",
         "objects",
+        "light",
         "caustic",
         "compos.",
         "camera",
@@ -477,21 +509,23 @@ pub fn summary(results: &[Measurement]) -> String {
     );
     for m in results {
         let s = m.config.settings;
-        let p = |i: usize| m.passes.get(PASSES[i]).map_or(0.0, |s| s.median);
+        let [ot, lv, cm, co, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
         out.push_str(&format!(
-            "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
+            "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
             s.method.name(),
             s.planes,
             format!("{}x{}", s.size[0], s.size[1]),
             s.texture_size,
             s.water_grid,
             m.config.objects,
+            if m.config.shadows { "on" } else { "off" },
             m.fps,
             m.gpu_frame_ms.median,
-            p(0),
-            p(1),
-            p(2),
-            p(3),
+            ot,
+            lv,
+            cm,
+            co,
+            cp,
             m.texture_bytes as f64 / (1 << 20) as f64,
             m.volumetric_bytes as f64 / (1 << 20) as f64,
         ));
@@ -509,6 +543,86 @@ mod tests {
         let s = Stats::of(&v);
         assert_eq!((s.p5, s.median, s.p95), (6.0, 51.0, 96.0));
         assert_eq!(Stats::of(&[]).median, 0.0);
+    }
+
+    fn measurement(shadows: bool) -> Measurement {
+        let stats = |ms: f64| Stats {
+            median: ms,
+            p5: ms,
+            p95: ms,
+        };
+        Measurement {
+            config: Config {
+                settings: Settings::default(),
+                objects: 2,
+                shadows,
+            },
+            frames: 1,
+            passes: PASSES
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (p.to_string(), stats(1.0 + i as f64)))
+                .collect(),
+            gpu_frame_ms: stats(20.0),
+            cpu_frame_ms: stats(21.0),
+            fps: 50.0,
+            texture_bytes: 100,
+            light_visibility_bytes: 7,
+            beam_list_bytes: 3,
+            volumetric_bytes: 9,
+            scopes: BTreeMap::new(),
+            per_frame: vec![FrameRecord {
+                gpu_frame_ms: 20.0,
+                passes_ms: [1.0, 2.0, 3.0, 4.0, 5.0],
+                cpu_frame_ms: 21.0,
+            }],
+        }
+    }
+
+    #[test]
+    fn results_record_shadows_and_the_light_visibility() {
+        let device = DeviceRecord {
+            device: "d".into(),
+            driver: "r".into(),
+            api_version: "1.3".into(),
+            slab_test: "Stencil".into(),
+        };
+        let mut csv = Vec::new();
+        write_csv(&mut csv, &device, &[measurement(true), measurement(false)]).unwrap();
+        let text = String::from_utf8(csv).unwrap();
+        let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let at = |row: usize, column: &str| {
+            let i = lines[0].iter().position(|h| *h == column).unwrap();
+            lines[row][i]
+        };
+        assert_eq!((at(1, "shadows"), at(2, "shadows")), ("true", "false"));
+        // Each pass's column holds its own time (PASSES order: 1, 2, 3, ... ms).
+        for (i, pass) in PASSES.iter().enumerate() {
+            let column = format!("{}_median_ms", pass.replace(' ', "_"));
+            assert_eq!(at(1, &column).parse::<f64>().unwrap(), 1.0 + i as f64);
+        }
+        assert_eq!(at(1, "light_visibility_bytes"), "7");
+        let json = serde_json::to_value(measurement(false)).unwrap();
+        assert_eq!(json["config"]["shadows"], false);
+        assert_eq!(json["light_visibility_bytes"], 7);
+        assert_eq!(
+            json["per_frame"][0]["passes_ms"].as_array().unwrap().len(),
+            5
+        );
+        let table = summary(&[measurement(true), measurement(false)]);
+        let rows: Vec<&str> = table.lines().collect();
+        assert!(rows[0].contains("shadows") && rows[0].contains("light"));
+        assert!(
+            rows[1].contains(" on ") && rows[2].contains(" off "),
+            "{table}"
+        );
+        assert!(
+            measurement(false)
+                .config
+                .to_string()
+                .ends_with(", no shadows")
+        );
+        assert!(!measurement(true).config.to_string().contains("shadows"));
     }
 
     #[test]

@@ -18,6 +18,8 @@ pub struct Sweep {
     pub water_grids: Vec<u32>,
     pub methods: Vec<Method>,
     pub planes: Vec<u32>,
+    /// Light visibility at every point (off: the paper's model, `--no-shadows`).
+    pub shadows: bool,
 }
 
 impl Sweep {
@@ -40,7 +42,11 @@ impl Sweep {
                                     water_grid,
                                 };
                                 settings.validate()?;
-                                configs.push(Config { settings, objects });
+                                configs.push(Config {
+                                    settings,
+                                    objects,
+                                    shadows: self.shadows,
+                                });
                             }
                         }
                     }

@@ -32,6 +32,8 @@ pub enum Command {
     ToggleCaustics,
     ToggleRefraction,
     ToggleWireframe,
+    /// Light visibility on / off (off: the paper's model, nothing shadows the light).
+    ToggleShadows,
     /// Frame, then each map of the current object, then the frame again.
     NextDebugMap,
     /// The next object whose maps [`Command::NextDebugMap`] shows.
@@ -94,6 +96,7 @@ pub fn key_command(key: &Key, code: PhysicalKey) -> Option<Command> {
         _ if is("c") => Command::ToggleCaustics,
         _ if is("r") => Command::ToggleRefraction,
         _ if is("w") => Command::ToggleWireframe,
+        _ if is("s") => Command::ToggleShadows,
         // "=" is "+" without shift on most layouts.
         _ if character == "+" || character == "=" => Command::PlanesUp,
         _ if character == "-" => Command::PlanesDown,
@@ -208,6 +211,7 @@ mod tests {
             ("c", Command::ToggleCaustics),
             ("r", Command::ToggleRefraction),
             ("w", Command::ToggleWireframe),
+            ("s", Command::ToggleShadows),
             ("+", Command::PlanesUp),
             ("=", Command::PlanesUp),
             ("-", Command::PlanesDown),
@@ -217,6 +221,28 @@ mod tests {
         }
         assert_eq!(character("x"), None);
         assert_eq!(character("mm"), None);
+    }
+
+    #[test]
+    fn s_toggles_shadows_by_its_character_not_its_position() {
+        // The layout's character counts: S wherever the layout puts it, not the key
+        // where QWERTY has S.
+        assert_eq!(
+            key_command(
+                &Key::Character("s".into()),
+                PhysicalKey::Code(KeyCode::KeyO)
+            ),
+            Some(Command::ToggleShadows)
+        );
+        assert_eq!(
+            key_command(
+                &Key::Character("o".into()),
+                PhysicalKey::Code(KeyCode::KeyS)
+            ),
+            None
+        );
+        assert_eq!(character("S"), Some(Command::ToggleShadows));
+        assert_eq!(character("ss"), None);
     }
 
     #[test]

@@ -151,6 +151,7 @@ mod tests {
                 caustics: true,
                 refraction: true,
                 wireframe: false,
+                shadows: true,
             },
             debug_view: None,
             debug_object: 0,

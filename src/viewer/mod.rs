@@ -86,7 +86,8 @@ pub struct ViewOptions {
     pub capture: Option<FrameCapture>,
     /// Capture the frame presented as number FRAME (0 is the first).
     pub capture_frame: Option<u32>,
-    /// Caustics, refraction and wireframe at start (`C`, `R`, `W` change them).
+    /// Caustics, refraction, wireframe and shadows at start (`C`, `R`, `W`, `S` change
+    /// them).
     pub toggles: Toggles,
     /// Print the live GPU allocations before each script step and at the end of a
     /// `--frames` run (`--report-memory`).
@@ -326,6 +327,7 @@ impl State {
         let now = Instant::now();
         let hot = HotReload::start();
         let controls = ui::Controls {
+            toggles: opts.toggles,
             planes: opts.settings.planes,
             water_grid: opts.settings.water_grid,
             azimuth_deg: 0.0,
@@ -434,6 +436,11 @@ impl State {
                 self.warn_no_wireframe();
                 self.update_title(true);
             }
+            Command::ToggleShadows => {
+                // The renderer reads the toggle every frame: no rebuild.
+                live.toggles.shadows = !live.toggles.shadows;
+                self.update_title(true);
+            }
             Command::NextDebugMap => {
                 if live.next_debug_map(opts.scene.objects.len()) {
                     self.update_title(true);
@@ -538,6 +545,7 @@ impl State {
         opts: &mut ViewOptions,
     ) -> anyhow::Result<(Vec<egui::ClippedPrimitive>, f32, Vec<egui::TextureId>)> {
         // Keys and drags change these too.
+        self.controls.toggles = self.live.toggles;
         self.controls.planes = self.live.planes;
         self.controls.azimuth_deg = self.live.sun.azimuth.to_degrees().rem_euclid(360.0);
         self.controls.elevation_deg = self.live.sun.elevation.to_degrees();
@@ -572,6 +580,14 @@ impl State {
             .ctx
             .tessellate(std::mem::take(&mut output.shapes), pixels_per_point);
         let c = self.controls;
+        if requests.toggles {
+            let wireframe = self.live.toggles.wireframe != c.toggles.wireframe;
+            self.live.toggles = c.toggles;
+            if wireframe {
+                self.warn_no_wireframe();
+            }
+            self.update_title(true);
+        }
         if requests.sun {
             self.live.sun = Sun {
                 azimuth: c.azimuth_deg.to_radians(),

@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::passes::{Method, Toggles};
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, M: method, \
-                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
+                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, S: shadows, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// Presented frames per second, measured over half a second at a time.
 pub struct FrameRate {
@@ -71,9 +71,10 @@ impl Title<'_> {
             }
         };
         let toggles = format!(
-            "{}{}{}",
+            "{}{}{}{}",
             off(self.toggles.caustics, "caustics"),
             off(self.toggles.refraction, "refraction"),
+            off(self.toggles.shadows, "shadows"),
             if self.toggles.wireframe {
                 ", wireframe"
             } else {
@@ -105,6 +106,7 @@ mod tests {
                 caustics: true,
                 refraction: true,
                 wireframe: false,
+                shadows: true,
             },
             fps: 0.0,
             gpu_ms: None,
@@ -124,6 +126,7 @@ mod tests {
                 caustics: false,
                 refraction: false,
                 wireframe: true,
+                shadows: false,
             },
             fps: 59.94,
             gpu_ms: Some(3.24),
@@ -135,11 +138,26 @@ mod tests {
         assert_eq!(
             title.text(),
             format!(
-                "caustics [teapot caustic map, caustics off, refraction off, wireframe]: 59.9 fps, \
+                "caustics [teapot caustic map, caustics off, refraction off, shadows off, wireframe]: \
+                 59.9 fps, \
                  GPU 3.2 ms, {} caustics, 16 planes, t = 1.50 s, paused | shader error: \
                  composite.frag:22: error | {KEY_HELP}",
                 Method::Planes
             )
         );
+        // Shadows alone off.
+        title.toggles = Toggles {
+            shadows: false,
+            ..Toggles::default()
+        };
+        title.shader_error = None;
+        assert!(
+            title
+                .text()
+                .starts_with("caustics [teapot caustic map, shadows off]: 59.9 fps"),
+            "{}",
+            title.text()
+        );
+        assert!(KEY_HELP.contains("S: shadows"));
     }
 }

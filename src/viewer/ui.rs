@@ -1,20 +1,24 @@
-//! The in-window UI (egui): frame rate and GPU times with a live graph of the four
-//! passes, sliders for planes, water grid, sun, IOR, absorption and wave height, and the
-//! key help. egui-winit turns window events into egui input; [`crate::vk::UiPass`] draws
+//! The in-window UI (egui): frame rate and GPU times with a live graph of the five
+//! passes, checkboxes for caustics, refraction, wireframe and shadows, sliders for
+//! planes, water grid, sun, IOR, absorption and wave height, and the key help. egui-winit turns window events into egui input; [`crate::vk::UiPass`] draws
 //! the meshes over the swapchain image.
 
 use std::collections::VecDeque;
 
-use crate::passes::{MAX_PLANES, PASSES};
+use crate::passes::{MAX_PLANES, PASSES, Toggles};
 
 use super::orbit::{MAX_ELEVATION, MIN_ELEVATION};
 
 /// Frames of per-pass GPU times the graph shows.
 pub const HISTORY: usize = 120;
 
-/// What the sliders edit. The viewer applies the differences after each UI frame.
+/// What the checkboxes and sliders edit. The viewer applies the differences after each
+/// UI frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Controls {
+    /// Caustics, refraction, wireframe and shadows, as the keys `C`, `R`, `W`, `S` set
+    /// them too.
+    pub toggles: Toggles,
     pub planes: u32,
     pub water_grid: u32,
     pub azimuth_deg: f32,
@@ -42,6 +46,8 @@ pub struct Requests {
     pub sun: bool,
     /// IOR, absorption or wave height moved.
     pub water: bool,
+    /// A toggle's checkbox was clicked.
+    pub toggles: bool,
 }
 
 pub struct Ui {
@@ -49,14 +55,16 @@ pub struct Ui {
     winit: egui_winit::State,
     pub visible: bool,
     /// Per-pass GPU milliseconds of the last [`HISTORY`] frames with timings.
-    history: VecDeque<[f32; 4]>,
+    history: VecDeque<[f32; PASSES.len()]>,
     /// Planes and water grid as dragged, applied when the slider is let go.
     pending_planes: u32,
     pending_grid: u32,
 }
 
-const PASS_COLOURS: [egui::Color32; 4] = [
+/// In [`PASSES`] order.
+const PASS_COLOURS: [egui::Color32; PASSES.len()] = [
     egui::Color32::from_rgb(230, 160, 60),
+    egui::Color32::from_rgb(160, 120, 240),
     egui::Color32::from_rgb(90, 200, 250),
     egui::Color32::from_rgb(140, 220, 120),
     egui::Color32::from_rgb(230, 110, 200),
@@ -106,7 +114,7 @@ impl Ui {
 
     /// Adds one frame's per-pass GPU times to the graph.
     pub fn push_timings(&mut self, passes: &[(String, f64)]) {
-        let mut row = [0.0; 4];
+        let mut row = [0.0; PASSES.len()];
         for (slot, (_, ms)) in row.iter_mut().zip(passes) {
             *slot = *ms as f32;
         }
@@ -149,6 +157,17 @@ impl Ui {
                     ui.label(readout.status);
                     graph(ui, history);
                     ui.separator();
+                    let toggles = &mut controls.toggles;
+                    ui.horizontal_wrapped(|ui| {
+                        for (on, text) in [
+                            (&mut toggles.caustics, "caustics"),
+                            (&mut toggles.refraction, "refraction"),
+                            (&mut toggles.wireframe, "wireframe"),
+                            (&mut toggles.shadows, "shadows"),
+                        ] {
+                            requests.toggles |= ui.checkbox(on, text).changed();
+                        }
+                    });
                     let released =
                         |r: &egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
                     let r = ui.add(
@@ -215,7 +234,7 @@ impl Ui {
 
 /// The per-pass GPU times of the last frames as lines, newest on the right, with a
 /// legend of the latest values.
-fn graph(ui: &mut egui::Ui, history: &VecDeque<[f32; 4]>) {
+fn graph(ui: &mut egui::Ui, history: &VecDeque<[f32; PASSES.len()]>) {
     let (rect, _) = ui.allocate_exact_size(egui::vec2(240.0, 70.0), egui::Sense::hover());
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 2.0, egui::Color32::from_black_alpha(120));

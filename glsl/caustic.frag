@@ -16,9 +16,9 @@ layout(location = 0) out vec2 caustic;
 
 void main() {
 #ifdef SLAB_DISCARD
-    float d = texelFetch(depth_texture(pc.indices.x), ivec2(gl_FragCoord.xy), 0).r;
+    float d = texelFetch(depth_textures[pc.indices.x], ivec2(gl_FragCoord.xy), 0).r;
     if (slab_of(d, planes()) != pc.indices.y) discard;
 #endif
-    float visible = shadows_on() ? texelFetch(visibility_map(pc.indices.x), ivec2(gl_FragCoord.xy), 0).r : 1.0;
+    float visible = shadows_on() ? visibility_at(pc.indices.x, ivec2(gl_FragCoord.xy)) : 1.0;
     caustic = visible * vec2(intensity, plane_irradiance);
 }

@@ -16,28 +16,8 @@ struct LightFrame {
     vec4 a;        // xyz: axis a, w: a_min
     vec4 b;        // xyz: axis b, w: b_min
     vec4 v;        // xyz: direction, w: z_min
-    vec4 extent;   // xyz: (a_ext, b_ext, z_ext)
+    vec4 extent;   // xyz: (a_ext, b_ext, z_ext), w: texels a side of its depth map
 };
-
-#extension GL_EXT_samplerless_texture_functions : require
-
-// What a nearest sampler with clamp-to-edge reads from texture t at texel coordinates uv.
-vec4 nearest(texture2D t, vec2 uv) {
-    ivec2 size = textureSize(t, 0);
-    return texelFetch(t, clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1), 0);
-}
-
-// What a linear sampler with clamp-to-edge reads from texture t at texel coordinates uv.
-vec4 bilinear(texture2D t, vec2 uv) {
-    ivec2 size = textureSize(t, 0);
-    vec2 x = uv * vec2(size) - 0.5;
-    ivec2 i = ivec2(floor(x));
-    vec2 w = x - floor(x);
-    ivec2 hi = size - 1;
-    vec4 a = mix(texelFetch(t, clamp(i, ivec2(0), hi), 0), texelFetch(t, clamp(i + ivec2(1, 0), ivec2(0), hi), 0), w.x);
-    vec4 b = mix(texelFetch(t, clamp(i + ivec2(0, 1), ivec2(0), hi), 0), texelFetch(t, clamp(i + ivec2(1, 1), ivec2(0), hi), 0), w.x);
-    return mix(a, b, w.y);
-}
 
 layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     mat4 view_proj;
@@ -72,24 +52,24 @@ readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_VERTICES, std430) buffer WaterVertices { vec4 water_vertices[]; };
 layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIndices { uint water_indices[]; };
-// The maps are sampled images, read without a sampler (`nearest`, `bilinear`): as
-// combined image samplers they would count against the 32 samplers a stage may see on
-// some devices, lavapipe's among them.
-layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform texture2D depth_images[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform texture2D diffuse_images[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform texture2D caustic_images[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_SHADED_MAPS) uniform texture2D shaded_images[MAX_OBJECTS];
-#define depth_texture(o) depth_images[o]
-#define diffuse_map(o) diffuse_images[o]
-#define caustic_map(o) caustic_images[o]
-#define shaded_map(o) shaded_images[o]
-// Light visibility (light_visibility.rs): the depth maps along the sun and along t_mean,
-// each object's visibility map (the share of each texel the refracted sun reaches), and
-// per water triangle the share of it the sun reaches.
-layout(set = 0, binding = BINDING_SUN_DEPTH) uniform texture2D sun_depth_image;
-layout(set = 0, binding = BINDING_UNDER_WATER_DEPTH) uniform texture2D under_water_depth_image;
-layout(set = 0, binding = BINDING_VISIBILITY_MAPS) uniform texture2D visibility_images[MAX_OBJECTS];
-#define visibility_map(o) visibility_images[o]
+layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textures[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];
+layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX_OBJECTS];
+// Light visibility (light_visibility.rs): the depth maps along the sun and along t_mean
+// (copied from their depth images: storage buffers, since the four per-object arrays
+// above already take the 32 images a stage may see on some devices), each object's
+// visibility map (the share of each texel the refracted sun reaches), and per water
+// triangle the share of it the sun reaches. Row-major, `extent.w` texels a side for the
+// depth maps, `counts.w` for the visibility maps (object o's from o counts.w^2).
+#ifndef WRITES_VISIBILITY
+#define VISIBILITY_ACCESS readonly
+#else
+#define VISIBILITY_ACCESS
+#endif
+layout(set = 0, binding = BINDING_SUN_DEPTH, std430) readonly buffer SunDepth { float sun_depth[]; };
+layout(set = 0, binding = BINDING_UNDER_WATER_DEPTH, std430) readonly buffer UnderWaterDepth { float under_water_depth[]; };
+layout(set = 0, binding = BINDING_VISIBILITY_MAPS, std430) VISIBILITY_ACCESS buffer Visibility { float visibility[]; };
 #ifndef WRITES_WATER_SUNLIT
 readonly
 #endif
@@ -161,37 +141,55 @@ vec3 from_texture(ObjectFrame f, vec3 t) {
 
 vec3 to_light(LightFrame f, vec3 p) { return to_box(f.a, f.b, f.v, f.extent, p); }
 
+// Light frames by index (pc.indices.y of the light's depth pass): 0 the sun's, 1 t_mean's.
+const uint SUN = 0u;
+const uint UNDER_WATER = 1u;
+
+LightFrame light_frame(uint light) {
+    if (light == SUN) return frame.sun;
+    return frame.under_water;
+}
+
+// Texels a side of light `light`'s depth map.
+int light_map_size(uint light) { return int(light_frame(light).extent.w); }
+
+// The first surface's z' along light `light` at texel t (clamped to the map).
+float light_depth(uint light, ivec2 t) {
+    int size = light_map_size(light);
+    t = clamp(t, ivec2(0), ivec2(size - 1));
+    uint i = uint(t.y * size + t.x);
+    return light == SUN ? sun_depth[i] : under_water_depth[i];
+}
+
 // The tolerance of a depth-map test at a surface whose normal makes cosine cos_n with
 // the light, so that a surface does not shadow itself where its depth changes across
 // the taps (1.5 texels apart at most): 2 mm, plus two texels' width times the slope's
 // tangent (at most 8), in the frame's normalised depth.
-float light_tolerance(texture2D depth, LightFrame f, float cos_n) {
-    vec2 size = vec2(textureSize(depth, 0));
+float light_tolerance(uint light, float cos_n) {
+    LightFrame f = light_frame(light);
     float c = clamp(cos_n, 0.01, 1.0);
     float tangent = min(sqrt(1.0 - c * c) / c, 8.0);
-    float texel = max(f.extent.x / size.x, f.extent.y / size.y);
+    float texel = max(f.extent.x, f.extent.y) / f.extent.w;
     return (0.002 + 2.0 * texel * tangent) / f.extent.z;
 }
 
-// Whether the depth map of light frame f shows world point p first, within `tolerance`
-// (the texel holding p). Outside the box's sides nothing is in the way.
-bool light_reaches_point(texture2D depth, LightFrame f, vec3 p, float tolerance) {
-    vec3 c = to_light(f, p);
+// Whether light `light`'s depth map shows world point p first, within `tolerance` (the
+// texel holding p). Outside the box's sides nothing is in the way.
+bool light_reaches_point(uint light, vec3 p, float tolerance) {
+    vec3 c = to_light(light_frame(light), p);
     if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThanEqual(c.xy, vec2(1.0)))) return true;
-    ivec2 texel = ivec2(c.xy * vec2(textureSize(depth, 0)));
-    return texelFetch(depth, texel, 0).r >= c.z - tolerance;
+    return light_depth(light, ivec2(c.xy * float(light_map_size(light)))) >= c.z - tolerance;
 }
 
 // How much of world point p, on a surface whose normal makes cosine cos_n with the
-// light, the light of frame f reaches: the share of the four depth-map texels around p
+// light, light `light` reaches: the share of the four depth-map texels around p
 // (bilinear weights) that do not hold a surface in front of it (percentage-closer
 // filtering: a shadow's edge is a ramp one texel wide).
-float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
-    vec3 c = to_light(f, p);
+float light_reaches(uint light, vec3 p, float cos_n) {
+    vec3 c = to_light(light_frame(light), p);
     if (any(lessThan(c.xy, vec2(0.0))) || any(greaterThan(c.xy, vec2(1.0)))) return 1.0;
-    float tolerance = light_tolerance(depth, f, cos_n);
-    ivec2 size = textureSize(depth, 0);
-    vec2 x = c.xy * vec2(size) - 0.5;
+    float tolerance = light_tolerance(light, cos_n);
+    vec2 x = c.xy * float(light_map_size(light)) - 0.5;
     vec2 base = floor(x);
     vec2 w = x - base;
     // The shadowed share, so that a point with no tap in shadow is lit by exactly 1 (and
@@ -199,14 +197,19 @@ float light_reaches(texture2D depth, LightFrame f, vec3 p, float cos_n) {
     float shadowed = 0.0;
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
-            ivec2 tap = clamp(ivec2(base) + ivec2(i, j), ivec2(0), size - 1);
-            float d = texelFetch(depth, tap, 0).r;
+            float d = light_depth(light, ivec2(base) + ivec2(i, j));
             float weight = (i == 0 ? 1.0 - w.x : w.x) * (j == 0 ? 1.0 - w.y : w.y);
             shadowed += d >= c.z - tolerance ? 0.0 : weight;
         }
     }
     float lit = 1.0 - shadowed;
     return lit < 1e-5 ? 0.0 : min(lit, 1.0);
+}
+
+// Object o's visibility map at texel t.
+float visibility_at(uint o, ivec2 t) {
+    uint size = frame.counts.w;
+    return visibility[(o * size + uint(t.y)) * size + uint(t.x)];
 }
 
 // z'_k: the middle of plane k's slab [k/N, (k+1)/N).
@@ -367,33 +370,6 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
         tex = centre + OFFSETS[corner] / size;
     }
     return true;
-}
-
-// dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
-// where one neighbour lies across an edge (no surface, or a jump of more than four
-// texels' width in depth), 0 where both do.
-float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
-    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
-    float plus = nearest(depth_texture(o), uv + step).r;
-    float minus = nearest(depth_texture(o), uv - step).r;
-    bool has_plus = plus < 1.0 && abs(plus - d) < jump;
-    bool has_minus = minus < 1.0 && abs(minus - d) < jump;
-    float texel = length(step);
-    if (has_plus && has_minus) return (plus - minus) / (2.0 * texel);
-    if (has_plus) return (plus - d) / texel;
-    if (has_minus) return (d - minus) / texel;
-    return 0.0;
-}
-
-// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
-vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
-    float size = float(frame.counts.w);
-    float d = nearest(depth_texture(o), uv).r;
-    if (d >= 1.0) return f.v.xyz;
-    // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
-    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
-    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
-    return normalize(cross(dx, dy));
 }
 
 #ifdef PLANES_METHOD

@@ -11,13 +11,13 @@ layout(location = 0) out vec4 shaded;
 void main() {
     uint o = pc.indices.x;
     ivec2 texel = ivec2(gl_FragCoord.xy);
-    vec4 d = texelFetch(diffuse_map(o), texel, 0);
-    float ic = texelFetch(caustic_map(o), texel, 0).r;
+    vec4 d = texelFetch(diffuse_maps[o], texel, 0);
+    float ic = texelFetch(caustic_maps[o], texel, 0).r;
     if (!caustics_on()) {
         float cos_l = abs(frame.light.y);
         float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;
         ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
-        if (shadows_on()) ic *= texelFetch(visibility_map(o), texel, 0).r;
+        if (shadows_on()) ic *= visibility_at(o, texel);
     }
     vec3 i_d = d.rgb * d.a;
     vec3 i_a = d.rgb * frame.t_mean.w * frame.light.w;

@@ -19,18 +19,18 @@ void main() {
     vec3 c;
     switch (pc.indices.y) {
     case 0u:
-        c = vec3(nearest(depth_texture(o), uv).r);
+        c = vec3(texture(depth_textures[o], uv).r);
         break;
     case 1u: {
-        vec4 d = nearest(diffuse_map(o), uv);
+        vec4 d = texture(diffuse_maps[o], uv);
         c = d.rgb * d.a;
         break;
     }
     case 2u:
-        c = tone_map(vec3(nearest(caustic_map(o), uv).r));
+        c = tone_map(vec3(texture(caustic_maps[o], uv).r));
         break;
     default:
-        c = tone_map(bilinear(shaded_map(o), uv).rgb);
+        c = tone_map(texture(shaded_maps[o], uv).rgb);
         break;
     }
     colour = vec4(c, 1.0);

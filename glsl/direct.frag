@@ -16,7 +16,7 @@ void main() {
     vec3 n = normalize(world_normal);
     vec3 albedo = albedo_at(f, world, n);
     float sun = max(0.0, dot(n, -frame.light.xyz));
-    if (shadows_on() && sun > 0.0) sun *= light_reaches(sun_depth_image, frame.sun, world, sun);
+    if (shadows_on() && sun > 0.0) sun *= light_reaches(SUN, world, sun);
     float lit = sun + frame.t_mean.w;
     colour = vec4(tone_map(albedo * lit * frame.light.w), 1.0);
 }

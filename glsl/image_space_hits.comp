@@ -32,7 +32,7 @@ const int EDGE_STEPS = 16;
 // range by construction; the clamp only absorbs rounding at its faces.
 float gap(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
     vec3 c = to_texture(f, origin + s * r);
-    float d = nearest(depth_texture(o), clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6))).r;
+    float d = textureLod(depth_textures[o], clamp(c.xy, vec2(0.0), vec2(1.0 - 1e-6)), 0.0).r;
     return d < 1.0 ? c.z - d : -2.0;
 }
 
@@ -130,6 +130,33 @@ float march(uint o, vec3 origin, vec3 r) {
         return clamp(lo + (hi - lo) * (-g_lo / (g_hi - g_lo)), lo, hi);
     }
     return 0.5 * (lo + hi);
+}
+
+// dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
+// where one neighbour lies across an edge (no surface, or a jump of more than four
+// texels' width in depth), 0 where both do.
+float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float extent) {
+    float jump = 4.0 * extent / float(frame.counts.w) / f.extent.z;
+    float plus = textureLod(depth_textures[o], uv + step, 0.0).r;
+    float minus = textureLod(depth_textures[o], uv - step, 0.0).r;
+    bool has_plus = plus < 1.0 && abs(plus - d) < jump;
+    bool has_minus = minus < 1.0 && abs(minus - d) < jump;
+    float texel = length(step);
+    if (has_plus && has_minus) return (plus - minus) / (2.0 * texel);
+    if (has_plus) return (plus - d) / texel;
+    if (has_minus) return (d - minus) / texel;
+    return 0.0;
+}
+
+// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
+vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
+    float size = float(frame.counts.w);
+    float d = textureLod(depth_textures[o], uv, 0.0).r;
+    if (d >= 1.0) return f.v.xyz;
+    // The surface is (x', y', D(x', y')) in the frame: world tangents along x' and y'.
+    vec3 dx = f.a.xyz * f.extent.x + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(1.0 / size, 0.0), d, f.extent.x);
+    vec3 dy = f.b.xyz * f.extent.y + f.v.xyz * f.extent.z * depth_slope(o, f, uv, vec2(0.0, 1.0 / size), d, f.extent.y);
+    return normalize(cross(dx, dy));
 }
 
 void main() {

@@ -10,10 +10,10 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 void main() {
     uint o = pc.indices.x;
-    ivec2 size = textureSize(depth_texture(o), 0);
+    ivec2 size = textureSize(depth_textures[o], 0);
     ivec2 texel = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(texel, size))) return;
-    uint k = slab_of(texelFetch(depth_texture(o), texel, 0).r, planes());
+    uint k = slab_of(texelFetch(depth_textures[o], texel, 0).r, planes());
     if (k >= planes()) return;
     uvec2 tile = uvec2(texel) * SLAB_TILES / uvec2(size);
     atomicOr(slab_tiles[slab_tile_word(o, tile, k)], 1u << (k % 32u));

@@ -67,7 +67,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
             was_behind = false;
             continue;
         }
-        float d = nearest(depth_texture(o), t.xy).r;
+        float d = textureLod(depth_textures[o], t.xy, 0.0).r;
         float slab_front = float(k) * spacing;
         bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
@@ -93,7 +93,7 @@ void main() {
         float s = march(o, world, r, uv);
         if (s >= 0.0 && s < nearest) {
             nearest = s;
-            seen = bilinear(shaded_map(o), uv).rgb;
+            seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
         }
     }
     if (frame.water.z > 0.5) {

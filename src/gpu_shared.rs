@@ -25,8 +25,9 @@ pub const WATER_CONTACT: f32 = 1e-4;
 /// water (a plane meets it partly above the water).
 pub const CLIPPED_HALF: u32 = 0x8000_0000;
 
-/// Points per water triangle at which the sun's depth map is tested: the centroids of
-/// the triangle's 16 equal sub-triangles (each side cut in four).
+/// Points per side of a water triangle at which the sun's depth map is tested, at least
+/// (the centroids of its equal sub-triangles: at least 16; more where a side spans
+/// more texels of the map).
 pub const SUN_SAMPLES_PER_SIDE: u32 = 4;
 
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
@@ -43,9 +44,8 @@ pub mod binding {
     pub const OBJECTS: u32 = 1;
     pub const WATER_VERTICES: u32 = 2;
     pub const WATER_INDICES: u32 = 3;
-    /// The object maps, `MAX_OBJECTS` each: sampled images the shaders read without a
-    /// sampler (they are not held to the 32 samplers a stage may see on some devices,
-    /// lavapipe's among them).
+    /// The object maps, `MAX_OBJECTS` each: 32 images, as many as a stage may see on
+    /// some devices (lavapipe's among them).
     pub const DEPTH_TEXTURES: u32 = 4;
     pub const DIFFUSE_MAPS: u32 = 5;
     pub const CAUSTIC_MAPS: u32 = 6;
@@ -53,9 +53,9 @@ pub mod binding {
     /// The ripples' ping-pong height fields.
     pub const RIPPLE_A: u32 = 8;
     pub const RIPPLE_B: u32 = 9;
-    /// Light visibility: the depth maps along the sun in air and along `t_mean` under
-    /// the water, each object's visibility map (`MAX_OBJECTS`), and the sunlit share of
-    /// each water triangle.
+    /// Light visibility, as storage buffers: the depth maps along the sun in air and
+    /// along `t_mean` under the water, every object's visibility map, and the sunlit
+    /// share of each water triangle.
     pub const SUN_DEPTH: u32 = 10;
     pub const UNDER_WATER_DEPTH: u32 = 11;
     pub const VISIBILITY_MAPS: u32 = 12;

@@ -270,14 +270,15 @@ pub fn read_frame(ctx: &Context, renderer: &Renderer) -> anyhow::Result<image::R
 /// Reads back every object's textures of the last frame.
 pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Vec<ObjectMaps>> {
     use vk::vk::{ImageAspectFlags as A, ImageLayout as L};
+    let visibility = ctx.read_buffer(&renderer.light_visibility.visibility)?;
+    let visibility: &[f32] = bytemuck::cast_slice(&visibility);
     let mut out = Vec::new();
-    for m in renderer.object_maps() {
+    for (o, m) in renderer.object_maps().iter().enumerate() {
         let size = m.extent().width;
         let d = ctx.read_image(&m.depth, A::DEPTH, L::DEPTH_STENCIL_READ_ONLY_OPTIMAL, 4)?;
         let c = ctx.read_image(&m.diffuse, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
         let k = ctx.read_image(&m.caustic, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
         let s = ctx.read_image(&m.shaded, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 8)?;
-        let v = ctx.read_image(&m.visibility, A::COLOR, L::SHADER_READ_ONLY_OPTIMAL, 2)?;
         let half4 = |bytes: &[u8]| -> Vec<[f32; 4]> {
             bytemuck::cast_slice::<u8, [u16; 4]>(bytes)
                 .iter()
@@ -291,10 +292,8 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
             diffuse: half4(&c),
             caustic: bytemuck::cast_slice::<u8, [f32; 2]>(&k).to_vec(),
             shaded: half4(&s),
-            visibility: bytemuck::cast_slice::<u8, u16>(&v)
-                .iter()
-                .map(|h| half::f16::from_bits(*h).to_f32())
-                .collect(),
+            visibility: visibility[o * (size * size) as usize..(o + 1) * (size * size) as usize]
+                .to_vec(),
         });
     }
     Ok(out)
@@ -302,10 +301,11 @@ pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Ve
 
 /// Reads back the light visibility's two depth maps of the last frame.
 pub fn read_light_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<LightMaps> {
-    use vk::vk::{ImageAspectFlags as A, ImageLayout as L};
+    use crate::passes::light_visibility::LIGHT_DEPTH_LAYOUT;
+    use vk::vk::ImageAspectFlags as A;
     let pass = &renderer.light_visibility;
     let read = |image| -> anyhow::Result<Vec<f32>> {
-        let bytes = ctx.read_image(image, A::DEPTH, L::DEPTH_STENCIL_READ_ONLY_OPTIMAL, 4)?;
+        let bytes = ctx.read_image(image, A::DEPTH, LIGHT_DEPTH_LAYOUT, 4)?;
         Ok(bytemuck::cast_slice::<u8, f32>(&bytes).to_vec())
     };
     Ok(LightMaps {

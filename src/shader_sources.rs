@@ -27,7 +27,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("light_depth.vert", &[], "light_depth.vert"),
     ("light_depth.frag", &[], "light_depth.frag"),
     ("water_sunlit.comp", &[], "water_sunlit.comp"),
-    ("visibility.frag", &[], "visibility.frag"),
+    ("visibility.comp", &[], "visibility.comp"),
 ];
 
 /// Compiles `glsl/<source>` (read from `glsl`) with `defines` into SPIR-V bytes, as the

@@ -175,8 +175,15 @@ fn beams_partly_above_the_water_are_clipped_not_dropped() {
     desc.water.absorption = 0.0;
     let scene = Scene::from_desc(desc, std::path::Path::new(".")).unwrap();
     let s = settings(Method::Planes, 16);
-    let fine = common::render(&ctx, &scene, s, 0.0);
-    let coarse = common::render(&ctx, &scene, Settings { water_grid: 2, ..s }, 0.0);
+    // Without shadows: a water triangle's share of sunlight is one number, so the 2 x 2
+    // grid spreads the rim's shadow over each whole triangle's beam (its flux is still
+    // within 0.5% of the fine grid's), where the fine grid keeps it in a strip.
+    let paper = caustics::passes::Toggles {
+        shadows: false,
+        ..Default::default()
+    };
+    let fine = common::render_with(&ctx, &scene, s, 0.0, paper);
+    let coarse = common::render_with(&ctx, &scene, Settings { water_grid: 2, ..s }, 0.0, paper);
     for (a, b) in fine.maps.iter().zip(&coarse.maps) {
         let flux =
             |m: &caustics::output::ObjectMaps| m.caustic.iter().map(|c| c[1] as f64).sum::<f64>();

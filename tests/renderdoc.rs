@@ -89,7 +89,13 @@ fn capture_has_labelled_passes_with_draws() {
             .expect("a draw count")
     };
 
-    let passes = ["object textures", "caustic map", "composite", "camera pass"];
+    let passes = [
+        "object textures",
+        "light visibility",
+        "caustic map",
+        "composite",
+        "camera pass",
+    ];
     for pass in passes {
         assert!(draws(pass) >= 1, "label \"{pass}\" holds no draw:\n{json}");
     }
@@ -100,6 +106,12 @@ fn capture_has_labelled_passes_with_draws() {
         }
         // One caustic draw per reference plane.
         assert_eq!(draws(&format!("caustic map: {object}")), 3, "{json}");
+    }
+    // Light visibility: each depth map draws every object; the water's shares and each
+    // object's visibility map are dispatches.
+    for depth in ["sun depth", "under-water depth"] {
+        let name = format!("light visibility: {depth}");
+        assert_eq!(draws(&name), 2, "{json}");
     }
     for step in ["camera pass: above water", "camera pass: water surface"] {
         assert!(draws(step) >= 1, "label \"{step}\" holds no draw:\n{json}");

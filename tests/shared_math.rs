@@ -6,7 +6,7 @@
 //! Compared, per case: `refract` (GLSL's own, which `load_beam` uses; total internal
 //! reflection gives the zero vector where `optics::refract` gives `None`),
 //! `fresnel_reflectance`, `to_texture`, `slab_of`, `plane_depth`, `texel_area`,
-//! `area_across`, `load_beam` and `beam_sunlit` (against `Beam::new`'s rays and the
+//! `area_across`, `load_beam` and `crest_sunlit` (against `Beam::new`'s rays and the
 //! sunlit share), `meet_plane`, `caustic_corner` (both receivers and both paths, against
 //! `Beam::caustic_corner`, and on the plane's regular path also against
 //! `Beam::intensity`), and `tone_map` (against `passes::tone_map`).
@@ -72,7 +72,7 @@ const _: () = {
     use std::mem::size_of;
     assert!(size_of::<GpuCase>() == 13 * 16);
     assert!(size_of::<GpuResult>() == 15 * 16);
-    assert!(size_of::<FrameUniforms>() == 192);
+    assert!(size_of::<FrameUniforms>() == 320);
     assert!(size_of::<GpuObjectFrame>() == 7 * 16);
 };
 
@@ -779,7 +779,7 @@ fn compare(check: &mut Checker, c: &Case, set: &Setting, r: &GpuResult) {
     // to 1e-5 of the texture's width (under a hundredth of a texel at 2048).
     let tex = c.frame.to_texture(c.point);
     check.vector(name, "to_texture", &r.texture[..3], &tex.to_array(), 1.0);
-    check.scalar(name, "beam_sunlit", r.texture[3], c.sunlit(), 0.0);
+    check.scalar(name, "crest_sunlit", r.texture[3], c.sunlit(), 0.0);
 
     let rays = c.rays(set);
     for (j, t) in rays.iter().enumerate() {
@@ -926,6 +926,9 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
             deep: [0.0, 0.1, 0.2, 0.05],
             counts: [16, n as u32, in_group, set.size],
             toggles: [1, 1, 0, 0],
+            // The light frames: unused by the functions under test.
+            sun: Zeroable::zeroed(),
+            under_water: Zeroable::zeroed(),
         };
         let mut b = host(
             size_of::<FrameUniforms>(),

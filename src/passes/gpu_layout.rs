@@ -105,12 +105,14 @@ pub struct GpuLightFrame {
 }
 
 impl GpuLightFrame {
-    fn of(f: &optics::TextureFrame) -> Self {
+    /// Frame `f`, its depth map `size` texels a side (in `extent.w`; 0 for an object's
+    /// frame).
+    fn of(f: &optics::TextureFrame, size: u32) -> Self {
         Self {
             a: f.a.extend(f.min.x).to_array(),
             b: f.b.extend(f.min.y).to_array(),
             v: f.v.extend(f.min.z).to_array(),
-            extent: f.extent.extend(0.0).to_array(),
+            extent: f.extent.extend(size as f32).to_array(),
         }
     }
 }
@@ -195,8 +197,8 @@ pub(super) fn frame_uniforms(
             u32::from(toggles.shadows),
             0,
         ],
-        sun: GpuLightFrame::of(&inputs.light.sun),
-        under_water: GpuLightFrame::of(&inputs.light.under_water),
+        sun: GpuLightFrame::of(&inputs.light.sun, settings.texture_size),
+        under_water: GpuLightFrame::of(&inputs.light.under_water, settings.texture_size),
     }
 }
 
@@ -208,7 +210,7 @@ pub(super) fn object_frames(scene: &Scene, inputs: &FrameInputs) -> Vec<GpuObjec
         .zip(&scene.objects)
         .map(|(f, o)| {
             let tiles = o.tiles;
-            let basis = GpuLightFrame::of(f);
+            let basis = GpuLightFrame::of(f, 0);
             GpuObjectFrame {
                 a: basis.a,
                 b: basis.b,

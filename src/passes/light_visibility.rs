@@ -11,12 +11,16 @@
 //!   shows them first (`glsl/direct.frag`).
 //! - **under-water depth**, along `t_mean` (sunlight refracted by flat water), over
 //!   every object below the highest water level. Each object's **visibility map**
-//!   (one of [`GpuObjectMaps`]) holds, per texel of its textures, the share of the
-//!   surface point its depth texture holds that this map shows first
-//!   (`glsl/visibility.frag`). The caustic pass multiplies every beam's fragment by it,
+//!   holds, per texel of its textures, the share of the surface point its depth
+//!   texture holds that this map shows first (`glsl/visibility.comp`). The caustic pass multiplies every beam's fragment by it,
 //!   so a surface receives a beam only where it is the first along the light: objects
 //!   shadow each other and themselves, and a beam no longer lights the surfaces behind
 //!   the first in its slab.
+//!
+//! The shaders read both depth maps and the visibility maps as storage buffers (each
+//! depth map is copied out of its depth image after it is drawn): the four per-object
+//! image arrays of the frame already take the 32 images a stage may see on some
+//! devices (lavapipe corrupts its memory past them).
 //!
 //! The approximation: under the water every beam is taken to travel along `t_mean`,
 //! where the waves tilt each beam's own direction by a few degrees; a shadow's edge is
@@ -32,7 +36,7 @@ use crate::vk::{
     MemoryLocation, Recorder,
 };
 
-use super::object_maps::{GpuObjectMaps, VISIBILITY_FORMAT};
+use super::object_maps::GpuObjectMaps;
 use super::{FrameRecorder, GpuMesh, Layout};
 
 /// The light frames of one frame: the boxes the two depth maps are rendered in.
@@ -86,6 +90,9 @@ impl LightFrames {
 /// The format of both depth maps.
 pub const LIGHT_DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
+/// The layout both depth images are left in after each frame (and read back from).
+pub const LIGHT_DEPTH_LAYOUT: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+
 /// Which light frame a depth map is rendered in (`pc.indices.y` of the shaders).
 #[derive(Clone, Copy)]
 enum Light {
@@ -98,6 +105,11 @@ pub struct LightVisibility {
     pub sun_depth: Image,
     /// The depth map along `t_mean` (`frame.under_water`).
     pub under_water_depth: Image,
+    /// The two depth maps as the shaders read them, copied from the images.
+    pub sun_depth_buffer: Buffer,
+    pub under_water_depth_buffer: Buffer,
+    /// Every object's visibility map, one after the other, `texture_size` square.
+    pub visibility: Buffer,
     /// Per water triangle, the share of it the sun reaches.
     pub water_sunlit: Buffer,
     depth_pass: vk::RenderPass,
@@ -105,18 +117,18 @@ pub struct LightVisibility {
     /// Over `sun_depth`, then `under_water_depth`.
     depth_framebuffers: [vk::Framebuffer; 2],
     sunlit_pipeline: vk::Pipeline,
-    visibility_pass: vk::RenderPass,
     visibility_pipeline: vk::Pipeline,
-    /// Per object: the framebuffer over its visibility map.
-    visibility_framebuffers: Vec<vk::Framebuffer>,
+    /// Texels a side of each visibility map.
+    texture_size: u32,
 }
 
 impl LightVisibility {
     pub const NAME: &str = "light visibility";
 
-    /// The passes for `maps`, depth maps `size` square, and a share for each of
-    /// `water_triangles`. Every image it writes is cleared to "all lit" before the first
-    /// frame, so that a frame drawn with shadows off reads valid images.
+    /// The passes for `maps`, depth maps `size` square (the object textures' size), and
+    /// a share for each of `water_triangles`. Everything it writes is cleared to "all
+    /// lit" before the first frame, so that a frame drawn with shadows off dumps valid
+    /// maps.
     pub fn new(
         ctx: &Context,
         layout: &Layout,
@@ -140,13 +152,27 @@ impl LightVisibility {
         };
         let sun_depth = image("light visibility: sun depth map")?;
         let under_water_depth = image("light visibility: under-water depth map")?;
-        let water_sunlit = ctx.create_buffer(
+        let buffer = |bytes: u64, usage, name: &str| -> vk::Result<_> {
+            let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
+            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+        };
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST
+            | vk::BufferUsageFlags::TRANSFER_SRC;
+        let texels = u64::from(size) * u64::from(size);
+        let sun_depth_buffer = buffer(4 * texels, storage, "light visibility: sun depth")?;
+        let under_water_depth_buffer =
+            buffer(4 * texels, storage, "light visibility: under-water depth")?;
+        let visibility = buffer(
+            4 * texels * maps.len().max(1) as u64,
+            storage,
+            "light visibility: visibility maps",
+        )?;
+        let water_sunlit = buffer(
             u64::from(water_triangles.max(1)) * 4,
             vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::GpuOnly,
             "light visibility: water sunlit",
         )?;
-        let water_sunlit = Guard::new(water_sunlit, |b| ctx.destroy_buffer(b));
 
         let depth_pass = ctx.create_render_pass(
             &[],
@@ -156,7 +182,7 @@ impl LightVisibility {
                 store: true,
                 initial: vk::ImageLayout::UNDEFINED,
                 layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-                final_layout: vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL,
+                final_layout: LIGHT_DEPTH_LAYOUT,
             }),
             "light visibility: depth render pass",
         )?;
@@ -198,57 +224,28 @@ impl LightVisibility {
         )?;
         let sunlit_pipeline = Guard::new(sunlit_pipeline, |p| ctx.destroy_pipeline(p));
 
-        let visibility_pass = ctx.create_render_pass(
-            &[AttachmentDesc {
-                format: VISIBILITY_FORMAT,
-                // Every texel is written; clearing just tells the driver not to load.
-                clear: true,
-                store: true,
-                initial: vk::ImageLayout::UNDEFINED,
-                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                final_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            }],
-            None,
-            "light visibility: visibility map render pass",
-        )?;
-        let visibility_pass = Guard::new(visibility_pass, |rp| ctx.destroy_render_pass(rp));
-        let (vs, fs) = (
-            layout.spirv("fullscreen.vert"),
-            layout.spirv("visibility.frag"),
-        );
-        let desc = GraphicsPipelineDesc::new(
-            "light visibility: visibility map pipeline",
-            &vs,
-            &fs,
-            *visibility_pass,
+        let visibility_pipeline = ctx.create_compute_pipeline(
+            &layout.spirv("visibility.comp"),
             layout.pipeline,
-        );
-        let visibility_pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
-            ctx.destroy_pipeline(p)
-        });
-        let visibility_framebuffers =
-            GpuObjectMaps::framebuffers(ctx, *visibility_pass, maps, Self::NAME, |m| {
-                vec![m.visibility.view]
-            })?;
-        let visibility_framebuffers = Guard::new(visibility_framebuffers, |fbs| {
-            fbs.into_iter()
-                .rev()
-                .for_each(|fb| ctx.destroy_framebuffer(fb))
-        });
+            "light visibility: visibility maps",
+        )?;
+        let visibility_pipeline = Guard::new(visibility_pipeline, |p| ctx.destroy_pipeline(p));
 
         let pass = Self {
             sun_depth: sun_depth.keep(),
             under_water_depth: under_water_depth.keep(),
+            sun_depth_buffer: sun_depth_buffer.keep(),
+            under_water_depth_buffer: under_water_depth_buffer.keep(),
+            visibility: visibility.keep(),
             water_sunlit: water_sunlit.keep(),
             depth_pass: depth_pass.keep(),
             depth_pipeline: depth_pipeline.keep(),
             depth_framebuffers: [sun_fb.keep(), under_fb.keep()],
             sunlit_pipeline: sunlit_pipeline.keep(),
-            visibility_pass: visibility_pass.keep(),
             visibility_pipeline: visibility_pipeline.keep(),
-            visibility_framebuffers: visibility_framebuffers.keep(),
+            texture_size: size,
         };
-        match pass.clear_all(ctx, maps) {
+        match pass.clear_all(ctx) {
             Ok(()) => Ok(pass),
             Err(e) => {
                 pass.destroy(ctx);
@@ -258,8 +255,8 @@ impl LightVisibility {
     }
 
     /// Clears both depth maps to "nothing in the way" and every visibility map to 1,
-    /// leaving them in the layouts the frame's descriptors name.
-    fn clear_all(&self, ctx: &Context, maps: &[GpuObjectMaps]) -> vk::Result<()> {
+    /// leaving the images in the layout the frame leaves them in.
+    fn clear_all(&self, ctx: &Context) -> vk::Result<()> {
         ctx.submit_and_wait(|cmd| {
             let rec = Recorder::new(ctx, cmd);
             for (fb, image) in self
@@ -275,59 +272,56 @@ impl LightVisibility {
                 );
                 rec.end_render_pass();
             }
-            for (fb, m) in self.visibility_framebuffers.iter().zip(maps) {
-                rec.begin_render_pass(
-                    self.visibility_pass,
-                    *fb,
-                    m.extent(),
-                    &[Clear::Colour([1.0; 4])],
-                );
-                rec.end_render_pass();
+            let one = 1.0f32.to_bits();
+            for b in [
+                &self.sun_depth_buffer,
+                &self.under_water_depth_buffer,
+                &self.visibility,
+            ] {
+                rec.fill_buffer(b, one);
             }
             Ok(())
         })
     }
 
-    /// Bytes of device memory the two depth maps and the water's shares hold (the
-    /// visibility maps count with each object's textures).
+    /// Bytes of device memory the pass holds: the two depth maps (images and buffers),
+    /// the visibility maps and the water's shares.
     pub fn bytes(&self) -> u64 {
-        self.sun_depth.bytes() + self.under_water_depth.bytes() + self.water_sunlit.size
+        self.sun_depth.bytes()
+            + self.under_water_depth.bytes()
+            + self.sun_depth_buffer.size
+            + self.under_water_depth_buffer.size
+            + self.visibility.size
+            + self.water_sunlit.size
     }
 
     /// Both depth maps, the water's sunlit shares, then every object's visibility map
-    /// (after the object textures, whose depth textures it reads).
+    /// (after the object textures, whose depth textures and diffuse maps it reads).
     pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh], maps: &[GpuObjectMaps]) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let shaders = S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER;
         self.record_depth(f, Light::Sun, meshes, "sun depth");
 
         f.begin(&format!("{}: water", Self::NAME), f.info.fine);
         f.bind_compute(self.sunlit_pipeline, 0);
         f.rec.dispatch(f.info.water_triangles.div_ceil(256), 1);
-        f.rec.memory_barrier(
-            S::COMPUTE_SHADER,
-            A::SHADER_WRITE,
-            S::VERTEX_SHADER | S::COMPUTE_SHADER,
-            A::SHADER_READ,
-        );
         f.end();
 
         self.record_depth(f, Light::UnderWater, meshes, "under-water depth");
 
-        for (o, (fb, m)) in self.visibility_framebuffers.iter().zip(maps).enumerate() {
+        let groups = self.texture_size.div_ceil(8);
+        for (o, m) in maps.iter().enumerate() {
             f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
-            f.rec.begin_render_pass(
-                self.visibility_pass,
-                *fb,
-                m.extent(),
-                &[Clear::Colour([1.0; 4])],
-            );
-            f.bind(self.visibility_pipeline, o as u32, 0);
-            f.rec.draw(3);
-            f.rec.end_render_pass();
+            f.bind_compute(self.visibility_pipeline, o as u32);
+            f.rec.dispatch(groups, groups);
             f.end();
         }
+        // The water's shares and the visibility maps, for the caustic map and composite.
+        f.rec
+            .memory_barrier(S::COMPUTE_SHADER, A::SHADER_WRITE, shaders, A::SHADER_READ);
     }
 
+    /// One depth map, then its copy into the buffer the shaders read.
     fn record_depth(
         &self,
         f: &mut FrameRecorder<'_>,
@@ -335,11 +329,19 @@ impl LightVisibility {
         meshes: &[GpuMesh],
         what: &str,
     ) {
-        let image = match light {
-            Light::Sun => &self.sun_depth,
-            Light::UnderWater => &self.under_water_depth,
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let (image, buffer) = match light {
+            Light::Sun => (&self.sun_depth, &self.sun_depth_buffer),
+            Light::UnderWater => (&self.under_water_depth, &self.under_water_depth_buffer),
         };
         f.begin(&format!("{}: {what}", Self::NAME), f.info.fine);
+        // The copy overwrites what the last frame's shaders read.
+        f.rec.memory_barrier(
+            S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER,
+            A::empty(),
+            S::TRANSFER,
+            A::empty(),
+        );
         f.rec.begin_render_pass(
             self.depth_pass,
             self.depth_framebuffers[light as usize],
@@ -352,15 +354,23 @@ impl LightVisibility {
             f.rec.draw_indexed(mesh.index_count);
         }
         f.rec.end_render_pass();
+        f.rec.copy_image_to_buffer(
+            image,
+            vk::ImageAspectFlags::DEPTH,
+            LIGHT_DEPTH_LAYOUT,
+            buffer,
+        );
+        f.rec.memory_barrier(
+            S::TRANSFER,
+            A::TRANSFER_WRITE,
+            S::FRAGMENT_SHADER | S::COMPUTE_SHADER,
+            A::SHADER_READ,
+        );
         f.end();
     }
 
     pub fn destroy(self, ctx: &Context) {
-        for fb in self.visibility_framebuffers {
-            ctx.destroy_framebuffer(fb);
-        }
         ctx.destroy_pipeline(self.visibility_pipeline);
-        ctx.destroy_render_pass(self.visibility_pass);
         ctx.destroy_pipeline(self.sunlit_pipeline);
         for fb in self.depth_framebuffers.into_iter().rev() {
             ctx.destroy_framebuffer(fb);
@@ -368,6 +378,9 @@ impl LightVisibility {
         ctx.destroy_pipeline(self.depth_pipeline);
         ctx.destroy_render_pass(self.depth_pass);
         ctx.destroy_buffer(self.water_sunlit);
+        ctx.destroy_buffer(self.visibility);
+        ctx.destroy_buffer(self.under_water_depth_buffer);
+        ctx.destroy_buffer(self.sun_depth_buffer);
         ctx.destroy_image(self.under_water_depth);
         ctx.destroy_image(self.sun_depth);
     }

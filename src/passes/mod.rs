@@ -35,7 +35,9 @@ mod settings;
 pub use frame::{
     FRAMES_IN_FLIGHT, FrameInfo, FrameRecorder, FrameTimings, Layout, PASSES, PassSet,
 };
-pub use gpu_layout::{FrameUniforms, GpuMesh, GpuObjectFrame, WATER_VERTEX_INPUT, tone_map};
+pub use gpu_layout::{
+    FrameUniforms, GpuLightFrame, GpuMesh, GpuObjectFrame, WATER_VERTEX_INPUT, tone_map,
+};
 pub(crate) use renderer::spirv;
 pub use renderer::{FrameInputs, Renderer};
 pub use settings::{Method, Settings, SlabTest, Toggles, check_limits};

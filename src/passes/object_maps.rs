@@ -1,4 +1,4 @@
-//! Each object's five textures (paper 3.2), made, named and destroyed here.
+//! Each object's four textures (paper 3.2), made, named and destroyed here.
 //!
 //! In the frame's order, who writes and who reads them:
 //! - **depth texture** (`z'` along `v_r`, and with the stencil slab test each texel's slab
@@ -9,10 +9,7 @@
 //! - **caustic map** (`I_c`, and flux per unit plane area): written by
 //!   [`super::caustic_map`]; read by [`super::composite`];
 //! - **shaded map** (`I_o`, eq. 4): written by [`super::composite`]; read by
-//!   [`super::camera`];
-//! - **visibility map** (the share of each texel's surface the refracted sun reaches):
-//!   written by [`super::light_visibility`]; read by [`super::caustic_map`] and
-//!   [`super::composite`].
+//!   [`super::camera`].
 //!
 //! Each pass keeps only its own framebuffers over these images.
 
@@ -22,8 +19,6 @@ use crate::vk::{self, Context, Guard, Image, ImageDesc};
 pub const DIFFUSE_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 pub const CAUSTIC_FORMAT: vk::Format = vk::Format::R32G32_SFLOAT;
 pub const SHADED_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
-/// Half floats hold 1 (all lit) and 0 exactly, and shares to 1/2048.
-pub const VISIBILITY_FORMAT: vk::Format = vk::Format::R16_SFLOAT;
 
 /// One object's textures, all `texture_size` square.
 pub struct GpuObjectMaps {
@@ -32,7 +27,6 @@ pub struct GpuObjectMaps {
     pub diffuse: Image,
     pub caustic: Image,
     pub shaded: Image,
-    pub visibility: Image,
 }
 
 impl GpuObjectMaps {
@@ -71,11 +65,6 @@ impl GpuObjectMaps {
             vk::FormatFeatureFlags::COLOR_ATTACHMENT | sampled,
             "the shaded map",
         )?;
-        ctx.require_format(
-            VISIBILITY_FORMAT,
-            vk::FormatFeatureFlags::COLOR_ATTACHMENT | sampled,
-            "the visibility map",
-        )?;
         Self::depth_format(ctx)
     }
 
@@ -104,17 +93,12 @@ impl GpuObjectMaps {
         let diffuse = image(ImageDesc::colour(DIFFUSE_FORMAT, extent), "diffuse map")?;
         let caustic = image(ImageDesc::colour(CAUSTIC_FORMAT, extent), "caustic map")?;
         let shaded = image(ImageDesc::colour(SHADED_FORMAT, extent), "shaded map")?;
-        let visibility = image(
-            ImageDesc::colour(VISIBILITY_FORMAT, extent),
-            "visibility map",
-        )?;
         Ok(Self {
             name: name.to_string(),
             depth: depth.keep(),
             diffuse: diffuse.keep(),
             caustic: caustic.keep(),
             shaded: shaded.keep(),
-            visibility: visibility.keep(),
         })
     }
 
@@ -147,22 +131,15 @@ impl GpuObjectMaps {
         Ok(framebuffers.keep())
     }
 
-    /// Bytes of device memory the five textures hold.
+    /// Bytes of device memory the four textures hold.
     pub fn bytes(&self) -> u64 {
-        [
-            &self.depth,
-            &self.diffuse,
-            &self.caustic,
-            &self.shaded,
-            &self.visibility,
-        ]
-        .iter()
-        .map(|i| i.bytes())
-        .sum()
+        [&self.depth, &self.diffuse, &self.caustic, &self.shaded]
+            .iter()
+            .map(|i| i.bytes())
+            .sum()
     }
 
     pub fn destroy(self, ctx: &Context) {
-        ctx.destroy_image(self.visibility);
         ctx.destroy_image(self.shaded);
         ctx.destroy_image(self.caustic);
         ctx.destroy_image(self.diffuse);

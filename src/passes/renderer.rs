@@ -96,10 +96,12 @@ pub struct Renderer {
     /// What the viewer turns on and off; `render` keeps the defaults.
     pub toggles: Toggles,
     layout: Layout,
+    nearest: vk::Sampler,
+    linear: vk::Sampler,
     water_indices: Buffer,
     water_index_count: u32,
     meshes: Vec<GpuMesh>,
-    /// Every object's depth texture, diffuse, caustic, shaded and visibility maps.
+    /// Every object's depth texture, diffuse, caustic and shaded maps.
     maps: Vec<GpuObjectMaps>,
     pub object_textures: ObjectTextures,
     pub light_visibility: LightVisibility,
@@ -160,6 +162,13 @@ impl Renderer {
             pipeline: *pipeline,
             shaders: shaders.clone(),
         };
+        let sampler = |filter, name: &str| -> vk::Result<_> {
+            let sampler = ctx.create_sampler(filter, name)?;
+            Ok(Guard::new(sampler, move |s| ctx.destroy_sampler(s)))
+        };
+        let nearest = sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
+        let linear = sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
+
         let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
         let water_indices = ctx.create_buffer_with_data(
             bytemuck::cast_slice(&water_mesh.indices),
@@ -265,6 +274,8 @@ impl Renderer {
                 pipeline: pipeline.keep(),
                 shaders: layout.shaders,
             },
+            nearest: nearest.keep(),
+            linear: linear.keep(),
             water_indices: water_indices.keep(),
             water_index_count: water_mesh.indices.len() as u32,
             meshes: meshes.keep(),
@@ -316,36 +327,37 @@ impl Renderer {
                 DescriptorWrite::Storage(binding::WATER_INDICES, &self.water_indices),
                 DescriptorWrite::Images(
                     binding::DEPTH_TEXTURES,
+                    self.nearest,
                     fill(views(|m| &m.depth), depth_read),
                 ),
                 DescriptorWrite::Images(
                     binding::DIFFUSE_MAPS,
+                    self.nearest,
                     fill(views(|m| &m.diffuse), read_only),
                 ),
                 DescriptorWrite::Images(
                     binding::CAUSTIC_MAPS,
+                    self.nearest,
                     fill(views(|m| &m.caustic), read_only),
                 ),
                 DescriptorWrite::Images(
                     binding::SHADED_MAPS,
+                    self.linear,
                     fill(views(|m| &m.shaded), read_only),
                 ),
                 DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
                 DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
-                DescriptorWrite::Images(
+                DescriptorWrite::Storage(
                     binding::SUN_DEPTH,
-                    vec![(self.light_visibility.sun_depth.sampled_view, depth_read)],
+                    &self.light_visibility.sun_depth_buffer,
                 ),
-                DescriptorWrite::Images(
+                DescriptorWrite::Storage(
                     binding::UNDER_WATER_DEPTH,
-                    vec![(
-                        self.light_visibility.under_water_depth.sampled_view,
-                        depth_read,
-                    )],
+                    &self.light_visibility.under_water_depth_buffer,
                 ),
-                DescriptorWrite::Images(
+                DescriptorWrite::Storage(
                     binding::VISIBILITY_MAPS,
-                    fill(views(|m| &m.visibility), read_only),
+                    &self.light_visibility.visibility,
                 ),
                 DescriptorWrite::Storage(
                     binding::WATER_SUNLIT,
@@ -558,7 +570,7 @@ impl Renderer {
     }
 
     /// Bytes of GPU memory each object's textures hold:
-    /// `(object, depth texture + diffuse, caustic, shaded and visibility maps)`.
+    /// `(object, depth texture + diffuse map + caustic map + shaded map)`.
     pub fn texture_bytes(&self) -> Vec<(String, u64)> {
         self.maps
             .iter()
@@ -566,7 +578,7 @@ impl Renderer {
             .collect()
     }
 
-    /// Bytes of the light visibility's depth maps and water shares.
+    /// Bytes of the light visibility's depth maps, visibility maps and water shares.
     pub fn light_visibility_bytes(&self) -> u64 {
         self.light_visibility.bytes()
     }
@@ -602,6 +614,8 @@ impl Renderer {
             m.destroy(ctx);
         }
         ctx.destroy_buffer(self.water_indices);
+        ctx.destroy_sampler(self.linear);
+        ctx.destroy_sampler(self.nearest);
         ctx.destroy_pipeline_layout(self.layout.pipeline);
         ctx.destroy_descriptor_pool(self.layout.pool);
         ctx.destroy_descriptor_set_layout(self.layout.set_layout);

@@ -114,6 +114,28 @@ impl<'a> Recorder<'a> {
         unsafe { self.ctx.device.cmd_dispatch(self.cmd, x, y, 1) };
     }
 
+    /// Copies one aspect of a whole image into `buffer`, tightly packed; the image is
+    /// in `layout` before and after. Earlier writes to the image must be available (a
+    /// render pass's end dependency makes them so).
+    pub fn copy_image_to_buffer(
+        &self,
+        image: &super::Image,
+        aspect: vk::ImageAspectFlags,
+        layout: vk::ImageLayout,
+        buffer: &Buffer,
+    ) {
+        let copy = super::resources::ImageCopyOut {
+            image: image.raw,
+            all_aspects: image.desc.aspect,
+            aspect,
+            layout,
+            extent: image.extent(),
+        };
+        // SAFETY: outside any render pass; the buffer was created with TRANSFER_DST and
+        // holds the whole aspect (the caller sizes it).
+        unsafe { copy.record(&self.ctx.device, self.cmd, buffer.raw) };
+    }
+
     /// Fills a whole buffer with a repeated 32-bit word.
     pub fn fill_buffer(&self, buffer: &Buffer, word: u32) {
         // SAFETY: outside any render pass; the buffer was created with TRANSFER_DST.
@@ -239,8 +261,8 @@ impl<'a> Recorder<'a> {
 pub enum DescriptorWrite<'a> {
     Uniform(u32, &'a Buffer),
     Storage(u32, &'a Buffer),
-    /// Sampled images (no sampler): binding, then `(view, layout)` per array element.
-    Images(u32, Vec<(vk::ImageView, vk::ImageLayout)>),
+    /// Binding, sampler, then `(view, layout)` per array element.
+    Images(u32, vk::Sampler, Vec<(vk::ImageView, vk::ImageLayout)>),
 }
 
 impl Context {
@@ -256,12 +278,12 @@ impl Context {
                         range: vk::WHOLE_SIZE,
                     }]);
                 }
-                DescriptorWrite::Images(_, views) => {
+                DescriptorWrite::Images(_, sampler, views) => {
                     image_infos.push(
                         views
                             .iter()
                             .map(|&(view, layout)| vk::DescriptorImageInfo {
-                                sampler: vk::Sampler::null(),
+                                sampler: *sampler,
                                 image_view: view,
                                 image_layout: layout,
                             })
@@ -288,10 +310,10 @@ impl Context {
                             .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
                             .buffer_info(&buffer_infos[bi - 1])
                     }
-                    DescriptorWrite::Images(binding, _) => {
+                    DescriptorWrite::Images(binding, _, _) => {
                         ii += 1;
                         base.dst_binding(*binding)
-                            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
                             .image_info(&image_infos[ii - 1])
                     }
                 }

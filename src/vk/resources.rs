@@ -404,6 +404,36 @@ impl Context {
     }
 }
 
+impl Context {
+    /// Reads a whole buffer back to the host (one the GPU wrote: it needs
+    /// `TRANSFER_SRC`); every write to it must have been submitted and waited for.
+    pub fn read_buffer(&self, source: &Buffer) -> Result<Vec<u8>> {
+        let staging = self.create_buffer(
+            source.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
+        let result = self.submit_and_wait(|cmd| {
+            let region = [vk::BufferCopy::default().size(source.size)];
+            // SAFETY: both buffers are live and hold `size` bytes; the GPU is idle.
+            unsafe {
+                self.device
+                    .cmd_copy_buffer(cmd, source.raw, staging.raw, &region)
+            };
+            Ok(())
+        });
+        let bytes = result.map(|_| {
+            staging
+                .mapped_ref()
+                .map(|m| m[..source.size as usize].to_vec())
+                .unwrap_or_default()
+        });
+        self.destroy_buffer(staging);
+        bytes
+    }
+}
+
 /// The copy of one aspect of a whole image into a host-readable buffer, recorded
 /// between barriers that take the image from `layout` to a transfer source and back:
 /// `read_image` and the swapchain's window screenshot share it.

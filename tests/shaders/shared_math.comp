@@ -22,7 +22,7 @@ struct Result {
     vec4 refracted;   // xyz
     vec4 scalars;     // x: Fresnel, y: plane_depth, z: texel_area, w: area_across
     uvec4 ints;       // x: slab_of, y: meet_plane ok, z: caustic_corner ok
-    vec4 texture;     // xyz: to_texture, w: beam_sunlit
+    vec4 texture;     // xyz: to_texture, w: crest_sunlit
     vec4 met[3];      // meet_plane's q (xyz) and s (w)
     vec4 loaded_p[3]; // load_beam's p
     vec4 loaded_t[3]; // load_beam's t
@@ -54,7 +54,7 @@ void main() {
     }
     r.scalars.w = area_across(q, f.v.xyz);
     r.ints = uvec4(slab_of(c.scalars.y, c.ints.x), 0u, 0u, 0u);
-    r.texture = vec4(to_texture(f, c.point.xyz), beam_sunlit(i));
+    r.texture = vec4(to_texture(f, c.point.xyz), crest_sunlit(i));
 
     vec3 p[3];
     vec3 lt[3];

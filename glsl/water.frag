@@ -2,14 +2,76 @@
 // Camera pass: each eye ray is refracted at the water with the interpolated normal and
 // marched through every object's reference planes front to back; the first plane whose
 // slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
-// The nearest hit over all objects gives the colour from that object's shaded map.
+// The nearest hit over all objects, by the distance to its surface (not its plane),
+// gives the colour from that object's shaded map; at equal distances (within 0.1 mm)
+// the object listed later wins: what lies on another object is listed after it.
 #include "common.glsl"
 
 layout(location = 0) in vec3 world;
 layout(location = 1) in vec3 world_normal;
 layout(location = 0) out vec4 colour;
 
-// Distance along r to the hit in object o, or -1; its texel in uv.
+// Object o's depth texture at uv, interpolated between the four nearest texel centres
+// where all four hold surface (a plane's depth is then exact, where nearest sampling
+// is off by up to half a texel's slope: more than a plate's millimetre over a floor),
+// else the nearest texel's.
+float surface_depth(uint o, vec2 uv) {
+    float size = float(frame.counts.w);
+    vec2 x = uv * size - 0.5;
+    ivec2 i = ivec2(floor(x));
+    vec2 w = x - floor(x);
+    ivec2 hi = ivec2(int(frame.counts.w) - 1);
+    float d00 = texelFetch(depth_textures[o], clamp(i, ivec2(0), hi), 0).r;
+    float d10 = texelFetch(depth_textures[o], clamp(i + ivec2(1, 0), ivec2(0), hi), 0).r;
+    float d01 = texelFetch(depth_textures[o], clamp(i + ivec2(0, 1), ivec2(0), hi), 0).r;
+    float d11 = texelFetch(depth_textures[o], clamp(i + ivec2(1, 1), ivec2(0), hi), 0).r;
+    if (max(max(d00, d10), max(d01, d11)) >= 1.0) return textureLod(depth_textures[o], uv, 0.0).r;
+    return mix(mix(d00, d10, w.x), mix(d01, d11, w.x), w.y);
+}
+
+// From the accepted sample at distance s (texture position t, depth texture value d
+// there) on to the surface itself, where the ray's depth meets the depth texture's: a
+// parallax step, then secant steps (exact on a plane). The distance returned is the
+// surface's along the ray, not the plane's, so that the object in front is decided by
+// its surfaces: a plate lying on the floor is in front of the floor at any plane count.
+// A step that lands where the texture holds no surface, or outside it, is halved; one
+// that still does ends the search at the best point so far.
+float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, vec3 t, float d,
+                 out vec2 uv) {
+    uv = t.xy;
+    // g: how far the ray's point lies behind the surface, in normalised depth.
+    float s0 = s;
+    float g0 = t.z - surface_depth(o, t.xy);
+    float best = abs(g0);
+    float s1 = max(0.0, s0 - g0 * f.extent.z / dz);
+    for (int i = 0; i < 6; ++i) {
+        // A step that leaves the surface's texels is halved, up to four times.
+        vec3 t1;
+        float d1 = 1.0;
+        for (int h = 0; h < 5; ++h) {
+            t1 = to_texture(f, origin + s1 * r);
+            bool inside = all(greaterThanEqual(t1.xy, vec2(0.0))) && all(lessThan(t1.xy, vec2(1.0)));
+            d1 = inside ? surface_depth(o, t1.xy) : 1.0;
+            if (d1 < 1.0) break;
+            s1 = 0.5 * (s0 + s1);
+        }
+        if (d1 >= 1.0) break;
+        float g1 = t1.z - d1;
+        if (abs(g1) < best) {
+            best = abs(g1);
+            s = s1;
+            uv = t1.xy;
+        }
+        if (best < 1e-6 || abs(g1 - g0) < 1e-9) break;
+        float s2 = max(0.0, s1 - g1 * (s1 - s0) / (g1 - g0));
+        s0 = s1;
+        g0 = g1;
+        s1 = s2;
+    }
+    return s;
+}
+
+// Distance along r to the surface hit in object o, or -1; its texel in uv.
 //
 // Plane k accepts the ray where the depth texture's value lies in its slab (DESIGN), or
 // where the ray crossed the surface since plane k-1: the surface was behind slab k-1
@@ -72,8 +134,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
         bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
         if (in_slab || crossed) {
-            uv = t.xy;
-            return s;
+            return on_surface(o, f, origin, r, dz, s, t, d, uv);
         }
         was_behind = d >= slab_front + spacing;
     }
@@ -87,12 +148,12 @@ void main() {
     // Refraction off: the eye ray goes straight through the surface.
     vec3 r = refraction_on() ? refract(i, n, 1.0 / eta) : i;
     vec3 seen = frame.deep.rgb;
-    float nearest = 1e30;
+    float closest = 1e30;
     for (uint o = 0u; o < frame.counts.y; ++o) {
         vec2 uv;
         float s = march(o, world, r, uv);
-        if (s >= 0.0 && s < nearest) {
-            nearest = s;
+        if (s >= 0.0 && s < closest + 1e-4) {
+            closest = s;
             seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
         }
     }

@@ -253,7 +253,7 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
         "device: {} ({}); reference: {} photons",
         ctx.info.name, ctx.info.kind, args.photons
     );
-    let points = config.planes.len() * config.methods.len();
+    let points = config.points();
     let progress = progress_bar((points as u64) * u64::from(2 + args.frames));
     // Hidden while the reference draws its own bars; shown from the first GPU frame.
     progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -356,11 +356,10 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             "the reference is too noisy to judge: {}",
             last.2.noise_rel_rmse
         );
-        // The planes method's pool error falls to less than half (1.46 to 0.45). Image-
+        // The planes method's pool error falls to less than half (1.23 to 0.21). Image-
         // space caustic mapping's meets each ray's own surface at any N since the march
-        // sub-samples where a ray leaves the surface's texels: 0.45 at 1 sample, 0.43 at
-        // 50 (before, 1.11 at 1, from floor left dark along the near walls). Its error
-        // must not grow with N (below), nor pass the bound at any N.
+        // sub-samples where a ray leaves the surface's texels: 0.17 at 1 sample, 0.13 at
+        // 50. Its error must not grow with N (below), nor pass the bound at any N.
         if method == Method::Planes {
             assert!(
                 last.2.rel_rmse < 0.5 * first.2.rel_rmse,
@@ -378,8 +377,12 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
                 w[0].2.rel_rmse,
                 w[1].2.rel_rmse
             );
+            // The picture from 2 planes on: at 1 plane the camera pass's one sample is
+            // carried on to the surface (a parallax step and secant steps over the whole
+            // depth texture), which can beat 2 planes' slab choice (FLIP 0.170 and 0.190 for
+            // the planes here, 0.080 and 0.095 for image-space).
             assert!(
-                w[1].3.flip < w[0].3.flip * 1.1,
+                w[0].1 < 2 || w[1].3.flip < w[0].3.flip * 1.1,
                 "{name}: picture error grows from {} to {} planes: {} -> {}",
                 w[0].1,
                 w[1].1,
@@ -387,18 +390,19 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
                 w[1].3.flip
             );
         }
-        assert!(
-            last.3.flip < 0.5 * first.3.flip,
-            "{name}: picture FLIP at 50 planes {} is not below half of 1 plane's {}",
-            last.3.flip,
-            first.3.flip
-        );
-        // Bound from measurement (0.45 for planes, 0.44 for image-space at 50; README
-        // "Accuracy"): what is left is mostly the model's, not the planes': the teapot
-        // casts no shadow on the floor (the reference's shadow is a hole of about 6% of
-        // the floor at twice the mean), then slab steps (planes) and triangles stretched
-        // from floor to wall (image-space).
-        const BOUND: f64 = 0.6;
+        if method == Method::Planes {
+            assert!(
+                last.3.flip < 0.5 * first.3.flip,
+                "{name}: picture FLIP at 50 planes {} is not below half of 1 plane's {}",
+                last.3.flip,
+                first.3.flip
+            );
+        }
+        // Bound from measurement (0.21 for planes, 0.13 for image-space at 50 with light
+        // visibility; 0.45 and 0.44 without, when the teapot cast no shadow on the
+        // floor): what is left is slab steps (planes) and triangles stretched from floor
+        // to wall (image-space).
+        const BOUND: f64 = 0.3;
         assert!(
             last.2.rel_rmse < BOUND,
             "{name}: pool caustic error at 50 planes {} above the bound {BOUND}",

@@ -17,58 +17,39 @@ layout(location = 0) out vec4 colour;
 // else the nearest texel's.
 float surface_depth(uint o, vec2 uv) {
     float size = float(frame.counts.w);
-    vec2 x = uv * size - 0.5;
-    ivec2 i = ivec2(floor(x));
-    vec2 w = x - floor(x);
-    ivec2 hi = ivec2(int(frame.counts.w) - 1);
-    float d00 = texelFetch(depth_textures[o], clamp(i, ivec2(0), hi), 0).r;
-    float d10 = texelFetch(depth_textures[o], clamp(i + ivec2(1, 0), ivec2(0), hi), 0).r;
-    float d01 = texelFetch(depth_textures[o], clamp(i + ivec2(0, 1), ivec2(0), hi), 0).r;
-    float d11 = texelFetch(depth_textures[o], clamp(i + ivec2(1, 1), ivec2(0), hi), 0).r;
-    if (max(max(d00, d10), max(d01, d11)) >= 1.0) return textureLod(depth_textures[o], uv, 0.0).r;
-    return mix(mix(d00, d10, w.x), mix(d01, d11, w.x), w.y);
+    vec2 w = fract(uv * size - 0.5);
+    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv.
+    vec4 g = textureGather(depth_textures[o], uv, 0);
+    if (max(max(g.x, g.y), max(g.z, g.w)) >= 1.0) return textureLod(depth_textures[o], uv, 0.0).r;
+    return mix(mix(g.w, g.z, w.x), mix(g.x, g.y, w.x), w.y);
 }
 
-// From the accepted sample at distance s (texture position t, depth texture value d
-// there) on to the surface itself, where the ray's depth meets the depth texture's: a
-// parallax step, then secant steps (exact on a plane). The distance returned is the
-// surface's along the ray, not the plane's, so that the object in front is decided by
-// its surfaces: a plate lying on the floor is in front of the floor at any plane count.
-// A step that lands where the texture holds no surface, or outside it, is halved; one
-// that still does ends the search at the best point so far.
-float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, vec3 t, float d,
+// From the accepted sample at distance s (texture position t) on to the surface itself,
+// where the ray's depth meets the depth texture's: a parallax step, then a secant step
+// through the two points (exact on a plane), kept within the two points' span on either
+// side. The distance returned is the surface's along the ray, not the plane's, so that
+// the object in front is decided by its surfaces: a plate lying on the floor is in front
+// of the floor at any plane count. Where the parallax step leaves the surface's texels
+// the accepted sample stands.
+float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, vec3 t,
                  out vec2 uv) {
     uv = t.xy;
     // g: how far the ray's point lies behind the surface, in normalised depth.
-    float s0 = s;
     float g0 = t.z - surface_depth(o, t.xy);
-    float best = abs(g0);
-    float s1 = max(0.0, s0 - g0 * f.extent.z / dz);
-    for (int i = 0; i < 6; ++i) {
-        // A step that leaves the surface's texels is halved, up to four times.
-        vec3 t1;
-        float d1 = 1.0;
-        for (int h = 0; h < 5; ++h) {
-            t1 = to_texture(f, origin + s1 * r);
-            bool inside = all(greaterThanEqual(t1.xy, vec2(0.0))) && all(lessThan(t1.xy, vec2(1.0)));
-            d1 = inside ? surface_depth(o, t1.xy) : 1.0;
-            if (d1 < 1.0) break;
-            s1 = 0.5 * (s0 + s1);
-        }
-        if (d1 >= 1.0) break;
-        float g1 = t1.z - d1;
-        if (abs(g1) < best) {
-            best = abs(g1);
-            s = s1;
-            uv = t1.xy;
-        }
-        if (best < 1e-6 || abs(g1 - g0) < 1e-9) break;
-        float s2 = max(0.0, s1 - g1 * (s1 - s0) / (g1 - g0));
-        s0 = s1;
-        g0 = g1;
-        s1 = s2;
+    float s1 = max(0.0, s - g0 * f.extent.z / dz);
+    vec3 t1 = to_texture(f, origin + s1 * r);
+    if (any(lessThan(t1.xy, vec2(0.0))) || any(greaterThanEqual(t1.xy, vec2(1.0)))) return s;
+    float d1 = surface_depth(o, t1.xy);
+    if (d1 >= 1.0) return s;
+    float g1 = t1.z - d1;
+    float s2 = s1;
+    if (abs(g1 - g0) > 1e-9) {
+        float span = abs(s1 - s);
+        s2 = clamp(s1 - g1 * (s1 - s) / (g1 - g0), min(s, s1) - span, max(s, s1) + span);
+        s2 = max(s2, 0.0);
     }
-    return s;
+    uv = clamp(to_texture(f, origin + s2 * r).xy, vec2(0.0), vec2(1.0));
+    return s2;
 }
 
 // Distance along r to the surface hit in object o, or -1; its texel in uv.
@@ -134,7 +115,7 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
         bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
         if (in_slab || crossed) {
-            return on_surface(o, f, origin, r, dz, s, t, d, uv);
+            return on_surface(o, f, origin, r, dz, s, t, uv);
         }
         was_behind = d >= slab_front + spacing;
     }

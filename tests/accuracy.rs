@@ -378,9 +378,9 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
                 w[1].2.rel_rmse
             );
             // The picture from 2 planes on: at 1 plane the camera pass's one sample is
-            // carried on to the surface (a parallax step and secant steps over the whole
-            // depth texture), which can beat 2 planes' slab choice (FLIP 0.170 and 0.190 for
-            // the planes here, 0.080 and 0.095 for image-space).
+            // carried on to the surface (a parallax step and a secant step over the whole
+            // depth texture), which can beat 2 planes' slab choice (FLIP 0.174 and 0.194 for
+            // the planes here, 0.077 and 0.094 for image-space).
             assert!(
                 w[0].1 < 2 || w[1].3.flip < w[0].3.flip * 1.1,
                 "{name}: picture error grows from {} to {} planes: {} -> {}",

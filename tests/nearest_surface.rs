@@ -100,7 +100,9 @@ fn check(plate_height: f32, what: &str) {
             let (mut plate, mut floor, mut wrong) = (0, 0, 0);
             for (k, e) in expect.iter().enumerate() {
                 let Some(is_plate) = e else { continue };
-                let p = frame.image.get_pixel(k as u32 % size[0], k as u32 / size[0]);
+                let p = frame
+                    .image
+                    .get_pixel(k as u32 % size[0], k as u32 / size[0]);
                 let red = i32::from(p[0]) - i32::from(p[1]) > 60;
                 if *is_plate {
                     plate += 1;
@@ -114,7 +116,10 @@ fn check(plate_height: f32, what: &str) {
             println!(
                 "{what}, {method}, {planes} planes: {plate} plate and {floor} floor pixels, {wrong} wrong"
             );
-            assert!(plate > 300 && floor > 2000, "the plate or the floor is off screen");
+            assert!(
+                plate > 300 && floor > 2000,
+                "the plate or the floor is off screen"
+            );
             assert!(
                 wrong == 0,
                 "{what}, {method}, {planes} planes: {wrong} pixels show the wrong object"
@@ -156,7 +161,10 @@ fn the_teapot_stays_visible_at_one_plane() {
     };
     let (one, fifty) = (teapot(1), teapot(50));
     println!("teapot pixels: {one} at 1 plane, {fifty} at 50");
-    assert!(fifty > 300, "the teapot covers only {fifty} pixels at 50 planes");
+    assert!(
+        fifty > 300,
+        "the teapot covers only {fifty} pixels at 50 planes"
+    );
     assert!(
         (one as f64 - fifty as f64).abs() < 0.05 * fifty as f64,
         "the teapot covers {one} pixels at 1 plane, {fifty} at 50"

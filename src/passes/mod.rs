@@ -1,4 +1,5 @@
-//! The paper's four steps, one module each, and the [`Renderer`] that runs them.
+//! The paper's four steps and light visibility, one module each, and the [`Renderer`]
+//! that runs them.
 //!
 //! `Renderer::record_frame` shows a frame in order:
 //! 1. [`object_textures`]: depth texture and diffuse map of every object;

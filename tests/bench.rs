@@ -13,13 +13,32 @@ const PASSES: [&str; 5] = [
     "camera pass",
 ];
 
+/// Runs `caustics bench ARGS --out DIR` and returns its stdout, failing on a non-zero
+/// exit with both streams.
+fn run_bench(dir: &Path, args: &[&str]) -> String {
+    let _ = std::fs::remove_dir_all(dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
+        .arg("bench")
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .expect("the binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 #[test]
 fn bench_writes_results_and_charts() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench");
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
-        .args([
-            "bench",
+    let stdout = run_bench(
+        &dir,
+        &[
             "--planes",
             "1,3",
             "--size",
@@ -28,24 +47,13 @@ fn bench_writes_results_and_charts() {
             "32",
             "--water-grid",
             "8",
-        ])
-        .args([
             "--warmup",
             "1",
             "--frames",
             "4",
             "--fine",
             "--validate",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .expect("the binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
     assert!(
         stdout.contains("planes") && stdout.lines().count() >= 3,
@@ -178,33 +186,25 @@ fn bench_writes_results_and_charts() {
 #[test]
 fn bench_without_shadows_skips_the_light_visibility_pass() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-no-shadows");
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
-        .args(["bench", "--no-shadows", "--planes", "2", "--method"])
-        .args([
+    run_bench(
+        &dir,
+        &[
+            "--no-shadows",
+            "--planes",
+            "2",
+            "--method",
             "planes,image-space",
             "--size",
             "48x32",
             "--texture-size",
             "32",
-        ])
-        .args([
             "--water-grid",
             "8",
             "--warmup",
             "1",
             "--frames",
             "2",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .expect("the binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
     let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
     let headers = csv.headers().unwrap().clone();

@@ -55,11 +55,18 @@ impl TextureFrame {
     /// what is above is seen directly, never through the water), seen from `eye` through
     /// the rest plane of water with index `eta`.
     pub fn of_mesh(eye: Vec3, mesh: &Mesh, clip_y: f32, eta: f32) -> TextureFrame {
-        let mut points = clipped_points(mesh, clip_y, true);
-        if points.is_empty() {
-            points = mesh.positions.clone();
-        }
-        Self::new(eye, &points, eta)
+        Self::of_clipped(eye, mesh, &clipped_points(mesh, clip_y, true), eta)
+    }
+
+    /// As [`TextureFrame::of_mesh`], from the part of `mesh` below the clip already
+    /// found (`clipped_points(mesh, clip_y, true)`); the whole mesh where that is empty.
+    pub fn of_clipped(eye: Vec3, mesh: &Mesh, below: &[Vec3], eta: f32) -> TextureFrame {
+        let points = if below.is_empty() {
+            &mesh.positions[..]
+        } else {
+            below
+        };
+        Self::new(eye, points, eta)
     }
 
     /// The frame of an object with vertices `points`, seen from `eye` through the rest

@@ -95,31 +95,22 @@ shape = { kind = "obj", path = "plate.obj" }
 albedo = [0.5, 0.5, 0.5]
 "#;
 
-/// Whether point `p` lies inside convex polygon `poly` (in x, z), and its distance to the
-/// polygon's outline.
+/// Whether point `p` lies inside convex polygon `poly` (in x, z, either winding), and
+/// its distance to the polygon's outline.
 fn inside_and_distance(p: Vec3, poly: &[Vec3]) -> (bool, f32) {
-    let mut inside = true;
+    let q = p.with_y(0.0);
+    let (mut left, mut right) = (true, true);
     let mut distance = f32::INFINITY;
     for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-        let (a, b, q) = (a.with_y(0.0), b.with_y(0.0), p.with_y(0.0));
+        let (a, b) = (poly[i].with_y(0.0), poly[(i + 1) % poly.len()].with_y(0.0));
         let edge = b - a;
         let side = edge.cross(q - a).y;
-        if side > 0.0 {
-            inside = false;
-        }
+        left &= side >= 0.0;
+        right &= side <= 0.0;
         let u = ((q - a).dot(edge) / edge.length_squared()).clamp(0.0, 1.0);
         distance = distance.min((a + u * edge - q).length());
     }
-    // Either winding: inside when all sides agree.
-    let mut other = true;
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i].with_y(0.0), poly[(i + 1) % poly.len()].with_y(0.0));
-        if (b - a).cross(p.with_y(0.0) - a).y < 0.0 {
-            other = false;
-        }
-    }
-    (inside || other, distance)
+    (left || right, distance)
 }
 
 fn check_plate(method: Method, tilt_deg: f32) {

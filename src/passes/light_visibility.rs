@@ -49,7 +49,9 @@ pub struct LightFrames {
 }
 
 impl LightFrames {
-    pub fn new(scene: &Scene) -> Self {
+    /// The frames of `scene`, given each object's part below the highest water level
+    /// (`clipped_points` at `highest + WATER_CONTACT`, as the object frames clip).
+    pub fn new(scene: &Scene, below: &[Vec<Vec3>]) -> Self {
         let (lowest, highest) = (scene.surface.lowest(), scene.surface.highest());
         let [w, l] = scene.desc.water.size;
         let water: Vec<Vec3> = [lowest, highest]
@@ -60,19 +62,14 @@ impl LightFrames {
             })
             .collect();
         let mut in_air = water.clone();
-        let mut under = Vec::new();
         for o in &scene.objects {
             in_air.extend(optics::clipped_points(
                 &o.mesh,
                 lowest - optics::WATER_CONTACT,
                 false,
             ));
-            under.extend(optics::clipped_points(
-                &o.mesh,
-                highest + optics::WATER_CONTACT,
-                true,
-            ));
         }
+        let mut under: Vec<Vec3> = below.concat();
         if under.is_empty() {
             under = water;
         }
@@ -125,21 +122,22 @@ pub struct LightVisibility {
 impl LightVisibility {
     pub const NAME: &str = "light visibility";
 
-    /// The passes for `maps`, depth maps `size` square (the object textures' size), and
-    /// a share for each of `water_triangles`. Everything it writes is cleared to "all
+    /// The passes for `objects` objects, depth maps `size` square (the object textures'
+    /// size), and a share for each of `water_triangles`. Everything it writes is cleared to "all
     /// lit" before the first frame, so that a frame drawn with shadows off dumps valid
     /// maps.
     pub fn new(
         ctx: &Context,
         layout: &Layout,
-        maps: &[GpuObjectMaps],
+        objects: usize,
         size: u32,
         water_triangles: u32,
     ) -> vk::Result<Self> {
         ctx.require_format(
             LIGHT_DEPTH_FORMAT,
             vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT
-                | vk::FormatFeatureFlags::SAMPLED_IMAGE,
+                | vk::FormatFeatureFlags::SAMPLED_IMAGE
+                | vk::FormatFeatureFlags::TRANSFER_SRC,
             "the light visibility depth maps",
         )?;
         let extent = vk::Extent2D {
@@ -164,7 +162,7 @@ impl LightVisibility {
         let under_water_depth_buffer =
             buffer(4 * texels, storage, "light visibility: under-water depth")?;
         let visibility = buffer(
-            4 * texels * maps.len().max(1) as u64,
+            4 * texels * objects.max(1) as u64,
             storage,
             "light visibility: visibility maps",
         )?;

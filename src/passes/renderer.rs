@@ -42,6 +42,14 @@ impl FrameInputs {
         let eye = scene.camera(settings.size[0], settings.size[1]).eye;
         let eta = scene.desc.water.eta;
         let water = scene.surface.mesh(settings.water_grid, time);
+        // Each object's part under the water, which both its texture frame and the
+        // under-water light frame are fitted to.
+        let clip = scene.surface.highest() + optics::WATER_CONTACT;
+        let below: Vec<Vec<Vec3>> = scene
+            .objects
+            .iter()
+            .map(|o| optics::clipped_points(&o.mesh, clip, true))
+            .collect();
         Self {
             time,
             sunlit: scene.surface.sunlit(&water, scene.light_dir(), time),
@@ -49,12 +57,10 @@ impl FrameInputs {
             frames: scene
                 .objects
                 .iter()
-                .map(|o| {
-                    let clip = scene.surface.highest() + optics::WATER_CONTACT;
-                    TextureFrame::of_mesh(eye, &o.mesh, clip, eta)
-                })
+                .zip(&below)
+                .map(|(o, below)| TextureFrame::of_clipped(eye, &o.mesh, below, eta))
                 .collect(),
-            light: LightFrames::new(scene),
+            light: LightFrames::new(scene, &below),
         }
     }
 }
@@ -193,7 +199,7 @@ impl Renderer {
         let light_visibility = LightVisibility::new(
             ctx,
             &layout,
-            &maps,
+            maps.len(),
             settings.texture_size,
             water_mesh.triangle_count() as u32,
         )?;

@@ -97,6 +97,8 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     uint first = uint(clamp(floor(k_enter), 0.0, float(n)));
     uint last = uint(clamp(ceil(k_leave), -1.0, float(n) - 1.0) + 1.0);
     bool was_behind = false;
+    float hit = -1.0;
+    vec3 at = vec3(0.0);
     float z_start = (z0 - f.v.w) / f.extent.z;
     for (uint k = first; k < last; ++k) {
         float s = (f.v.w + plane_depth(k, n) * f.extent.z - z0) / dz;
@@ -115,11 +117,15 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
         bool in_slab = slab_of(d, n) == k;
         bool crossed = was_behind && d < slab_front && d >= slab_front - spacing;
         if (in_slab || crossed) {
-            return on_surface(o, f, origin, r, dz, s, t, uv);
+            hit = s;
+            at = t;
+            break;
         }
         was_behind = d >= slab_front + spacing;
     }
-    return -1.0;
+    // Outside the loop, so that fragments run side by side take the surface step once
+    // together, not once for each plane at which one of them stops.
+    return hit < 0.0 ? -1.0 : on_surface(o, f, origin, r, dz, hit, at, uv);
 }
 
 void main() {

@@ -10,11 +10,21 @@
 // hit-or-miss, and one below the rasteriser's sub-pixel precision not at all: its flux
 // would vanish. Such a beam is drawn instead as a small triangle that covers exactly
 // one sample, the texel centre nearest its centroid, carrying the beam's whole flux.
+//
+// With FITTED_PLANES the plane is the listed beam's leaf of the object's quadtree of
+// fitted planes (fitted.rs), one draw per object: the receiver is that plane, tilted as
+// the surface is, and eq. 3 takes the cross-section on it (`caustic_corner` on a
+// surface); the fragment shader keeps the leaf's texels.
+#ifndef FITTED_PLANES
 #define PLANES_METHOD
+#endif
 #include "common.glsl"
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
 layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
+#ifdef FITTED_PLANES
+layout(location = 2) flat out ivec4 leaf_rect;    // the leaf's texels [x0, x1) x [y0, y1)
+#endif
 
 // A triangle outside the clip volume: no fragments.
 const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
@@ -51,9 +61,24 @@ uint clip_at_water(float s[3], vec2 tex[3], float ic[3], float irr[3], out vec2 
 
 void main() {
     uint o = pc.indices.x;
-    uint k = pc.indices.y;
     ObjectFrame f = objects[o];
+    // The receiving plane dot(x, normal) = depth.
+    vec3 normal;
+    float depth;
+#ifdef FITTED_PLANES
+    uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
+    uint entry = listed.x;
+    PlaneNode leaf = nodes[o * FIT_NODES + listed.y];
+    node_plane(f, leaf, normal, depth);
+    leaf_rect = rect_of(leaf);
+    const bool ON_SURFACE = true;
+#else
+    uint k = pc.indices.y;
     uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];
+    normal = f.v.xyz;
+    depth = f.v.w + plane_depth(k, planes()) * f.extent.z;
+    const bool ON_SURFACE = false;
+#endif
     uint tri = entry & ~CLIPPED_HALF;
     uint corner = uint(gl_VertexIndex) % 3u;
 
@@ -63,14 +88,14 @@ void main() {
     float s[3];
     load_beam(tri, p, t);
     float sunlit = beam_sunlit(tri);
-    bool ok = meet_plane(p, t, f.v.xyz, f.v.w + plane_depth(k, planes()) * f.extent.z, q, s);
+    bool ok = meet_plane(p, t, normal, depth, q, s);
     gl_Position = NOWHERE;
     intensity = 0.0;
     plane_irradiance = 0.0;
     if (!ok) return;
     vec2 tex;
     if (min(min(s[0], s[1]), s[2]) >= 0.0) {
-        if (!caustic_corner(f, p, t, sunlit, q, s, corner, false, f.v.xyz, tex, intensity, plane_irradiance)) return;
+        if (!caustic_corner(f, p, t, sunlit, q, s, corner, ON_SURFACE, normal, tex, intensity, plane_irradiance)) return;
     } else {
         // Partly above the water: eq. 3 at all three corners without absorption (s = 0),
         // then the part below, absorbed corner by corner. A beam under a texel there
@@ -82,7 +107,7 @@ void main() {
         float ic[3];
         float irr[3];
         for (uint i = 0u; i < 3u; ++i) {
-            if (!caustic_corner(f, p, t, sunlit, q, AT_WATER, i, false, f.v.xyz, tx[i], ic[i], irr[i])) return;
+            if (!caustic_corner(f, p, t, sunlit, q, AT_WATER, i, ON_SURFACE, normal, tx[i], ic[i], irr[i])) return;
         }
         vec2 ctex[4];
         float cic[4];

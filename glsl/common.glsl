@@ -92,6 +92,121 @@ layout(set = PASS_SET, binding = BINDING_SLAB_TILES, std430) buffer SlabTiles { 
 layout(set = PASS_SET, binding = BINDING_BEAM_LISTS, std430) BEAM_ACCESS buffer BeamLists { uint beam_lists[]; };
 layout(set = PASS_SET, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
 #endif
+#ifdef FITTED_PLANES
+// Fitted planes' own set (fitted.rs). Per object, a quadtree over its depth texture:
+// level l has 2^l x 2^l nodes, and each node holds the least-squares plane
+// z' = c + a u + b w of the surface texels in it (u, w: the texel centre across the
+// node, -1 to 1) and the plane's worst depth residual there. fit_planes.comp builds it
+// each frame and picks the leaves, the planes whose texels' beams are drawn on them.
+#ifndef WRITES_BEAM_LISTS
+#define BEAM_ACCESS readonly
+#else
+#define BEAM_ACCESS
+#endif
+struct PlaneNode {
+    vec4 m0;      // surface texels n; sums of u, w, z'
+    vec4 m1;      // sums of u u, w w, u w; w unused
+    vec4 m2;      // sums of u z', w z'; z' min, z' max
+    vec4 fit;     // a, b, c of the plane; w: its error in texels (the leaf choice writes it)
+    uvec4 state;  // x: NODE_*, y: worst |z' - plane| as float bits, z: level, w: x | y << 16
+};
+const uint NODE_NONE = 0u;   // no surface, or under a leaf: nothing drawn on its plane
+const uint NODE_SPLIT = 1u;  // its children are (or hold) leaves
+const uint NODE_LEAF = 2u;   // a fitted plane: its texels' beams are drawn on it
+#ifndef WRITES_PLANE_NODES
+readonly
+#endif
+layout(set = PASS_SET, binding = BINDING_PLANE_NODES, std430) buffer PlaneNodes { PlaneNode nodes[]; };
+// Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) from
+// o * capacity (pc.indices.w), and the indirect draw of its list.
+layout(set = PASS_SET, binding = BINDING_FITTED_BEAMS, std430) BEAM_ACCESS buffer FittedBeams { uvec2 fitted_beams[]; };
+layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffer FittedDraws { uvec4 fitted_draws[]; };
+// Per object: x leaves, y the worst leaf's error in texels (float bits), z beams listed,
+// w beams dropped for want of room.
+#ifndef WRITES_PLANE_STATS
+readonly
+#endif
+layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats { uvec4 plane_stats[]; };
+
+// Levels below the root: as many as keep a node FIT_MIN_TEXELS texels a side.
+uint fit_levels() {
+    uint size = frame.counts.w;
+    uint l = 0u;
+    while (l < FIT_MAX_LEVELS && (size >> (l + 1u)) >= FIT_MIN_TEXELS) ++l;
+    return l;
+}
+
+// Node (x, y) of level l, as an index into an object's quadtree.
+uint node_index(uint l, uvec2 xy) { return ((1u << (2u * l)) - 1u) / 3u + (xy.y << l) + xy.x; }
+
+// The texels [x0, x1) x [y0, y1) of node (x, y) of level l; children share their
+// parent's edges exactly.
+ivec4 node_rect(uint l, uvec2 xy) {
+    uint size = frame.counts.w;
+    return ivec4(uvec4((xy * size) >> l, ((xy + 1u) * size) >> l));
+}
+
+ivec4 rect_of(PlaneNode n) { return node_rect(n.state.z, uvec2(n.state.w & 0xffffu, n.state.w >> 16)); }
+
+// A texel centre's coordinates across rect r, -1 to 1.
+vec2 node_coords(ivec4 r, vec2 texel_centre) {
+    vec2 lo = vec2(r.xy), hi = vec2(r.zw);
+    return (texel_centre - 0.5 * (lo + hi)) / max(0.5 * (hi - lo), vec2(0.5));
+}
+
+// The least-squares plane (a, b, c) of a node's sums; flat (a = b = 0) along an axis
+// the texels do not span.
+vec3 solve_fit(PlaneNode n) {
+    float count = n.m0.x;
+    if (!(count > 0.0)) return vec3(0.0);
+    vec3 mean = n.m0.yzw / count;
+    float cuu = max(n.m1.x / count - mean.x * mean.x, 0.0);
+    float cww = max(n.m1.y / count - mean.y * mean.y, 0.0);
+    float cuw = n.m1.z / count - mean.x * mean.y;
+    float cuz = n.m2.x / count - mean.x * mean.z;
+    float cwz = n.m2.y / count - mean.y * mean.z;
+    float det = cuu * cww - cuw * cuw;
+    float a = 0.0, b = 0.0;
+    if (det > 1e-6 * max(cuu * cww, 1e-12)) {
+        a = (cuz * cww - cwz * cuw) / det;
+        b = (cwz * cuu - cuz * cuw) / det;
+    } else if (cuu >= cww && cuu > 1e-8) {
+        a = cuz / cuu;
+    } else if (cww > 1e-8) {
+        b = cwz / cww;
+    }
+    return vec3(a, b, mean.z - a * mean.x - b * mean.y);
+}
+
+// A node's plane in the world: dot(x, normal) = depth, normal a unit vector.
+void node_plane(ObjectFrame f, PlaneNode n, out vec3 normal, out float depth) {
+    ivec4 r = rect_of(n);
+    float size = float(frame.counts.w);
+    vec2 centre = 0.5 * vec2(r.xy + r.zw);
+    vec2 half_side = max(0.5 * vec2(r.zw - r.xy), vec2(0.5));
+    // z' - a u - b w = c with u = (size (p.a - a_min) / a_ext - centre.x) / half_side.x.
+    vec2 slope = n.fit.xy * size / (half_side * f.extent.xy);
+    vec3 m = f.v.xyz / f.extent.z - slope.x * f.a.xyz - slope.y * f.b.xyz;
+    float d = f.v.w / f.extent.z + n.fit.z
+        - n.fit.x * (size * f.a.w / f.extent.x + centre.x) / half_side.x
+        - n.fit.y * (size * f.b.w / f.extent.y + centre.y) / half_side.y;
+    float len = length(m);
+    normal = m / len;
+    depth = d / len;
+}
+
+// Texels a beam along t_mean lands away from where a plane puts it, for a surface
+// residual z' off the node's plane: the ray from the surface meets the plane
+// residual z_ext |n . v| / |n . t| along it, and moves its component across v_r.
+float plane_error_texels(ObjectFrame f, vec3 normal, float residual) {
+    vec3 t = frame.t_mean.xyz;
+    vec3 v = f.v.xyz;
+    float across = length(t - dot(t, v) * v);
+    float along = abs(dot(normal, v)) / max(abs(dot(normal, t)), MIN_CROSS_COS);
+    float texel = min(f.extent.x, f.extent.y) / float(frame.counts.w);
+    return residual * f.extent.z * across * along / texel;
+}
+#endif
 // The ripple height fields, one value per water vertex: ping-pong buffers of the
 // damped wave equation (ripples.comp steps and applies them).
 #ifndef WRITES_RIPPLES

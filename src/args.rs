@@ -9,7 +9,7 @@ use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::output;
 use caustics::passes::SlabTest;
-use caustics::passes::{MAX_PLANES, Method, Settings};
+use caustics::passes::{MAX_PLANES, Method, PlaneChoice, Planes, Settings};
 use caustics::reference;
 use caustics::scene::Scene;
 use caustics::viewer;
@@ -152,11 +152,27 @@ pub struct BenchArgs {
     #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes",
           value_parser = parse_method)]
     pub method: Vec<Method>,
-    /// Plane counts to sweep.
-    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
-          default_value = "1,2,5,10,20,50,100,200",
-          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
-    pub planes: Vec<u32>,
+    /// Planes to sweep: even plane counts (the paper's), and auto (fitted planes, at
+    /// each --plane-tolerance).
+    #[arg(
+        long,
+        short = 'n',
+        value_name = "N|auto,..",
+        value_delimiter = ',',
+        default_value = "1,2,5,10,20,50,100,200,auto"
+    )]
+    pub planes: Vec<Planes>,
+    /// Tolerances (texels) the auto planes are swept at.
+    #[arg(
+        long,
+        value_name = "TEXELS,..",
+        value_delimiter = ',',
+        default_value = "0.5"
+    )]
+    pub plane_tolerance: Vec<f32>,
+    /// The auto planes' budget: the most planes a frame holds, over all objects.
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget)]
+    pub plane_budget: u32,
     /// Output sizes to sweep, WIDTHxHEIGHT.
     #[arg(long, value_name = "WxH,..", value_delimiter = ',', default_value = "512x512", value_parser = parse_size)]
     pub size: Vec<[u32; 2]>,
@@ -244,10 +260,18 @@ pub struct SceneArgs {
     /// depth texture, at the planes' depths, to the surface it meets).
     #[arg(long, value_name = "METHOD", default_value_t = Method::Planes, value_parser = parse_method)]
     pub method: Method,
-    /// Number of reference planes N slicing each object along its refracted viewing ray.
-    #[arg(long, short = 'n', value_name = "N", default_value_t = Settings::default().planes,
-          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
-    pub planes: u32,
+    /// Reference planes per object: auto (planes fitted to each object's surfaces, as
+    /// many as --plane-tolerance asks within --plane-budget), or N even planes across
+    /// each object's box along its refracted viewing ray (the paper's, 1 to 256).
+    #[arg(long, short = 'n', value_name = "auto|N", default_value = "auto")]
+    pub planes: Planes,
+    /// With --planes auto: the texels a beam may land away from the surface it lights
+    /// because it is drawn on a fitted plane instead.
+    #[arg(long, value_name = "TEXELS", default_value_t = PlaneChoice::default().tolerance)]
+    pub plane_tolerance: f32,
+    /// With --planes auto: the most planes a frame holds, over all objects.
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget)]
+    pub plane_budget: u32,
     /// Draw the paper's model: nothing shadows the light (no light visibility pass).
     #[arg(long)]
     pub no_shadows: bool,
@@ -491,11 +515,15 @@ impl FrameArgs {
 impl SceneArgs {
     pub fn load(&self) -> anyhow::Result<(Scene, Settings)> {
         let (scene, frame) = self.frame.load()?;
+        let choice = PlaneChoice {
+            tolerance: self.plane_tolerance,
+            budget: self.plane_budget,
+        };
         let settings = Settings {
             method: self.method,
-            planes: self.planes,
             ..frame
-        };
+        }
+        .with_planes(self.planes, choice);
         settings.validate()?;
         Ok((scene, settings))
     }
@@ -554,6 +582,8 @@ impl BenchArgs {
             water_grids: self.water_grid.clone(),
             methods: self.method.clone(),
             planes: self.planes.clone(),
+            tolerances: self.plane_tolerance.clone(),
+            budget: self.plane_budget,
             shadows: !self.no_shadows,
         }
     }

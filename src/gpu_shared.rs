@@ -30,6 +30,18 @@ pub const CLIPPED_HALF: u32 = 0x8000_0000;
 /// more texels of the map).
 pub const SUN_SAMPLES_PER_SIDE: u32 = 4;
 
+/// Fitted planes: the side of a finest quadtree node, at least, in texels, and the most
+/// levels below the root (a 512-texel texture: 6 levels, nodes down to 8 x 8 texels).
+pub const FIT_MIN_TEXELS: u32 = 8;
+pub const FIT_MAX_LEVELS: u32 = 6;
+
+/// Nodes of one object's quadtree of fitted planes, at most (every level to
+/// `FIT_MAX_LEVELS`).
+pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
+
+/// Most fitted planes a frame may hold, over all objects (`--plane-budget`).
+pub const MAX_PLANE_BUDGET: u32 = 1024;
+
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
 pub const HIT_BYTES: u64 = 32;
 
@@ -74,6 +86,12 @@ pub mod method_binding {
     pub const BEAM_DRAWS: u32 = 2;
     /// Image-space caustic mapping: the hits.
     pub const HITS: u32 = 0;
+    /// Fitted planes: every object's quadtree of planes, the beam list of each object
+    /// (water triangle and leaf), its indirect draw, and what was chosen per object.
+    pub const PLANE_NODES: u32 = 0;
+    pub const FITTED_BEAMS: u32 = 1;
+    pub const FITTED_DRAWS: u32 = 2;
+    pub const PLANE_STATS: u32 = 3;
 }
 
 /// Every shared item as a GLSL macro definition: name and literal.
@@ -92,6 +110,10 @@ pub fn macro_definitions() -> Vec<(String, String)> {
             "SUN_SAMPLES_PER_SIDE".to_string(),
             uint(SUN_SAMPLES_PER_SIDE),
         ),
+        ("FIT_MIN_TEXELS".to_string(), uint(FIT_MIN_TEXELS)),
+        ("FIT_MAX_LEVELS".to_string(), uint(FIT_MAX_LEVELS)),
+        ("FIT_NODES".to_string(), uint(FIT_NODES)),
+        ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
     ];
     let bindings = [
         ("FRAME", binding::FRAME),
@@ -112,6 +134,10 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),
         ("HITS", method_binding::HITS),
+        ("PLANE_NODES", method_binding::PLANE_NODES),
+        ("FITTED_BEAMS", method_binding::FITTED_BEAMS),
+        ("FITTED_DRAWS", method_binding::FITTED_DRAWS),
+        ("PLANE_STATS", method_binding::PLANE_STATS),
     ];
     all.push(("PASS_SET".to_string(), method_binding::PASS_SET.to_string()));
     // Layout qualifiers take plain integers.

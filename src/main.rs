@@ -178,7 +178,7 @@ fn render_frame(
         "frame t = {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
         args.scene.frame.time,
         settings.method,
-        settings.planes,
+        settings.planes_label(),
         settings.size[0],
         settings.size[1],
         settings.texture_size,
@@ -193,11 +193,36 @@ fn render_frame(
         "frame",
         timings.frame_ms()
     );
+    let planes = renderer.fitted_planes(ctx).transpose()?;
+    for p in planes.iter().flatten() {
+        println!(
+            "  {:<16} {:3} fitted planes, worst error {:.2} texels, {} beams listed{}",
+            p.object,
+            p.leaves.len(),
+            p.worst_error,
+            p.beams,
+            if p.dropped > 0 {
+                format!(
+                    ", {} dropped (the list is full: lower --water-grid)",
+                    p.dropped
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
     if let Some(dir) = &args.dump {
         let maps = output::read_object_maps(ctx, renderer)?;
         let light = output::read_light_maps(ctx, renderer)?;
         let (png, exr) = args.dump_format.files();
-        return Ok(output::write_dump(staged, dir, &maps, &light, png, exr)?.len());
+        let mut written = output::write_dump(staged, dir, &maps, &light, png, exr)?;
+        if let (Some(planes), Some(choice)) = (&planes, settings.fitted) {
+            let tolerance = choice.tolerance;
+            written.extend(output::write_fitted_planes(
+                staged, dir, &maps, planes, tolerance, png,
+            )?);
+        }
+        return Ok(written.len());
     }
     Ok(0)
 }

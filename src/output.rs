@@ -443,6 +443,51 @@ pub fn write_dump(
     Ok(written)
 }
 
+/// Writes the fitted planes of a frame (`--planes auto`): `DIR/planes.json` (every
+/// object's leaves: texels, plane, depth range, error) and, with `png`, per object
+/// `DIR/<name>-planes.png`: its depth texture with each plane's texels outlined, tinted
+/// green where the plane's error is within `tolerance` texels and red where it is not.
+pub fn write_fitted_planes(
+    staged: &mut Staged,
+    dir: &Path,
+    maps: &[ObjectMaps],
+    planes: &[crate::passes::caustic_map::ObjectPlanes],
+    tolerance: f32,
+    png: bool,
+) -> anyhow::Result<Vec<String>> {
+    let mut written = Vec::new();
+    let path = dir.join("planes.json");
+    let json = serde_json::json!({ "tolerance_texels": tolerance, "objects": planes });
+    staged.write(&path, serde_json::to_string_pretty(&json)?)?;
+    written.push(path.display().to_string());
+    if !png {
+        return Ok(written);
+    }
+    for (m, p) in maps.iter().zip(planes) {
+        let size = m.size as usize;
+        let mut picture = depth_picture(&m.depth);
+        for leaf in &p.leaves {
+            let [x0, y0, x1, y1] = leaf.rect.map(|v| v as usize);
+            let tint = if leaf.error <= tolerance {
+                Vec3::new(0.55, 1.0, 0.55)
+            } else {
+                Vec3::new(1.0, 0.45, 0.45)
+            };
+            for y in y0..y1.min(size) {
+                for x in x0..x1.min(size) {
+                    let edge = x == x0 || y == y0 || x + 1 == x1 || y + 1 == y1;
+                    let px = &mut picture[y * size + x];
+                    *px = if edge { Vec3::splat(0.9) } else { *px * tint };
+                }
+            }
+        }
+        let path = dir.join(format!("{}-planes.png", file_stem(&m.name)));
+        write_png_rgb(staged, &path, m.size, picture.into_iter())?;
+        written.push(path.display().to_string());
+    }
+    Ok(written)
+}
+
 /// A depth texture for the eye: near is bright; no surface is black.
 fn depth_picture(depth: &[f32]) -> Vec<Vec3> {
     let (lo, hi) = depth

@@ -15,6 +15,7 @@ fn fail_every_creation(method: Method) -> u64 {
     let settings = Settings {
         method,
         planes: 4,
+        fitted: None,
         size: [16, 16],
         texture_size: 16,
         water_grid: 8,

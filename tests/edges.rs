@@ -11,6 +11,7 @@ fn settings(method: Method, planes: u32) -> Settings {
     Settings {
         method,
         planes,
+        fitted: None,
         size: [96, 96],
         texture_size: 256,
         water_grid: 64,

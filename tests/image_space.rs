@@ -21,6 +21,7 @@ fn every_target_stays_finite_for_any_sample_count() {
             let settings = Settings {
                 method: Method::ImageSpace,
                 planes,
+                fitted: None,
                 size: [64, 64],
                 texture_size: 96,
                 water_grid: 24,
@@ -223,6 +224,7 @@ fn caustic_maps_against_the_finest_image_space_map() {
         let settings = Settings {
             method,
             planes,
+            fitted: None,
             size: [32, 32],
             texture_size: 256,
             water_grid: 64,
@@ -293,6 +295,7 @@ fn flat_water_lights_the_floor_up_to_the_near_walls() {
     let settings = Settings {
         method: Method::ImageSpace,
         planes: 16,
+        fitted: None,
         size: [64, 64],
         texture_size: 128,
         water_grid: 96,

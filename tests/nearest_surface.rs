@@ -92,6 +92,7 @@ fn check(plate_height: f32, what: &str) {
             let settings = Settings {
                 method,
                 planes,
+                fitted: None,
                 size,
                 texture_size: 512,
                 water_grid: 32,

@@ -86,6 +86,7 @@ fn check(text: &str, planes: u32, image_space: bool, time: f32) -> Result<(), Te
             Method::Planes
         },
         planes,
+        fitted: None,
         size: [48, 40],
         texture_size: 64,
         water_grid: 24,

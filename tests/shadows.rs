@@ -34,6 +34,7 @@ fn settings(method: Method, planes: u32) -> Settings {
     Settings {
         method,
         planes,
+        fitted: None,
         size: [64, 64],
         texture_size: 512,
         water_grid: 64,

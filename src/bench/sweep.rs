@@ -2,7 +2,7 @@
 //! each axis, and their measurement one after another on one device.
 
 use crate::capture::FrameCapture;
-use crate::passes::{Method, Settings};
+use crate::passes::{Method, PlaneChoice, Planes, Settings};
 use crate::scene::Scene;
 use crate::vk::Context;
 
@@ -17,12 +17,39 @@ pub struct Sweep {
     pub texture_sizes: Vec<u32>,
     pub water_grids: Vec<u32>,
     pub methods: Vec<Method>,
-    pub planes: Vec<u32>,
+    /// Even plane counts, and `auto` once per tolerance.
+    pub planes: Vec<Planes>,
+    /// The tolerances (texels) of the `auto` points.
+    pub tolerances: Vec<f32>,
+    /// The `auto` points' plane budget.
+    pub budget: u32,
     /// Light visibility at every point (off: the paper's model, `--no-shadows`).
     pub shadows: bool,
 }
 
 impl Sweep {
+    /// The plane axis: each even count, and `auto` at each tolerance, in the order given.
+    fn plane_settings(&self) -> Vec<Settings> {
+        let base = Settings::default();
+        self.planes
+            .iter()
+            .flat_map(|&planes| match planes {
+                Planes::Even(_) => vec![base.with_planes(planes, PlaneChoice::default())],
+                Planes::Auto => self
+                    .tolerances
+                    .iter()
+                    .map(|&tolerance| {
+                        let choice = PlaneChoice {
+                            tolerance,
+                            budget: self.budget,
+                        };
+                        base.with_planes(planes, choice)
+                    })
+                    .collect(),
+            })
+            .collect()
+    }
+
     /// Every combination of the axes' values, the object count outermost, then output
     /// size, texture size, water grid and method, the plane count innermost (the order
     /// of the results files). The first combination whose settings are invalid fails.
@@ -33,13 +60,13 @@ impl Sweep {
                 for &texture_size in &self.texture_sizes {
                     for &water_grid in &self.water_grids {
                         for &method in &self.methods {
-                            for &planes in &self.planes {
+                            for settings in self.plane_settings() {
                                 let settings = Settings {
                                     method,
-                                    planes,
                                     size,
                                     texture_size,
                                     water_grid,
+                                    ..settings
                                 };
                                 settings.validate()?;
                                 configs.push(Config {

@@ -33,6 +33,7 @@ mod renderer;
 pub mod ripples;
 mod settings;
 
+pub use caustic_map::PlaneChoice;
 pub use frame::{
     FRAMES_IN_FLIGHT, FrameInfo, FrameRecorder, FrameTimings, Layout, PASSES, PassSet,
 };
@@ -41,7 +42,7 @@ pub use gpu_layout::{
 };
 pub(crate) use renderer::spirv;
 pub use renderer::{FrameInputs, Renderer};
-pub use settings::{Method, Settings, SlabTest, Toggles, check_limits};
+pub use settings::{Method, Planes, Settings, SlabTest, Toggles, check_limits};
 
 /// Most reference planes: the slab index must fit the 8-bit stencil.
 pub use crate::gpu_shared::MAX_PLANES;

@@ -570,6 +570,20 @@ impl Renderer {
         &self.names
     }
 
+    /// With fitted planes (`--planes auto`), the planes each object had in the last frame
+    /// rendered (waits for the GPU).
+    pub fn fitted_planes(
+        &self,
+        ctx: &Context,
+    ) -> Option<anyhow::Result<Vec<caustic_map::ObjectPlanes>>> {
+        if let Err(e) = ctx.wait_idle() {
+            return Some(Err(e.into()));
+        }
+        self.caustic_map
+            .fitted_planes(ctx, &self.names, self.settings.texture_size)
+            .map(|r| r.map_err(Into::into))
+    }
+
     /// Every object's textures, as the last frame left them.
     pub fn object_maps(&self) -> &[GpuObjectMaps] {
         &self.maps

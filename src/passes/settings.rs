@@ -5,6 +5,7 @@ use crate::gpu_shared::WATER_VERTEX_BYTES;
 use crate::vk::{self, Context};
 
 use super::MAX_PLANES;
+use super::caustic_map::PlaneChoice;
 
 /// How the caustic pass tests a fragment against its plane's slab (DESIGN: a fragment
 /// is kept where the depth texture's value lies in plane k's slab).
@@ -87,14 +88,58 @@ impl std::str::FromStr for Method {
     }
 }
 
+/// The planes method's planes as the command line gives them: `N` even planes across
+/// each object's box (the paper's), or `auto`: planes fitted per object to its surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Planes {
+    Even(u32),
+    Auto,
+}
+
+impl Planes {
+    /// With fitted planes, the samples of the camera pass's march (and image-space
+    /// caustic mapping's): enough to bracket the surface that the march's last step
+    /// (`on_surface` in `glsl/water.frag`) then finds.
+    pub const AUTO_MARCH_SAMPLES: u32 = 8;
+}
+
+impl std::fmt::Display for Planes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Planes::Even(n) => write!(f, "{n}"),
+            Planes::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+impl std::str::FromStr for Planes {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "auto" {
+            return Ok(Planes::Auto);
+        }
+        match s.parse::<u32>() {
+            Ok(n) if (1..=MAX_PLANES).contains(&n) => Ok(Planes::Even(n)),
+            _ => Err(format!(
+                "expected auto or a number of planes within 1..={MAX_PLANES}, got {s:?}"
+            )),
+        }
+    }
+}
+
 /// What a frame is rendered with, apart from the scene.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Settings {
     /// How the caustic map is made.
     pub method: Method,
     /// Number of reference planes `N` per object (with [`Method::ImageSpace`]: samples of
-    /// each light ray's march, at the planes' depths).
+    /// each light ray's march, at the planes' depths). With fitted planes, the samples
+    /// of the camera pass's march (and image-space's).
     pub planes: u32,
+    /// Fitted planes (`--planes auto`): the planes method's planes chosen per object from
+    /// its depth texture ([`PlaneChoice`]) instead of `planes` even ones.
+    pub fitted: Option<PlaneChoice>,
     /// Output width and height.
     pub size: [u32; 2],
     /// Width and height of every object texture.
@@ -108,6 +153,7 @@ impl Default for Settings {
         Self {
             method: Method::Planes,
             planes: 16,
+            fitted: None,
             size: [512, 512],
             texture_size: 512,
             water_grid: 128,
@@ -116,12 +162,47 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// These settings with `planes`: `N` even ones, or planes fitted as `choice` says.
+    pub fn with_planes(self, planes: Planes, choice: PlaneChoice) -> Self {
+        match planes {
+            Planes::Even(n) => Self {
+                planes: n,
+                fitted: None,
+                ..self
+            },
+            Planes::Auto => Self {
+                planes: Planes::AUTO_MARCH_SAMPLES,
+                fitted: Some(choice),
+                ..self
+            },
+        }
+    }
+
+    /// The planes as the command line gives them.
+    pub fn plane_setting(&self) -> Planes {
+        match self.fitted {
+            Some(_) => Planes::Auto,
+            None => Planes::Even(self.planes),
+        }
+    }
+
+    /// The planes for reports: `16`, or `auto` with its tolerance (`auto 0.5 px`).
+    pub fn planes_label(&self) -> String {
+        match self.fitted {
+            Some(c) => format!("auto {} px", c.tolerance),
+            None => self.planes.to_string(),
+        }
+    }
+
     pub fn validate(&self) -> anyhow::Result<()> {
         anyhow::ensure!(
             (1..=MAX_PLANES).contains(&self.planes),
             "the number of reference planes must be within 1..={MAX_PLANES}, got {}",
             self.planes
         );
+        if let Some(choice) = &self.fitted {
+            choice.validate()?;
+        }
         anyhow::ensure!(
             self.size.iter().all(|s| (1..=8192).contains(s)),
             "the output size must be within 1..=8192 per side"

@@ -43,8 +43,11 @@
 //! `image_space.rs`) owns its pipelines and buffers, and binds its buffers as a set of
 //! its own ([`PassSet`](super::PassSet)) beside the frame's.
 
+mod fitted;
 mod image_space;
 mod planes;
+
+pub use fitted::{Leaf, ObjectPlanes, PlaneChoice, fit_levels};
 
 use crate::vk::{self, AttachmentDesc, Clear, Context, Guard};
 
@@ -80,6 +83,7 @@ pub fn plan_buffers(
     let cap = limits.max_storage_buffer().min(MAX_METHOD_BUFFER_BYTES);
     let objects = objects.max(1) as u64;
     match settings.method {
+        Method::Planes if settings.fitted.is_some() => fitted::plan(limits, cap, objects, settings),
         Method::Planes => planes::plan(limits, cap, objects, settings),
         Method::ImageSpace => image_space::plan(limits, cap, objects, settings),
     }
@@ -96,6 +100,7 @@ fn groups_2d(limits: &vk::Limits, groups: u32) -> (u32, u32) {
 enum MethodPass {
     // Boxed: it holds three buffers to image-space's one.
     Planes(Box<planes::Planes>),
+    Fitted(Box<fitted::FittedPlanes>),
     ImageSpace(image_space::ImageSpace),
 }
 
@@ -103,6 +108,7 @@ impl MethodPass {
     fn destroy(self, ctx: &Context) {
         match self {
             MethodPass::Planes(m) => (*m).destroy(ctx),
+            MethodPass::Fitted(m) => (*m).destroy(ctx),
             MethodPass::ImageSpace(m) => m.destroy(ctx),
         }
     }
@@ -152,7 +158,8 @@ impl CausticMap {
     ) -> anyhow::Result<Self> {
         let stencil = SlabTest::of(ctx) == SlabTest::Stencil;
         let depth_format = GpuObjectMaps::depth_format(ctx)?;
-        let with_depth = stencil || settings.method == Method::ImageSpace;
+        let fitted = settings.method == Method::Planes && settings.fitted.is_some();
+        let with_depth = (stencil && !fitted) || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         let pass = |clear: bool, name: &str| -> vk::Result<_> {
             let render_pass = ctx.create_render_pass(
@@ -189,21 +196,25 @@ impl CausticMap {
         };
         let render_pass = pass(true, "caustic map: render pass")?;
         let load_pass = pass(false, "caustic map: render pass, later batches")?;
-        let method = match settings.method {
-            Method::Planes => MethodPass::Planes(Box::new(planes::Planes::new(
-                ctx,
-                layout,
-                *render_pass,
-                stencil,
-                plan,
-            )?)),
-            Method::ImageSpace => MethodPass::ImageSpace(image_space::ImageSpace::new(
-                ctx,
-                layout,
-                *render_pass,
-                plan,
-            )?),
-        };
+        let method =
+            match settings.method {
+                Method::Planes if fitted => MethodPass::Fitted(Box::new(
+                    fitted::FittedPlanes::new(ctx, layout, *render_pass, settings, plan)?,
+                )),
+                Method::Planes => MethodPass::Planes(Box::new(planes::Planes::new(
+                    ctx,
+                    layout,
+                    *render_pass,
+                    stencil,
+                    plan,
+                )?)),
+                Method::ImageSpace => MethodPass::ImageSpace(image_space::ImageSpace::new(
+                    ctx,
+                    layout,
+                    *render_pass,
+                    plan,
+                )?),
+            };
         let method = Guard::new(method, |m| m.destroy(ctx));
         let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
             let views = [m.caustic.view, m.depth.view];
@@ -221,7 +232,22 @@ impl CausticMap {
     pub fn plan(&self) -> BufferPlan {
         match &self.method {
             MethodPass::Planes(m) => m.plan,
+            MethodPass::Fitted(m) => m.plan,
             MethodPass::ImageSpace(m) => m.plan,
+        }
+    }
+
+    /// With fitted planes, the planes each object had in the last frame rendered
+    /// (`names` in object order; the device must be idle).
+    pub fn fitted_planes(
+        &self,
+        ctx: &Context,
+        names: &[String],
+        texture_size: u32,
+    ) -> Option<vk::Result<Vec<ObjectPlanes>>> {
+        match &self.method {
+            MethodPass::Fitted(m) => Some(m.read(ctx, names, texture_size)),
+            _ => None,
         }
     }
 
@@ -230,6 +256,7 @@ impl CausticMap {
         let targets = Targets { map: self, maps };
         match &self.method {
             MethodPass::Planes(m) => m.record(f, &targets),
+            MethodPass::Fitted(m) => m.record(f, &targets),
             MethodPass::ImageSpace(m) => m.record(f, &targets),
         }
     }

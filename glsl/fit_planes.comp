@@ -1,0 +1,225 @@
+#version 450
+// Fitted planes, built each frame from every object's depth texture, in four steps
+// (one source, one define each):
+// - FIT_CELLS: per finest node, the sums of its surface texels and their plane;
+// - FIT_MERGE: per node of level pc.indices.y, its four children's sums, moved into its
+//   own coordinates, and its plane;
+// - FIT_RESIDUAL: per finest node, the worst |z' - plane| of every node above it;
+// - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, the node
+//   of the largest error (in texels, plane_error_texels) is split while it exceeds the
+//   tolerance (pc.indices.z, float bits) and the frame's planes stay within the budget
+//   (pc.indices.y);
+// - FIT_DRAWS: per object, the indirect draw of its beam list (fitted_beams.comp counts
+//   the beams; the list holds pc.indices.w).
+// Cells and residuals dispatch an invocation per finest node (x) and object (y).
+#define FITTED_PLANES
+#define WRITES_PLANE_NODES
+#define WRITES_PLANE_STATS
+#define WRITES_BEAM_LISTS
+#include "common.glsl"
+
+layout(local_size_x = 64) in;
+
+#if defined(FIT_CELLS) || defined(FIT_RESIDUAL)
+// This invocation's finest node, of object gl_GlobalInvocationID.y; false past the last.
+// One invocation walks a node's texels: no shared memory or barriers, which cost more
+// than the sums on some devices.
+bool cell(out uvec2 xy) {
+    uint side = 1u << fit_levels();
+    uint id = gl_GlobalInvocationID.x;
+    xy = uvec2(id % side, id / side);
+    return id < side * side;
+}
+#endif
+
+#ifdef FIT_CELLS
+void main() {
+    uint o = gl_GlobalInvocationID.y;
+    uint levels = fit_levels();
+    uvec2 xy;
+    if (!cell(xy)) return;
+    ivec4 r = node_rect(levels, xy);
+    PlaneNode n;
+    n.m0 = vec4(0.0);
+    n.m1 = vec4(0.0);
+    n.m2 = vec4(0.0, 0.0, 1e30, -1e30);
+    for (int y = r.y; y < r.w; ++y) {
+        for (int x = r.x; x < r.z; ++x) {
+            float z = texelFetch(depth_textures[o], ivec2(x, y), 0).r;
+            if (!(z < 1.0)) continue;
+            vec2 uw = node_coords(r, vec2(x, y) + 0.5);
+            n.m0 += vec4(1.0, uw, z);
+            n.m1 += vec4(uw.x * uw.x, uw.y * uw.y, uw.x * uw.y, 0.0);
+            n.m2.xy += uw * z;
+            n.m2.z = min(n.m2.z, z);
+            n.m2.w = max(n.m2.w, z);
+        }
+    }
+    n.state = uvec4(NODE_NONE, 0u, levels, xy.x | (xy.y << 16));
+    n.fit = vec4(solve_fit(n), 0.0);
+    nodes[o * FIT_NODES + node_index(levels, xy)] = n;
+}
+#endif
+
+#ifdef FIT_MERGE
+void main() {
+    uint l = pc.indices.y;
+    uint per_object = 1u << (2u * l);
+    uint id = gl_GlobalInvocationID.x;
+    if (id >= per_object * frame.counts.y) return;
+    uint o = id / per_object;
+    uint side = 1u << l;
+    uvec2 xy = uvec2((id % per_object) % side, (id % per_object) / side);
+    ivec4 r = node_rect(l, xy);
+    vec2 lo = vec2(r.xy), hi = vec2(r.zw);
+    vec2 centre = 0.5 * (lo + hi), half_side = max(0.5 * (hi - lo), vec2(0.5));
+    PlaneNode n;
+    n.m0 = vec4(0.0);
+    n.m1 = vec4(0.0);
+    n.m2 = vec4(0.0, 0.0, 1e30, -1e30);
+    for (uint c = 0u; c < 4u; ++c) {
+        uvec2 cxy = 2u * xy + uvec2(c & 1u, c >> 1);
+        PlaneNode k = nodes[o * FIT_NODES + node_index(l + 1u, cxy)];
+        if (!(k.m0.x > 0.0)) continue;
+        // The child's coordinates in the parent's: u = s u_c + d.
+        ivec4 cr = node_rect(l + 1u, cxy);
+        vec2 clo = vec2(cr.xy), chi = vec2(cr.zw);
+        vec2 s = max(0.5 * (chi - clo), vec2(0.5)) / half_side;
+        vec2 d = (0.5 * (clo + chi) - centre) / half_side;
+        float count = k.m0.x;
+        n.m0 += vec4(count, s.x * k.m0.y + d.x * count, s.y * k.m0.z + d.y * count, k.m0.w);
+        n.m1.x += s.x * s.x * k.m1.x + 2.0 * s.x * d.x * k.m0.y + d.x * d.x * count;
+        n.m1.y += s.y * s.y * k.m1.y + 2.0 * s.y * d.y * k.m0.z + d.y * d.y * count;
+        n.m1.z += s.x * s.y * k.m1.z + s.x * d.y * k.m0.y + d.x * s.y * k.m0.z + d.x * d.y * count;
+        n.m2.x += s.x * k.m2.x + d.x * k.m0.w;
+        n.m2.y += s.y * k.m2.y + d.y * k.m0.w;
+        n.m2.z = min(n.m2.z, k.m2.z);
+        n.m2.w = max(n.m2.w, k.m2.w);
+    }
+    n.state = uvec4(NODE_NONE, 0u, l, xy.x | (xy.y << 16));
+    n.fit = vec4(solve_fit(n), 0.0);
+    nodes[o * FIT_NODES + node_index(l, xy)] = n;
+}
+#endif
+
+#ifdef FIT_RESIDUAL
+void main() {
+    uint o = gl_GlobalInvocationID.y;
+    uint levels = fit_levels();
+    uvec2 xy;
+    if (!cell(xy)) return;
+    ivec4 r = node_rect(levels, xy);
+    // Each level's plane and rect, from the root down to this node.
+    vec4 fits[FIT_MAX_LEVELS + 1u];
+    ivec4 rects[FIT_MAX_LEVELS + 1u];
+    float worst[FIT_MAX_LEVELS + 1u];
+    for (uint l = 0u; l <= levels; ++l) {
+        uvec2 a = xy >> (levels - l);
+        fits[l] = nodes[o * FIT_NODES + node_index(l, a)].fit;
+        rects[l] = node_rect(l, a);
+        worst[l] = 0.0;
+    }
+    for (int y = r.y; y < r.w; ++y) {
+        for (int x = r.x; x < r.z; ++x) {
+            float z = texelFetch(depth_textures[o], ivec2(x, y), 0).r;
+            if (!(z < 1.0)) continue;
+            for (uint l = 0u; l <= levels; ++l) {
+                vec2 uw = node_coords(rects[l], vec2(x, y) + 0.5);
+                float plane = fits[l].z + fits[l].x * uw.x + fits[l].y * uw.y;
+                worst[l] = max(worst[l], abs(z - plane));
+            }
+        }
+    }
+    // Non-negative floats order as their bits do.
+    for (uint l = 0u; l <= levels; ++l) {
+        if (worst[l] > 0.0) {
+            uint node = o * FIT_NODES + node_index(l, xy >> (levels - l));
+            atomicMax(nodes[node].state.y, floatBitsToUint(worst[l]));
+        }
+    }
+}
+#endif
+
+#ifdef FIT_SELECT
+// One invocation of the 64 chooses (the others return at once).
+shared uint frontier[MAX_PLANE_BUDGET];
+
+// A node's error in texels: its worst residual, as plane_error_texels counts it.
+float node_error(uint node) {
+    PlaneNode n = nodes[node];
+    vec3 normal;
+    float depth;
+    ObjectFrame f = objects[node / FIT_NODES];
+    node_plane(f, n, normal, depth);
+    return plane_error_texels(f, normal, uintBitsToFloat(n.state.y));
+}
+
+// Object o's child c of node (l, xy), as an index into every object's nodes.
+uint child(uint node, uint c) {
+    uint o = node / FIT_NODES;
+    uvec4 s = nodes[node].state;
+    uvec2 xy = 2u * uvec2(s.w & 0xffffu, s.w >> 16) + uvec2(c & 1u, c >> 1);
+    return o * FIT_NODES + node_index(s.z + 1u, xy);
+}
+
+void main() {
+    if (gl_LocalInvocationIndex != 0u) return;
+    uint budget = min(pc.indices.y, MAX_PLANE_BUDGET);
+    float tolerance = uintBitsToFloat(pc.indices.z);
+    uint levels = fit_levels();
+    uint count = 0u;
+    for (uint o = 0u; o < frame.counts.y; ++o) {
+        plane_stats[o] = uvec4(0u);
+        uint root = o * FIT_NODES;
+        if (nodes[root].m0.x > 0.0) {
+            nodes[root].fit.w = node_error(root);
+            frontier[count++] = root;
+        }
+    }
+    // Every object with surface keeps its root, whatever the budget. Split the worst node
+    // while it is over the tolerance and its children fit the budget.
+    for (uint step = 0u; step < MAX_PLANE_BUDGET; ++step) {
+        int best = -1;
+        float worst = tolerance;
+        for (uint i = 0u; i < count; ++i) {
+            uint node = frontier[i];
+            float e = nodes[node].fit.w;
+            if (e <= worst || nodes[node].state.z >= levels) continue;
+            uint children = 0u;
+            for (uint c = 0u; c < 4u; ++c) children += nodes[child(node, c)].m0.x > 0.0 ? 1u : 0u;
+            if (count - 1u + children > budget) continue;
+            worst = e;
+            best = int(i);
+        }
+        if (best < 0) break;
+        uint node = frontier[best];
+        nodes[node].state.x = NODE_SPLIT;
+        frontier[best] = frontier[--count];
+        for (uint c = 0u; c < 4u; ++c) {
+            uint k = child(node, c);
+            if (!(nodes[k].m0.x > 0.0)) continue;
+            nodes[k].fit.w = node_error(k);
+            frontier[count++] = k;
+        }
+    }
+    for (uint i = 0u; i < count; ++i) {
+        uint node = frontier[i];
+        uint o = node / FIT_NODES;
+        nodes[node].state.x = NODE_LEAF;
+        plane_stats[o].x += 1u;
+        plane_stats[o].y = max(plane_stats[o].y, floatBitsToUint(nodes[node].fit.w));
+    }
+}
+#endif
+
+#ifdef FIT_DRAWS
+void main() {
+    uint o = gl_GlobalInvocationID.x;
+    if (o >= frame.counts.y) return;
+    uint capacity = pc.indices.w;
+    uint listed = plane_stats[o].z;
+    uint kept = min(listed, capacity);
+    fitted_draws[o] = uvec4(3u * kept, 1u, 0u, 0u);
+    plane_stats[o].w = listed - kept;
+}
+#endif

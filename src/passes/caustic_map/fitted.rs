@@ -1,0 +1,418 @@
+//! Fitted planes (`--planes auto`): the paper's reference planes, chosen per object from
+//! its own depth texture each frame instead of spaced evenly across its box.
+//!
+//! A plane makes an error where a surface lies off it: a beam that would land on the
+//! surface is drawn where it meets the plane, `r z_ext |t x v_r| |n.v_r| / |n.t|` away
+//! across the map for a residual `r` (`plane_error_texels` in `glsl/common.glsl`). A
+//! plane across `v_r` makes that error all over an oblique floor; a plane that lies on
+//! the floor makes none. So each object's planes are fitted to its surface, and tilted
+//! as it is:
+//! 1. `fitted planes` (compute, `glsl/fit_planes.comp`): a quadtree over every object's
+//!    depth texture, down to nodes of 8 x 8 texels. Each node holds the least-squares
+//!    plane of its surface texels (sums per finest node, merged up the levels) and its
+//!    worst residual. One invocation then chooses the leaves over all objects: from the
+//!    roots, it splits the node of the largest error while that exceeds the tolerance
+//!    and the frame's planes stay within the budget.
+//! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): per water triangle, a walk down
+//!    each object's tree to the leaves its beam lands on; (triangle, leaf) goes on the
+//!    object's list.
+//! 3. per object, one indirect draw of its list (`glsl/caustic.vert` with
+//!    `FITTED_PLANES`): each beam meets its leaf's plane, eq. 3 takes the cross-section
+//!    on that plane, and the fragment shader keeps the texels of the leaf's rect that
+//!    hold surface. The leaves tile the texture, so every texel is lit by one plane.
+//!
+//! Nothing is read back within the frame; [`FittedPlanes::read`] reads the choice after
+//! it, for `render`'s report, `--dump` and the viewer.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::gpu_shared::{
+    FIT_MAX_LEVELS, FIT_MIN_TEXELS, FIT_NODES, MAX_OBJECTS, MAX_PLANE_BUDGET, method_binding,
+};
+use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
+use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
+
+use super::{BufferPlan, CausticMap, Targets, groups_2d};
+
+// The set binds the four buffers in this order (`PassSet::new` numbers them from 0).
+const _: () = assert!(
+    method_binding::PLANE_NODES == 0
+        && method_binding::FITTED_BEAMS == 1
+        && method_binding::FITTED_DRAWS == 2
+        && method_binding::PLANE_STATS == 3
+);
+
+/// Bytes of one beam-list entry: the water triangle (maybe with `CLIPPED_HALF`) and the
+/// leaf.
+const ENTRY_BYTES: u64 = 8;
+
+/// List entries per water triangle an object's list has room for: a beam lands on one
+/// leaf, or a few where it straddles their edges, twice each where it is clipped at the
+/// water.
+const ENTRIES_PER_TRIANGLE: u64 = 6;
+
+/// How a frame chooses its fitted planes (`--plane-tolerance`, `--plane-budget`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct PlaneChoice {
+    /// Texels a beam may land away from the surface it lights, because it is drawn on
+    /// its plane instead (at the sun's mean refracted direction).
+    pub tolerance: f32,
+    /// Most planes a frame holds, over all objects (every object keeps one).
+    pub budget: u32,
+}
+
+impl Default for PlaneChoice {
+    fn default() -> Self {
+        Self {
+            tolerance: 0.5,
+            budget: 256,
+        }
+    }
+}
+
+impl PlaneChoice {
+    pub fn validate(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            self.tolerance.is_finite() && self.tolerance > 0.0,
+            "the plane tolerance must be a positive number of texels, got {}",
+            self.tolerance
+        );
+        anyhow::ensure!(
+            (1..=MAX_PLANE_BUDGET).contains(&self.budget),
+            "the plane budget must be within 1..={MAX_PLANE_BUDGET}, got {}",
+            self.budget
+        );
+        Ok(())
+    }
+}
+
+/// Levels below each quadtree's root for textures `size` texels a side (`fit_levels` in
+/// `glsl/common.glsl`).
+pub fn fit_levels(size: u32) -> u32 {
+    let mut l = 0;
+    while l < FIT_MAX_LEVELS && (size >> (l + 1)) >= FIT_MIN_TEXELS {
+        l += 1;
+    }
+    l
+}
+
+/// `PlaneNode` of `glsl/common.glsl` (std430, vec4s).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuPlaneNode {
+    m0: [f32; 4],
+    m1: [f32; 4],
+    m2: [f32; 4],
+    fit: [f32; 4],
+    state: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<GpuPlaneNode>() == 80);
+
+/// `NODE_LEAF` of `glsl/common.glsl`.
+const NODE_LEAF: u32 = 2;
+
+/// One fitted plane: the texels it owns and the plane `z' = c + a u + b w` over them
+/// (`u`, `w` from -1 to 1 across the rect).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Leaf {
+    /// Quadtree level (0: the whole texture).
+    pub level: u32,
+    /// Texels `[x0, x1) x [y0, y1)`.
+    pub rect: [u32; 4],
+    /// `a`, `b`, `c`.
+    pub plane: [f32; 3],
+    /// Normalised depths of the surface in it, nearest and farthest.
+    pub depth_range: [f32; 2],
+    /// Texels with surface.
+    pub texels: u32,
+    /// Its error in texels (see the module docs).
+    pub error: f32,
+}
+
+/// The planes one object was given in a frame.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ObjectPlanes {
+    pub object: String,
+    pub leaves: Vec<Leaf>,
+    /// The worst leaf's error in texels.
+    pub worst_error: f32,
+    /// Beams listed on its planes, and those dropped because the list was full.
+    pub beams: u32,
+    pub dropped: u32,
+}
+
+/// The texels of node (x, y) of level `l` (`node_rect` in `glsl/common.glsl`).
+fn node_rect(size: u32, l: u32, x: u32, y: u32) -> [u32; 4] {
+    [
+        (x * size) >> l,
+        (y * size) >> l,
+        ((x + 1) * size) >> l,
+        ((y + 1) * size) >> l,
+    ]
+}
+
+/// The list size per object, and the buffer plan: all objects at once.
+pub(super) fn plan(
+    limits: &vk::Limits,
+    cap: u64,
+    objects: u64,
+    settings: &Settings,
+) -> anyhow::Result<BufferPlan> {
+    let grid = settings.water_grid as u64;
+    let triangles = 2 * (grid - 1).pow(2);
+    let per_object = (cap / objects / ENTRY_BYTES).min(triangles * ENTRIES_PER_TRIANGLE);
+    anyhow::ensure!(
+        per_object >= triangles,
+        "the fitted planes' beam lists ({triangles} water triangles x {objects} objects) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
+        (objects * triangles * ENTRY_BYTES) >> 20,
+        cap >> 20,
+        limits.max_storage_buffer_range >> 20
+    );
+    Ok(BufferPlan {
+        planes_per_batch: settings.planes,
+        objects_per_batch: objects as u32,
+        bytes: objects * per_object * ENTRY_BYTES,
+    })
+}
+
+pub(super) struct FittedPlanes {
+    cells: vk::Pipeline,
+    merge: vk::Pipeline,
+    residual: vk::Pipeline,
+    select: vk::Pipeline,
+    draws_pipeline: vk::Pipeline,
+    beams_pipeline: vk::Pipeline,
+    draw: vk::Pipeline,
+    /// Per object, its quadtree of planes (`FIT_NODES` nodes).
+    nodes: Buffer,
+    /// Per object, the listed (water triangle, leaf) pairs.
+    beams: Buffer,
+    /// Per object, the indirect draw of its list.
+    draws: Buffer,
+    /// Per object: leaves, worst error, beams listed and dropped.
+    stats: Buffer,
+    set: PassSet,
+    /// List entries per object.
+    capacity: u32,
+    choice: PlaneChoice,
+    pub(super) plan: BufferPlan,
+}
+
+impl FittedPlanes {
+    pub(super) fn new(
+        ctx: &Context,
+        layout: &Layout,
+        render_pass: vk::RenderPass,
+        settings: &Settings,
+        plan: BufferPlan,
+    ) -> anyhow::Result<Self> {
+        let choice = settings.fitted.unwrap_or_default();
+        let objects = plan.objects_per_batch as u64;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
+        let buffer = |bytes: u64, usage: vk::BufferUsageFlags, name: &str| -> vk::Result<_> {
+            let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
+            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+        };
+        let nodes = buffer(
+            MAX_OBJECTS as u64 * FIT_NODES as u64 * 80,
+            storage,
+            "caustic map: fitted plane nodes",
+        )?;
+        let beams = buffer(plan.bytes, storage, "caustic map: fitted beam lists")?;
+        let draws = buffer(
+            MAX_OBJECTS as u64 * 16,
+            storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
+            "caustic map: fitted beam draws",
+        )?;
+        let stats = buffer(
+            MAX_OBJECTS as u64 * 16,
+            storage,
+            "caustic map: fitted plane choice",
+        )?;
+        let buffers = [&*nodes, &*beams, &*draws, &*stats];
+        let set = PassSet::new(ctx, layout, &buffers, "caustic map: fitted planes bindings")?;
+        let set = Guard::new(set, |s| s.destroy(ctx));
+        // Additive blending; the fragment shader keeps the leaf's texels with surface
+        // (the render pass has no depth attachment: it reads the depth texture).
+        let (vs, fs) = (
+            layout.spirv("caustic_fitted.vert"),
+            layout.spirv("caustic_fitted.frag"),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "caustic map: fitted planes pipeline",
+            &vs,
+            &fs,
+            render_pass,
+            set.pipeline,
+        );
+        desc.blend = Blend::Additive;
+        let draw = ctx.create_graphics_pipeline(&desc)?;
+        let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
+        let compute = |shader: &str, name: &str| -> vk::Result<_> {
+            let pipeline =
+                ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
+        let cells = compute("fit_cells.comp", "caustic map: fit cells")?;
+        let merge = compute("fit_merge.comp", "caustic map: fit merge")?;
+        let residual = compute("fit_residual.comp", "caustic map: fit residuals")?;
+        let select = compute("fit_select.comp", "caustic map: choose planes")?;
+        let draws_pipeline = compute("fit_draws.comp", "caustic map: fitted beam draws")?;
+        let beams_pipeline = compute("fitted_beams.comp", "caustic map: fitted beam lists")?;
+        Ok(Self {
+            cells: cells.keep(),
+            merge: merge.keep(),
+            residual: residual.keep(),
+            select: select.keep(),
+            draws_pipeline: draws_pipeline.keep(),
+            beams_pipeline: beams_pipeline.keep(),
+            draw: draw.keep(),
+            nodes: nodes.keep(),
+            beams: beams.keep(),
+            draws: draws.keep(),
+            stats: stats.keep(),
+            set: set.keep(),
+            capacity: (plan.bytes / objects.max(1) / ENTRY_BYTES) as u32,
+            choice,
+            plan,
+        })
+    }
+
+    /// The frame's planes, then every object's beam lists, then one draw per object.
+    pub(super) fn record(&self, f: &mut FrameRecorder<'_>, targets: &Targets<'_>) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let maps = targets.maps;
+        let objects = maps.len() as u32;
+        let size = maps.first().map_or(0, |m| m.extent().width);
+        let levels = fit_levels(size);
+        let cells = 1u32 << (2 * levels);
+        let compute = |f: &FrameRecorder<'_>| {
+            f.rec.memory_barrier(
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::COMPUTE_SHADER,
+                A::SHADER_READ | A::SHADER_WRITE,
+            )
+        };
+        // The previous frame's draws and walks have read the nodes and lists before they
+        // are written again.
+        f.rec.memory_barrier(
+            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
+        f.begin(&format!("{}: fitted planes", CausticMap::NAME), f.info.fine);
+        f.bind_compute_with(&self.set, self.cells, [0; 4]);
+        f.rec.dispatch(cells.div_ceil(64), objects);
+        compute(f);
+        for l in (0..levels).rev() {
+            f.bind_compute_with(&self.set, self.merge, [0, l, 0, 0]);
+            f.rec.dispatch((objects << (2 * l)).div_ceil(64), 1);
+            compute(f);
+        }
+        f.bind_compute_with(&self.set, self.residual, [0; 4]);
+        f.rec.dispatch(cells.div_ceil(64), objects);
+        compute(f);
+        let tolerance = self.choice.tolerance.to_bits();
+        f.bind_compute_with(
+            &self.set,
+            self.select,
+            [0, self.choice.budget, tolerance, 0],
+        );
+        f.rec.dispatch(1, 1);
+        compute(f);
+        f.end();
+
+        f.begin(&format!("{}: beam lists", CausticMap::NAME), f.info.fine);
+        let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
+        for o in 0..objects {
+            f.bind_compute_with(&self.set, self.beams_pipeline, [o, 0, 0, self.capacity]);
+            f.rec.dispatch(x, y);
+        }
+        compute(f);
+        f.bind_compute_with(&self.set, self.draws_pipeline, [0, 0, 0, self.capacity]);
+        f.rec.dispatch(objects.div_ceil(64), 1);
+        f.end();
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::DRAW_INDIRECT | S::VERTEX_SHADER,
+            A::INDIRECT_COMMAND_READ | A::SHADER_READ,
+        );
+
+        for (o, m) in maps.iter().enumerate() {
+            f.begin(&format!("{}: {}", CausticMap::NAME, m.name), f.info.fine);
+            targets.begin(f, o, true);
+            f.bind_with(&self.set, self.draw, [o as u32, 0, 0, self.capacity]);
+            f.rec.draw_indirect(&self.draws, o as u64 * 16);
+            f.rec.end_render_pass();
+            f.end();
+        }
+    }
+
+    /// The planes of the last frame rendered, per object named in `names` (the device
+    /// must be idle).
+    pub(super) fn read(
+        &self,
+        ctx: &Context,
+        names: &[String],
+        texture_size: u32,
+    ) -> vk::Result<Vec<ObjectPlanes>> {
+        let nodes = ctx.read_buffer(&self.nodes)?;
+        let stats = ctx.read_buffer(&self.stats)?;
+        let nodes: &[GpuPlaneNode] = bytemuck::cast_slice(&nodes);
+        let stats: &[[u32; 4]] = bytemuck::cast_slice(&stats);
+        let levels = fit_levels(texture_size);
+        let per_object = ((1u32 << (2 * (levels + 1))) - 1) / 3;
+        Ok(names
+            .iter()
+            .enumerate()
+            .map(|(o, name)| {
+                let base = o * FIT_NODES as usize;
+                let leaves = nodes[base..base + per_object as usize]
+                    .iter()
+                    .filter(|n| n.state[0] == NODE_LEAF)
+                    .map(|n| {
+                        let (x, y) = (n.state[3] & 0xffff, n.state[3] >> 16);
+                        Leaf {
+                            level: n.state[2],
+                            rect: node_rect(texture_size, n.state[2], x, y),
+                            plane: [n.fit[0], n.fit[1], n.fit[2]],
+                            depth_range: [n.m2[2], n.m2[3]],
+                            texels: n.m0[0] as u32,
+                            error: n.fit[3],
+                        }
+                    })
+                    .collect();
+                let s = stats[o];
+                ObjectPlanes {
+                    object: name.clone(),
+                    leaves,
+                    worst_error: f32::from_bits(s[1]),
+                    beams: s[2].min(self.capacity),
+                    dropped: s[3],
+                }
+            })
+            .collect())
+    }
+
+    pub(super) fn destroy(self, ctx: &Context) {
+        for p in [
+            self.draw,
+            self.beams_pipeline,
+            self.draws_pipeline,
+            self.select,
+            self.residual,
+            self.merge,
+            self.cells,
+        ] {
+            ctx.destroy_pipeline(p);
+        }
+        self.set.destroy(ctx);
+        for b in [self.stats, self.draws, self.beams, self.nodes] {
+            ctx.destroy_buffer(b);
+        }
+    }
+}

@@ -4,7 +4,7 @@
 // the depth texture here, otherwise by the stencil test before this shader runs. With
 // shadows on, only the share of the texel the refracted sun reaches takes the beam in
 // (its visibility map). With FITTED_PLANES, a fragment is accepted where its texel
-// belongs to the fragment's leaf plane and holds surface.
+// belongs to the fragment's leaf plane and holds surface (in its slab, for a layer).
 #include "common.glsl"
 
 #if !defined(SLAB_DISCARD) && !defined(FITTED_PLANES)
@@ -15,6 +15,7 @@ layout(location = 0) in float intensity;
 layout(location = 1) in float plane_irradiance;
 #ifdef FITTED_PLANES
 layout(location = 2) flat in ivec4 leaf_rect;
+layout(location = 3) flat in vec2 leaf_depths;
 #endif
 layout(location = 0) out vec2 caustic;
 
@@ -24,7 +25,8 @@ void main() {
     // attachment, so texels without surface are left out here.
     ivec2 texel = ivec2(gl_FragCoord.xy);
     if (any(lessThan(texel, leaf_rect.xy)) || any(greaterThanEqual(texel, leaf_rect.zw))) discard;
-    if (!(texelFetch(depth_textures[pc.indices.x], texel, 0).r < 1.0)) discard;
+    float d = texelFetch(depth_textures[pc.indices.x], texel, 0).r;
+    if (!(d < 1.0) || d < leaf_depths.x || d >= leaf_depths.y) discard;
 #elif defined(SLAB_DISCARD)
     float d = texelFetch(depth_textures[pc.indices.x], ivec2(gl_FragCoord.xy), 0).r;
     if (slab_of(d, planes()) != pc.indices.y) discard;

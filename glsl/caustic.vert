@@ -14,7 +14,8 @@
 // With FITTED_PLANES the plane is the listed beam's leaf of the object's quadtree of
 // fitted planes (fitted.rs), one draw per object: the receiver is that plane, tilted as
 // the surface is, and eq. 3 takes the cross-section on it (`caustic_corner` on a
-// surface); the fragment shader keeps the leaf's texels.
+// surface, or a plane across v_r for a sliced leaf's layer); the fragment shader keeps
+// the leaf's texels (in the layer's slab).
 #ifndef FITTED_PLANES
 #define PLANES_METHOD
 #endif
@@ -24,6 +25,7 @@ layout(location = 0) out float intensity;         // I_c (paper eq. 3)
 layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
 #ifdef FITTED_PLANES
 layout(location = 2) flat out ivec4 leaf_rect;    // the leaf's texels [x0, x1) x [y0, y1)
+layout(location = 3) flat out vec2 leaf_depths;   // the z' it owns there: [lo, hi)
 #endif
 
 // A triangle outside the clip volume: no fragments.
@@ -68,10 +70,17 @@ void main() {
 #ifdef FITTED_PLANES
     uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
     uint entry = listed.x;
-    PlaneNode leaf = nodes[o * FIT_NODES + listed.y];
-    node_plane(f, leaf, normal, depth);
+    PlaneNode leaf = nodes[o * FIT_NODES + (listed.y & 0xffffu)];
+    uint layers = uint(leaf.m1.w);
     leaf_rect = rect_of(leaf);
-    const bool ON_SURFACE = true;
+    // A fitted plane lies on the surface; a sliced leaf's planes lie across v_r.
+    bool ON_SURFACE = layers == 0u;
+    if (ON_SURFACE) {
+        node_plane(f, leaf, normal, depth);
+        leaf_depths = vec2(-1e30, 1e30);
+    } else {
+        layer_plane(f, leaf, listed.y >> 16, layers, normal, depth, leaf_depths);
+    }
 #else
     uint k = pc.indices.y;
     uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];

@@ -105,10 +105,12 @@ layout(set = PASS_SET, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer 
 #endif
 struct PlaneNode {
     vec4 m0;      // surface texels n; sums of u, w, z'
-    vec4 m1;      // sums of u u, w w, u w; w unused
+    vec4 m1;      // sums of u u, w w, u w; w: layers (the leaf choice writes it)
     vec4 m2;      // sums of u z', w z'; z' min, z' max
     vec4 fit;     // a, b, c of the plane; w: its error in texels (the leaf choice writes it)
     uvec4 state;  // x: NODE_*, y: worst |z' - plane| as float bits, z: level, w: x | y << 16
+    vec4 reach;   // xy: the z' the planes of the leaves under it take over their texels
+                  // (the leaf choice writes it)
 };
 const uint NODE_NONE = 0u;   // no surface, or under a leaf: nothing drawn on its plane
 const uint NODE_SPLIT = 1u;  // its children are (or hold) leaves
@@ -193,6 +195,20 @@ void node_plane(ObjectFrame f, PlaneNode n, out vec3 normal, out float depth) {
     float len = length(m);
     normal = m / len;
     depth = d / len;
+}
+
+// A leaf holds one fitted plane (layers 0), or, where no plane fits the surface in a
+// finest node (a depth jump: a spout in front of the body), `layers` planes across v_r
+// evenly over its depth range, each owning the surface texels in its slab, as the
+// paper's planes do. Layer k's plane, and the z' range [lo, hi) of its slab (open at
+// both ends of the range, so that every surface texel falls in one slab).
+void layer_plane(ObjectFrame f, PlaneNode n, uint k, uint layers, out vec3 normal, out float depth,
+                 out vec2 range) {
+    float step = (n.m2.w - n.m2.z) / float(layers);
+    normal = f.v.xyz;
+    depth = f.v.w + (n.m2.z + (float(k) + 0.5) * step) * f.extent.z;
+    range = vec2(k == 0u ? -1e30 : n.m2.z + float(k) * step,
+                 k + 1u == layers ? 1e30 : n.m2.z + float(k + 1u) * step);
 }
 
 // Texels a beam along t_mean lands away from where a plane puts it, for a surface

@@ -5,10 +5,12 @@
 // - FIT_MERGE: per node of level pc.indices.y, its four children's sums, moved into its
 //   own coordinates, and its plane;
 // - FIT_RESIDUAL: per finest node, the worst |z' - plane| of every node above it;
-// - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, the node
+// - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, the leaf
 //   of the largest error (in texels, plane_error_texels) is split while it exceeds the
 //   tolerance (pc.indices.z, float bits) and the frame's planes stay within the budget
-//   (pc.indices.y);
+//   (pc.indices.y); a finest leaf is sliced into one more plane across v_r instead
+//   (layer_plane). Each leaf lies on its fitted plane or on one across v_r, whichever
+//   errs less;
 // - FIT_DRAWS: per object, the indirect draw of its beam list (fitted_beams.comp counts
 //   the beams; the list holds pc.indices.w).
 // Cells and residuals dispatch an invocation per finest node (x) and object (y).
@@ -57,6 +59,7 @@ void main() {
     }
     n.state = uvec4(NODE_NONE, 0u, levels, xy.x | (xy.y << 16));
     n.fit = vec4(solve_fit(n), 0.0);
+    n.reach = vec4(1e30, -1e30, 0.0, 0.0);
     nodes[o * FIT_NODES + node_index(levels, xy)] = n;
 }
 #endif
@@ -98,6 +101,7 @@ void main() {
     }
     n.state = uvec4(NODE_NONE, 0u, l, xy.x | (xy.y << 16));
     n.fit = vec4(solve_fit(n), 0.0);
+    n.reach = vec4(1e30, -1e30, 0.0, 0.0);
     nodes[o * FIT_NODES + node_index(l, xy)] = n;
 }
 #endif
@@ -141,25 +145,76 @@ void main() {
 #endif
 
 #ifdef FIT_SELECT
-// One invocation of the 64 chooses (the others return at once).
+// One invocation of the 64 chooses (the others return at once). The frontier: the
+// current leaves, each with its error (-1 where no step improves it) and the planes its
+// next step adds, kept here so that each step's search reads no node.
 shared uint frontier[MAX_PLANE_BUDGET];
+shared float frontier_error[MAX_PLANE_BUDGET];
+shared uint frontier_cost[MAX_PLANE_BUDGET];
 
-// A node's error in texels: its worst residual, as plane_error_texels counts it.
-float node_error(uint node) {
-    PlaneNode n = nodes[node];
+// A node's error in texels with its fitted plane: its worst residual, as
+// plane_error_texels counts it.
+float fitted_error(ObjectFrame f, PlaneNode n) {
     vec3 normal;
     float depth;
-    ObjectFrame f = objects[node / FIT_NODES];
     node_plane(f, n, normal, depth);
     return plane_error_texels(f, normal, uintBitsToFloat(n.state.y));
 }
 
-// Object o's child c of node (l, xy), as an index into every object's nodes.
+// A node's error in texels sliced into `layers` planes across v_r.
+float sliced_error(ObjectFrame f, PlaneNode n, uint layers) {
+    return plane_error_texels(f, f.v.xyz, 0.5 * (n.m2.w - n.m2.z) / float(layers));
+}
+
+// Child c of a node, as an index into every object's nodes.
 uint child(uint node, uint c) {
     uint o = node / FIT_NODES;
     uvec4 s = nodes[node].state;
     uvec2 xy = 2u * uvec2(s.w & 0xffffu, s.w >> 16) + uvec2(c & 1u, c >> 1);
     return o * FIT_NODES + node_index(s.z + 1u, xy);
+}
+
+// The planes a step on node adds: splitting a node into its children with surface, or
+// one more layer for a finest node. Its error afterwards, through `after` (for a
+// finest node; -1 where nothing improves it).
+uint step_cost(uint node, uint levels, out float after) {
+    PlaneNode n = nodes[node];
+    after = -1.0;
+    if (n.state.z < levels) {
+        uint children = 0u;
+        for (uint c = 0u; c < 4u; ++c) children += nodes[child(node, c)].m0.x > 0.0 ? 1u : 0u;
+        return children - 1u;
+    }
+    uint layers = uint(n.m1.w);
+    if (layers >= FIT_MAX_LAYERS) return 0u;
+    uint more = layers == 0u ? 2u : layers + 1u;
+    float e = sliced_error(objects[node / FIT_NODES], n, more);
+    if (e < n.fit.w) after = e;
+    return 1u;
+}
+
+// Puts a node with surface on the frontier at slot i, on the better of its fitted plane
+// and one plane across v_r (steep fits, across a depth jump, place beams worst).
+void put(uint i, uint node, uint levels, float tolerance) {
+    PlaneNode n = nodes[node];
+    ObjectFrame f = objects[node / FIT_NODES];
+    float fitted = fitted_error(f, n);
+    float across = sliced_error(f, n, 1u);
+    // A fit the sunlight grazes (within 8.6 degrees) turns each beam into a long sliver
+    // across its texels, drawn whole and kept only inside them: planes across v_r cost
+    // less there, and err less where it is a steep fit across a depth jump.
+    vec3 normal;
+    float depth;
+    node_plane(f, n, normal, depth);
+    bool grazed = abs(dot(normal, frame.t_mean.xyz)) < 0.15;
+    bool sliced = across < fitted || grazed;
+    nodes[node].m1.w = sliced ? 1.0 : 0.0;
+    nodes[node].fit.w = sliced ? across : fitted;
+    frontier[i] = node;
+    float after;
+    frontier_cost[i] = step_cost(node, levels, after);
+    bool finest = n.state.z >= levels;
+    frontier_error[i] = finest && !(after >= 0.0) ? -1.0 : nodes[node].fit.w;
 }
 
 void main() {
@@ -168,45 +223,70 @@ void main() {
     float tolerance = uintBitsToFloat(pc.indices.z);
     uint levels = fit_levels();
     uint count = 0u;
+    uint planes = 0u;
     for (uint o = 0u; o < frame.counts.y; ++o) {
         plane_stats[o] = uvec4(0u);
         uint root = o * FIT_NODES;
         if (nodes[root].m0.x > 0.0) {
-            nodes[root].fit.w = node_error(root);
-            frontier[count++] = root;
+            put(count++, root, levels, tolerance);
+            planes++;
         }
     }
-    // Every object with surface keeps its root, whatever the budget. Split the worst node
-    // while it is over the tolerance and its children fit the budget.
-    for (uint step = 0u; step < MAX_PLANE_BUDGET; ++step) {
+    // Every object with surface keeps its root, whatever the budget. While a leaf is over
+    // the tolerance, the worst one whose step fits the budget is split (or, at the finest
+    // level, sliced into one more layer across v_r: a depth jump no plane fits).
+    for (uint step = 0u; step < 4u * MAX_PLANE_BUDGET; ++step) {
         int best = -1;
         float worst = tolerance;
         for (uint i = 0u; i < count; ++i) {
-            uint node = frontier[i];
-            float e = nodes[node].fit.w;
-            if (e <= worst || nodes[node].state.z >= levels) continue;
-            uint children = 0u;
-            for (uint c = 0u; c < 4u; ++c) children += nodes[child(node, c)].m0.x > 0.0 ? 1u : 0u;
-            if (count - 1u + children > budget) continue;
+            float e = frontier_error[i];
+            if (e <= worst || planes + frontier_cost[i] > budget) continue;
             worst = e;
             best = int(i);
         }
         if (best < 0) break;
         uint node = frontier[best];
+        PlaneNode n = nodes[node];
+        float after;
+        uint cost = step_cost(node, levels, after);
+        planes += cost;
+        if (n.state.z >= levels) {
+            uint layers = uint(n.m1.w);
+            nodes[node].m1.w = float(layers == 0u ? 2u : layers + 1u);
+            nodes[node].fit.w = after;
+            float next;
+            frontier_cost[best] = step_cost(node, levels, next);
+            frontier_error[best] = next >= 0.0 ? after : -1.0;
+            continue;
+        }
         nodes[node].state.x = NODE_SPLIT;
-        frontier[best] = frontier[--count];
+        count--;
+        if (uint(best) != count) {
+            frontier[best] = frontier[count];
+            frontier_error[best] = frontier_error[count];
+            frontier_cost[best] = frontier_cost[count];
+        }
         for (uint c = 0u; c < 4u; ++c) {
             uint k = child(node, c);
-            if (!(nodes[k].m0.x > 0.0)) continue;
-            nodes[k].fit.w = node_error(k);
-            frontier[count++] = k;
+            if (nodes[k].m0.x > 0.0) put(count++, k, levels, tolerance);
         }
     }
     for (uint i = 0u; i < count; ++i) {
         uint node = frontier[i];
         uint o = node / FIT_NODES;
         nodes[node].state.x = NODE_LEAF;
-        plane_stats[o].x += 1u;
+        // The depths its planes take over its texels, for the walk's culling above it.
+        PlaneNode n = nodes[node];
+        vec2 reach = n.m2.zw;
+        if (n.m1.w < 0.5) reach = n.fit.z + vec2(-1.0, 1.0) * (abs(n.fit.x) + abs(n.fit.y));
+        uvec2 xy = uvec2(n.state.w & 0xffffu, n.state.w >> 16);
+        for (uint l = n.state.z; l > 0u; --l) {
+            xy >>= 1;
+            uint parent = o * FIT_NODES + node_index(l - 1u, xy);
+            vec4 r = nodes[parent].reach;
+            nodes[parent].reach.xy = vec2(min(r.x, reach.x), max(r.y, reach.y));
+        }
+        plane_stats[o].x += max(uint(nodes[node].m1.w), 1u);
         plane_stats[o].y = max(plane_stats[o].y, floatBitsToUint(nodes[node].fit.w));
     }
 }

@@ -1,9 +1,8 @@
 #version 450
 // Fitted planes, the beam lists: for one water triangle of object pc.indices.x, every
-// leaf plane where its beam lands within the leaf's texels. The walk descends the
-// object's quadtree only into nodes that the beam's footprint over the node's depth
-// range (planes across v_r at its nearest and farthest surface, widened by its
-// residual) touches. Each (triangle, leaf) goes on the object's list (room for
+// leaf plane (each layer of a sliced leaf) where its beam lands within the leaf's texels. The walk descends the
+// object's quadtree only into nodes that the beam's footprint over the depths its
+// leaves' planes take (planes across v_r at the nearest and farthest) touches. Each (triangle, leaf) goes on the object's list (room for
 // pc.indices.w), twice where the plane meets the beam partly above the water. The
 // dispatch may be two-dimensional.
 #define WRITES_BEAM_LISTS
@@ -24,22 +23,16 @@ bool touches(vec2 lo, vec2 hi, ivec4 r) {
 
 // The beam's footprint across v_r, in texels, between normalised depths z0 and z1: the
 // box around its intersection triangles with the planes across v_r at both (the beam
-// between them lies in their hull). False where a ray runs across v_r.
-bool footprint(ObjectFrame f, vec3 p[3], vec3 t[3], float z0, float z1, out vec2 lo, out vec2 hi) {
-    float size = float(frame.counts.w);
+// between them lies in their hull). Corner i's texel position is affine in the depth,
+// c[i] + z d[i] (see main).
+void footprint(vec2 c[3], vec2 d[3], float z0, float z1, out vec2 lo, out vec2 hi) {
     lo = vec2(1e30);
     hi = vec2(-1e30);
-    for (int j = 0; j < 2; ++j) {
-        vec3 q[3];
-        float s[3];
-        if (!meet_plane(p, t, f.v.xyz, f.v.w + (j == 0 ? z0 : z1) * f.extent.z, q, s)) return false;
-        for (int i = 0; i < 3; ++i) {
-            vec2 x = to_texture(f, q[i]).xy * size;
-            lo = min(lo, x);
-            hi = max(hi, x);
-        }
+    for (int i = 0; i < 3; ++i) {
+        vec2 a = c[i] + z0 * d[i], b = c[i] + z1 * d[i];
+        lo = min(lo, min(a, b));
+        hi = max(hi, max(a, b));
     }
-    return true;
 }
 
 void main() {
@@ -56,6 +49,18 @@ void main() {
     vec3 p[3];
     vec3 t[3];
     load_beam(tri, p, t);
+    // Where each edge ray crosses depth z' across v_r, in texels: c + z' d. A ray running
+    // across v_r has no such point: then every node's footprint is taken as touching.
+    vec2 c[3], d[3];
+    bool known = true;
+    for (int i = 0; i < 3; ++i) {
+        float along = dot(t[i], f.v.xyz);
+        known = known && abs(along) > 1e-6;
+        along = abs(along) > 1e-6 ? along : 1.0;
+        vec2 dir = vec2(dot(t[i], f.a.xyz), dot(t[i], f.b.xyz)) / f.extent.xy * size;
+        c[i] = to_texture(f, p[i]).xy * size + (f.v.w - dot(p[i], f.v.xyz)) / along * dir;
+        d[i] = f.extent.z / along * dir;
+    }
     // Depth-first: at most three siblings wait per level.
     uint stack[4u * FIT_MAX_LEVELS + 4u];
     uint top = 0u;
@@ -65,32 +70,45 @@ void main() {
         PlaneNode n = nodes[node];
         ivec4 r = rect_of(n);
         if (n.state.x == NODE_SPLIT) {
-            float slack = uintBitsToFloat(n.state.y) + 1e-3;
             vec2 lo, hi;
-            bool known = footprint(f, p, t, n.m2.z - slack, n.m2.w + slack, lo, hi);
-            if (known && !touches(lo, hi, r)) continue;
+            footprint(c, d, n.reach.x - 1e-3, n.reach.y + 1e-3, lo, hi);
+            // A leaf's triangle runs between the rays' crossings of its plane, which may lie
+            // outside the depths its plane takes over its texels (more so the more the
+            // light grazes it; fit_planes.comp keeps that above 8.6 degrees): a beam is
+            // only passed by where it stays its own size (and two texels) away.
+            vec2 slack = hi - lo + 2.0;
+            if (known && !touches(lo - slack, hi + slack, r)) continue;
             uvec2 xy = 2u * uvec2(n.state.w & 0xffffu, n.state.w >> 16);
             for (uint c = 0u; c < 4u; ++c) {
                 uint k = base + node_index(n.state.z + 1u, xy + uvec2(c & 1u, c >> 1));
                 if (nodes[k].state.x != NODE_NONE) stack[top++] = k;
             }
         } else if (n.state.x == NODE_LEAF) {
-            vec3 normal;
-            float depth;
-            node_plane(f, n, normal, depth);
-            vec3 q[3];
-            float s[3];
-            if (!meet_plane(p, t, normal, depth, q, s)) continue;
-            uint entries = clipped_triangles(s);
-            if (entries == 0u) continue;
-            vec2 t0 = to_texture(f, q[0]).xy * size, t1 = to_texture(f, q[1]).xy * size,
-                 t2 = to_texture(f, q[2]).xy * size;
-            if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
-            uint slot = atomicAdd(plane_stats[o].z, entries);
-            uint leaf = node - base;
-            if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
-            if (entries == 2u && slot + 1u < capacity)
-                fitted_beams[o * capacity + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);
+            uint layers = uint(n.m1.w);
+            for (uint k = 0u; k < max(layers, 1u); ++k) {
+                vec3 normal;
+                float depth;
+                vec2 range;
+                if (layers == 0u) {
+                    node_plane(f, n, normal, depth);
+                } else {
+                    layer_plane(f, n, k, layers, normal, depth, range);
+                }
+                vec3 q[3];
+                float s[3];
+                if (!meet_plane(p, t, normal, depth, q, s)) continue;
+                uint entries = clipped_triangles(s);
+                if (entries == 0u) continue;
+                vec2 t0 = to_texture(f, q[0]).xy * size, t1 = to_texture(f, q[1]).xy * size,
+                     t2 = to_texture(f, q[2]).xy * size;
+                if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
+                uint slot = atomicAdd(plane_stats[o].z, entries);
+                // The leaf, and its layer in the high half.
+                uint leaf = (node - base) | (k << 16);
+                if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
+                if (entries == 2u && slot + 1u < capacity)
+                    fitted_beams[o * capacity + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);
+            }
         }
     }
 }

@@ -7,9 +7,10 @@ use clap::{Args, Parser, Subcommand};
 
 use caustics::bench;
 use caustics::capture::FrameCapture;
+use caustics::gpu_shared::MAX_PLANE_BUDGET;
 use caustics::output;
 use caustics::passes::SlabTest;
-use caustics::passes::{MAX_PLANES, Method, PlaneChoice, Planes, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 use caustics::reference;
 use caustics::scene::Scene;
 use caustics::viewer;
@@ -44,8 +45,9 @@ pub enum Command {
     /// Render one frame headless to a PNG and print the GPU time of each pass.
     Render(RenderArgs),
     /// Show the moving water in a window: drag to orbit, wheel to zoom, right-drag to
-    /// move the sun, +/- for planes, M for the caustic method, Space to pause, P or F12
-    /// for a screenshot, Esc to quit.
+    /// move the sun, A for fitted or even planes, +/- for planes (fitted: the
+    /// tolerance), M for the caustic method, Space to pause, P or F12 for a screenshot,
+    /// Esc to quit.
     View(ViewArgs),
     /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
     Export(ExportArgs),
@@ -94,11 +96,25 @@ pub struct AccuracyArgs {
     /// The frame compared (its planes and method are swept).
     #[command(flatten)]
     pub frame: FrameArgs,
-    /// Plane counts to sweep (for the image-space method: march samples).
-    #[arg(long, short = 'n', value_name = "N,..", value_delimiter = ',',
-          default_value = "1,2,5,10,20,50",
-          value_parser = clap::value_parser!(u32).range(1..=MAX_PLANES as i64))]
-    pub planes: Vec<u32>,
+    /// Planes to sweep: even plane counts (for the image-space method: march samples),
+    /// and auto (fitted planes, at each --plane-tolerance; image-space marches 8
+    /// samples).
+    #[arg(
+        long,
+        short = 'n',
+        value_name = "N|auto,..",
+        value_delimiter = ',',
+        default_value = "1,2,5,10,20,50,auto"
+    )]
+    pub planes: Vec<Planes>,
+    /// Tolerances (texels) the auto planes are swept at.
+    #[arg(long, value_name = "TEXELS,..", value_delimiter = ',', default_value = "0.5",
+          allow_negative_numbers = true, value_parser = parse_tolerance)]
+    pub plane_tolerance: Vec<f32>,
+    /// The auto planes' budget: the most planes a frame holds, over all objects.
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
+          value_parser = parse_budget())]
+    pub plane_budget: u32,
     /// Caustic methods to compare.
     #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
           value_parser = parse_method)]
@@ -163,15 +179,12 @@ pub struct BenchArgs {
     )]
     pub planes: Vec<Planes>,
     /// Tolerances (texels) the auto planes are swept at.
-    #[arg(
-        long,
-        value_name = "TEXELS,..",
-        value_delimiter = ',',
-        default_value = "0.5"
-    )]
+    #[arg(long, value_name = "TEXELS,..", value_delimiter = ',', default_value = "0.5",
+          allow_negative_numbers = true, value_parser = parse_tolerance)]
     pub plane_tolerance: Vec<f32>,
     /// The auto planes' budget: the most planes a frame holds, over all objects.
-    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget)]
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
+          value_parser = parse_budget())]
     pub plane_budget: u32,
     /// Output sizes to sweep, WIDTHxHEIGHT.
     #[arg(long, value_name = "WxH,..", value_delimiter = ',', default_value = "512x512", value_parser = parse_size)]
@@ -267,10 +280,12 @@ pub struct SceneArgs {
     pub planes: Planes,
     /// With --planes auto: the texels a beam may land away from the surface it lights
     /// because it is drawn on a fitted plane instead.
-    #[arg(long, value_name = "TEXELS", default_value_t = PlaneChoice::default().tolerance)]
+    #[arg(long, value_name = "TEXELS", default_value_t = PlaneChoice::default().tolerance,
+          allow_negative_numbers = true, value_parser = parse_tolerance)]
     pub plane_tolerance: f32,
     /// With --planes auto: the most planes a frame holds, over all objects.
-    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget)]
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
+          value_parser = parse_budget())]
     pub plane_budget: u32,
     /// Draw the paper's model: nothing shadows the light (no light visibility pass).
     #[arg(long)]
@@ -346,9 +361,11 @@ pub struct ViewArgs {
     #[arg(long)]
     pub paused: bool,
     /// Window steps for tests, one every 3 frames, separated by ";": resize WxH, minimize,
-    /// restore, method (switch the caustic method, as M does), planes N (1 to 256, as
-    /// +/-), ripple X,Z (a ripple at world X,Z), reload (the shader hot reload, now),
-    /// wait N (the next step N frames after the last one instead of 3).
+    /// restore, method (switch the caustic method, as M does), planes N|auto (N even
+    /// planes, 1 to 256, or fitted planes), tolerance TEXELS (the fitted planes'
+    /// tolerance, 0.05 to 64), ripple X,Z (a ripple at world X,Z), reload (the shader
+    /// hot reload, now), wait N (the next step N frames after the last one instead of
+    /// 3).
     #[arg(long, value_name = "STEPS")]
     pub script: Option<String>,
     /// Show an object texture instead of the frame: MAP[:OBJECT] with MAP one of depth,
@@ -449,6 +466,21 @@ fn parse_png(s: &str) -> Result<PathBuf, String> {
 /// `planes` or `image-space`.
 fn parse_method(s: &str) -> Result<Method, String> {
     s.parse()
+}
+
+/// `--plane-tolerance`: a positive, finite number of texels.
+fn parse_tolerance(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(t) if t.is_finite() && t > 0.0 => Ok(t),
+        _ => Err(format!(
+            "the plane tolerance must be a positive number of texels, got \"{s}\""
+        )),
+    }
+}
+
+/// `--plane-budget`: 1 to the most planes the fitted planes' buffers hold.
+fn parse_budget() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(1..=i64::from(MAX_PLANE_BUDGET))
 }
 
 /// `on` or `off` (`--shadows`).
@@ -628,6 +660,8 @@ impl AccuracyArgs {
             settings,
             time: self.frame.time,
             planes: self.planes.clone(),
+            tolerances: self.plane_tolerance.clone(),
+            budget: self.plane_budget,
             methods: self.method.clone(),
             shadows: self.shadows(),
             filter: self.filter,
@@ -716,6 +750,10 @@ impl ViewArgs {
             ui: !self.no_ui,
             window_screenshot: self.screenshot_window.clone(),
             ripples: self.ripple.clone(),
+            plane_choice: PlaneChoice {
+                tolerance: self.scene.plane_tolerance,
+                budget: self.scene.plane_budget,
+            },
         })
     }
 }
@@ -796,6 +834,162 @@ mod tests {
             assert_eq!(configs.len(), 4);
             assert!(configs.iter().all(|c| c.shadows == shadows), "{args:?}");
         }
+    }
+
+    #[test]
+    fn bench_expands_auto_per_tolerance() {
+        let Command::Bench(a) = command(&["bench", "-n", "1,auto", "--plane-tolerance", "0.5,2"])
+        else {
+            panic!("bench")
+        };
+        let configs = a.sweep().configs().unwrap();
+        let planes: Vec<String> = configs.iter().map(|c| c.settings.planes_label()).collect();
+        assert_eq!(planes, ["1", "auto 0.5 px", "auto 2 px"]);
+        assert!(
+            configs[1..]
+                .iter()
+                .all(|c| c.settings.fitted.unwrap().budget == 256)
+        );
+        assert!(
+            configs[2].to_string().contains("planes auto 2 px"),
+            "{}",
+            configs[2]
+        );
+        let Command::Bench(a) = command(&["bench", "-n", "auto", "--plane-budget", "9"]) else {
+            panic!("bench")
+        };
+        let configs = a.sweep().configs().unwrap();
+        assert_eq!(configs.len(), 1);
+        assert_eq!(
+            configs[0].settings.fitted,
+            Some(PlaneChoice {
+                tolerance: 0.5,
+                budget: 9
+            })
+        );
+    }
+
+    #[test]
+    fn accuracy_sweeps_fitted_planes_after_the_even_counts() {
+        let Command::Accuracy(a) = command(&["accuracy"]) else {
+            panic!("accuracy")
+        };
+        let config = a.config(Settings::default()).unwrap();
+        let even: Vec<Planes> = [1, 2, 5, 10, 20, 50].map(Planes::Even).to_vec();
+        assert_eq!(config.planes[..6], even[..]);
+        assert_eq!(config.planes[6..], [Planes::Auto]);
+        let Command::Accuracy(a) = command(&[
+            "accuracy",
+            "-n",
+            "2,auto",
+            "--plane-tolerance",
+            "0.25,4",
+            "--plane-budget",
+            "64",
+            "--method",
+            "planes,image-space",
+        ]) else {
+            panic!("accuracy")
+        };
+        let config = a.config(Settings::default()).unwrap();
+        assert_eq!(config.points(), 2 * 3);
+        let planes: Vec<String> = config
+            .plane_settings()
+            .iter()
+            .map(|s| s.planes_label())
+            .collect();
+        assert_eq!(planes, ["2", "auto 0.25 px", "auto 4 px"]);
+        assert!(
+            config.plane_settings()[1..]
+                .iter()
+                .all(|s| s.fitted.unwrap().budget == 64)
+        );
+    }
+
+    #[test]
+    fn view_keeps_the_plane_choice_for_even_planes_too() {
+        let Command::View(a) = command(&[
+            "view",
+            "-n",
+            "16",
+            "--plane-tolerance",
+            "2",
+            "--plane-budget",
+            "64",
+        ]) else {
+            panic!("view")
+        };
+        let options = a.options().unwrap();
+        assert!(options.settings.fitted.is_none());
+        assert_eq!(
+            options.plane_choice,
+            PlaneChoice {
+                tolerance: 2.0,
+                budget: 64
+            }
+        );
+        let Command::View(a) = command(&["view"]) else {
+            panic!("view")
+        };
+        let settings = a.options().unwrap().settings;
+        assert_eq!(settings.plane_setting(), Planes::Auto, "auto by default");
+        assert_eq!(settings.fitted, Some(PlaneChoice::default()));
+    }
+
+    #[test]
+    fn bad_plane_tolerances_and_budgets_are_refused_by_every_command() {
+        for command in ["render", "view", "export", "bench", "accuracy"] {
+            for bad in ["0", "-1", "nan", "inf", "-0.5", "x"] {
+                let e = parse(&[command, "--plane-tolerance", bad]).err().unwrap();
+                assert_eq!(
+                    e.kind(),
+                    clap::error::ErrorKind::ValueValidation,
+                    "{command} {bad}"
+                );
+                assert!(
+                    e.to_string().contains("positive number of texels"),
+                    "{command} {bad}: {e}"
+                );
+            }
+            let over = (MAX_PLANE_BUDGET + 1).to_string();
+            for bad in ["0", over.as_str(), "5000", "-1"] {
+                let e = parse(&[command, &format!("--plane-budget={bad}")])
+                    .err()
+                    .unwrap();
+                assert_eq!(
+                    e.kind(),
+                    clap::error::ErrorKind::ValueValidation,
+                    "{command} {bad}"
+                );
+                assert!(
+                    e.to_string().contains("--plane-budget"),
+                    "{command} {bad}: {e}"
+                );
+            }
+            // Export needs its folder.
+            let out: &[&str] = if command == "export" {
+                &["--out", "x"]
+            } else {
+                &[]
+            };
+            let most = MAX_PLANE_BUDGET.to_string();
+            for good in [
+                ["--plane-budget", most.as_str()],
+                ["--plane-tolerance", "0.05"],
+            ] {
+                let args: Vec<&str> = [command].iter().chain(&good).chain(out).copied().collect();
+                assert!(parse(&args).is_ok(), "{args:?}");
+            }
+        }
+        // In a list, one bad tolerance refuses the sweep.
+        for command in ["bench", "accuracy"] {
+            let e = parse(&[command, "--plane-tolerance", "0.5,0"])
+                .err()
+                .unwrap();
+            assert!(e.to_string().contains("positive number of texels"), "{e}");
+        }
+        let e = parse(&["bench", "-n", "1,automatic"]).err().unwrap();
+        assert!(e.to_string().contains("expected auto or a number"), "{e}");
     }
 
     #[test]

@@ -35,12 +35,15 @@ pub const SUN_SAMPLES_PER_SIDE: u32 = 4;
 pub const FIT_MIN_TEXELS: u32 = 8;
 pub const FIT_MAX_LEVELS: u32 = 6;
 
+/// Most planes across `v_r` a finest leaf no plane fits (a depth jump) is sliced into.
+pub const FIT_MAX_LAYERS: u32 = 16;
+
 /// Nodes of one object's quadtree of fitted planes, at most (every level to
 /// `FIT_MAX_LEVELS`).
 pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
 
 /// Most fitted planes a frame may hold, over all objects (`--plane-budget`).
-pub const MAX_PLANE_BUDGET: u32 = 1024;
+pub const MAX_PLANE_BUDGET: u32 = 512;
 
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
 pub const HIT_BYTES: u64 = 32;
@@ -113,6 +116,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_MIN_TEXELS".to_string(), uint(FIT_MIN_TEXELS)),
         ("FIT_MAX_LEVELS".to_string(), uint(FIT_MAX_LEVELS)),
         ("FIT_NODES".to_string(), uint(FIT_NODES)),
+        ("FIT_MAX_LAYERS".to_string(), uint(FIT_MAX_LAYERS)),
         ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
     ];
     let bindings = [

@@ -198,7 +198,7 @@ fn render_frame(
         println!(
             "  {:<16} {:3} fitted planes, worst error {:.2} texels, {} beams listed{}",
             p.object,
-            p.leaves.len(),
+            p.planes(),
             p.worst_error,
             p.beams,
             if p.dropped > 0 {

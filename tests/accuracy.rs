@@ -5,13 +5,14 @@
 //!   analytic value matches it).
 //! - A water lens focuses where the paraxial formula for a refracting sphere says.
 //! - The reference conserves flux; the GPU's caustic maps carry the same flux.
-//! - On the default scene the GPU's error against the reference falls as planes grow.
+//! - On the default scene the GPU's error against the reference falls as planes grow,
+//!   and fitted planes (`-n auto`) beat the most even planes.
 
 mod common;
 
 use caustics::accuracy::{self, GpuFrame, metrics};
 use caustics::optics;
-use caustics::passes::{Method, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 use caustics::reference::{self, Reference};
 use caustics::scene::Scene;
 use glam::Vec3;
@@ -344,6 +345,17 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             errors.push((method, planes, objects[0].1, image));
         }
     }
+    // Fitted planes at the default tolerance and budget (`-n auto`).
+    let fitted = base.with_planes(Planes::Auto, PlaneChoice::default());
+    let gpu = accuracy::render_gpu(&ctx, &scene, fitted, time).expect("GPU frame");
+    let (_, fitted_objects, fitted_image) =
+        accuracy::compare(&gpu, &reference, halves.as_ref(), filter);
+    println!(
+        "planes auto {} px: pool caustic rel RMSE {:.4}, picture FLIP {:.4}",
+        PlaneChoice::default().tolerance,
+        fitted_objects[0].1.rel_rmse,
+        fitted_image.flip
+    );
     common::assert_no_validation_errors(&ctx);
     // The pool's map: the teapot's holds about one photon per texel here, its noise
     // (about 0.25 at this filter) would hide the trend.
@@ -408,6 +420,21 @@ fn gpu_error_against_the_reference_falls_as_planes_grow() {
             "{name}: pool caustic error at 50 planes {} above the bound {BOUND}",
             last.2.rel_rmse
         );
+        // Fitted planes lie on the pool's floor and walls: with the default budget they
+        // beat 50 even planes (pool 0.13 against 0.21, FLIP 0.072 against 0.075).
+        if method == Method::Planes {
+            let (pool, flip) = (fitted_objects[0].1.rel_rmse, fitted_image.flip);
+            assert!(
+                pool < last.2.rel_rmse && pool < BOUND,
+                "fitted planes: pool caustic error {pool}, 50 planes' {}",
+                last.2.rel_rmse
+            );
+            assert!(
+                flip < last.3.flip * 1.05,
+                "fitted planes: picture FLIP {flip}, 50 planes' {}",
+                last.3.flip
+            );
+        }
         if method == Method::ImageSpace {
             assert!(
                 runs.iter().all(|r| r.2.rel_rmse < BOUND),

@@ -1,6 +1,7 @@
 //! The profiling harness end to end at tiny sizes: results files parse with their
 //! documented fields, every pass is timed, timestamps are positive and nest inside the
-//! frame, and the charts are written; `--no-shadows` skips the light visibility pass.
+//! frame, and the charts are written; `--no-shadows` skips the light visibility pass;
+//! fitted planes (`-n auto`) are points of their own, one per tolerance.
 
 use std::path::Path;
 use std::process::Command;
@@ -239,12 +240,136 @@ fn bench_without_shadows_skips_the_light_visibility_pass() {
     }
 }
 
+/// `-n 1,auto --plane-tolerance 0.5,8`: one even point and one fitted point per
+/// tolerance, validated. Every results file says `auto` with the tolerance and budget
+/// (empty for the even point), and the planes each fitted point chose: at least one per
+/// object, more at the finer tolerance; fitted points have no volumetric slices to
+/// compare.
+#[test]
+fn bench_sweeps_fitted_planes_per_tolerance() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-fitted");
+    let stdout = run_bench(
+        &dir,
+        &[
+            "-n",
+            "1,auto",
+            "--plane-tolerance",
+            "0.5,8",
+            "--plane-budget",
+            "300",
+            "--size",
+            "48x32",
+            "--texture-size",
+            "128",
+            "--water-grid",
+            "8",
+            "--warmup",
+            "1",
+            "--frames",
+            "2",
+            "--validate",
+        ],
+    );
+    let table: Vec<Vec<&str>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .filter(|w: &Vec<&str>| w.first() == Some(&"planes"))
+        .collect();
+    assert_eq!(table.len(), 3, "{stdout}");
+    assert_eq!(&table[0][1..4], ["1", "-", "-"], "{stdout}");
+    assert_eq!(&table[1][1..4], ["auto", "0.5", "300"], "{stdout}");
+    assert_eq!(&table[2][1..4], ["auto", "8", "300"], "{stdout}");
+
+    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
+    let headers = csv.headers().unwrap().clone();
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 3);
+    let col = |row: usize, name: &str| -> &str {
+        let i = headers.iter().position(|h| h == name);
+        &rows[row][i.unwrap_or_else(|| panic!("bench.csv lacks {name}: {headers:?}"))]
+    };
+    let number = |row: usize, name: &str| -> f64 {
+        col(row, name)
+            .parse()
+            .unwrap_or_else(|e| panic!("{name} of row {row}: {e}"))
+    };
+    assert_eq!(
+        (0..3).map(|r| col(r, "planes")).collect::<Vec<_>>(),
+        ["1", "auto", "auto"]
+    );
+    for column in ["plane_tolerance", "plane_budget", "fitted_planes"] {
+        assert_eq!(col(0, column), "", "{column} of the even point");
+    }
+    assert_eq!(
+        (number(1, "plane_tolerance"), number(2, "plane_tolerance")),
+        (0.5, 8.0)
+    );
+    assert_eq!(
+        (number(1, "plane_budget"), number(2, "plane_budget")),
+        (300.0, 300.0)
+    );
+    let (fine, coarse) = (number(1, "fitted_planes"), number(2, "fitted_planes"));
+    assert!(
+        coarse >= 2.0 && fine >= coarse && fine <= 300.0,
+        "planes chosen: {fine} at 0.5 px, {coarse} at 8 px"
+    );
+    assert!(number(1, "fitted_worst_error") >= 0.0);
+    assert!(number(0, "volumetric_bytes") > 0.0);
+    assert_eq!(
+        (col(1, "volumetric_bytes"), col(2, "volumetric_bytes")),
+        ("", "")
+    );
+    for row in 0..3 {
+        assert!(number(row, "caustic_map_median_ms") > 0.0);
+    }
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    let results = json["results"].as_array().unwrap();
+    let config = |i: usize| &results[i]["config"];
+    assert_eq!(config(0)["planes"], 1);
+    assert!(config(0)["plane_tolerance"].is_null());
+    assert_eq!(config(1)["planes"], "auto");
+    assert_eq!(config(2)["plane_tolerance"], 8.0);
+    assert_eq!(config(2)["plane_budget"], 300);
+    let objects = results[1]["fitted_planes"].as_array().unwrap();
+    let names: Vec<&str> = objects
+        .iter()
+        .map(|o| o["object"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["pool", "teapot"]);
+    let sum: u64 = objects.iter().map(|o| o["planes"].as_u64().unwrap()).sum();
+    assert_eq!(sum as f64, fine, "the JSON's planes add up to the CSV's");
+    for chart in ["fps", "passes", "memory"] {
+        let png = image::open(dir.join(format!("{chart}.png"))).unwrap();
+        assert_eq!((png.width(), png.height()), (900, 560));
+    }
+}
+
 #[test]
 fn bench_rejects_bad_sweeps() {
     for (args, expected) in [
         (vec!["bench", "--planes", "0"], "--planes"),
+        (
+            vec!["bench", "--planes", "1,fitted"],
+            "expected auto or a number",
+        ),
         (vec!["bench", "--objects", "9"], "--objects"),
         (vec!["bench", "--duration=0"], "--duration"),
+        (
+            vec!["bench", "--plane-tolerance", "0.5,0"],
+            "--plane-tolerance",
+        ),
+        (
+            vec!["bench", "--plane-tolerance", "-1"],
+            "positive number of texels",
+        ),
+        (
+            vec!["bench", "--plane-tolerance", "nan"],
+            "positive number of texels",
+        ),
+        (vec!["bench", "--plane-budget", "0"], "--plane-budget"),
+        (vec!["bench", "--plane-budget", "5000"], "--plane-budget"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_caustics"))
             .args(&args)
@@ -259,5 +384,8 @@ fn bench_rejects_bad_sweeps() {
             stderr.lines().count() == 1 && stderr.contains(expected),
             "{args:?}: {stderr}"
         );
+        // Usage errors exit 2 (clap's); a --duration refused after parsing, 1.
+        let code = if args.contains(&"--duration=0") { 1 } else { 2 };
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {stderr}");
     }
 }

@@ -84,6 +84,36 @@ fn zero_planes() {
     assert_clear_error(&caustics(&["render", "--planes", "257"], &[]), "--planes");
 }
 
+/// `--plane-tolerance` and `--plane-budget` out of range are usage errors (exit 2, one
+/// line naming the flag) for every command that takes them, before any work is done.
+#[test]
+fn bad_plane_tolerances_and_budgets_are_refused() {
+    let dir = temp_dir("bad-plane-flags");
+    let out_dir = dir.join("out");
+    let out = out_dir.to_str().unwrap();
+    for command in ["render", "view", "export", "bench", "accuracy"] {
+        let mut cases = vec![];
+        for bad in ["0", "-1", "nan", "inf"] {
+            cases.push((["--plane-tolerance", bad], "positive number of texels"));
+        }
+        for bad in ["0", "5000"] {
+            cases.push((["--plane-budget", bad], "--plane-budget"));
+        }
+        for (flag, expected) in cases {
+            let mut args = vec![command, "-n", "auto"];
+            args.extend(flag);
+            if command != "view" {
+                args.extend(["--out", out]);
+            }
+            let result = caustics(&args, &[]);
+            assert_clear_error(&result, expected);
+            assert_clear_error(&result, flag[0]);
+            assert_eq!(result.status.code(), Some(2), "{args:?}");
+        }
+    }
+    assert!(tree(&dir).is_empty(), "{:?}", tree(&dir));
+}
+
 #[test]
 fn unknown_device_lists_the_available_ones() {
     let out = caustics(&["render", "--device", "no-such-gpu"], &[]);
@@ -304,6 +334,8 @@ fn accuracy_and_reference_refuse_bad_input() {
     assert_clear_error(&out, "volumetric");
     let out = caustics(&["accuracy", "--planes", "0"], &[]);
     assert_clear_error(&out, "--planes");
+    let out = caustics(&["accuracy", "--planes", "2,fitted"], &[]);
+    assert_clear_error(&out, "expected auto or a number of planes");
     for bad in ["maybe", "on,yes", ""] {
         let out = caustics(&["accuracy", "--shadows", bad], &[]);
         assert_clear_error(&out, "--shadows");
@@ -415,6 +447,126 @@ fn accuracy_writes_its_results_charts_and_pictures() {
         "compare-image-space-4.png",
         "compare-planes-no-shadows-1.png",
         "compare-image-space-no-shadows-4.png",
+    ] {
+        let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(meta.len() > 1000, "{file} is nearly empty");
+    }
+    assert_no_temporaries(&dir);
+}
+
+/// `accuracy -n 2,auto --plane-tolerance 0.5,8`: per method one even point and one
+/// fitted point per tolerance. The CSV, the JSON and the summary say `auto` with the
+/// tolerance and budget (empty for even planes) and the planes chosen (the planes
+/// method's: at least one per object, more at the finer tolerance; image-space chooses
+/// none); every fitted point gets its side-by-side picture.
+#[test]
+fn accuracy_compares_fitted_planes_per_tolerance() {
+    let dir = temp_dir("accuracy-fitted");
+    let out = caustics(
+        &[
+            "accuracy",
+            "--size",
+            "48x48",
+            "--texture-size",
+            "64",
+            "--water-grid",
+            "16",
+            "-n",
+            "2,auto",
+            "--plane-tolerance",
+            "0.5,8",
+            "--plane-budget",
+            "200",
+            "--photons",
+            "40000",
+            "--frames",
+            "1",
+            "--filter",
+            "4",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table: Vec<Vec<&str>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .filter(|w: &Vec<&str>| matches!(w.first(), Some(&"planes" | &"image-space")))
+        .collect();
+    let planes: Vec<(&str, &str)> = table.iter().map(|w| (w[2], w[3])).collect();
+    assert_eq!(
+        planes,
+        [
+            ("2", "-"),
+            ("auto", "0.5"),
+            ("auto", "8"),
+            ("2", "-"),
+            ("auto", "0.5"),
+            ("auto", "8")
+        ],
+        "{stdout}"
+    );
+
+    let mut csv = csv::Reader::from_path(dir.join("accuracy.csv")).unwrap();
+    let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(
+        rows.len(),
+        6,
+        "two methods x (2 planes, auto at two tolerances)"
+    );
+    let col = |row: usize, column: &str| -> &str {
+        let i = header.iter().position(|h| h == column);
+        &rows[row][i.unwrap_or_else(|| panic!("no column {column} in {header:?}"))]
+    };
+    let columns = ["method", "planes", "plane_tolerance", "plane_budget"];
+    let expected = [
+        ["planes", "2", "", ""],
+        ["planes", "auto", "0.5", "200"],
+        ["planes", "auto", "8.0", "200"],
+        ["image-space", "2", "", ""],
+        ["image-space", "auto", "0.5", "200"],
+        ["image-space", "auto", "8.0", "200"],
+    ];
+    for (row, want) in expected.iter().enumerate() {
+        assert_eq!(columns.map(|c| col(row, c)), *want, "row {row}");
+        for column in ["caustic_rel_rmse", "image_flip", "gpu_frame_ms"] {
+            let v: f64 = col(row, column).parse().unwrap();
+            assert!(v.is_finite() && v > 0.0, "row {row}: {column} = {v}");
+        }
+    }
+    let chosen = |row: usize| col(row, "fitted_planes").parse::<u32>().unwrap();
+    assert!(
+        chosen(2) >= 2 && chosen(1) >= chosen(2) && chosen(1) <= 200,
+        "planes chosen: {} at 0.5 px, {} at 8 px",
+        chosen(1),
+        chosen(2)
+    );
+    for row in [0, 3, 4, 5] {
+        assert_eq!(col(row, "fitted_planes"), "", "row {row}");
+    }
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();
+    let points = json["points"].as_array().unwrap();
+    assert_eq!(points[0]["planes"], 2);
+    assert!(points[0]["plane_tolerance"].is_null());
+    assert_eq!(points[1]["planes"], "auto");
+    assert_eq!(points[1]["plane_tolerance"], 0.5);
+    assert_eq!(points[1]["fitted_planes"].as_array().unwrap().len(), 2);
+    for file in [
+        "error.png",
+        "pareto.png",
+        "compare-planes-2.png",
+        "compare-planes-auto-0.5.png",
+        "compare-planes-auto-8.png",
+        "compare-image-space-auto-0.5.png",
     ] {
         let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(meta.len() > 1000, "{file} is nearly empty");

@@ -165,6 +165,94 @@ fn switching_the_method_presents_the_image_space_frame() {
     }
 }
 
+/// Fitted planes in the viewer, validated: the default (`-n auto`) presents `render -n
+/// auto`'s frame pixel for pixel (the UI reads the planes chosen meanwhile, as it does
+/// twice a second); in a viewer started with even planes the script steps `tolerance 64`
+/// (kept while even) and `planes auto` present `render -n auto --plane-tolerance 64`'s
+/// frame, which differs from 0.5 px's; `planes 4` goes back to `render --planes 4`'s.
+#[test]
+fn fitted_planes_present_the_headless_frames() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-fitted");
+    let sizes = [
+        "--time",
+        "1.5",
+        "--size",
+        "256x256",
+        "--texture-size",
+        "128",
+        "--water-grid",
+        "32",
+    ];
+    let view = |flags: &[&str], file: &str| {
+        let mut args = vec![
+            "view",
+            "--validate",
+            "--frames",
+            "12",
+            "--paused",
+            "--screenshot",
+            file,
+        ];
+        args.extend(sizes);
+        args.extend(flags);
+        assert_ok(&caustics(&args, Some(&x.display), &dir), file);
+        load(&dir.join(file))
+    };
+    let render = |flags: &[&str], file: &str| {
+        let mut args = vec!["render", "-o", file];
+        args.extend(sizes);
+        args.extend(flags);
+        let out = caustics(&args, None, &dir);
+        assert_ok(&out, file);
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        (load(&dir.join(file)), stdout)
+    };
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+    };
+    let (auto, stdout) = render(&[], "render-auto.png");
+    assert!(stdout.contains("fitted planes"), "render -n auto: {stdout}");
+    let (coarse, _) = render(
+        &["-n", "auto", "--plane-tolerance", "64"],
+        "render-auto-64.png",
+    );
+    let (even, _) = render(&["--planes", "4"], "render-4.png");
+    assert!(
+        differing(&auto, &coarse) > 50 && differing(&auto, &even) > 50,
+        "the tolerance and the planes must show in the frame"
+    );
+
+    let v = view(&[], "view-auto.png");
+    assert_eq!(differing(&v, &auto), 0, "view -n auto and render differ");
+    let v = view(
+        &["--planes", "4", "--script", "tolerance 64; planes auto"],
+        "view-to-auto.png",
+    );
+    assert_eq!(
+        differing(&v, &coarse),
+        0,
+        "after `planes auto` at 64 px the viewer differs from render"
+    );
+    let v = view(&["--script", "planes auto; planes 4"], "view-to-even.png");
+    assert_eq!(
+        differing(&v, &even),
+        0,
+        "after `planes 4` the viewer differs from render --planes 4"
+    );
+    // A bad step is refused before the window opens, naming the step.
+    let out = caustics(
+        &["view", "--script", "planes fitted"],
+        Some(&x.display),
+        &dir,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("planes auto") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+}
+
 /// Resizes recreate the swapchain and the renderer: validated, no errors, no leaks,
 /// and the last frame has the last size. Under Xvfb there is no window manager, so
 /// `minimize` and `restore` are requests nobody acts on: they run, but the zero-size

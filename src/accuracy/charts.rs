@@ -2,13 +2,16 @@
 //!
 //! - `error`: caustic-map and picture error against planes, one line per method and
 //!   light visibility setting (without shadows: dashed, hollow dots), the reference's
-//!   noise floor dashed grey;
+//!   noise floor dashed grey; fitted planes (`auto`) one series per tolerance: a square
+//!   at the planes per object they chose, tagged with the tolerance, and a dashed line
+//!   across at their error (image-space with `auto` chooses no planes: the line alone);
 //! - `pareto`: caustic-map and picture error against GPU frame time, every point
-//!   labelled with its plane count, the points no other beats in both joined (the
-//!   Pareto front);
+//!   labelled with its plane count (fitted: a square tagged with its tolerance), the
+//!   points no other beats in both joined (the Pareto front, fitted points included);
 //! - `compare-<method>-<planes>.png` (`compare-<method>-no-shadows-<planes>.png` without
-//!   shadows): GPU, reference and difference, for the first object's caustic map (top)
-//!   and for the picture (bottom, FLIP's error map).
+//!   shadows, `<planes>` `auto-<tolerance>` for fitted planes): GPU, reference and
+//!   difference, for the first object's caustic map (top) and for the picture (bottom,
+//!   FLIP's error map).
 
 use std::path::Path;
 
@@ -16,14 +19,16 @@ use anyhow::Context as _;
 use image::{Rgb, RgbImage, imageops};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::metrics::{self, pareto_front};
 use super::{GpuFrame, Point, Report};
+use crate::bench::FittedRecord;
 use crate::bench::charts::{
     SIZE, bitmap, decades, legend, palette, register_font, stage_bitmap, tick_label,
 };
 use crate::output::Staged;
-use crate::passes::Method;
+use crate::passes::{Method, Planes};
 use crate::reference::Reference;
 
 /// Stages the `error` and `pareto` charts as PNG and SVG (written at `staged`'s commit);
@@ -105,11 +110,13 @@ impl Quantity {
     }
 }
 
-/// One line of the charts: a method with shadows on or off.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One line of the charts: a method with shadows on or off, over the even plane
+/// counts or (`tolerance`) fitted planes at one tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Series {
     method: Method,
     shadows: bool,
+    tolerance: Option<f32>,
 }
 
 impl Series {
@@ -119,10 +126,19 @@ impl Series {
             Method::Planes => "paper: reference planes",
             Method::ImageSpace => "image-space caustic mapping",
         };
-        if self.shadows {
-            method.to_string()
-        } else {
-            format!("{method}, no shadows")
+        let fitted = self
+            .tolerance
+            .map_or_else(String::new, |t| format!(", fitted planes auto {t} px"));
+        let no_shadows = if self.shadows { "" } else { ", no shadows" };
+        format!("{method}{fitted}{no_shadows}")
+    }
+
+    /// What a point of the series is tagged with on the charts: its plane count, or
+    /// `auto 0.5` (fitted).
+    fn tag(self, p: &Point) -> String {
+        match self.tolerance {
+            Some(t) => format!("auto {t}"),
+            None => p.planes.to_string(),
         }
     }
 
@@ -138,24 +154,30 @@ impl Series {
             .unwrap_or_else(|| palette(i))
     }
 
-    /// A dot of the series at `at`: filled with shadows, ringed without.
-    fn dot<C>(self, at: C, size: i32) -> Circle<C, i32> {
-        let style = if self.shadows {
+    /// Filled with shadows, a ring without.
+    fn style(self) -> ShapeStyle {
+        if self.shadows {
             self.colour().filled()
         } else {
             self.colour().stroke_width(2)
-        };
-        Circle::new(at, size, style)
+        }
+    }
+
+    /// A dot of the series at `at` (even planes).
+    fn dot<C>(self, at: C, size: i32) -> Circle<C, i32> {
+        Circle::new(at, size, self.style())
     }
 }
 
-/// The series measured, in sweep order, each with its points sorted by planes.
+/// The series measured, in sweep order, each with its points sorted by planes (fitted
+/// series hold their tolerance's points).
 fn by_series(report: &Report) -> Vec<(Series, Vec<&Point>)> {
     let mut groups: Vec<(Series, Vec<&Point>)> = Vec::new();
     for p in &report.points {
         let series = Series {
             method: p.method,
             shadows: p.shadows,
+            tolerance: p.plane_tolerance,
         };
         match groups.iter_mut().find(|g| g.0 == series) {
             Some(g) => g.1.push(p),
@@ -163,9 +185,45 @@ fn by_series(report: &Report) -> Vec<(Series, Vec<&Point>)> {
         }
     }
     for g in &mut groups {
-        g.1.sort_by_key(|p| p.planes);
+        g.1.sort_by_key(|p| match p.planes {
+            Planes::Even(n) => n,
+            Planes::Auto => 0,
+        });
     }
     groups
+}
+
+/// Where a point sits on the plane axis: its even count, or the planes per object its
+/// fitted planes chose (none where they chose none: image-space caustic mapping).
+fn plane_x(p: &Point) -> Option<f64> {
+    match p.planes {
+        Planes::Even(n) => Some(n as f64),
+        Planes::Auto => p
+            .fitted_planes
+            .as_deref()
+            .and_then(FittedRecord::per_object)
+            .map(|x| x.max(1.0)),
+    }
+}
+
+/// Per position on a log-log chart, how many before it lie nearly on it: its tag is
+/// raised by that many lines so that tags do not overlap (`NaN`: no tag).
+fn crowding(at: &[(f64, f64)]) -> Vec<i32> {
+    let near = |a: (f64, f64), b: (f64, f64)| {
+        (a.0 / b.0).ln().abs() < 0.2 && (a.1 / b.1).ln().abs() < 0.08
+    };
+    (0..at.len())
+        .map(|i| at[..i].iter().filter(|&&b| near(at[i], b)).count() as i32)
+        .collect()
+}
+
+/// The index of `p` in `report.points`.
+fn index_of(report: &Report, p: &Point) -> usize {
+    report
+        .points
+        .iter()
+        .position(|q| std::ptr::eq(q, p))
+        .unwrap_or_default()
 }
 
 /// A positive log range around `values`.
@@ -198,30 +256,78 @@ where
         ),
     };
     let (lo, hi) = log_range(report.points.iter().flat_map(|p| [q.of(p), q.noise(p)]));
-    let planes: Vec<u32> = report.points.iter().map(|p| p.planes).collect();
-    let (pmin, pmax) = (
-        *planes.iter().min().unwrap_or(&1) as f64,
-        *planes.iter().max().unwrap_or(&1) as f64,
-    );
+    let planes: Vec<f64> = report.points.iter().filter_map(plane_x).collect();
+    let (pmin, pmax) = match planes.is_empty() {
+        true => (1.0, 1.0),
+        false => planes
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x))),
+    };
+    let (xlo, xhi) = (pmin * 0.8, pmax * 1.25);
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(64)
-        .build_cartesian_2d(decades(pmin * 0.8, pmax * 1.25), decades(lo, hi))?;
+        .build_cartesian_2d(decades(xlo, xhi), decades(lo, hi))?;
     chart
         .configure_mesh()
         .x_label_formatter(&tick_label)
         .y_label_formatter(&|v| format!("{v:.3}"))
-        .x_desc("reference planes N (image-space: N march samples) (log)")
+        .x_desc("reference planes N (image-space: N march samples; auto: planes chosen per object) (log)")
         .y_desc(y_desc)
         .label_style(("sans-serif", 13))
         .draw()?;
+    // Where each fitted point's tag goes: at its square, or at the left end.
+    let tags: Vec<(f64, f64)> = report
+        .points
+        .iter()
+        .map(|p| match p.planes {
+            Planes::Auto => (plane_x(p).unwrap_or(xlo), q.of(p).max(lo)),
+            Planes::Even(_) => (f64::NAN, f64::NAN),
+        })
+        .collect();
+    let raised = crowding(&tags);
     for (series, points) in by_series(report) {
         let colour = series.colour();
+        if series.tolerance.is_some() {
+            // Fitted: no line over plane counts; each point across at its error, and a
+            // square where it chose planes.
+            for p in &points {
+                let y = q.of(p).max(lo);
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(xlo, y), (xhi, y)],
+                        3,
+                        4,
+                        colour.mix(0.6).stroke_width(1),
+                    ))?
+                    .label(series.label())
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new([(0, 0), (18, 0)], colour.mix(0.6).stroke_width(1))
+                            + Rectangle::new([(5, -4), (13, 4)], series.style())
+                    });
+                let font = ("sans-serif", 12).into_font().color(&colour);
+                let up = 13 * raised[index_of(report, p)];
+                match plane_x(p) {
+                    // Left of the square: fitted points often choose the most planes.
+                    Some(x) => {
+                        let font = font.pos(Pos::new(HPos::Right, VPos::Bottom));
+                        chart.draw_series([EmptyElement::at((x, y))
+                            + Rectangle::new([(-4, -4), (4, 4)], series.style())
+                            + Text::new(series.tag(p), (-6, -4 - up), font)])?
+                    }
+                    None => chart
+                        .draw_series([EmptyElement::at((xlo, y))
+                            + Text::new(series.tag(p), (4, -14 - up), font)])?,
+                };
+            }
+            continue;
+        }
         let line: Vec<(f64, f64)> = points
             .iter()
-            .map(|p| (p.planes as f64, q.of(p).max(lo)))
+            .filter_map(|p| Some((plane_x(p)?, q.of(p).max(lo))))
             .collect();
         let drawn = if series.shadows {
             chart.draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))?
@@ -248,7 +354,7 @@ where
         let grey = RGBColor(90, 90, 90);
         chart
             .draw_series(DashedLineSeries::new(
-                [(pmin * 0.8, noise), (pmax * 1.25, noise)],
+                [(xlo, noise), (xhi, noise)],
                 6,
                 4,
                 grey.stroke_width(1),
@@ -260,6 +366,16 @@ where
     Ok(())
 }
 
+/// Every point's (GPU ms, error), in report order: fitted ones too, so that the Pareto
+/// front weighs them against the even counts.
+fn pareto_points(report: &Report, q: Quantity) -> Vec<(f64, f64)> {
+    report
+        .points
+        .iter()
+        .map(|p| (p.gpu_frame_ms.median, q.of(p)))
+        .collect()
+}
+
 fn pareto<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     report: &Report,
@@ -268,11 +384,7 @@ fn pareto<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let pts: Vec<(f64, f64)> = report
-        .points
-        .iter()
-        .map(|p| (p.gpu_frame_ms.median, q.of(p)))
-        .collect();
+    let pts = pareto_points(report, q);
     let (xlo, xhi) = log_range(pts.iter().map(|p| p.0));
     let (ylo, yhi) = log_range(pts.iter().map(|p| p.1));
     let (title, y_desc) = match q {
@@ -308,6 +420,7 @@ where
         .y_desc(y_desc)
         .label_style(("sans-serif", 13))
         .draw()?;
+    // Over every point, fitted ones included.
     let front = pareto_front(&pts);
     let black = RGBColor(20, 20, 20);
     chart
@@ -320,19 +433,34 @@ where
     for &i in &front {
         chart.draw_series([Circle::new(pts[i], 8, black.stroke_width(1))])?;
     }
+    let raised = crowding(&pts);
     for (series, points) in by_series(report) {
         let colour = series.colour();
         let xy: Vec<(f64, f64)> = points
             .iter()
             .map(|p| (p.gpu_frame_ms.median, q.of(p)))
             .collect();
-        chart
-            .draw_series(xy.iter().map(|p| series.dot(*p, 5)))?
-            .label(format!("{}: N beside each point", series.label()))
-            .legend(move |(x, y)| series.dot((x + 9, y), 5));
+        if series.tolerance.is_some() {
+            let style = series.style();
+            chart
+                .draw_series(
+                    xy.iter()
+                        .map(|p| EmptyElement::at(*p) + Rectangle::new([(-5, -5), (5, 5)], style)),
+                )?
+                .label(format!("{}: tolerance beside each point", series.label()))
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x, y)) + Rectangle::new([(4, -5), (14, 5)], style)
+                });
+        } else {
+            chart
+                .draw_series(xy.iter().map(|p| series.dot(*p, 5)))?
+                .label(format!("{}: N beside each point", series.label()))
+                .legend(move |(x, y)| series.dot((x + 9, y), 5));
+        }
         let font = ("sans-serif", 12).into_font().color(&colour);
         chart.draw_series(points.iter().zip(&xy).map(|(p, xy)| {
-            EmptyElement::at(*xy) + Text::new(format!("{}", p.planes), (7, -14), font.clone())
+            let up = 13 * raised[index_of(report, p)];
+            EmptyElement::at(*xy) + Text::new(series.tag(p), (7, -14 - up), font.clone())
         }))?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
@@ -493,7 +621,10 @@ mod tests {
         Point {
             method,
             shadows,
-            planes,
+            planes: Planes::Even(planes),
+            plane_tolerance: None,
+            plane_budget: None,
+            fitted_planes: None,
             caustic: MapError::NONE,
             objects: Vec::new(),
             image: ImageError::NONE,
@@ -503,9 +634,29 @@ mod tests {
         }
     }
 
-    #[test]
-    fn series_tell_shadows_apart() {
-        let report = Report {
+    /// A fitted point at `tolerance` whose objects chose `chosen` planes each.
+    fn fitted(method: Method, tolerance: f32, chosen: &[u32]) -> Point {
+        let records = chosen
+            .iter()
+            .map(|&planes| FittedRecord {
+                object: "o".into(),
+                planes,
+                worst_error: tolerance,
+                beams: 1,
+                dropped: 0,
+            })
+            .collect();
+        Point {
+            planes: Planes::Auto,
+            plane_tolerance: Some(tolerance),
+            plane_budget: Some(256),
+            fitted_planes: (method == Method::Planes).then_some(records),
+            ..point(method, true, 1)
+        }
+    }
+
+    fn report(points: Vec<Point>) -> Report {
+        Report {
             device: crate::bench::DeviceRecord {
                 device: "d".into(),
                 driver: "r".into(),
@@ -520,19 +671,24 @@ mod tests {
             radius: 0.1,
             reference_seconds: 0.0,
             reference_flux: Default::default(),
-            points: vec![
-                point(Method::Planes, true, 4),
-                point(Method::Planes, true, 1),
-                point(Method::Planes, false, 1),
-                point(Method::ImageSpace, false, 1),
-            ],
-        };
+            points,
+        }
+    }
+
+    #[test]
+    fn series_tell_shadows_apart() {
+        let report = report(vec![
+            point(Method::Planes, true, 4),
+            point(Method::Planes, true, 1),
+            point(Method::Planes, false, 1),
+            point(Method::ImageSpace, false, 1),
+        ]);
         let groups = by_series(&report);
-        let planes: Vec<Vec<u32>> = groups
+        let planes: Vec<Vec<String>> = groups
             .iter()
-            .map(|g| g.1.iter().map(|p| p.planes).collect())
+            .map(|g| g.1.iter().map(|p| p.planes.to_string()).collect())
             .collect();
-        assert_eq!(planes, [vec![1, 4], vec![1], vec![1]]);
+        assert_eq!(planes, [vec!["1", "4"], vec!["1"], vec!["1"]]);
         let labels: Vec<String> = groups.iter().map(|g| g.0.label()).collect();
         assert_eq!(
             labels,
@@ -545,5 +701,49 @@ mod tests {
         // One colour per method.
         assert_eq!(groups[0].0.colour(), groups[1].0.colour());
         assert_ne!(groups[1].0.colour(), groups[2].0.colour());
+    }
+
+    #[test]
+    fn fitted_points_are_series_of_their_own_at_the_planes_they_chose() {
+        let mut points = vec![
+            point(Method::Planes, true, 4),
+            fitted(Method::Planes, 0.5, &[3, 4]),
+            point(Method::Planes, true, 1),
+            fitted(Method::Planes, 2.0, &[1, 1]),
+            fitted(Method::ImageSpace, 0.5, &[]),
+        ];
+        // The fitted point at 0.5 px is both the fastest and the most accurate.
+        let measured = [(4.0, 0.3), (1.0, 0.1), (2.0, 0.9), (3.0, 0.5), (5.0, 0.2)];
+        for (p, (ms, error)) in points.iter_mut().zip(measured) {
+            p.gpu_frame_ms.median = ms;
+            p.caustic.rel_rmse = error;
+        }
+        let report = report(points);
+        let groups = by_series(&report);
+        let labels: Vec<String> = groups.iter().map(|g| g.0.label()).collect();
+        assert_eq!(
+            labels,
+            [
+                "paper: reference planes",
+                "paper: reference planes, fitted planes auto 0.5 px",
+                "paper: reference planes, fitted planes auto 2 px",
+                "image-space caustic mapping, fitted planes auto 0.5 px",
+            ]
+        );
+        assert_eq!(groups[0].1.len(), 2, "the even counts alone on the line");
+        let tags: Vec<String> = groups.iter().map(|g| g.0.tag(g.1[0])).collect();
+        assert_eq!(tags, ["1", "auto 0.5", "auto 2", "auto 0.5"]);
+        // Placed at the planes per object chosen, never at the march samples.
+        let xs: Vec<Option<f64>> = report.points.iter().map(plane_x).collect();
+        assert_eq!(xs, [Some(4.0), Some(3.5), Some(1.0), Some(1.0), None]);
+        assert_eq!(
+            pareto_front(&pareto_points(&report, Quantity::Caustic)),
+            [1],
+            "the front holds fitted points"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let mut staged = Staged::new();
+        let files = write_all(&mut staged, dir.path(), &report).unwrap();
+        assert_eq!((files.len(), staged.len()), (4, 4));
     }
 }

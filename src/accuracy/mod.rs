@@ -3,7 +3,7 @@
 //!
 //! The reference ([`crate::reference`]) is traced once (it always models shadows); then
 //! for every method, light visibility setting (shadows on, or off: the paper's model)
-//! and plane count the GPU renders the same frame (same scene, time, sizes), its caustic maps and
+//! and plane setting (an even count, or fitted planes at each tolerance) the GPU renders the same frame (same scene, time, sizes), its caustic maps and
 //! picture are read back and compared ([`metrics`]), and the harness times the same
 //! settings on the same renderer ([`crate::bench::measure_with`]). Results go to CSV and
 //! JSON, charts (error against planes, error against GPU frame time with the Pareto
@@ -16,9 +16,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::bench::{self, Stats};
+use crate::bench::{self, FittedRecord, Stats};
 use crate::output::{self, ObjectMaps, Staged};
-use crate::passes::{Method, Renderer, Settings};
+use crate::passes::{Method, Planes, Renderer, Settings};
 use crate::reference::{self, Reference};
 use crate::scene::Scene;
 use crate::vk::Context;
@@ -28,11 +28,16 @@ pub use metrics::{ImageError, MapError, MapPair, MapView};
 /// What `caustics accuracy` sweeps and how.
 #[derive(Clone, Debug)]
 pub struct Config {
-    /// Sizes, texture size and water grid of every point (its plane count and method are
+    /// Sizes, texture size and water grid of every point (its planes and method are
     /// replaced by the sweep's).
     pub settings: Settings,
     pub time: f32,
-    pub planes: Vec<u32>,
+    /// Even plane counts, and `auto` once per tolerance of `tolerances`.
+    pub planes: Vec<Planes>,
+    /// The tolerances (texels) of the `auto` points.
+    pub tolerances: Vec<f32>,
+    /// The `auto` points' plane budget.
+    pub budget: u32,
     pub methods: Vec<Method>,
     /// Light visibility at each point: on ([`crate::passes::Toggles::shadows`]), off (the
     /// paper's model, nothing shadows the light), or both.
@@ -45,9 +50,14 @@ pub struct Config {
 }
 
 impl Config {
-    /// The points of the sweep: every method, shadows setting and plane count.
+    /// The plane axis: `settings` at each even count, and at `auto` per tolerance.
+    pub fn plane_settings(&self) -> Vec<Settings> {
+        bench::sweep::plane_settings(self.settings, &self.planes, &self.tolerances, self.budget)
+    }
+
+    /// The points of the sweep: every method, shadows setting and plane setting.
     pub fn points(&self) -> usize {
-        self.methods.len() * self.shadows.len() * self.planes.len()
+        self.methods.len() * self.shadows.len() * self.plane_settings().len()
     }
 }
 
@@ -57,7 +67,16 @@ pub struct Point {
     pub method: Method,
     /// Whether light visibility was on (off: the paper's model).
     pub shadows: bool,
-    pub planes: u32,
+    /// An even count (image-space: march samples), or `auto` (fitted planes; image-space
+    /// then marches [`Planes::AUTO_MARCH_SAMPLES`] samples).
+    #[serde(serialize_with = "bench::serialize_planes")]
+    pub planes: Planes,
+    /// With fitted planes: their tolerance (texels) and budget.
+    pub plane_tolerance: Option<f32>,
+    pub plane_budget: Option<u32>,
+    /// With fitted planes and the planes method: the planes each object had in the
+    /// frame compared.
+    pub fitted_planes: Option<Vec<FittedRecord>>,
     /// Every object's caustic maps pooled.
     pub caustic: MapError,
     /// Per object.
@@ -190,27 +209,27 @@ pub fn run(
     let halves = reference_halves(&reference);
     let mut points = Vec::new();
     let mut frame_counter = 0;
-    let pictures = picture_planes(&config.planes);
+    let plane_settings = config.plane_settings();
     for &method in &config.methods {
         for &shadows in &config.shadows {
-            for &planes in &config.planes {
-                let settings = Settings {
-                    planes,
-                    method,
-                    ..config.settings
-                };
-                let label = point_label(method, shadows, planes);
+            for planes in &plane_settings {
+                let settings = Settings { method, ..*planes };
+                let label = point_label(&settings, shadows);
                 // One renderer per point: the frame compared, then the harness's frames.
                 let mut renderer = Renderer::new(ctx, scene, settings)?;
                 renderer.toggles.shadows = shadows;
                 let mut at_point = |renderer: &mut Renderer| -> anyhow::Result<Point> {
                     let gpu = render_with(ctx, renderer, scene, config.time)?;
+                    let fitted_planes = renderer
+                        .fitted_planes(ctx)
+                        .transpose()?
+                        .map(|p| p.iter().map(FittedRecord::of).collect());
                     let (caustic, objects, image) =
                         compare(&gpu, &reference, halves.as_ref(), config.filter);
-                    if pictures.contains(&planes) {
+                    if pictured(&plane_settings, &settings) {
                         charts::side_by_side(
                             staged,
-                            &out.join(picture_name(method, shadows, planes)),
+                            &out.join(picture_name(&settings, shadows)),
                             &label,
                             &gpu,
                             &reference,
@@ -234,7 +253,10 @@ pub fn run(
                     Ok(Point {
                         method,
                         shadows,
-                        planes,
+                        planes: settings.plane_setting(),
+                        plane_tolerance: settings.fitted.map(|f| f.tolerance),
+                        plane_budget: settings.fitted.map(|f| f.budget),
+                        fitted_planes,
                         caustic,
                         objects,
                         image,
@@ -268,21 +290,45 @@ pub fn run(
 }
 
 /// What the progress bar and the side-by-side picture call a point:
-/// `planes 4 planes`, `image-space 4 planes, no shadows`.
-fn point_label(method: Method, shadows: bool, planes: u32) -> String {
+/// `planes 4 planes`, `image-space 4 planes, no shadows`, `planes auto 0.5 px`.
+fn point_label(settings: &Settings, shadows: bool) -> String {
     let no_shadows = if shadows { "" } else { ", no shadows" };
-    format!("{} {planes} planes{no_shadows}", method.name())
+    let planes = match settings.fitted {
+        Some(_) => settings.planes_label(),
+        None => format!("{} planes", settings.planes),
+    };
+    format!("{} {planes}{no_shadows}", settings.method.name())
 }
 
 /// The side-by-side picture of a point: `compare-planes-4.png`, with shadows off
-/// `compare-planes-no-shadows-4.png`.
-pub fn picture_name(method: Method, shadows: bool, planes: u32) -> String {
+/// `compare-planes-no-shadows-4.png`, with fitted planes at 0.5 texels
+/// `compare-planes-auto-0.5.png`.
+pub fn picture_name(settings: &Settings, shadows: bool) -> String {
     let no_shadows = if shadows { "" } else { "-no-shadows" };
-    format!("compare-{}{no_shadows}-{planes}.png", method.name())
+    let planes = match settings.fitted {
+        Some(c) => format!("auto-{}", c.tolerance),
+        None => settings.planes.to_string(),
+    };
+    format!(
+        "compare-{}{no_shadows}-{planes}.png",
+        settings.method.name()
+    )
 }
 
-/// The plane counts whose side-by-side pictures are written: the fewest, the most, and
-/// one between.
+/// Whether the side-by-side pictures of the point `settings` of the plane axis
+/// `planes` are written: at every fitted point, and at the even counts
+/// [`picture_planes`] picks.
+fn pictured(planes: &[Settings], settings: &Settings) -> bool {
+    let even: Vec<u32> = planes
+        .iter()
+        .filter(|s| s.fitted.is_none())
+        .map(|s| s.planes)
+        .collect();
+    settings.fitted.is_some() || picture_planes(&even).contains(&settings.planes)
+}
+
+/// The even plane counts whose side-by-side pictures are written: the fewest, the
+/// most, and one between.
 fn picture_planes(planes: &[u32]) -> Vec<u32> {
     let mut sorted = planes.to_vec();
     sorted.sort_unstable();
@@ -298,7 +344,12 @@ fn picture_planes(planes: &[u32]) -> Vec<u32> {
 struct CsvRow {
     method: &'static str,
     shadows: bool,
-    planes: u32,
+    #[serde(serialize_with = "bench::serialize_planes")]
+    planes: Planes,
+    plane_tolerance: Option<f32>,
+    plane_budget: Option<u32>,
+    /// Fitted planes over all objects in the frame compared.
+    fitted_planes: Option<u32>,
     filter_texels: u32,
     caustic_rel_rmse: f64,
     caustic_mare: f64,
@@ -342,6 +393,12 @@ fn write_csv(file: &mut impl std::io::Write, report: &Report) -> anyhow::Result<
             method: p.method.name(),
             shadows: p.shadows,
             planes: p.planes,
+            plane_tolerance: p.plane_tolerance,
+            plane_budget: p.plane_budget,
+            fitted_planes: p
+                .fitted_planes
+                .as_deref()
+                .map(|f| FittedRecord::totals(f).0),
             filter_texels: report.filter,
             caustic_rel_rmse: p.caustic.rel_rmse,
             caustic_mare: p.caustic.mare,
@@ -368,10 +425,11 @@ pub fn summary(report: &Report) -> String {
         report.photons, report.seed, report.reference_seconds, report.filter, report.filter
     );
     s += &format!(
-        "{:<12} {:>7} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
+        "{:<12} {:>7} {:>6} {:>6} {:>10} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}\n",
         "method",
         "shadows",
         "planes",
+        "tol px",
         "rel RMSE",
         "MARE",
         "flux",
@@ -382,10 +440,12 @@ pub fn summary(report: &Report) -> String {
     );
     for p in &report.points {
         s += &format!(
-            "{:<12} {:>7} {:>6} {:>10.4} {:>8.4} {:>+9.4} {:>10.4} {:>8.4} {:>9.2} {:>9.2}\n",
+            "{:<12} {:>7} {:>6} {:>6} {:>10.4} {:>8.4} {:>+9.4} {:>10.4} {:>8.4} {:>9.2} {:>9.2}\n",
             p.method.name(),
             if p.shadows { "on" } else { "off" },
-            p.planes,
+            p.planes.to_string(),
+            p.plane_tolerance
+                .map_or_else(|| "-".to_string(), |t| t.to_string()),
             p.caustic.rel_rmse,
             p.caustic.mare,
             p.caustic.flux_error,
@@ -397,8 +457,9 @@ pub fn summary(report: &Report) -> String {
     }
     if let Some(p) = report.points.first() {
         s += &format!(
-            "{:<12} {:>7} {:>6} {:>10.4} {:>8.4} {:>9} {:>10.4} {:>8.4}\n",
+            "{:<12} {:>7} {:>6} {:>6} {:>10.4} {:>8.4} {:>9} {:>10.4} {:>8.4}\n",
             "ref. noise",
+            "",
             "",
             "",
             p.caustic.noise_rel_rmse,
@@ -409,4 +470,90 @@ pub fn summary(report: &Report) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::passes::PlaneChoice;
+
+    #[test]
+    fn fitted_points_have_labels_and_pictures_of_their_own() {
+        let even = |n| Settings::default().with_planes(Planes::Even(n), PlaneChoice::default());
+        let auto = |tolerance| {
+            Settings::default().with_planes(
+                Planes::Auto,
+                PlaneChoice {
+                    tolerance,
+                    budget: 256,
+                },
+            )
+        };
+        assert_eq!(point_label(&even(4), true), "planes 4 planes");
+        assert_eq!(point_label(&auto(0.5), true), "planes auto 0.5 px");
+        let image_space = Settings {
+            method: Method::ImageSpace,
+            ..auto(2.0)
+        };
+        assert_eq!(
+            point_label(&image_space, false),
+            "image-space auto 2 px, no shadows"
+        );
+        assert_eq!(picture_name(&even(4), true), "compare-planes-4.png");
+        assert_eq!(
+            picture_name(&auto(0.5), true),
+            "compare-planes-auto-0.5.png"
+        );
+        assert_eq!(
+            picture_name(&image_space, false),
+            "compare-image-space-no-shadows-auto-2.png"
+        );
+        // Every fitted point is pictured, and of the even counts the fewest, the most
+        // and one between.
+        let axis = [even(1), even(2), even(5), even(10), auto(0.5), auto(2.0)];
+        let pictured: Vec<bool> = axis.iter().map(|s| pictured(&axis, s)).collect();
+        assert_eq!(pictured, [true, false, true, true, true, true]);
+    }
+
+    #[test]
+    fn auto_points_come_once_per_tolerance_after_the_counts_given_before() {
+        let config = Config {
+            settings: Settings::default(),
+            time: 1.0,
+            planes: vec![Planes::Even(2), Planes::Auto, Planes::Even(8)],
+            tolerances: vec![0.5, 2.0],
+            budget: 32,
+            methods: vec![Method::Planes],
+            shadows: vec![true, false],
+            filter: 4,
+            reference: reference::Config::default(),
+            run: bench::Run {
+                warmup: 0,
+                frames: 1,
+                duration: None,
+                fine: false,
+                capture_frame: None,
+            },
+        };
+        let labels: Vec<String> = config
+            .plane_settings()
+            .iter()
+            .map(|s| point_label(s, true))
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                "planes 2 planes",
+                "planes auto 0.5 px",
+                "planes auto 2 px",
+                "planes 8 planes"
+            ]
+        );
+        assert_eq!(config.points(), 4 * 2);
+        assert!(
+            config.plane_settings()[1..3]
+                .iter()
+                .all(|s| s.fitted.is_some_and(|c| c.budget == 32))
+        );
+    }
 }

@@ -1,6 +1,7 @@
 //! The headless profiling harness behind `caustics bench`: frame rate and per-pass GPU
-//! time against the number of reference planes (the paper's study), and the memory the
-//! method holds against what the volumetric-slice method would hold.
+//! time against the number of reference planes (the paper's study) and at fitted planes
+//! (`auto`, per tolerance, with the planes they chose), and the memory the method holds
+//! against what the volumetric-slice method would hold.
 //!
 //! Frames run as a real-time renderer runs them: [`crate::passes::FRAMES_IN_FLIGHT`] in flight, each
 //! with its own query pool, whose results are read when its slot comes round again,
@@ -21,15 +22,17 @@ use anyhow::Context as _;
 use serde::Serialize;
 
 use crate::capture::FrameCapture;
-use crate::passes::{FrameTimings, PASSES, Renderer, Settings};
+use crate::passes::caustic_map::ObjectPlanes;
+use crate::passes::{FrameTimings, PASSES, Planes, Renderer, Settings};
 use crate::scene::{MAX_OBJECTS, Scene};
 use crate::vk::Context;
 
 /// The paper's measurements (section 4 and Fig. 6b): 512x512 on a GeForce 6800.
 pub const PAPER_FPS: [(u32, f64); 2] = [(5, 10.7), (50, 2.2)];
 
-/// One point of the sweep.
+/// One point of the sweep. The results files give its planes as [`ConfigRecord`] does.
 #[derive(Clone, Copy, Debug, Serialize)]
+#[serde(into = "ConfigRecord")]
 pub struct Config {
     pub settings: Settings,
     /// Objects in the scene (see [`with_objects`]).
@@ -39,15 +42,61 @@ pub struct Config {
     pub shadows: bool,
 }
 
+/// A [`Config`] as the results files hold it: with fitted planes `settings.planes` is
+/// only the camera pass's march samples, so the planes are given apart, as `planes`
+/// (`16` or `"auto"`), `plane_tolerance` and `plane_budget` (null for even planes).
+#[derive(Serialize)]
+pub struct ConfigRecord {
+    pub settings: Settings,
+    pub objects: usize,
+    pub shadows: bool,
+    #[serde(serialize_with = "serialize_planes")]
+    pub planes: Planes,
+    pub plane_tolerance: Option<f32>,
+    pub plane_budget: Option<u32>,
+}
+
+impl From<Config> for ConfigRecord {
+    fn from(c: Config) -> Self {
+        let s = c.settings;
+        ConfigRecord {
+            settings: s,
+            objects: c.objects,
+            shadows: c.shadows,
+            planes: s.plane_setting(),
+            plane_tolerance: s.fitted.map(|f| f.tolerance),
+            plane_budget: s.fitted.map(|f| f.budget),
+        }
+    }
+}
+
+/// Planes as the results files write them: an even count as its number, fitted planes
+/// as `"auto"` (for `#[serde(serialize_with)]`).
+pub fn serialize_planes<S: serde::Serializer>(planes: &Planes, s: S) -> Result<S::Ok, S::Error> {
+    match planes {
+        Planes::Even(n) => s.serialize_u32(*n),
+        Planes::Auto => s.serialize_str("auto"),
+    }
+}
+
+/// The planes of `settings` in words: `16 planes`, or `planes auto 0.5 px` (fitted, at
+/// that tolerance).
+pub fn planes_text(settings: &Settings) -> String {
+    match settings.fitted {
+        Some(c) => format!("planes auto {} px", c.tolerance),
+        None => format!("{} planes", settings.planes),
+    }
+}
+
 impl std::fmt::Display for Config {
     /// The point in one line, as the progress bar names it.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let s = self.settings;
         write!(
             f,
-            "{}, {} planes, {}x{}, textures {}, water {}, {} objects{}",
+            "{}, {}, {}x{}, textures {}, water {}, {} objects{}",
             s.method,
-            s.planes,
+            planes_text(&s),
             s.size[0],
             s.size[1],
             s.texture_size,
@@ -114,6 +163,43 @@ impl DeviceRecord {
     }
 }
 
+/// The fitted planes one object had in a point's last frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct FittedRecord {
+    pub object: String,
+    pub planes: u32,
+    /// The worst plane's error in texels.
+    pub worst_error: f32,
+    /// Beams listed on its planes, and those dropped because the list was full.
+    pub beams: u32,
+    pub dropped: u32,
+}
+
+impl FittedRecord {
+    pub fn of(p: &ObjectPlanes) -> Self {
+        FittedRecord {
+            object: p.object.clone(),
+            planes: p.leaves.len() as u32,
+            worst_error: p.worst_error,
+            beams: p.beams,
+            dropped: p.dropped,
+        }
+    }
+
+    /// Planes over all `objects`, and the worst error of any.
+    pub fn totals(objects: &[FittedRecord]) -> (u32, f32) {
+        let planes = objects.iter().map(|o| o.planes).sum();
+        let worst = objects.iter().map(|o| o.worst_error).fold(0.0, f32::max);
+        (planes, worst)
+    }
+
+    /// Planes per object on average: where charts put a fitted point on the plane axis.
+    pub fn per_object(objects: &[FittedRecord]) -> Option<f64> {
+        let (planes, _) = Self::totals(objects);
+        (!objects.is_empty()).then(|| planes as f64 / objects.len() as f64)
+    }
+}
+
 /// Everything measured at one point of the sweep.
 #[derive(Clone, Debug, Serialize)]
 pub struct Measurement {
@@ -135,8 +221,12 @@ pub struct Measurement {
     /// Bytes of the caustic pass's beam lists (planes x water triangles x objects x 4).
     pub beam_list_bytes: u64,
     /// What the volumetric-slice method would hold: one RGBA8 texture per plane, at the
-    /// same resolution, per object.
-    pub volumetric_bytes: u64,
+    /// same resolution, per object; none for fitted planes, which have no even slices.
+    pub volumetric_bytes: Option<u64>,
+    /// With fitted planes (and the planes method), the planes each object had in the
+    /// last frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fitted_planes: Option<Vec<FittedRecord>>,
     /// With `--fine`: every timed scope, GPU ms.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub scopes: BTreeMap<String, Stats>,
@@ -161,7 +251,13 @@ struct CsvRow<'a> {
     api_version: &'a str,
     slab_test: &'a str,
     method: &'static str,
-    planes: u32,
+    #[serde(serialize_with = "serialize_planes")]
+    planes: Planes,
+    plane_tolerance: Option<f32>,
+    plane_budget: Option<u32>,
+    /// Planes over all objects in the last frame, and the worst one's error (fitted).
+    fitted_planes: Option<u32>,
+    fitted_worst_error: Option<f32>,
     width: u32,
     height: u32,
     texture_size: u32,
@@ -194,7 +290,7 @@ struct CsvRow<'a> {
     texture_bytes: u64,
     light_visibility_bytes: u64,
     beam_list_bytes: u64,
-    volumetric_bytes: u64,
+    volumetric_bytes: Option<u64>,
 }
 
 /// The scene with `count` objects: its own, with the last repeated (on a grid across
@@ -279,6 +375,10 @@ pub fn measure_with(
     let texture_bytes: u64 = renderer.texture_bytes().iter().map(|t| t.1).sum();
     let beam_list_bytes = renderer.beam_list_bytes(ctx);
     let light_visibility_bytes = renderer.light_visibility_bytes();
+    let fitted_planes = renderer
+        .fitted_planes(ctx)
+        .transpose()?
+        .map(|p| p.iter().map(FittedRecord::of).collect());
 
     let frames = timings.len();
     let gpu: Vec<f64> = timings.iter().map(FrameTimings::frame_ms).collect();
@@ -326,11 +426,14 @@ pub fn measure_with(
         texture_bytes,
         light_visibility_bytes,
         beam_list_bytes,
-        volumetric_bytes: config.objects as u64
-            * s.planes as u64
-            * s.texture_size as u64
-            * s.texture_size as u64
-            * 4,
+        volumetric_bytes: s.fitted.is_none().then(|| {
+            config.objects as u64
+                * s.planes as u64
+                * s.texture_size as u64
+                * s.texture_size as u64
+                * 4
+        }),
+        fitted_planes,
         scopes,
         per_frame,
     })
@@ -439,13 +542,18 @@ fn write_csv(
         let s = m.config.settings;
         let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
         let [ot, lv, cm, co, cp] = PASSES.map(p);
+        let fitted = m.fitted_planes.as_deref().map(FittedRecord::totals);
         w.serialize(CsvRow {
             device: &device.device,
             driver: &device.driver,
             api_version: &device.api_version,
             slab_test: &device.slab_test,
             method: s.method.name(),
-            planes: s.planes,
+            planes: s.plane_setting(),
+            plane_tolerance: s.fitted.map(|f| f.tolerance),
+            plane_budget: s.fitted.map(|f| f.budget),
+            fitted_planes: fitted.map(|f| f.0),
+            fitted_worst_error: fitted.map(|f| f.1),
             width: s.size[0],
             height: s.size[1],
             texture_size: s.texture_size,
@@ -485,13 +593,17 @@ fn write_csv(
     Ok(())
 }
 
-/// The summary table printed on stdout: per point its settings, frame rate, GPU frame
-/// time and the median of each of [`PASSES`], and memory.
+/// The summary table printed on stdout: per point its settings (for fitted planes
+/// `auto`, the tolerance, the budget and the planes chosen over all objects), frame
+/// rate, GPU frame time and the median of each of [`PASSES`], and memory.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
         "method",
         "planes",
+        "tol px",
+        "budget",
+        "chosen",
         "size",
         "texture",
         "grid",
@@ -507,13 +619,21 @@ pub fn summary(results: &[Measurement]) -> String {
         "tex MiB",
         "slices MiB"
     );
+    let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".to_string());
     for m in results {
         let s = m.config.settings;
         let [ot, lv, cm, co, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
+        let chosen = m
+            .fitted_planes
+            .as_deref()
+            .map(|f| FittedRecord::totals(f).0.to_string());
         out.push_str(&format!(
-            "{:>11} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10.1}\n",
+            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
             s.method.name(),
-            s.planes,
+            s.plane_setting().to_string(),
+            or_dash(s.fitted.map(|f| f.tolerance.to_string())),
+            or_dash(s.fitted.map(|f| f.budget.to_string())),
+            or_dash(chosen),
             format!("{}x{}", s.size[0], s.size[1]),
             s.texture_size,
             s.water_grid,
@@ -527,7 +647,10 @@ pub fn summary(results: &[Measurement]) -> String {
             co,
             cp,
             m.texture_bytes as f64 / (1 << 20) as f64,
-            m.volumetric_bytes as f64 / (1 << 20) as f64,
+            or_dash(
+                m.volumetric_bytes
+                    .map(|b| format!("{:.1}", b as f64 / (1 << 20) as f64))
+            ),
         ));
     }
     out
@@ -545,7 +668,7 @@ mod tests {
         assert_eq!(Stats::of(&[]).median, 0.0);
     }
 
-    fn measurement(shadows: bool) -> Measurement {
+    pub(crate) fn measurement(shadows: bool) -> Measurement {
         let stats = |ms: f64| Stats {
             median: ms,
             p5: ms,
@@ -569,7 +692,8 @@ mod tests {
             texture_bytes: 100,
             light_visibility_bytes: 7,
             beam_list_bytes: 3,
-            volumetric_bytes: 9,
+            volumetric_bytes: Some(9),
+            fitted_planes: None,
             scopes: BTreeMap::new(),
             per_frame: vec![FrameRecord {
                 gpu_frame_ms: 20.0,
@@ -623,6 +747,100 @@ mod tests {
                 .ends_with(", no shadows")
         );
         assert!(!measurement(true).config.to_string().contains("shadows"));
+    }
+
+    /// A point with fitted planes at `tolerance`, which chose 3 and 4 planes.
+    pub(crate) fn fitted_measurement(tolerance: f32) -> Measurement {
+        let mut m = measurement(true);
+        let choice = crate::passes::PlaneChoice {
+            tolerance,
+            budget: 64,
+        };
+        m.config.settings = m.config.settings.with_planes(Planes::Auto, choice);
+        m.volumetric_bytes = None;
+        m.fitted_planes = Some(
+            [("pool", 3, 0.25), ("teapot", 4, 0.5)]
+                .map(|(object, planes, worst_error)| FittedRecord {
+                    object: object.into(),
+                    planes,
+                    worst_error,
+                    beams: 10,
+                    dropped: 0,
+                })
+                .to_vec(),
+        );
+        m
+    }
+
+    #[test]
+    fn fitted_points_say_auto_with_their_tolerance_in_every_result() {
+        let device = DeviceRecord {
+            device: "d".into(),
+            driver: "r".into(),
+            api_version: "1.3".into(),
+            slab_test: "Stencil".into(),
+        };
+        let results = [measurement(true), fitted_measurement(0.5)];
+        let mut csv = Vec::new();
+        write_csv(&mut csv, &device, &results).unwrap();
+        let mut reader = csv::Reader::from_reader(csv.as_slice());
+        let headers = reader.headers().unwrap().clone();
+        let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+        let at = |row: usize, column: &str| {
+            let i = headers.iter().position(|h| h == column);
+            rows[row][i.unwrap_or_else(|| panic!("no column {column}"))].to_string()
+        };
+        let columns = [
+            "planes",
+            "plane_tolerance",
+            "plane_budget",
+            "fitted_planes",
+            "fitted_worst_error",
+            "volumetric_bytes",
+        ];
+        assert_eq!(columns.map(|c| at(0, c)), ["16", "", "", "", "", "9"]);
+        assert_eq!(
+            columns.map(|c| at(1, c)),
+            ["auto", "0.5", "64", "7", "0.5", ""]
+        );
+
+        let json = serde_json::to_value(&results).unwrap();
+        let config = |i: usize| &json[i]["config"];
+        assert_eq!(config(0)["planes"], 16);
+        assert!(config(0)["plane_tolerance"].is_null() && config(0)["plane_budget"].is_null());
+        assert_eq!(config(1)["planes"], "auto");
+        assert_eq!(config(1)["plane_tolerance"], 0.5);
+        assert_eq!(config(1)["plane_budget"], 64);
+        assert!(json[1]["volumetric_bytes"].is_null());
+        assert_eq!(json[1]["fitted_planes"][1]["planes"], 4);
+        assert!(json[0].get("fitted_planes").is_none());
+
+        let table = summary(&results);
+        let rows: Vec<Vec<&str>> = table
+            .lines()
+            .map(|l| l.split_whitespace().collect())
+            .collect();
+        assert_eq!(&rows[0][..5], ["method", "planes", "tol", "px", "budget"]);
+        assert_eq!(&rows[1][..5], ["planes", "16", "-", "-", "-"]);
+        assert_eq!(&rows[2][..5], ["planes", "auto", "0.5", "64", "7"]);
+        assert_eq!(rows[2].last(), Some(&"-"), "no slices to compare: {table}");
+
+        assert!(
+            results[0]
+                .config
+                .to_string()
+                .starts_with("planes, 16 planes, "),
+            "{}",
+            results[0].config
+        );
+        assert!(
+            results[1]
+                .config
+                .to_string()
+                .starts_with("planes, planes auto 0.5 px, "),
+            "{}",
+            results[1].config
+        );
     }
 
     #[test]

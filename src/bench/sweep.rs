@@ -30,24 +30,12 @@ pub struct Sweep {
 impl Sweep {
     /// The plane axis: each even count, and `auto` at each tolerance, in the order given.
     fn plane_settings(&self) -> Vec<Settings> {
-        let base = Settings::default();
-        self.planes
-            .iter()
-            .flat_map(|&planes| match planes {
-                Planes::Even(_) => vec![base.with_planes(planes, PlaneChoice::default())],
-                Planes::Auto => self
-                    .tolerances
-                    .iter()
-                    .map(|&tolerance| {
-                        let choice = PlaneChoice {
-                            tolerance,
-                            budget: self.budget,
-                        };
-                        base.with_planes(planes, choice)
-                    })
-                    .collect(),
-            })
-            .collect()
+        plane_settings(
+            Settings::default(),
+            &self.planes,
+            &self.tolerances,
+            self.budget,
+        )
     }
 
     /// Every combination of the axes' values, the object count outermost, then output
@@ -82,6 +70,27 @@ impl Sweep {
         }
         Ok(configs)
     }
+}
+
+/// `base` at every point of a plane axis: each even count of `planes`, and each `auto`
+/// once per tolerance of `tolerances` (with `budget`), in the order given. Shared by
+/// `bench` and `accuracy`.
+pub fn plane_settings(
+    base: Settings,
+    planes: &[Planes],
+    tolerances: &[f32],
+    budget: u32,
+) -> Vec<Settings> {
+    planes
+        .iter()
+        .flat_map(|&planes| match planes {
+            Planes::Even(_) => vec![base.with_planes(planes, PlaneChoice::default())],
+            Planes::Auto => tolerances
+                .iter()
+                .map(|&tolerance| base.with_planes(planes, PlaneChoice { tolerance, budget }))
+                .collect(),
+        })
+        .collect()
 }
 
 /// What [`measure_all`] reports as it goes, for a progress bar.

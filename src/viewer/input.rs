@@ -8,6 +8,8 @@
 use winit::event::{ElementState, MouseButton, MouseScrollDelta};
 use winit::keyboard::{Key, KeyCode, NamedKey, PhysicalKey};
 
+use crate::passes::Planes;
+
 /// Pixels the cursor may move between press and release of a click (more is a drag).
 pub const CLICK_SLOP: f64 = 4.0;
 /// Wheel pixels that count as one line (one zoom step) for touchpads.
@@ -23,11 +25,16 @@ pub enum Command {
     Screenshot,
     /// Capture the next frame with RenderDoc.
     Capture,
-    /// Double or halve the reference planes.
+    /// Double or halve the even reference planes; with fitted planes, halve or double
+    /// their tolerance (more planes, or fewer).
     PlanesUp,
     PlanesDown,
-    /// Set the reference planes (1 to `MAX_PLANES`).
-    SetPlanes(u32),
+    /// Set the reference planes: an even count (1 to `MAX_PLANES`) or fitted.
+    SetPlanes(Planes),
+    /// Fitted planes, or back to the last even count.
+    ToggleFittedPlanes,
+    /// Set the fitted planes' tolerance, texels (clamped to `live::TOLERANCES`).
+    SetTolerance(f32),
     SwitchMethod,
     ToggleCaustics,
     ToggleRefraction,
@@ -91,6 +98,7 @@ pub fn key_command(key: &Key, code: PhysicalKey) -> Option<Command> {
         (_, PhysicalKey::Code(KeyCode::NumpadAdd)) => Command::PlanesUp,
         (_, PhysicalKey::Code(KeyCode::NumpadSubtract)) => Command::PlanesDown,
         _ if is("p") => Command::Screenshot,
+        _ if is("a") => Command::ToggleFittedPlanes,
         _ if is("m") => Command::SwitchMethod,
         _ if is("v") => Command::NextDebugMap,
         _ if is("c") => Command::ToggleCaustics,
@@ -206,6 +214,7 @@ mod tests {
         assert_eq!(named(NamedKey::Enter), None);
         for (c, command) in [
             ("p", Command::Screenshot),
+            ("a", Command::ToggleFittedPlanes),
             ("m", Command::SwitchMethod),
             ("v", Command::NextDebugMap),
             ("c", Command::ToggleCaustics),

@@ -7,11 +7,15 @@
 use glam::Vec3;
 
 use crate::passes::debug_view::{DebugMap, DebugView};
-use crate::passes::{Method, Settings, Toggles};
+use crate::passes::{MAX_PLANES, Method, PlaneChoice, Planes, Settings, Toggles};
 use crate::scene::Scene;
 
 use super::ViewOptions;
-use super::orbit::{Orbit, Sun};
+use super::orbit::{self, Orbit, Sun};
+
+/// The fitted planes' tolerances (texels) the keys, the slider and the script step
+/// reach.
+pub const TOLERANCES: std::ops::RangeInclusive<f32> = 0.05..=64.0;
 
 /// The water as the UI's sliders set it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,10 +28,14 @@ pub struct Water {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiveSettings {
-    /// Changing these three needs a new renderer.
-    pub planes: u32,
+    /// Changing these (and the tolerance while fitted) needs a new renderer.
+    pub planes: Planes,
     pub method: Method,
     pub water_grid: u32,
+    /// The even plane count `A` and the planes slider go back to from fitted planes.
+    pub even_planes: u32,
+    /// The fitted planes' tolerance and budget (kept while the planes are even).
+    pub choice: PlaneChoice,
     pub toggles: Toggles,
     /// The object texture shown instead of the frame (`V`), or `None`.
     pub debug_view: Option<DebugView>,
@@ -50,10 +58,16 @@ impl LiveSettings {
     /// As the command line and the scene file start them.
     pub fn new(opts: &ViewOptions) -> Self {
         let d = &opts.scene.desc;
+        let planes = opts.settings.plane_setting();
         Self {
-            planes: opts.settings.planes,
+            planes,
             method: opts.settings.method,
             water_grid: opts.settings.water_grid,
+            even_planes: match planes {
+                Planes::Even(n) => n,
+                Planes::Auto => Settings::default().planes,
+            },
+            choice: opts.plane_choice,
             toggles: opts.toggles,
             debug_view: opts.debug_view,
             debug_object: opts.debug_view.map_or(0, |d| d.object),
@@ -71,12 +85,63 @@ impl LiveSettings {
     /// planes, method and water grid.
     pub fn renderer_settings(&self, base: &Settings, size: [u32; 2]) -> Settings {
         Settings {
-            planes: self.planes,
             method: self.method,
             water_grid: self.water_grid,
             size,
             ..*base
         }
+        .with_planes(self.planes, self.choice)
+    }
+
+    /// The planes in words, for the title and the UI: `16 planes`, `planes auto 0.5 px`.
+    pub fn planes_text(&self) -> String {
+        match self.planes {
+            Planes::Even(n) => format!("{n} planes"),
+            Planes::Auto => format!("planes auto {} px", self.choice.tolerance),
+        }
+    }
+
+    /// Sets the planes; whether they changed (then the renderer is rebuilt).
+    pub fn set_planes(&mut self, planes: Planes) -> bool {
+        if let Planes::Even(n) = planes {
+            self.even_planes = n;
+        }
+        std::mem::replace(&mut self.planes, planes) != planes
+    }
+
+    /// `A`: fitted planes, or back from them to the last even count.
+    pub fn toggle_fitted(&mut self) {
+        let planes = match self.planes {
+            Planes::Even(_) => Planes::Auto,
+            Planes::Auto => Planes::Even(self.even_planes),
+        };
+        self.set_planes(planes);
+    }
+
+    /// `+` (`more`) and `-`: even planes doubled or halved; fitted planes' tolerance
+    /// halved or doubled (within [`TOLERANCES`]). Whether anything changed.
+    pub fn step_planes(&mut self, more: bool) -> bool {
+        match self.planes {
+            Planes::Even(n) => {
+                self.set_planes(Planes::Even(orbit::planes_after(n, more, MAX_PLANES)))
+            }
+            Planes::Auto => {
+                let t = self.choice.tolerance * if more { 0.5 } else { 2.0 };
+                self.set_tolerance(t)
+            }
+        }
+    }
+
+    /// Sets the fitted planes' tolerance, clamped to [`TOLERANCES`]; whether the
+    /// renderer must be rebuilt (it changed while the planes are fitted).
+    pub fn set_tolerance(&mut self, tolerance: f32) -> bool {
+        if tolerance.is_nan() {
+            return false;
+        }
+        let t = tolerance.clamp(*TOLERANCES.start(), *TOLERANCES.end());
+        let changed = t != self.choice.tolerance;
+        self.choice.tolerance = t;
+        changed && self.planes == Planes::Auto
     }
 
     /// Puts the moved camera and sun into the scene.
@@ -144,9 +209,11 @@ mod tests {
 
     fn live() -> LiveSettings {
         LiveSettings {
-            planes: 16,
+            planes: Planes::Even(16),
             method: Method::Planes,
             water_grid: 128,
+            even_planes: 16,
+            choice: PlaneChoice::default(),
             toggles: Toggles {
                 caustics: true,
                 refraction: true,
@@ -194,7 +261,7 @@ mod tests {
     #[test]
     fn renderer_settings_take_the_live_values() {
         let mut l = live();
-        l.planes = 4;
+        l.planes = Planes::Even(4);
         l.method = Method::Planes.other();
         l.water_grid = 32;
         let base = Settings::default();
@@ -203,5 +270,70 @@ mod tests {
             (s.planes, s.method, s.water_grid, s.size, s.texture_size),
             (4, Method::Planes.other(), 32, [320, 200], base.texture_size)
         );
+        assert!(s.fitted.is_none());
+        // Fitted: the live tolerance and budget, and the camera pass's march samples.
+        l.planes = Planes::Auto;
+        l.choice = PlaneChoice {
+            tolerance: 2.0,
+            budget: 40,
+        };
+        let fitted = Settings {
+            fitted: Some(PlaneChoice::default()),
+            ..base
+        };
+        let s = l.renderer_settings(&fitted, [320, 200]);
+        assert_eq!(s.fitted, Some(l.choice));
+        assert_eq!(s.planes, Planes::AUTO_MARCH_SAMPLES);
+        assert_eq!(s.plane_setting(), Planes::Auto);
+    }
+
+    #[test]
+    fn a_toggles_fitted_planes_and_back_to_the_last_even_count() {
+        let mut l = live();
+        assert!(l.step_planes(true));
+        assert_eq!(l.planes, Planes::Even(32));
+        assert_eq!(l.planes_text(), "32 planes");
+        l.toggle_fitted();
+        assert_eq!(l.planes, Planes::Auto);
+        assert_eq!(l.planes_text(), "planes auto 0.5 px");
+        l.toggle_fitted();
+        assert_eq!(l.planes, Planes::Even(32));
+        // A count set while fitted (the slider, a script step) is the one A goes back to.
+        l.toggle_fitted();
+        assert!(l.set_planes(Planes::Even(3)));
+        assert!(!l.set_planes(Planes::Even(3)));
+        l.toggle_fitted();
+        l.toggle_fitted();
+        assert_eq!(l.planes, Planes::Even(3));
+    }
+
+    #[test]
+    fn plus_and_minus_step_the_tolerance_while_fitted() {
+        let mut l = live();
+        l.set_planes(Planes::Auto);
+        // `+`: more planes, a finer tolerance.
+        assert!(l.step_planes(true));
+        assert_eq!(l.choice.tolerance, 0.25);
+        assert!(l.step_planes(false) && l.step_planes(false));
+        assert_eq!(l.choice.tolerance, 1.0);
+        assert_eq!(l.planes, Planes::Auto, "the planes stay fitted");
+        for _ in 0..12 {
+            l.step_planes(false);
+        }
+        assert_eq!(l.choice.tolerance, *TOLERANCES.end());
+        assert!(!l.step_planes(false), "clamped: nothing to rebuild");
+        for _ in 0..20 {
+            l.step_planes(true);
+        }
+        assert_eq!(l.choice.tolerance, *TOLERANCES.start());
+        // While even, a tolerance is kept for later but rebuilds nothing.
+        l.toggle_fitted();
+        assert!(!l.set_tolerance(4.0));
+        l.toggle_fitted();
+        assert_eq!(l.planes_text(), "planes auto 4 px");
+        assert!(l.set_tolerance(f32::MAX));
+        assert_eq!(l.choice.tolerance, 64.0);
+        assert!(!l.set_tolerance(f32::NAN));
+        assert_eq!(l.choice.tolerance, 64.0);
     }
 }

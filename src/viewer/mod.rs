@@ -44,7 +44,7 @@ use winit::window::{Window, WindowId};
 
 use crate::capture::FrameCapture;
 use crate::passes::debug_view::DebugView;
-use crate::passes::{MAX_PLANES, Renderer, Settings, Toggles};
+use crate::passes::{Method, PlaneChoice, Planes, Renderer, Settings, Toggles};
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc, PresentPacing, Swapchain, UiPass};
 
@@ -61,6 +61,9 @@ use title::{FrameRate, Title};
 pub const FIXED_STEP: f32 = 1.0 / 60.0;
 /// The eye stays at least this far above the highest wave.
 const EYE_CLEARANCE: f32 = 0.05;
+/// The UI reads what fitted planes chose at most this often: the read waits for the
+/// device.
+const CHOSEN_EVERY: std::time::Duration = std::time::Duration::from_millis(500);
 
 /// What `view` runs with, as the command line gave it; what changes while the viewer
 /// runs is in [`LiveSettings`].
@@ -98,6 +101,9 @@ pub struct ViewOptions {
     pub ui: bool,
     /// Ripples dropped at world `(x, z)` on the first frame (`--ripple`).
     pub ripples: Vec<[f32; 2]>,
+    /// The fitted planes' tolerance and budget as given, also where the planes start
+    /// even (`A` turns fitted planes on).
+    pub plane_choice: PlaneChoice,
 }
 
 /// Connects to the window system, or says clearly that there is none.
@@ -189,6 +195,9 @@ struct State {
     base_amplitudes: Vec<f32>,
     /// `--screenshot-window` has been written.
     window_saved: bool,
+    /// What fitted planes chose per object when last read, and when.
+    chosen: Vec<ui::ChosenPlanes>,
+    chosen_at: Option<Instant>,
 }
 
 impl ApplicationHandler for App {
@@ -326,9 +335,12 @@ impl State {
         let d = &opts.scene.desc;
         let now = Instant::now();
         let hot = HotReload::start();
+        let live = LiveSettings::new(opts);
         let controls = ui::Controls {
             toggles: opts.toggles,
-            planes: opts.settings.planes,
+            fitted: live.planes == Planes::Auto,
+            planes: live.even_planes,
+            tolerance: live.choice.tolerance,
             water_grid: opts.settings.water_grid,
             azimuth_deg: 0.0,
             elevation_deg: 0.0,
@@ -353,7 +365,9 @@ impl State {
             ctx,
             swapchain: None,
             renderer: None,
-            live: LiveSettings::new(opts),
+            live,
+            chosen: Vec::new(),
+            chosen_at: None,
             pointer: input::Pointer::default(),
             pending: Pending {
                 ripples: opts.ripples.clone(),
@@ -414,11 +428,24 @@ impl State {
                 }
             }
             Command::PlanesUp | Command::PlanesDown => {
-                let more = command == Command::PlanesUp;
-                let planes = orbit::planes_after(live.planes, more, MAX_PLANES);
-                self.set_planes(opts, planes)?;
+                if live.step_planes(command == Command::PlanesUp) {
+                    self.rebuild_renderer(opts)?;
+                }
             }
-            Command::SetPlanes(n) => self.set_planes(opts, n)?,
+            Command::SetPlanes(planes) => {
+                if live.set_planes(planes) {
+                    self.rebuild_renderer(opts)?;
+                }
+            }
+            Command::ToggleFittedPlanes => {
+                live.toggle_fitted();
+                self.rebuild_renderer(opts)?;
+            }
+            Command::SetTolerance(t) => {
+                if live.set_tolerance(t) {
+                    self.rebuild_renderer(opts)?;
+                }
+            }
             Command::SwitchMethod => {
                 live.method = live.method.other();
                 self.rebuild_renderer(opts)?;
@@ -511,17 +538,11 @@ impl State {
         }
     }
 
-    /// Sets the planes and rebuilds the renderer with them, where they changed.
-    fn set_planes(&mut self, opts: &ViewOptions, planes: u32) -> anyhow::Result<()> {
-        if planes != self.live.planes {
-            self.live.planes = planes;
-            self.rebuild_renderer(opts)?;
-        }
-        Ok(())
-    }
-
     /// Builds the renderer again at its size, from the live settings.
     fn rebuild_renderer(&mut self, opts: &ViewOptions) -> anyhow::Result<()> {
+        // The choice shown was the old renderer's.
+        self.chosen.clear();
+        self.chosen_at = None;
         if let Some(r) = self.renderer.take() {
             let size = r.settings.size;
             r.destroy(&self.ctx);
@@ -546,15 +567,17 @@ impl State {
     ) -> anyhow::Result<(Vec<egui::ClippedPrimitive>, f32, Vec<egui::TextureId>)> {
         // Keys and drags change these too.
         self.controls.toggles = self.live.toggles;
-        self.controls.planes = self.live.planes;
+        self.controls.fitted = self.live.planes == Planes::Auto;
+        self.controls.planes = self.live.even_planes;
+        self.controls.tolerance = self.live.choice.tolerance;
         self.controls.azimuth_deg = self.live.sun.azimuth.to_degrees().rem_euclid(360.0);
         self.controls.elevation_deg = self.live.sun.elevation.to_degrees();
         self.ui.sync(&self.controls);
         let live = &self.live;
         let status = format!(
-            "{} caustics, {} planes, water grid {}, t = {:.2} s{}",
+            "{} caustics, {}, water grid {}, t = {:.2} s{}",
             live.method,
-            live.planes,
+            live.planes_text(),
             live.water_grid,
             live.time,
             if live.paused { ", paused" } else { "" }
@@ -563,6 +586,7 @@ impl State {
             fps: self.rate.fps,
             frame_ms: self.gpu_ms,
             status: &status,
+            chosen: (live.method == Method::Planes).then_some(&self.chosen[..]),
             help: KEY_HELP,
         };
         let (requests, mut output) = self.ui.run(&self.window, &readout, &mut self.controls);
@@ -605,11 +629,46 @@ impl State {
                 .apply_water(&mut opts.scene, &self.base_amplitudes);
         }
         if requests.rebuild {
-            self.live.planes = c.planes;
+            self.live.set_planes(if c.fitted {
+                Planes::Auto
+            } else {
+                Planes::Even(c.planes)
+            });
+            self.live.even_planes = c.planes;
+            self.live.set_tolerance(c.tolerance);
             self.live.water_grid = c.water_grid;
             self.rebuild_renderer(opts)?;
         }
         Ok((primitives, pixels_per_point, free))
+    }
+
+    /// With fitted planes and the UI shown, reads what they chose per object in the
+    /// last frame, at most every [`CHOSEN_EVERY`] (the read waits for the device).
+    fn refresh_chosen(&mut self) -> anyhow::Result<()> {
+        // Image-space caustic mapping chooses no planes.
+        if self.live.planes != Planes::Auto
+            || self.live.method != Method::Planes
+            || !self.ui.visible
+            || self.chosen_at.is_some_and(|t| t.elapsed() < CHOSEN_EVERY)
+        {
+            return Ok(());
+        }
+        let Some(renderer) = self.renderer.as_ref() else {
+            return Ok(());
+        };
+        let planes = renderer.fitted_planes(&self.ctx).transpose()?;
+        self.chosen = planes
+            .iter()
+            .flatten()
+            .map(|p| ui::ChosenPlanes {
+                object: p.object.clone(),
+                planes: p.leaves.len(),
+                worst_error: p.worst_error,
+                dropped: p.dropped,
+            })
+            .collect();
+        self.chosen_at = Some(Instant::now());
+        Ok(())
     }
 
     /// Once a second: when a file in `glsl/` changed, the hot reload.
@@ -691,13 +750,14 @@ impl State {
             None => "frame".to_string(),
             Some(d) => format!("{} {}", self.object_name(d.object), d.map.name()),
         };
+        let planes = live.planes_text();
         let title = Title {
             shown: &shown,
             toggles: live.toggles,
             fps: self.rate.fps,
             gpu_ms: self.gpu_ms,
             method: self.renderer.as_ref().map(|r| r.settings.method),
-            planes: live.planes,
+            planes: &planes,
             time: live.time,
             paused: live.paused,
             shader_error: self.hot.error_line(),

@@ -208,6 +208,8 @@ impl State {
         }
         self.presented += 1;
         self.rate.count();
+        // After a submit: the renderer has drawn a frame to read the choice of.
+        self.refresh_chosen()?;
 
         let now = Instant::now();
         if !self.live.paused {

@@ -4,9 +4,10 @@
 
 use std::time::{Duration, Instant};
 
-use crate::passes::MAX_PLANES;
+use crate::passes::{MAX_PLANES, Planes};
 
 use super::input::Command;
+use super::live::TOLERANCES;
 
 /// A script step runs every this many presented frames...
 pub const SCRIPT_FRAMES: u32 = 3;
@@ -22,9 +23,12 @@ pub enum ScriptStep {
     Restore,
     /// Switch the caustic method, as the M key does.
     Method,
-    /// Set the reference planes (1 to [`MAX_PLANES`]) and rebuild the renderer, as `+`
-    /// and `-` do.
-    Planes(u32),
+    /// Set the reference planes, `N` even ones (1 to [`MAX_PLANES`], as `+` and `-` set
+    /// them) or `auto` (fitted, as `A` sets them), and rebuild the renderer.
+    Planes(Planes),
+    /// Set the fitted planes' tolerance in texels (within [`TOLERANCES`], as the UI's
+    /// slider does); rebuilds the renderer while the planes are fitted.
+    Tolerance(f32),
     /// Drop a ripple at world `(x, z)`, as a click on the water there does.
     Ripple([f32; 2]),
     /// Run the hot reload now: compile every shader from the source tree's `glsl/` and
@@ -44,7 +48,8 @@ impl ScriptStep {
             ScriptStep::Minimize => Command::Minimize,
             ScriptStep::Restore => Command::Restore,
             ScriptStep::Method => Command::SwitchMethod,
-            ScriptStep::Planes(n) => Command::SetPlanes(n),
+            ScriptStep::Planes(p) => Command::SetPlanes(p),
+            ScriptStep::Tolerance(t) => Command::SetTolerance(t),
             ScriptStep::Ripple([x, z]) => Command::Ripple { x, z },
             ScriptStep::Reload => Command::Reload,
             ScriptStep::Wait(_) => return None,
@@ -53,11 +58,11 @@ impl ScriptStep {
 }
 
 /// What `--script` takes, for its help and its errors.
-pub const SCRIPT_HELP: &str = "resize WxH, minimize, restore, method, planes N, ripple X,Z, \
-                               reload, wait FRAMES";
+pub const SCRIPT_HELP: &str = "resize WxH, minimize, restore, method, planes N|auto, \
+                               tolerance TEXELS, ripple X,Z, reload, wait FRAMES";
 
-/// Parses `"resize 200x150; minimize; restore; method; planes 16; ripple 0.3,-0.2;
-/// reload; wait 30"` (see [`ScriptStep`]).
+/// Parses `"resize 200x150; minimize; restore; method; planes 16; planes auto;
+/// tolerance 2; ripple 0.3,-0.2; reload; wait 30"` (see [`ScriptStep`]).
 pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
     text.split(';')
         .map(str::trim)
@@ -75,13 +80,22 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, String> {
                     .filter(|s: &[u32; 2]| s.iter().all(|v| (1..=8192).contains(v)))
                     .map(ScriptStep::Resize)
                     .ok_or_else(|| format!("\"{step}\": expected resize WIDTHxHEIGHT")),
-                (Some("planes"), Some(n), None) => n
-                    .parse()
+                (Some("planes"), Some(n), None) => {
+                    n.parse().map(ScriptStep::Planes).map_err(|_| {
+                        format!("\"{step}\": expected planes N (1 to {MAX_PLANES}) or planes auto")
+                    })
+                }
+                (Some("tolerance"), Some(t), None) => t
+                    .parse::<f32>()
                     .ok()
-                    .filter(|n| (1..=MAX_PLANES).contains(n))
-                    .map(ScriptStep::Planes)
+                    .filter(|t| TOLERANCES.contains(t))
+                    .map(ScriptStep::Tolerance)
                     .ok_or_else(|| {
-                        format!("\"{step}\": expected planes N, N from 1 to {MAX_PLANES}")
+                        format!(
+                            "\"{step}\": expected tolerance TEXELS, from {} to {}",
+                            TOLERANCES.start(),
+                            TOLERANCES.end()
+                        )
                     }),
                 (Some("ripple"), Some(at), None) => at
                     .split_once(',')
@@ -194,7 +208,7 @@ mod tests {
         assert_eq!(
             parse_script("planes 16; ripple 0.3,-0.2; reload; wait 30; method"),
             Ok(vec![
-                ScriptStep::Planes(16),
+                ScriptStep::Planes(Planes::Even(16)),
                 ScriptStep::Ripple([0.3, -0.2]),
                 ScriptStep::Reload,
                 ScriptStep::Wait(30),
@@ -205,6 +219,14 @@ mod tests {
             "planes 0",
             "planes 257",
             "planes",
+            "planes automatic",
+            "planes auto 2",
+            "tolerance",
+            "tolerance 0",
+            "tolerance 0.01",
+            "tolerance 65",
+            "tolerance nan",
+            "tolerance x",
             "ripple 1",
             "ripple x,1",
             "ripple inf,0",
@@ -216,12 +238,38 @@ mod tests {
         }
         let e = parse_script("jump").unwrap_err();
         assert!(e.contains(SCRIPT_HELP), "{e}");
+        let e = parse_script("planes 0").unwrap_err();
+        assert!(e.contains("planes auto"), "{e}");
+    }
+
+    #[test]
+    fn fitted_plane_steps_parse() {
+        assert_eq!(
+            parse_script("planes auto; tolerance 2; tolerance 0.05; planes 4"),
+            Ok(vec![
+                ScriptStep::Planes(Planes::Auto),
+                ScriptStep::Tolerance(2.0),
+                ScriptStep::Tolerance(0.05),
+                ScriptStep::Planes(Planes::Even(4)),
+            ])
+        );
+        assert_eq!(
+            ScriptStep::Planes(Planes::Auto).command(),
+            Some(Command::SetPlanes(Planes::Auto))
+        );
+        assert_eq!(
+            ScriptStep::Tolerance(2.0).command(),
+            Some(Command::SetTolerance(2.0))
+        );
     }
 
     #[test]
     fn steps_are_the_keys_commands() {
         assert_eq!(ScriptStep::Method.command(), Some(Command::SwitchMethod));
-        assert_eq!(ScriptStep::Planes(8).command(), Some(Command::SetPlanes(8)));
+        assert_eq!(
+            ScriptStep::Planes(Planes::Even(8)).command(),
+            Some(Command::SetPlanes(Planes::Even(8)))
+        );
         assert_eq!(
             ScriptStep::Ripple([0.5, -1.0]).command(),
             Some(Command::Ripple { x: 0.5, z: -1.0 })

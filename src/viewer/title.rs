@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use crate::passes::{Method, Toggles};
 
-pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes, M: method, \
+pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes (fitted: tolerance), A: fitted planes, M: method, \
                             space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, S: shadows, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// Presented frames per second, measured over half a second at a time.
@@ -51,7 +51,8 @@ pub struct Title<'a> {
     pub gpu_ms: Option<f64>,
     /// The renderer's method, while there is a renderer.
     pub method: Option<Method>,
-    pub planes: u32,
+    /// `16 planes`, or `planes auto 0.5 px` (fitted).
+    pub planes: &'a str,
     pub time: f32,
     pub paused: bool,
     pub shader_error: Option<&'a str>,
@@ -88,7 +89,7 @@ impl Title<'_> {
             .method
             .map_or_else(String::new, |m| format!("{m} caustics, "));
         format!(
-            "caustics [{}{toggles}]: {:.1} fps, GPU {gpu} ms, {method}{} planes, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
+            "caustics [{}{toggles}]: {:.1} fps, GPU {gpu} ms, {method}{}, t = {:.2} s{paused}{shader_error} | {KEY_HELP}",
             self.shown, self.fps, self.planes, self.time
         )
     }
@@ -111,7 +112,7 @@ mod tests {
             fps: 0.0,
             gpu_ms: None,
             method: None,
-            planes: 16,
+            planes: "16 planes",
             time: 1.5,
             paused: false,
             shader_error: None,
@@ -158,6 +159,14 @@ mod tests {
             "{}",
             title.text()
         );
-        assert!(KEY_HELP.contains("S: shadows"));
+        assert!(KEY_HELP.contains("S: shadows") && KEY_HELP.contains("A: fitted planes"));
+        title.planes = "planes auto 0.5 px";
+        assert!(
+            title
+                .text()
+                .contains("GPU 3.2 ms, planes caustics, planes auto 0.5 px, t = 1.50 s, paused | "),
+            "{}",
+            title.text()
+        );
     }
 }

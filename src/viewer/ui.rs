@@ -1,12 +1,15 @@
 //! The in-window UI (egui): frame rate and GPU times with a live graph of the five
-//! passes, checkboxes for caustics, refraction, wireframe and shadows, sliders for
-//! planes, water grid, sun, IOR, absorption and wave height, and the key help. egui-winit turns window events into egui input; [`crate::vk::UiPass`] draws
+//! passes, checkboxes for caustics, refraction, wireframe and shadows, the planes (even
+//! or fitted, with the fitted planes' tolerance and what they chose per object),
+//! sliders for planes, water grid, sun, IOR, absorption and wave height, and the key
+//! help. egui-winit turns window events into egui input; [`crate::vk::UiPass`] draws
 //! the meshes over the swapchain image.
 
 use std::collections::VecDeque;
 
 use crate::passes::{MAX_PLANES, PASSES, Toggles};
 
+use super::live::TOLERANCES;
 use super::orbit::{MAX_ELEVATION, MIN_ELEVATION};
 
 /// Frames of per-pass GPU times the graph shows.
@@ -19,7 +22,12 @@ pub struct Controls {
     /// Caustics, refraction, wireframe and shadows, as the keys `C`, `R`, `W`, `S` set
     /// them too.
     pub toggles: Toggles,
+    /// Fitted planes (`A`), else `planes` even ones.
+    pub fitted: bool,
+    /// The even plane count.
     pub planes: u32,
+    /// The fitted planes' tolerance, texels.
+    pub tolerance: f32,
     pub water_grid: u32,
     pub azimuth_deg: f32,
     pub elevation_deg: f32,
@@ -29,18 +37,48 @@ pub struct Controls {
     pub wave_height: f32,
 }
 
+/// What fitted planes chose for one object in a recent frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChosenPlanes {
+    pub object: String,
+    pub planes: usize,
+    /// The worst plane's error, texels.
+    pub worst_error: f32,
+    /// Beams dropped because the object's list was full.
+    pub dropped: u32,
+}
+
+impl ChosenPlanes {
+    /// `pool: 12 planes, worst 0.41 px`, with the dropped beams where there are any.
+    pub fn text(&self) -> String {
+        let dropped = if self.dropped > 0 {
+            format!(", {} beams dropped", self.dropped)
+        } else {
+            String::new()
+        };
+        format!(
+            "{}: {} planes, worst {:.2} px{dropped}",
+            self.object, self.planes, self.worst_error
+        )
+    }
+}
+
 /// What the viewer shows in the UI besides the controls.
 pub struct Readout<'a> {
     pub fps: f64,
     pub frame_ms: Option<f64>,
     pub status: &'a str,
+    /// With fitted planes, what they chose per object (empty until first read); `None`
+    /// where the method chooses none (image-space caustic mapping).
+    pub chosen: Option<&'a [ChosenPlanes]>,
     pub help: &'a str,
 }
 
 /// Requests from one UI frame.
 #[derive(Default)]
 pub struct Requests {
-    /// Planes or water grid were let go at a new value: rebuild the renderer.
+    /// Planes (even or fitted, the tolerance) or water grid were let go at a new value:
+    /// rebuild the renderer.
     pub rebuild: bool,
     /// The sun sliders moved.
     pub sun: bool,
@@ -56,8 +94,9 @@ pub struct Ui {
     pub visible: bool,
     /// Per-pass GPU milliseconds of the last [`HISTORY`] frames with timings.
     history: VecDeque<[f32; PASSES.len()]>,
-    /// Planes and water grid as dragged, applied when the slider is let go.
+    /// Planes, tolerance and water grid as dragged, applied when the slider is let go.
     pending_planes: u32,
+    pending_tolerance: f32,
     pending_grid: u32,
 }
 
@@ -87,6 +126,7 @@ impl Ui {
             visible,
             history: VecDeque::with_capacity(HISTORY),
             pending_planes: controls.planes,
+            pending_tolerance: controls.tolerance,
             pending_grid: controls.water_grid,
         }
     }
@@ -127,6 +167,7 @@ impl Ui {
     /// Keeps the pending slider values in step with changes made by keys (`+`, `-`).
     pub fn sync(&mut self, controls: &Controls) {
         self.pending_planes = controls.planes;
+        self.pending_tolerance = controls.tolerance;
         self.pending_grid = controls.water_grid;
     }
 
@@ -142,6 +183,7 @@ impl Ui {
         let mut requests = Requests::default();
         let history = &self.history;
         let pending_planes = &mut self.pending_planes;
+        let pending_tolerance = &mut self.pending_tolerance;
         let pending_grid = &mut self.pending_grid;
         let output = self.ctx.run_ui(input, |root| {
             let ctx = root.ctx().clone();
@@ -170,14 +212,45 @@ impl Ui {
                     });
                     let released =
                         |r: &egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
+                    requests.rebuild |= ui
+                        .checkbox(&mut controls.fitted, "fitted planes (A)")
+                        .changed();
+                    // Moving the even count leaves fitted planes for even ones.
                     let r = ui.add(
                         egui::Slider::new(pending_planes, 1..=MAX_PLANES)
-                            .text("planes")
+                            .text("even planes")
                             .logarithmic(true),
                     );
-                    if released(&r) && *pending_planes != controls.planes {
+                    if released(&r) && (*pending_planes != controls.planes || controls.fitted) {
                         controls.planes = *pending_planes;
+                        controls.fitted = false;
                         requests.rebuild = true;
+                    }
+                    let r = ui.add_enabled(
+                        controls.fitted,
+                        egui::Slider::new(pending_tolerance, TOLERANCES)
+                            .text("tolerance")
+                            .suffix(" px")
+                            .max_decimals(2)
+                            .logarithmic(true),
+                    );
+                    if released(&r) && *pending_tolerance != controls.tolerance {
+                        controls.tolerance = *pending_tolerance;
+                        requests.rebuild = true;
+                    }
+                    match readout.chosen {
+                        _ if !controls.fitted => {}
+                        None => {
+                            ui.label("image-space: no planes to fit, 8 march samples");
+                        }
+                        Some([]) => {
+                            ui.label("fitted planes: choosing...");
+                        }
+                        Some(chosen) => {
+                            for c in chosen {
+                                ui.label(c.text());
+                            }
+                        }
                     }
                     let r = ui.add(
                         egui::Slider::new(pending_grid, 2..=512)

@@ -11,8 +11,12 @@
 //!    depth texture, down to nodes of 8 x 8 texels. Each node holds the least-squares
 //!    plane of its surface texels (sums per finest node, merged up the levels) and its
 //!    worst residual. One invocation then chooses the leaves over all objects: from the
-//!    roots, it splits the node of the largest error while that exceeds the tolerance
-//!    and the frame's planes stay within the budget.
+//!    roots, it splits the leaf of the largest error while that exceeds the tolerance
+//!    and the frame's planes stay within the budget. Each leaf lies on its fitted plane
+//!    or on a plane across `v_r` through its depth range, whichever errs less (a steep
+//!    fit across a depth jump places beams worst). A finest leaf over the tolerance is
+//!    sliced instead into more planes across `v_r`, each owning its slab's texels as
+//!    the paper's planes do (a spout in front of the body).
 //! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): per water triangle, a walk down
 //!    each object's tree to the leaves its beam lands on; (triangle, leaf) goes on the
 //!    object's list.
@@ -105,9 +109,12 @@ struct GpuPlaneNode {
     m2: [f32; 4],
     fit: [f32; 4],
     state: [u32; 4],
+    reach: [f32; 4],
 }
 
-const _: () = assert!(std::mem::size_of::<GpuPlaneNode>() == 80);
+/// Bytes of one `PlaneNode`.
+const NODE_BYTES: u64 = std::mem::size_of::<GpuPlaneNode>() as u64;
+const _: () = assert!(NODE_BYTES == 96);
 
 /// `NODE_LEAF` of `glsl/common.glsl`.
 const NODE_LEAF: u32 = 2;
@@ -126,6 +133,9 @@ pub struct Leaf {
     pub depth_range: [f32; 2],
     /// Texels with surface.
     pub texels: u32,
+    /// 0: its fitted plane; `K`: `K` planes across `v_r` over its depth range, each
+    /// owning the surface in its slab.
+    pub layers: u32,
     /// Its error in texels (see the module docs).
     pub error: f32,
 }
@@ -140,6 +150,13 @@ pub struct ObjectPlanes {
     /// Beams listed on its planes, and those dropped because the list was full.
     pub beams: u32,
     pub dropped: u32,
+}
+
+impl ObjectPlanes {
+    /// Planes drawn on: one per leaf, or its layers.
+    pub fn planes(&self) -> u32 {
+        self.leaves.iter().map(|l| l.layers.max(1)).sum()
+    }
 }
 
 /// The texels of node (x, y) of level `l` (`node_rect` in `glsl/common.glsl`).
@@ -215,7 +232,7 @@ impl FittedPlanes {
             Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
         };
         let nodes = buffer(
-            MAX_OBJECTS as u64 * FIT_NODES as u64 * 80,
+            MAX_OBJECTS as u64 * FIT_NODES as u64 * NODE_BYTES,
             storage,
             "caustic map: fitted plane nodes",
         )?;
@@ -382,6 +399,7 @@ impl FittedPlanes {
                             plane: [n.fit[0], n.fit[1], n.fit[2]],
                             depth_range: [n.m2[2], n.m2[3]],
                             texels: n.m0[0] as u32,
+                            layers: n.m1[3] as u32,
                             error: n.fit[3],
                         }
                     })

@@ -1,0 +1,297 @@
+//! Fitted planes (`--planes auto`): planes chosen per object from its own surfaces.
+//!
+//! - An oblique floor under focusing waves: the fitted planes' floor caustic matches the
+//!   CPU reference at least as well as 50 even planes, with one plane and each beam drawn
+//!   once.
+//! - A water lens focusing on an oblique floor: peak and centroid as the reference's.
+//! - The leaves tile every texel with surface exactly once, within the budget.
+
+mod common;
+
+use caustics::accuracy;
+use caustics::passes::{PlaneChoice, Planes, Renderer, Settings};
+use caustics::reference;
+use caustics::scene::Scene;
+
+/// The default scene's camera over a flat floor 1.5 m down (the pool's depth), waves
+/// focusing about 1.1 m down: the floor spans every even slab.
+fn oblique_floor() -> Scene {
+    Scene::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/oblique-floor.toml"
+    )))
+    .expect("assets/oblique-floor.toml loads")
+}
+
+fn auto(tolerance: f32) -> Settings {
+    Settings::default().with_planes(
+        Planes::Auto,
+        PlaneChoice {
+            tolerance,
+            ..PlaneChoice::default()
+        },
+    )
+}
+
+#[test]
+fn an_oblique_floor_needs_one_fitted_plane_for_the_error_of_fifty_even_ones() {
+    let scene = oblique_floor();
+    let base = Settings::default();
+    let config = reference::Config {
+        photons: 4_000_000,
+        seed: 11,
+        radius: None,
+        image: false,
+    };
+    let reference = reference::render(&scene, &base, 0.0, &config, false).expect("reference");
+    let halves = accuracy::reference_halves(&reference);
+    let ctx = common::context();
+    let filter = 8;
+    let mut rows = Vec::new();
+    for settings in [
+        base.with_planes(Planes::Even(8), PlaneChoice::default()),
+        base.with_planes(Planes::Even(16), PlaneChoice::default()),
+        base.with_planes(Planes::Even(50), PlaneChoice::default()),
+        auto(0.25),
+        auto(0.5),
+        auto(2.0),
+    ] {
+        let gpu = accuracy::render_gpu(&ctx, &scene, settings, 0.0).expect("GPU frame");
+        let (_, objects, _) = accuracy::compare(&gpu, &reference, halves.as_ref(), filter);
+        let e = objects[0].1;
+        println!(
+            "{:>12}: floor caustic rel RMSE {:.4} (reference noise {:.4}), flux {:+.4}",
+            settings.planes_label(),
+            e.rel_rmse,
+            e.noise_rel_rmse,
+            e.flux_error
+        );
+        rows.push((settings, e));
+    }
+    common::assert_no_validation_errors(&ctx);
+    let even_50 = rows[2].1;
+    for (settings, e) in &rows[3..] {
+        // The reference's own noise is 0.025 at these photons: what is left is the beams'
+        // rasterisation at foci, the same at every plane count.
+        assert!(
+            e.rel_rmse <= even_50.rel_rmse && e.rel_rmse < 0.12,
+            "{}: floor error {} against 50 even planes' {}",
+            settings.planes_label(),
+            e.rel_rmse,
+            even_50.rel_rmse
+        );
+        assert!(
+            e.flux_error.abs() < 0.01,
+            "{}: flux {:+}",
+            settings.planes_label(),
+            e.flux_error
+        );
+    }
+    // One plane fits the floor, and each beam is drawn once.
+    let objects = planes_of(&scene, auto(0.5));
+    let (_, floor) = &objects[0];
+    let triangles = 2 * (Settings::default().water_grid - 1).pow(2);
+    println!(
+        "fitted: {} planes, worst error {:.3} texels, {} beams listed of {triangles} water triangles",
+        floor.planes(),
+        floor.worst_error,
+        floor.beams
+    );
+    assert_eq!(floor.planes(), 1, "{floor:?}");
+    assert!(floor.worst_error < 0.5, "{floor:?}");
+    assert!(floor.beams <= triangles, "{} beams", floor.beams);
+}
+
+/// A spherical-cap lens in still water over a floor at its focus, seen at 45 degrees.
+const OBLIQUE_LENS: &str = r#"
+[camera]
+eye = [0.0, 1.2, 1.2]
+target = [0.0, -0.9, 0.0]
+fov_y_deg = 20.0
+
+[light]
+direction = [0.0, -1.0, 0.0]
+
+[water]
+size = [0.12, 0.12]
+eta = 1.333
+lenses = [{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }]
+
+[[objects]]
+name = "floor"
+shape = { kind = "plane", size = [0.3, 0.3] }
+position = [0.0, DEPTH, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#;
+
+/// The peak of `I_c` over 2 x 2 blocks, and the centroid (texels) of `I_c` over the
+/// blocks above a tenth of it.
+fn spot(caustic: &[[f32; 2]], size: u32) -> (f64, [f64; 2]) {
+    let cell = 2;
+    let means =
+        caustics::accuracy::metrics::block_means(size, cell, |i| caustic[i][0] as f64, |_| true);
+    let peak = means.iter().flatten().fold(0.0f64, |a, b| a.max(*b));
+    let cells = size / cell;
+    let (mut w, mut x, mut y) = (0.0, 0.0, 0.0);
+    for (i, m) in means.iter().enumerate() {
+        let Some(m) = m.filter(|m| *m > 0.1 * peak) else {
+            continue;
+        };
+        let (cx, cy) = ((i as u32 % cells) as f64, (i as u32 / cells) as f64);
+        w += m;
+        x += m * (cx + 0.5) * cell as f64;
+        y += m * (cy + 0.5) * cell as f64;
+    }
+    (peak, [x / w, y / w])
+}
+
+#[test]
+fn a_lens_over_an_oblique_floor_focuses_where_the_reference_does() {
+    let lens = caustics::scene::Lens {
+        center: [0.0, 0.0],
+        radius: 0.2,
+        aperture: 0.04,
+    };
+    // Spherical aberration puts the brightest spot about 2% short of the paraxial focus.
+    let depth = 0.98 * lens.focal_depth(1.333);
+    let scene = common::scene(&OBLIQUE_LENS.replace("DEPTH", &format!("{:.5}", -depth)));
+    let base = Settings {
+        size: [64, 64],
+        texture_size: 512,
+        water_grid: 160,
+        ..Settings::default()
+    };
+    let config = reference::Config {
+        photons: 1_000_000,
+        seed: 5,
+        radius: None,
+        image: false,
+    };
+    let reference = reference::render(&scene, &base, 0.0, &config, false).expect("reference");
+    let (peak_ref, at_ref) = spot(&reference.maps[0].caustic, 512);
+    println!("reference: peak I_c {peak_ref:.1} at {at_ref:.2?}");
+    let ctx = common::context();
+    let mut results = Vec::new();
+    for settings in [
+        base.with_planes(Planes::Even(16), PlaneChoice::default()),
+        auto(PlaneChoice::default().tolerance),
+    ] {
+        let gpu = accuracy::render_gpu(&ctx, &scene, settings, 0.0).expect("GPU frame");
+        let (peak, at) = spot(&gpu.maps[0].caustic, 512);
+        let off = ((at[0] - at_ref[0]).powi(2) + (at[1] - at_ref[1]).powi(2)).sqrt();
+        println!(
+            "{:>12}: peak I_c {peak:.1} ({:+.1}%) at {at:.2?}, {off:.2} texels from the reference's",
+            settings.planes_label(),
+            100.0 * (peak / peak_ref - 1.0)
+        );
+        results.push((settings, peak, off));
+    }
+    common::assert_no_validation_errors(&ctx);
+    let (_, peak, off) = results[1];
+    assert!(
+        (peak / peak_ref - 1.0).abs() < 0.2,
+        "fitted planes: peak {peak}, the reference's {peak_ref}"
+    );
+    assert!(off < 1.0, "fitted planes: the spot is {off} texels off");
+}
+
+/// Renders `scene` with `settings`; every object's depth texture and its fitted planes.
+fn planes_of(
+    scene: &Scene,
+    settings: Settings,
+) -> Vec<(Vec<f32>, caustics::passes::caustic_map::ObjectPlanes)> {
+    let ctx = common::context();
+    let mut renderer = Renderer::new(&ctx, scene, settings).expect("renderer");
+    renderer.render(&ctx, scene, 1.0).expect("frame");
+    let planes = renderer
+        .fitted_planes(&ctx)
+        .expect("fitted planes")
+        .expect("read back");
+    let maps = caustics::output::read_object_maps(&ctx, &renderer).expect("maps");
+    renderer.destroy(&ctx);
+    common::assert_no_validation_errors(&ctx);
+    maps.into_iter().map(|m| m.depth).zip(planes).collect()
+}
+
+#[test]
+fn the_leaves_tile_every_texel_with_surface_once_within_the_budget() {
+    let scene = Scene::default_scene().unwrap();
+    let size = 256;
+    let levels = caustics::passes::caustic_map::fit_levels(size);
+    for budget in [1, 8, 64, 256] {
+        let choice = PlaneChoice {
+            tolerance: 0.5,
+            budget,
+        };
+        let settings = Settings {
+            texture_size: size,
+            size: [128, 128],
+            ..Settings::default()
+        }
+        .with_planes(Planes::Auto, choice);
+        let objects = planes_of(&scene, settings);
+        let total: usize = objects.iter().map(|(_, p)| p.planes() as usize).sum();
+        println!(
+            "budget {budget}: {}",
+            objects
+                .iter()
+                .map(|(_, p)| format!(
+                    "{} {} planes on {} leaves, worst {:.2} texels",
+                    p.object,
+                    p.planes(),
+                    p.leaves.len(),
+                    p.worst_error
+                ))
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+        // Every object keeps one plane, whatever the budget.
+        assert!(
+            total <= (budget as usize).max(objects.len()),
+            "{total} planes for budget {budget}"
+        );
+        for (depth, p) in &objects {
+            assert!(!p.leaves.is_empty(), "{} has no plane", p.object);
+            assert_eq!(p.dropped, 0, "{}: beams dropped", p.object);
+            let mut owners = vec![0u32; (size * size) as usize];
+            for leaf in &p.leaves {
+                let [x0, y0, x1, y1] = leaf.rect;
+                assert!(x0 < x1 && y0 < y1 && x1 <= size && y1 <= size, "{leaf:?}");
+                assert!(leaf.texels > 0, "a leaf without surface: {leaf:?}");
+                assert!(leaf.error.is_finite() && leaf.error >= 0.0, "{leaf:?}");
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        owners[(y * size + x) as usize] += 1;
+                    }
+                }
+            }
+            for (i, d) in depth.iter().enumerate() {
+                if *d < 1.0 {
+                    assert_eq!(
+                        owners[i], 1,
+                        "{}: texel {i} has {} planes",
+                        p.object, owners[i]
+                    );
+                } else {
+                    assert!(
+                        owners[i] <= 1,
+                        "{}: texel {i} has {} planes",
+                        p.object,
+                        owners[i]
+                    );
+                }
+            }
+            // With the budget to spare, every leaf over the tolerance is as small as
+            // leaves get.
+            if total + 3 <= budget as usize {
+                for leaf in p.leaves.iter().filter(|l| l.error > choice.tolerance) {
+                    assert_eq!(
+                        leaf.level, levels,
+                        "{}: {leaf:?} could have split",
+                        p.object
+                    );
+                }
+            }
+        }
+    }
+}

@@ -848,7 +848,7 @@ mod tests {
         assert!(
             configs[1..]
                 .iter()
-                .all(|c| c.settings.fitted.unwrap().budget == 256)
+                .all(|c| c.settings.fitted.unwrap().budget == PlaneChoice::default().budget)
         );
         assert!(
             configs[2].to_string().contains("planes auto 2 px"),

@@ -10,7 +10,7 @@
 
 mod common;
 
-use caustics::passes::{Method, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 use caustics::scene::Scene;
 use glam::{Vec3, Vec4};
 
@@ -88,15 +88,16 @@ fn check(plate_height: f32, what: &str) {
     let size = [128, 128];
     let expect = expected(&scene, size);
     for method in [Method::Planes, Method::ImageSpace] {
-        for planes in [1, 2, 16, 256] {
+        let even = [1, 2, 16, 256].map(Planes::Even);
+        for planes in even.into_iter().chain([Planes::Auto]) {
             let settings = Settings {
                 method,
-                planes,
-                fitted: None,
                 size,
                 texture_size: 512,
                 water_grid: 32,
-            };
+                ..Settings::default()
+            }
+            .with_planes(planes, PlaneChoice::default());
             let frame = common::render(&ctx, &scene, settings, 0.0);
             let (mut plate, mut floor, mut wrong) = (0, 0, 0);
             for (k, e) in expect.iter().enumerate() {

@@ -4,7 +4,7 @@
 
 mod common;
 
-use caustics::passes::{FrameInputs, Method, Settings};
+use caustics::passes::{FrameInputs, Method, PlaneChoice, Planes, Settings};
 use caustics::scene::Scene;
 
 fn settings(method: Method, planes: u32) -> Settings {
@@ -72,8 +72,14 @@ fn a_scene_with_nothing_under_the_water_renders_cleanly() {
     let text = caustics::scene::DEFAULT_SCENE;
     let scene = common::scene(&text[..text.find("[[objects]]").unwrap()]);
     assert!(scene.objects.is_empty());
-    for method in Method::ALL {
-        let frame = common::render(&ctx, &scene, settings(method, 4), 1.0);
+    let fitted = settings(Method::Planes, 4).with_planes(Planes::Auto, PlaneChoice::default());
+    for s in Method::ALL
+        .map(|m| settings(m, 4))
+        .into_iter()
+        .chain([fitted])
+    {
+        let method = format!("{} {}", s.method, s.planes_label());
+        let frame = common::render(&ctx, &scene, s, 1.0);
         assert!(frame.maps.is_empty());
         let lit = frame
             .image

@@ -5,6 +5,8 @@
 //!   once.
 //! - A water lens focusing on an oblique floor: peak and centroid as the reference's.
 //! - The leaves tile every texel with surface exactly once, within the budget.
+//! - The choice holds still while the water moves: the caustic maps change from frame to
+//!   frame no more than even planes' do.
 
 mod common;
 
@@ -102,28 +104,6 @@ fn an_oblique_floor_needs_one_fitted_plane_for_the_error_of_fifty_even_ones() {
     assert!(floor.beams <= triangles, "{} beams", floor.beams);
 }
 
-/// A spherical-cap lens in still water over a floor at its focus, seen at 45 degrees.
-const OBLIQUE_LENS: &str = r#"
-[camera]
-eye = [0.0, 1.2, 1.2]
-target = [0.0, -0.9, 0.0]
-fov_y_deg = 20.0
-
-[light]
-direction = [0.0, -1.0, 0.0]
-
-[water]
-size = [0.12, 0.12]
-eta = 1.333
-lenses = [{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }]
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [0.3, 0.3] }
-position = [0.0, DEPTH, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#;
-
 /// The peak of `I_c` over 2 x 2 blocks, and the centroid (texels) of `I_c` over the
 /// blocks above a tenth of it.
 fn spot(caustic: &[[f32; 2]], size: u32) -> (f64, [f64; 2]) {
@@ -147,14 +127,23 @@ fn spot(caustic: &[[f32; 2]], size: u32) -> (f64, [f64; 2]) {
 
 #[test]
 fn a_lens_over_an_oblique_floor_focuses_where_the_reference_does() {
+    // assets/oblique-lens.toml: a lens over a floor at 0.98 of its focal depth, where
+    // spherical aberration puts the brightest spot, seen at 45 degrees.
     let lens = caustics::scene::Lens {
         center: [0.0, 0.0],
         radius: 0.2,
         aperture: 0.04,
     };
-    // Spherical aberration puts the brightest spot about 2% short of the paraxial focus.
-    let depth = 0.98 * lens.focal_depth(1.333);
-    let scene = common::scene(&OBLIQUE_LENS.replace("DEPTH", &format!("{:.5}", -depth)));
+    let scene = Scene::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/oblique-lens.toml"
+    )))
+    .expect("assets/oblique-lens.toml loads");
+    let depth = -scene.desc.objects[0].position[1];
+    assert!(
+        (depth / lens.focal_depth(1.333) - 0.98).abs() < 1e-4,
+        "the asset's floor lies at {depth} m"
+    );
     let base = Settings {
         size: [64, 64],
         texture_size: 512,
@@ -294,4 +283,78 @@ fn the_leaves_tile_every_texel_with_surface_once_within_the_budget() {
             }
         }
     }
+}
+
+/// Relative L1 change of `I_c` between two caustic maps.
+fn change(a: &[[f32; 2]], b: &[[f32; 2]]) -> f64 {
+    let diff: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x[0] - y[0]).abs() as f64)
+        .sum();
+    let total: f64 = a.iter().map(|x| x[0].abs() as f64).sum();
+    diff / total.max(f64::MIN_POSITIVE)
+}
+
+/// The planes follow the surfaces, not the water: with the camera and sun still, the
+/// choice is the same every frame, and the caustic maps change from frame to frame no
+/// more than the water's motion changes 50 even planes' (a choice that jumped would add
+/// its own change on top).
+#[test]
+fn the_plane_choice_holds_still_while_the_water_moves() {
+    let scene = Scene::default_scene().unwrap();
+    let base = Settings {
+        size: [128, 128],
+        texture_size: 256,
+        ..Settings::default()
+    };
+    let ctx = common::context();
+    let times = [1.0, 1.0 + 1.0 / 60.0, 1.0 + 2.0 / 60.0];
+    let mut changes = Vec::new();
+    for settings in [
+        base.with_planes(Planes::Even(50), PlaneChoice::default()),
+        base.with_planes(Planes::Auto, PlaneChoice::default()),
+    ] {
+        let mut renderer = Renderer::new(&ctx, &scene, settings).expect("renderer");
+        let mut frames = Vec::new();
+        for t in times {
+            renderer.render(&ctx, &scene, t).expect("frame");
+            let maps = caustics::output::read_object_maps(&ctx, &renderer).expect("maps");
+            let planes = renderer.fitted_planes(&ctx).transpose().expect("planes");
+            frames.push((maps, planes));
+        }
+        renderer.destroy(&ctx);
+        if let Some(first) = &frames[0].1 {
+            for (_, later) in &frames[1..] {
+                let later = later.as_ref().unwrap();
+                for (a, b) in first.iter().zip(later) {
+                    let rects = |p: &caustics::passes::caustic_map::ObjectPlanes| {
+                        p.leaves
+                            .iter()
+                            .map(|l| (l.rect, l.layers))
+                            .collect::<Vec<_>>()
+                    };
+                    assert_eq!(rects(a), rects(b), "{}: the planes changed", a.object);
+                }
+            }
+        }
+        let mut worst = 0.0f64;
+        for pair in frames.windows(2) {
+            for (a, b) in pair[0].0.iter().zip(&pair[1].0) {
+                worst = worst.max(change(&a.caustic, &b.caustic));
+            }
+        }
+        println!(
+            "{:>12}: frame-to-frame change of I_c up to {worst:.4}",
+            settings.planes_label()
+        );
+        changes.push(worst);
+    }
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        changes[1] <= 1.25 * changes[0],
+        "fitted planes change {} from frame to frame, 50 even planes {}",
+        changes[1],
+        changes[0]
+    );
 }

@@ -1,10 +1,10 @@
-//! Where such methods fail: one plane or 256, flat water, waves, and a steep wave that
-//! focuses inside the teapot. Every target must stay finite (no NaN, no Inf), and the
+//! Where such methods fail: one plane or 256, fitted planes at any tolerance, flat water,
+//! waves, and a steep wave that focuses inside the teapot. Every target must stay finite (no NaN, no Inf), and the
 //! caustic map must keep its flux finite and positive.
 
 mod common;
 
-use caustics::passes::Settings;
+use caustics::passes::{PlaneChoice, Planes, Settings};
 
 #[test]
 fn every_target_stays_finite_for_any_plane_count_and_water() {
@@ -15,14 +15,24 @@ fn every_target_stays_finite_for_any_plane_count_and_water() {
         ("steep", common::STEEP_WAVE),
     ] {
         let scene = common::default_with_waves(waves);
-        for planes in [1, 2, 5, 50, 256] {
+        let even = [1, 2, 5, 50, 256].map(|n| (Planes::Even(n), PlaneChoice::default()));
+        // Fitted planes at a fine, the default and a coarse tolerance.
+        let fitted = [0.1, 0.5, 4.0].map(|tolerance| {
+            let choice = PlaneChoice {
+                tolerance,
+                ..PlaneChoice::default()
+            };
+            (Planes::Auto, choice)
+        });
+        for (planes, choice) in even.into_iter().chain(fitted) {
             let settings = Settings {
-                planes,
                 size: [64, 64],
                 texture_size: 96,
                 water_grid: 24,
                 ..Settings::default()
-            };
+            }
+            .with_planes(planes, choice);
+            let planes = settings.planes_label();
             let frame = common::render(&ctx, &scene, settings, 1.3);
             for m in &frame.maps {
                 let what = format!("{water} water, {planes} planes, {}", m.name);

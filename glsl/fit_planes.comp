@@ -5,12 +5,12 @@
 // - FIT_MERGE: per node of level pc.indices.y, its four children's sums, moved into its
 //   own coordinates, and its plane;
 // - FIT_RESIDUAL: per finest node, the worst |z' - plane| of every node above it;
-// - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, the leaf
-//   of the largest error (in texels, plane_error_texels) is split while it exceeds the
-//   tolerance (pc.indices.z, float bits) and the frame's planes stay within the budget
-//   (pc.indices.y); a finest leaf is sliced into one more plane across v_r instead
-//   (layer_plane). Each leaf lies on its fitted plane or on one across v_r, whichever
-//   errs less;
+// - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, while
+//   leaves exceed the tolerance (pc.indices.z, float bits; errors in texels,
+//   plane_error_texels) and the frame's planes stay within the budget (pc.indices.y),
+//   the leaf whose split takes the most error off the most texels per plane is split;
+//   a finest leaf is sliced into one more plane across v_r instead (layer_plane). Each
+//   leaf lies on its fitted plane or on one across v_r, whichever errs less;
 // - FIT_DRAWS: per object, the indirect draw of its beam list (fitted_beams.comp counts
 //   the beams; the list holds pc.indices.w).
 // Cells and residuals dispatch an invocation per finest node (x) and object (y).
@@ -145,9 +145,9 @@ void main() {
 #endif
 
 #ifdef FIT_SELECT
-// One invocation of the 64 chooses (the others return at once). The frontier: the
-// current leaves, each with its error (-1 where no step improves it) and the planes its
-// next step adds, kept here so that each step's search reads no node.
+// One invocation chooses. The frontier: the current leaves, each with its step's
+// priority (-1 where none is due) and the planes the step adds, kept here so that each
+// step's search reads no node.
 shared uint frontier[MAX_PLANE_BUDGET];
 shared float frontier_error[MAX_PLANE_BUDGET];
 shared uint frontier_cost[MAX_PLANE_BUDGET];
@@ -174,15 +174,40 @@ uint child(uint node, uint c) {
     return o * FIT_NODES + node_index(s.z + 1u, xy);
 }
 
+// A node's error on the better of its fitted plane and one plane across v_r, and
+// which (`sliced`). A fit the sunlight grazes (within 8.6 degrees) turns each beam into
+// a long sliver across its texels, drawn whole and kept only inside them: a plane
+// across v_r costs less there, and errs less where a steep fit spans a depth jump.
+float node_choice(uint node, out bool sliced) {
+    PlaneNode n = nodes[node];
+    ObjectFrame f = objects[node / FIT_NODES];
+    float fitted = fitted_error(f, n);
+    float across = sliced_error(f, n, 1u);
+    vec3 normal;
+    float depth;
+    node_plane(f, n, normal, depth);
+    bool grazed = abs(dot(normal, frame.t_mean.xyz)) < 0.15;
+    sliced = across < fitted || grazed;
+    return sliced ? across : fitted;
+}
+
 // The planes a step on node adds: splitting a node into its children with surface, or
-// one more layer for a finest node. Its error afterwards, through `after` (for a
-// finest node; -1 where nothing improves it).
+// one more layer for a finest node; its error afterwards through `after` (its
+// children's, weighted by their texels; -1 where nothing improves a finest node).
 uint step_cost(uint node, uint levels, out float after) {
     PlaneNode n = nodes[node];
     after = -1.0;
     if (n.state.z < levels) {
         uint children = 0u;
-        for (uint c = 0u; c < 4u; ++c) children += nodes[child(node, c)].m0.x > 0.0 ? 1u : 0u;
+        after = 0.0;
+        for (uint c = 0u; c < 4u; ++c) {
+            uint k = child(node, c);
+            if (!(nodes[k].m0.x > 0.0)) continue;
+            children++;
+            bool sliced;
+            after += node_choice(k, sliced) * nodes[k].m0.x;
+        }
+        after /= n.m0.x;
         return children - 1u;
     }
     uint layers = uint(n.m1.w);
@@ -193,28 +218,29 @@ uint step_cost(uint node, uint levels, out float after) {
     return 1u;
 }
 
-// Puts a node with surface on the frontier at slot i, on the better of its fitted plane
-// and one plane across v_r (steep fits, across a depth jump, place beams worst).
-void put(uint i, uint node, uint levels, float tolerance) {
+// How much a step on node is worth: the error it takes off, times the texels it takes
+// it off, per plane it adds (so that a floor split off a wall goes before a curved
+// spout that stays over the tolerance); -1 for a node within the tolerance or one no
+// step improves. A step that improves nothing still goes, last, while the budget lasts.
+float priority(uint node, uint cost, float after, float tolerance) {
     PlaneNode n = nodes[node];
-    ObjectFrame f = objects[node / FIT_NODES];
-    float fitted = fitted_error(f, n);
-    float across = sliced_error(f, n, 1u);
-    // A fit the sunlight grazes (within 8.6 degrees) turns each beam into a long sliver
-    // across its texels, drawn whole and kept only inside them: planes across v_r cost
-    // less there, and err less where it is a steep fit across a depth jump.
-    vec3 normal;
-    float depth;
-    node_plane(f, n, normal, depth);
-    bool grazed = abs(dot(normal, frame.t_mean.xyz)) < 0.15;
-    bool sliced = across < fitted || grazed;
+    if (n.fit.w <= tolerance || !(after >= 0.0)) return -1.0;
+    float gain = max(n.fit.w - after, 0.0) * n.m0.x / float(cost + 1u);
+    return gain + 1e-6 * n.fit.w;
+}
+
+// Puts a node with surface on the frontier at slot i, on the better of its fitted plane
+// and one plane across v_r.
+void put(uint i, uint node, uint levels, float tolerance) {
+    bool sliced;
+    float e = node_choice(node, sliced);
     nodes[node].m1.w = sliced ? 1.0 : 0.0;
-    nodes[node].fit.w = sliced ? across : fitted;
+    nodes[node].fit.w = e;
     frontier[i] = node;
     float after;
-    frontier_cost[i] = step_cost(node, levels, after);
-    bool finest = n.state.z >= levels;
-    frontier_error[i] = finest && !(after >= 0.0) ? -1.0 : nodes[node].fit.w;
+    uint cost = step_cost(node, levels, after);
+    frontier_cost[i] = cost;
+    frontier_error[i] = priority(node, cost, after, tolerance);
 }
 
 void main() {
@@ -233,15 +259,16 @@ void main() {
         }
     }
     // Every object with surface keeps its root, whatever the budget. While a leaf is over
-    // the tolerance, the worst one whose step fits the budget is split (or, at the finest
-    // level, sliced into one more layer across v_r: a depth jump no plane fits).
+    // the tolerance, the one whose step is worth most and fits the budget is split (or,
+    // at the finest level, sliced into one more layer across v_r: a depth jump no plane
+    // fits).
     for (uint step = 0u; step < 4u * MAX_PLANE_BUDGET; ++step) {
         int best = -1;
-        float worst = tolerance;
+        float most = 0.0;
         for (uint i = 0u; i < count; ++i) {
             float e = frontier_error[i];
-            if (e <= worst || planes + frontier_cost[i] > budget) continue;
-            worst = e;
+            if (e <= most || planes + frontier_cost[i] > budget) continue;
+            most = e;
             best = int(i);
         }
         if (best < 0) break;
@@ -255,8 +282,9 @@ void main() {
             nodes[node].m1.w = float(layers == 0u ? 2u : layers + 1u);
             nodes[node].fit.w = after;
             float next;
-            frontier_cost[best] = step_cost(node, levels, next);
-            frontier_error[best] = next >= 0.0 ? after : -1.0;
+            uint next_cost = step_cost(node, levels, next);
+            frontier_cost[best] = next_cost;
+            frontier_error[best] = priority(node, next_cost, next, tolerance);
             continue;
         }
         nodes[node].state.x = NODE_SPLIT;

@@ -123,12 +123,12 @@ impl Series {
     /// `planes`, `planes, no shadows` in words: the legend's label.
     fn label(self) -> String {
         let method = match self.method {
-            Method::Planes => "paper: reference planes",
-            Method::ImageSpace => "image-space caustic mapping",
+            Method::Planes => "planes (the paper's)",
+            Method::ImageSpace => "image-space",
         };
         let fitted = self
             .tolerance
-            .map_or_else(String::new, |t| format!(", fitted planes auto {t} px"));
+            .map_or_else(String::new, |t| format!(", fitted {t} px"));
         let no_shadows = if self.shadows { "" } else { ", no shadows" };
         format!("{method}{fitted}{no_shadows}")
     }
@@ -428,7 +428,7 @@ where
             front.iter().map(|&i| pts[i]),
             black.stroke_width(1),
         ))?
-        .label("Pareto front (ringed): nothing both faster and more accurate")
+        .label("Pareto front (ringed): none faster and more accurate")
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], black.stroke_width(1)));
     for &i in &front {
         chart.draw_series([Circle::new(pts[i], 8, black.stroke_width(1))])?;
@@ -447,14 +447,14 @@ where
                     xy.iter()
                         .map(|p| EmptyElement::at(*p) + Rectangle::new([(-5, -5), (5, 5)], style)),
                 )?
-                .label(format!("{}: tolerance beside each point", series.label()))
+                .label(series.label())
                 .legend(move |(x, y)| {
                     EmptyElement::at((x, y)) + Rectangle::new([(4, -5), (14, 5)], style)
                 });
         } else {
             chart
                 .draw_series(xy.iter().map(|p| series.dot(*p, 5)))?
-                .label(format!("{}: N beside each point", series.label()))
+                .label(format!("{}, N beside each point", series.label()))
                 .legend(move |(x, y)| series.dot((x + 9, y), 5));
         }
         let font = ("sans-serif", 12).into_font().color(&colour);
@@ -463,7 +463,12 @@ where
             EmptyElement::at(*xy) + Text::new(series.tag(p), (7, -14 - up), font.clone())
         }))?;
     }
-    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    // Where each panel's points leave room.
+    let position = match q {
+        Quantity::Caustic => SeriesLabelPosition::LowerLeft,
+        Quantity::Flip => SeriesLabelPosition::UpperRight,
+    };
+    legend(&mut chart, position)?;
     Ok(())
 }
 
@@ -693,9 +698,9 @@ mod tests {
         assert_eq!(
             labels,
             [
-                "paper: reference planes",
-                "paper: reference planes, no shadows",
-                "image-space caustic mapping, no shadows",
+                "planes (the paper's)",
+                "planes (the paper's), no shadows",
+                "image-space, no shadows",
             ]
         );
         // One colour per method.
@@ -724,10 +729,10 @@ mod tests {
         assert_eq!(
             labels,
             [
-                "paper: reference planes",
-                "paper: reference planes, fitted planes auto 0.5 px",
-                "paper: reference planes, fitted planes auto 2 px",
-                "image-space caustic mapping, fitted planes auto 0.5 px",
+                "planes (the paper's)",
+                "planes (the paper's), fitted 0.5 px",
+                "planes (the paper's), fitted 2 px",
+                "image-space, fitted 0.5 px",
             ]
         );
         assert_eq!(groups[0].1.len(), 2, "the even counts alone on the line");

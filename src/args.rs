@@ -90,6 +90,19 @@ pub struct ReferenceArgs {
     pub out: PathBuf,
 }
 
+/// How a sweep's `auto` points choose their planes (bench and accuracy).
+#[derive(Args)]
+pub struct FittedSweepArgs {
+    /// Tolerances (texels) the auto planes are swept at.
+    #[arg(long, value_name = "TEXELS,..", value_delimiter = ',', default_value = "0.5",
+          allow_negative_numbers = true, value_parser = parse_tolerance)]
+    pub plane_tolerance: Vec<f32>,
+    /// The auto planes' budget: the most planes a frame holds, over all objects.
+    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
+          value_parser = parse_budget())]
+    pub plane_budget: u32,
+}
+
 #[derive(Args)]
 #[command(mut_arg("device", |a| a.help("Use the Vulkan device whose name contains NAME")))]
 pub struct AccuracyArgs {
@@ -107,14 +120,8 @@ pub struct AccuracyArgs {
         default_value = "1,2,5,10,20,50,auto"
     )]
     pub planes: Vec<Planes>,
-    /// Tolerances (texels) the auto planes are swept at.
-    #[arg(long, value_name = "TEXELS,..", value_delimiter = ',', default_value = "0.5",
-          allow_negative_numbers = true, value_parser = parse_tolerance)]
-    pub plane_tolerance: Vec<f32>,
-    /// The auto planes' budget: the most planes a frame holds, over all objects.
-    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
-          value_parser = parse_budget())]
-    pub plane_budget: u32,
+    #[command(flatten)]
+    pub fitted: FittedSweepArgs,
     /// Caustic methods to compare.
     #[arg(long, value_name = "METHOD,..", value_delimiter = ',', default_value = "planes,image-space",
           value_parser = parse_method)]
@@ -178,14 +185,8 @@ pub struct BenchArgs {
         default_value = "1,2,5,10,20,50,100,200,auto"
     )]
     pub planes: Vec<Planes>,
-    /// Tolerances (texels) the auto planes are swept at.
-    #[arg(long, value_name = "TEXELS,..", value_delimiter = ',', default_value = "0.5",
-          allow_negative_numbers = true, value_parser = parse_tolerance)]
-    pub plane_tolerance: Vec<f32>,
-    /// The auto planes' budget: the most planes a frame holds, over all objects.
-    #[arg(long, value_name = "PLANES", default_value_t = PlaneChoice::default().budget,
-          value_parser = parse_budget())]
-    pub plane_budget: u32,
+    #[command(flatten)]
+    pub fitted: FittedSweepArgs,
     /// Output sizes to sweep, WIDTHxHEIGHT.
     #[arg(long, value_name = "WxH,..", value_delimiter = ',', default_value = "512x512", value_parser = parse_size)]
     pub size: Vec<[u32; 2]>,
@@ -614,8 +615,8 @@ impl BenchArgs {
             water_grids: self.water_grid.clone(),
             methods: self.method.clone(),
             planes: self.planes.clone(),
-            tolerances: self.plane_tolerance.clone(),
-            budget: self.plane_budget,
+            tolerances: self.fitted.plane_tolerance.clone(),
+            budget: self.fitted.plane_budget,
             shadows: !self.no_shadows,
         }
     }
@@ -660,8 +661,8 @@ impl AccuracyArgs {
             settings,
             time: self.frame.time,
             planes: self.planes.clone(),
-            tolerances: self.plane_tolerance.clone(),
-            budget: self.plane_budget,
+            tolerances: self.fitted.plane_tolerance.clone(),
+            budget: self.fitted.plane_budget,
             methods: self.method.clone(),
             shadows: self.shadows(),
             filter: self.filter,

@@ -387,6 +387,8 @@ where
     let pts = pareto_points(report, q);
     let (xlo, xhi) = log_range(pts.iter().map(|p| p.0));
     let (ylo, yhi) = log_range(pts.iter().map(|p| p.1));
+    // Room below the points for the legend: its lower half of the (log) range.
+    let ylo = ylo * (ylo / yhi);
     let (title, y_desc) = match q {
         Quantity::Caustic => (
             format!(
@@ -463,12 +465,7 @@ where
             EmptyElement::at(*xy) + Text::new(series.tag(p), (7, -14 - up), font.clone())
         }))?;
     }
-    // Where each panel's points leave room.
-    let position = match q {
-        Quantity::Caustic => SeriesLabelPosition::LowerLeft,
-        Quantity::Flip => SeriesLabelPosition::UpperRight,
-    };
-    legend(&mut chart, position)?;
+    legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
     Ok(())
 }
 

@@ -42,7 +42,9 @@ pub const FIT_MAX_LAYERS: u32 = 16;
 /// `FIT_MAX_LEVELS`).
 pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
 
-/// Most fitted planes a frame may hold, over all objects (`--plane-budget`).
+/// Most fitted planes a frame may hold, over all objects (`--plane-budget`): the
+/// choice keeps one frontier entry per plane in workgroup memory, and with budgets over
+/// 512 lavapipe chose wrong planes (cause not found).
 pub const MAX_PLANE_BUDGET: u32 = 512;
 
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).

@@ -202,10 +202,7 @@ fn render_frame(
             p.worst_error,
             p.beams,
             if p.dropped > 0 {
-                format!(
-                    ", {} dropped (the list is full: lower --water-grid)",
-                    p.dropped
-                )
+                format!(", {} dropped: the beam list is full", p.dropped)
             } else {
                 String::new()
             }

@@ -358,3 +358,27 @@ fn the_plane_choice_holds_still_while_the_water_moves() {
         changes[0]
     );
 }
+
+/// A coarse water grid's beams are wide and land on many leaves: none is dropped for
+/// want of room in the beam list.
+#[test]
+fn wide_beams_of_a_coarse_grid_all_find_room() {
+    let scene = Scene::default_scene().unwrap();
+    for water_grid in [2, 3, 8] {
+        let settings = Settings {
+            texture_size: 256,
+            size: [64, 64],
+            water_grid,
+            ..Settings::default()
+        }
+        .with_planes(Planes::Auto, PlaneChoice::default());
+        for (_, p) in planes_of(&scene, settings) {
+            println!(
+                "grid {water_grid}: {} {} beams listed, {} dropped",
+                p.object, p.beams, p.dropped
+            );
+            assert!(p.beams > 0, "grid {water_grid}: {} lists no beam", p.object);
+            assert_eq!(p.dropped, 0, "grid {water_grid}: {}", p.object);
+        }
+    }
+}

@@ -662,7 +662,7 @@ impl State {
             .flatten()
             .map(|p| ui::ChosenPlanes {
                 object: p.object.clone(),
-                planes: p.leaves.len(),
+                planes: p.planes() as usize,
                 worst_error: p.worst_error,
                 dropped: p.dropped,
             })

@@ -11,15 +11,17 @@
 //!    depth texture, down to nodes of 8 x 8 texels. Each node holds the least-squares
 //!    plane of its surface texels (sums per finest node, merged up the levels) and its
 //!    worst residual. One invocation then chooses the leaves over all objects: from the
-//!    roots, it splits the leaf of the largest error while that exceeds the tolerance
-//!    and the frame's planes stay within the budget. Each leaf lies on its fitted plane
-//!    or on a plane across `v_r` through its depth range, whichever errs less (a steep
-//!    fit across a depth jump places beams worst). A finest leaf over the tolerance is
-//!    sliced instead into more planes across `v_r`, each owning its slab's texels as
-//!    the paper's planes do (a spout in front of the body).
+//!    roots, while leaves exceed the tolerance and the frame's planes stay within the
+//!    budget, it splits the leaf whose split takes the most error off the most texels
+//!    per plane it adds (a floor off its walls before a curved spout that stays over
+//!    the tolerance however fine). Each leaf lies on its fitted plane or on a plane
+//!    across `v_r` through its depth range, whichever errs less (a steep fit across a
+//!    depth jump places beams worst; a fit the sunlight grazes makes slivers). A finest
+//!    leaf over the tolerance is sliced instead into more planes across `v_r`, each
+//!    owning its slab's texels as the paper's planes do (a spout in front of the body).
 //! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): per water triangle, a walk down
-//!    each object's tree to the leaves its beam lands on; (triangle, leaf) goes on the
-//!    object's list.
+//!    each object's tree to the leaves its beam lands on, culled by the depths each
+//!    subtree's planes take over its texels; (triangle, leaf) goes on the object's list.
 //! 3. per object, one indirect draw of its list (`glsl/caustic.vert` with
 //!    `FITTED_PLANES`): each beam meets its leaf's plane, eq. 3 takes the cross-section
 //!    on that plane, and the fragment shader keeps the texels of the leaf's rect that
@@ -178,7 +180,12 @@ pub(super) fn plan(
 ) -> anyhow::Result<BufferPlan> {
     let grid = settings.water_grid as u64;
     let triangles = 2 * (grid - 1).pow(2);
-    let per_object = (cap / objects / ENTRY_BYTES).min(triangles * ENTRIES_PER_TRIANGLE);
+    // A coarse grid's beams are wide and land on many leaves: room for each on every
+    // plane (twice, clipped), up to 64k entries.
+    let budget = settings.fitted.unwrap_or_default().budget as u64;
+    let wide = (triangles * 2 * budget).min(1 << 16);
+    let per_object =
+        (cap / objects / ENTRY_BYTES).min((triangles * ENTRIES_PER_TRIANGLE).max(wide));
     anyhow::ensure!(
         per_object >= triangles,
         "the fitted planes' beam lists ({triangles} water triangles x {objects} objects) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",

@@ -152,15 +152,6 @@ shared uint frontier[MAX_PLANE_BUDGET];
 shared float frontier_error[MAX_PLANE_BUDGET];
 shared uint frontier_cost[MAX_PLANE_BUDGET];
 
-// A node's error in texels with its fitted plane: its worst residual, as
-// plane_error_texels counts it.
-float fitted_error(ObjectFrame f, PlaneNode n) {
-    vec3 normal;
-    float depth;
-    node_plane(f, n, normal, depth);
-    return plane_error_texels(f, normal, uintBitsToFloat(n.state.y));
-}
-
 // A node's error in texels sliced into `layers` planes across v_r.
 float sliced_error(ObjectFrame f, PlaneNode n, uint layers) {
     return plane_error_texels(f, f.v.xyz, 0.5 * (n.m2.w - n.m2.z) / float(layers));
@@ -181,11 +172,12 @@ uint child(uint node, uint c) {
 float node_choice(uint node, out bool sliced) {
     PlaneNode n = nodes[node];
     ObjectFrame f = objects[node / FIT_NODES];
-    float fitted = fitted_error(f, n);
-    float across = sliced_error(f, n, 1u);
     vec3 normal;
     float depth;
     node_plane(f, n, normal, depth);
+    // Its fitted plane's error: its worst residual, as plane_error_texels counts it.
+    float fitted = plane_error_texels(f, normal, uintBitsToFloat(n.state.y));
+    float across = sliced_error(f, n, 1u);
     bool grazed = abs(dot(normal, frame.t_mean.xyz)) < 0.15;
     sliced = across < fitted || grazed;
     return sliced ? across : fitted;

@@ -14,8 +14,8 @@
 // With FITTED_PLANES the plane is the listed beam's leaf of the object's quadtree of
 // fitted planes (fitted.rs), one draw per object: the receiver is that plane, tilted as
 // the surface is, and eq. 3 takes the cross-section on it (`caustic_corner` on a
-// surface, or a plane across v_r for a sliced leaf's layer); the fragment shader keeps
-// the leaf's texels (in the layer's slab).
+// surface, or a plane across v_r for a sliced leaf's layer), at the depth of its leaf
+// key, which the depth test == keeps to the leaf's texels (in the layer's slab).
 #ifndef FITTED_PLANES
 #define PLANES_METHOD
 #endif
@@ -23,10 +23,6 @@
 
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
 layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
-#ifdef FITTED_PLANES
-layout(location = 2) flat out ivec4 leaf_rect;    // the leaf's texels [x0, x1) x [y0, y1)
-layout(location = 3) flat out vec2 leaf_depths;   // the z' it owns there: [lo, hi)
-#endif
 
 // A triangle outside the clip volume: no fragments.
 const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
@@ -70,16 +66,17 @@ void main() {
 #ifdef FITTED_PLANES
     uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
     uint entry = listed.x;
-    PlaneNode leaf = nodes[o * FIT_NODES + (listed.y & 0xffffu)];
+    uint slot = listed.y & 0xffffu, layer = listed.y >> 16;
+    PlaneNode leaf = nodes[fitted_leaves[slot]];
     uint layers = uint(leaf.m1.w);
-    leaf_rect = rect_of(leaf);
+    float key = leaf_key(slot, layer);
     // A fitted plane lies on the surface; a sliced leaf's planes lie across v_r.
     bool ON_SURFACE = layers == 0u;
     if (ON_SURFACE) {
         node_plane(f, leaf, normal, depth);
-        leaf_depths = vec2(-1e30, 1e30);
     } else {
-        layer_plane(f, leaf, listed.y >> 16, layers, normal, depth, leaf_depths);
+        vec2 range;
+        layer_plane(f, leaf, layer, layers, normal, depth, range);
     }
 #else
     uint k = pc.indices.y;
@@ -130,6 +127,10 @@ void main() {
         intensity = cic[c];
         plane_irradiance = cirr[c];
     }
+#ifdef FITTED_PLANES
+    gl_Position = vec4(2.0 * tex - 1.0, key, 1.0);
+#else
     // Depth 1 is the depth texture's "no surface": the depth test (!=) rejects those texels.
     gl_Position = vec4(2.0 * tex - 1.0, 1.0, 1.0);
+#endif
 }

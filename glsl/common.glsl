@@ -109,8 +109,6 @@ struct PlaneNode {
     vec4 m2;      // sums of u z', w z'; z' min, z' max
     vec4 fit;     // a, b, c of the plane; w: its error in texels (the leaf choice writes it)
     uvec4 state;  // x: NODE_*, y: worst |z' - plane| as float bits, z: level, w: x | y << 16
-    vec4 reach;   // xy: the z' the planes of the leaves under it take over their texels
-                  // (the leaf choice writes it)
 };
 const uint NODE_NONE = 0u;   // no surface, or under a leaf: nothing drawn on its plane
 const uint NODE_SPLIT = 1u;  // its children are (or hold) leaves
@@ -124,11 +122,33 @@ layout(set = PASS_SET, binding = BINDING_PLANE_NODES, std430) buffer PlaneNodes 
 layout(set = PASS_SET, binding = BINDING_FITTED_BEAMS, std430) BEAM_ACCESS buffer FittedBeams { uvec2 fitted_beams[]; };
 layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffer FittedDraws { uvec4 fitted_draws[]; };
 // Per object: x leaves, y the worst leaf's error in texels (float bits), z beams listed,
-// w beams dropped for want of room.
+// w beams dropped for want of room. Then, over all objects: where the refracted light
+// leaves the water (light_bounds[0] and [1]: order_key of the least and greatest of its
+// slope t.xz / -t.y and of the water's height), the beam lists' dispatch (a leaf a
+// workgroup), the leaf keys' draw (a rect a leaf), and the leaves chosen (nodes, object
+// o's from o * FIT_NODES), by slot.
 #ifndef WRITES_PLANE_STATS
 readonly
 #endif
-layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats { uvec4 plane_stats[]; };
+layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats {
+    uvec4 plane_stats[MAX_OBJECTS];
+    uvec4 light_bounds[2];
+    uvec4 list_dispatch;
+    uvec4 key_draw;
+    uint fitted_leaves[];
+};
+
+// The depth that keys a leaf's slot and layer (leaf_keys.frag writes it per texel, a
+// beam drawn on it is kept where it is the same): exact in a 16-bit depth, and below
+// the clear value 1 (no surface).
+float leaf_key(uint slot, uint layer) { return float(slot * FIT_MAX_LAYERS + layer + 1u) / 65535.0; }
+
+// Keys whose unsigned order is the floats' order, for atomicMin and atomicMax.
+uint order_key(float x) {
+    uint b = floatBitsToUint(x);
+    return (b & 0x80000000u) != 0u ? ~b : b | 0x80000000u;
+}
+float from_order_key(uint k) { return uintBitsToFloat((k & 0x80000000u) != 0u ? k & 0x7fffffffu : ~k); }
 
 // Levels below the root: as many as keep a node FIT_MIN_TEXELS texels a side.
 uint fit_levels() {
@@ -257,6 +277,9 @@ uint planes() { return frame.counts.x; }
 bool caustics_on() { return frame.toggles.x != 0u; }
 bool refraction_on() { return frame.toggles.y != 0u; }
 bool shadows_on() { return frame.toggles.z != 0u; }
+// The fitted planes' beam lists take every water triangle for every leaf (tests check
+// the lists' culling against it).
+bool full_walk() { return frame.toggles.w != 0u; }
 
 vec3 to_box(vec4 a, vec4 b, vec4 v, vec4 extent, vec3 p) {
     return (vec3(dot(p, a.xyz), dot(p, b.xyz), dot(p, v.xyz)) - vec3(a.w, b.w, v.w)) / extent.xyz;

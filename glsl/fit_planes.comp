@@ -59,7 +59,6 @@ void main() {
     }
     n.state = uvec4(NODE_NONE, 0u, levels, xy.x | (xy.y << 16));
     n.fit = vec4(solve_fit(n), 0.0);
-    n.reach = vec4(1e30, -1e30, 0.0, 0.0);
     nodes[o * FIT_NODES + node_index(levels, xy)] = n;
 }
 #endif
@@ -101,7 +100,6 @@ void main() {
     }
     n.state = uvec4(NODE_NONE, 0u, l, xy.x | (xy.y << 16));
     n.fit = vec4(solve_fit(n), 0.0);
-    n.reach = vec4(1e30, -1e30, 0.0, 0.0);
     nodes[o * FIT_NODES + node_index(l, xy)] = n;
 }
 #endif
@@ -295,20 +293,14 @@ void main() {
         uint node = frontier[i];
         uint o = node / FIT_NODES;
         nodes[node].state.x = NODE_LEAF;
-        // The depths its planes take over its texels, for the walk's culling above it.
-        PlaneNode n = nodes[node];
-        vec2 reach = n.m2.zw;
-        if (n.m1.w < 0.5) reach = n.fit.z + vec2(-1.0, 1.0) * (abs(n.fit.x) + abs(n.fit.y));
-        uvec2 xy = uvec2(n.state.w & 0xffffu, n.state.w >> 16);
-        for (uint l = n.state.z; l > 0u; --l) {
-            xy >>= 1;
-            uint parent = o * FIT_NODES + node_index(l - 1u, xy);
-            vec4 r = nodes[parent].reach;
-            nodes[parent].reach.xy = vec2(min(r.x, reach.x), max(r.y, reach.y));
-        }
+        fitted_leaves[i] = node;
         plane_stats[o].x += max(uint(nodes[node].m1.w), 1u);
         plane_stats[o].y = max(plane_stats[o].y, floatBitsToUint(nodes[node].fit.w));
     }
+    list_dispatch = uvec4(count, FIT_LIST_CHUNKS, 1u, 0u);
+    key_draw = uvec4(6u * count, 1u, 0u, 0u);
+    light_bounds[0] = uvec4(0xffffffffu);
+    light_bounds[1] = uvec4(0u);
 }
 #endif
 

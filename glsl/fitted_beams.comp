@@ -1,16 +1,40 @@
 #version 450
-// Fitted planes, the beam lists: for one water triangle of object pc.indices.x, every
-// leaf plane (each layer of a sliced leaf) where its beam lands within the leaf's texels. The walk descends the
-// object's quadtree only into nodes that the beam's footprint over the depths its
-// leaves' planes take (planes across v_r at the nearest and farthest) touches. Each (triangle, leaf) goes on the object's list (room for
-// pc.indices.w), twice where the plane meets the beam partly above the water. The
-// dispatch may be two-dimensional.
+// Fitted planes, the beam lists, in two steps (one source, one define each):
+// - LIGHT_BOUNDS: per water vertex (pc.indices.y of them), the slope t.xz / -t.y of its
+//   refracted light ray and its height, into the frame's least and greatest
+//   (light_bounds);
+// - otherwise, per leaf (FIT_LIST_CHUNKS workgroups each): the water triangles whose
+//   beams can land on its texels, found by following the leaf's corners back up to the
+//   water within those bounds (water_cells). Each (triangle, leaf) whose beam lands
+//   within the leaf's texels goes on the leaf's object's list (room for pc.indices.w),
+//   for each layer of a sliced leaf, twice where the plane meets the beam partly above
+//   the water. The water has pc.indices.y cells a side, two triangles each.
 #define WRITES_BEAM_LISTS
 #define WRITES_PLANE_STATS
 #define FITTED_PLANES
 #include "common.glsl"
 
 layout(local_size_x = 64) in;
+
+#ifdef LIGHT_BOUNDS
+void main() {
+    uint i = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
+        + gl_GlobalInvocationID.x;
+    if (i >= pc.indices.y) return;
+    vec3 p = water_vertices[2u * i].xyz;
+    vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
+    // A ray running along the water has no bounded slope: the bounds then hold the
+    // largest floats, and every leaf takes the whole water.
+    vec2 m = t.xz / max(-t.y, 1e-6);
+    uvec3 key = uvec3(order_key(m.x), order_key(m.y), order_key(p.y));
+    atomicMin(light_bounds[0].x, key.x);
+    atomicMin(light_bounds[0].y, key.y);
+    atomicMin(light_bounds[0].z, key.z);
+    atomicMax(light_bounds[1].x, key.x);
+    atomicMax(light_bounds[1].y, key.y);
+    atomicMax(light_bounds[1].z, key.z);
+}
+#else
 
 // Texels of slack around a footprint: the one-texel splat of a beam under a texel lands
 // on the texel centre nearest its centroid.
@@ -21,94 +45,142 @@ bool touches(vec2 lo, vec2 hi, ivec4 r) {
     return all(lessThanEqual(lo - MARGIN, vec2(r.zw))) && all(greaterThanEqual(hi + MARGIN, vec2(r.xy)));
 }
 
-// The beam's footprint across v_r, in texels, between normalised depths z0 and z1: the
-// box around its intersection triangles with the planes across v_r at both (the beam
-// between them lies in their hull). Corner i's texel position is affine in the depth,
-// c[i] + z d[i] (see main).
-void footprint(vec2 c[3], vec2 d[3], float z0, float z1, out vec2 lo, out vec2 hi) {
-    lo = vec2(1e30);
-    hi = vec2(-1e30);
-    for (int i = 0; i < 3; ++i) {
-        vec2 a = c[i] + z0 * d[i], b = c[i] + z1 * d[i];
-        lo = min(lo, min(a, b));
-        hi = max(hi, max(a, b));
+float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
+float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
+
+// How far (metres, in x and z) a point of a beam's triangle on the plane
+// dot(x, normal) = depth (over depths `depths`) may lie off the positive combinations
+// of its rays from its water triangle (see water_cells), or -1 where it is not bounded.
+// Rays are p + u (m, -1) for slopes m within the frame's bounds. Where each water
+// triangle lies on one side of the plane, every corner meets it at u of one sign: none.
+// A water triangle the plane passes through has its corners within diam of the plane,
+// so they meet it within u = diam / |normal . (m, -1)|, of either sign, and the part of
+// the triangle below the water lies off the positive combinations by at most that
+// times the spread of the slopes. A plane some ray runs along: not bounded.
+vec2 off_rays(vec3 normal, vec2 depths, vec2 m_lo, vec2 m_hi, vec2 heights, vec2 water,
+              uint cells) {
+    float along_lo = 1e30, along_hi = -1e30;
+    for (int c = 0; c < 4; ++c) {
+        vec2 m = vec2((c & 1) != 0 ? m_hi.x : m_lo.x, (c & 2) != 0 ? m_hi.y : m_lo.y);
+        float a = dot(normal, vec3(m.x, -1.0, m.y));
+        along_lo = min(along_lo, a);
+        along_hi = max(along_hi, a);
     }
+    float along = along_lo > 0.0 ? along_lo : -along_hi;
+    if (!(along > 1e-4)) return vec2(-1.0);
+    float ahead_lo = 1e30, ahead_hi = -1e30;
+    for (int c = 0; c < 16; ++c) {
+        vec3 p = vec3(((c & 1) != 0 ? 0.5 : -0.5) * water.x, (c & 2) != 0 ? heights.y : heights.x,
+                      ((c & 4) != 0 ? 0.5 : -0.5) * water.y);
+        float a = ((c & 8) != 0 ? depths.y : depths.x) - dot(normal, p);
+        ahead_lo = min(ahead_lo, a);
+        ahead_hi = max(ahead_hi, a);
+    }
+    // Within rounding of the plane (a wall through the water's edge) counts as either side.
+    float slack = 1e-5 * (abs(depths.x) + abs(depths.y) + length(water) + abs(heights.x) + abs(heights.y));
+    if (ahead_lo >= -slack || ahead_hi <= slack) return vec2(0.0);
+    vec2 cell = water / float(cells);
+    float diam = length(vec3(cell.x, heights.y - heights.x, cell.y));
+    return diam / along * (m_hi - m_lo);
+}
+
+// The water cells [x0, x1) x [y0, y1) (of `cells` a side) of every water triangle whose
+// beam can land on leaf n (its plane dot(x, normal) = depth, or its layers'). A point
+// of a beam's triangle on a plane the beam meets below the water is a point p' of the
+// water triangle plus a positive combination of its corners' rays, so its slope
+// t.xz / -t.y lies within the corners' bounds, and p' at a height within the water's.
+// Back up from each corner x of the leaf's patch (its plane over its texels widened by
+// MARGIN, or the box of its depths for a sliced leaf), p' = x - (h - x.y) m for such a
+// slope m and height h: the cells holding that box over all corners, widened by
+// off_rays (a plane through the water), and one more each side for rounding; the whole
+// water where a ray may run along the plane.
+ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, float depth) {
+    if (full_walk()) return ivec4(0, 0, ivec2(cells));
+    vec3 lo_key = vec3(from_order_key(light_bounds[0].x), from_order_key(light_bounds[0].y),
+                       from_order_key(light_bounds[0].z));
+    vec3 hi_key = vec3(from_order_key(light_bounds[1].x), from_order_key(light_bounds[1].y),
+                       from_order_key(light_bounds[1].z));
+    // Water vertex 0 is the surface's corner (-x/2, -z/2).
+    vec2 water = -2.0 * water_vertices[0].xz;
+    bool sliced = n.m1.w >= 0.5;
+    vec2 depths = vec2(depth);
+    if (sliced) {
+        normal = f.v.xyz;
+        depths = f.v.w + n.m2.zw * f.extent.z;
+    }
+    vec2 off = off_rays(normal, depths, lo_key.xy, hi_key.xy, vec2(lo_key.z, hi_key.z), water, cells);
+    if (off.x < 0.0) return ivec4(0, 0, ivec2(cells));
+    vec2 m_lo = lo_key.xy, m_hi = hi_key.xy;
+    float size = float(frame.counts.w);
+    vec2 lo = vec2(1e30), hi = vec2(-1e30);
+    for (int c = 0; c < 8; ++c) {
+        if (!sliced && c >= 4) break;
+        vec2 x = vec2((c & 1) != 0 ? float(r.z) + MARGIN : float(r.x) - MARGIN,
+                      (c & 2) != 0 ? float(r.w) + MARGIN : float(r.y) - MARGIN);
+        float z = sliced ? ((c & 4) != 0 ? n.m2.w : n.m2.z)
+                         : n.fit.z + dot(n.fit.xy, node_coords(r, x));
+        vec3 p = from_texture(f, vec3(x / size, z));
+        // (h - p.y) m over both ranges takes its extremes at their ends.
+        vec2 rise = vec2(lo_key.z, hi_key.z) - p.y;
+        vec4 along_x = vec4(rise.x * m_lo.x, rise.x * m_hi.x, rise.y * m_lo.x, rise.y * m_hi.x);
+        vec4 along_z = vec4(rise.x * m_lo.y, rise.x * m_hi.y, rise.y * m_lo.y, rise.y * m_hi.y);
+        lo = min(lo, p.xz - vec2(max4(along_x), max4(along_z)));
+        hi = max(hi, p.xz - vec2(min4(along_x), min4(along_z)));
+    }
+    vec2 a = floor(((lo - off) / water + 0.5) * float(cells)) - 1.0;
+    vec2 b = floor(((hi + off) / water + 0.5) * float(cells)) + 2.0;
+    // NaN-proof: a bound that is not a number takes the whole water.
+    a = all(greaterThanEqual(a, vec2(-1e9))) ? a : vec2(0.0);
+    b = all(lessThanEqual(b, vec2(1e9))) ? b : vec2(float(cells));
+    return ivec4(clamp(a, vec2(0.0), vec2(float(cells))), clamp(b, vec2(0.0), vec2(float(cells))));
 }
 
 void main() {
-    uint o = pc.indices.x;
+    uint node = fitted_leaves[gl_WorkGroupID.x];
+    uint o = node / FIT_NODES;
     uint capacity = pc.indices.w;
-    uint tri = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
-        + gl_GlobalInvocationID.x;
-    // A beam in a crest's shadow carries nothing (caustic_corner would draw nothing).
-    if (tri >= frame.counts.z || !(beam_sunlit(tri) > 0.0)) return;
-    uint base = o * FIT_NODES;
-    if (nodes[base].state.x == NODE_NONE) return;
+    uint cells = pc.indices.y;
+    PlaneNode n = nodes[node];
     ObjectFrame f = objects[o];
+    ivec4 r = rect_of(n);
     float size = float(frame.counts.w);
-    vec3 p[3];
-    vec3 t[3];
-    load_beam(tri, p, t);
-    // Where each edge ray crosses depth z' across v_r, in texels: c + z' d. A ray running
-    // across v_r has no such point: then every node's footprint is taken as touching.
-    vec2 c[3], d[3];
-    bool known = true;
-    for (int i = 0; i < 3; ++i) {
-        float along = dot(t[i], f.v.xyz);
-        known = known && abs(along) > 1e-6;
-        along = abs(along) > 1e-6 ? along : 1.0;
-        vec2 dir = vec2(dot(t[i], f.a.xyz), dot(t[i], f.b.xyz)) / f.extent.xy * size;
-        c[i] = to_texture(f, p[i]).xy * size + (f.v.w - dot(p[i], f.v.xyz)) / along * dir;
-        d[i] = f.extent.z / along * dir;
-    }
-    // Depth-first: at most three siblings wait per level.
-    uint stack[4u * FIT_MAX_LEVELS + 4u];
-    uint top = 0u;
-    stack[top++] = base;
-    while (top > 0u) {
-        uint node = stack[--top];
-        PlaneNode n = nodes[node];
-        ivec4 r = rect_of(n);
-        if (n.state.x == NODE_SPLIT) {
-            vec2 lo, hi;
-            footprint(c, d, n.reach.x - 1e-3, n.reach.y + 1e-3, lo, hi);
-            // A leaf's triangle runs between the rays' crossings of its plane, which may lie
-            // outside the depths its plane takes over its texels (more so the more the
-            // light grazes it; fit_planes.comp keeps that above 8.6 degrees): a beam is
-            // only passed by where it stays its own size (and two texels) away.
-            vec2 slack = hi - lo + 2.0;
-            if (known && !touches(lo - slack, hi + slack, r)) continue;
-            uvec2 xy = 2u * uvec2(n.state.w & 0xffffu, n.state.w >> 16);
-            for (uint c = 0u; c < 4u; ++c) {
-                uint k = base + node_index(n.state.z + 1u, xy + uvec2(c & 1u, c >> 1));
-                if (nodes[k].state.x != NODE_NONE) stack[top++] = k;
-            }
-        } else if (n.state.x == NODE_LEAF) {
-            uint layers = uint(n.m1.w);
-            for (uint k = 0u; k < max(layers, 1u); ++k) {
-                vec3 normal;
-                float depth;
-                vec2 range;
-                if (layers == 0u) {
-                    node_plane(f, n, normal, depth);
-                } else {
-                    layer_plane(f, n, k, layers, normal, depth, range);
-                }
-                vec3 q[3];
-                float s[3];
-                if (!meet_plane(p, t, normal, depth, q, s)) continue;
-                uint entries = clipped_triangles(s);
-                if (entries == 0u) continue;
-                vec2 t0 = to_texture(f, q[0]).xy * size, t1 = to_texture(f, q[1]).xy * size,
-                     t2 = to_texture(f, q[2]).xy * size;
-                if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
-                uint slot = atomicAdd(plane_stats[o].z, entries);
-                // The leaf, and its layer in the high half.
-                uint leaf = (node - base) | (k << 16);
-                if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
-                if (entries == 2u && slot + 1u < capacity)
-                    fitted_beams[o * capacity + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);
-            }
+    uint layers = uint(n.m1.w);
+    vec3 fitted_normal;
+    float fitted_depth;
+    node_plane(f, n, fitted_normal, fitted_depth);
+    ivec4 w = water_cells(f, n, r, cells, fitted_normal, fitted_depth);
+    uint across = uint(max(w.z - w.x, 0));
+    uint count = 2u * across * uint(max(w.w - w.y, 0));
+    uint stride = gl_WorkGroupSize.x * gl_NumWorkGroups.y;
+    for (uint k = gl_WorkGroupID.y * gl_WorkGroupSize.x + gl_LocalInvocationIndex; k < count;
+         k += stride) {
+        uint cell = k >> 1u;
+        uint tri = 2u * ((uint(w.y) + cell / across) * cells + uint(w.x) + cell % across) + (k & 1u);
+        // A beam in a crest's shadow carries nothing (caustic_corner would draw nothing).
+        if (!(beam_sunlit(tri) > 0.0)) continue;
+        vec3 p[3];
+        vec3 t[3];
+        load_beam(tri, p, t);
+        for (uint l = 0u; l < max(layers, 1u); ++l) {
+            vec3 normal = fitted_normal;
+            float depth = fitted_depth;
+            vec2 range;
+            if (layers > 0u) layer_plane(f, n, l, layers, normal, depth, range);
+            vec3 q[3];
+            float s[3];
+            if (!meet_plane(p, t, normal, depth, q, s)) continue;
+            uint entries = clipped_triangles(s);
+            if (entries == 0u) continue;
+            vec2 t0 = to_texture(f, q[0]).xy * size, t1 = to_texture(f, q[1]).xy * size,
+                 t2 = to_texture(f, q[2]).xy * size;
+            if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
+            uint slot = atomicAdd(plane_stats[o].z, entries);
+            // The leaf's slot, and its layer in the high half.
+            uint leaf = gl_WorkGroupID.x | (l << 16);
+            if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
+            if (entries == 2u && slot + 1u < capacity)
+                fitted_beams[o * capacity + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);
         }
     }
 }
+#endif

@@ -746,6 +746,7 @@ impl ViewArgs {
                 refraction: !self.no_refraction,
                 wireframe: self.wireframe,
                 shadows: !self.scene.no_shadows,
+                full_walk: false,
             },
             report_memory: self.report_memory,
             ui: !self.no_ui,

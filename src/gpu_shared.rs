@@ -47,6 +47,11 @@ pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
 /// 512 lavapipe chose wrong planes (cause not found).
 pub const MAX_PLANE_BUDGET: u32 = 512;
 
+/// Workgroups each fitted plane's beam list is built by (`glsl/fitted_beams.comp`): a
+/// plane over the whole floor takes most of the water's triangles, and one workgroup
+/// runs on one core.
+pub const FIT_LIST_CHUNKS: u32 = 8;
+
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
 pub const HIT_BYTES: u64 = 32;
 
@@ -120,6 +125,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_NODES".to_string(), uint(FIT_NODES)),
         ("FIT_MAX_LAYERS".to_string(), uint(FIT_MAX_LAYERS)),
         ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
+        ("FIT_LIST_CHUNKS".to_string(), uint(FIT_LIST_CHUNKS)),
     ];
     let bindings = [
         ("FRAME", binding::FRAME),

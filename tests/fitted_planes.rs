@@ -382,3 +382,90 @@ fn wide_beams_of_a_coarse_grid_all_find_room() {
         }
     }
 }
+
+/// Each leaf's beam list takes only the water cells its light can come from
+/// (`glsl/fitted_beams.comp`); taking every water triangle for every leaf instead
+/// changes no caustic map beyond the order of its additions (1e-5 of the map's
+/// largest value): at the default, low and grazing suns, over a lens, under short steep
+/// waves, at coarse and fine grids, shadows on and off.
+#[test]
+fn the_beam_lists_cull_no_beam_that_lands() {
+    let asset = |name: &str| {
+        Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("assets")
+                .join(name),
+        )
+        .unwrap_or_else(|e| panic!("{name}: {e:#}"))
+    };
+    let grazing = {
+        let text = caustics::scene::DEFAULT_SCENE.replace(
+            "direction = [0.35, -1.0, 0.3]",
+            "direction = [1.0, -0.09, 0.2]",
+        );
+        common::scene(&text)
+    };
+    let steep = common::default_with_waves(
+        r#"
+[[water.waves]]
+amplitude = 0.02
+wavelength = 0.15
+direction = [1.0, 0.3]
+
+[[water.waves]]
+amplitude = 0.015
+wavelength = 0.11
+direction = [-0.4, 1.0]
+"#,
+    );
+    let scenes = [
+        ("default", Scene::default_scene().unwrap(), 48),
+        ("low sun", asset("low-sun.toml"), 48),
+        ("grazing sun", grazing, 32),
+        ("oblique lens", asset("oblique-lens.toml"), 48),
+        ("plate on floor", asset("plate-on-floor.toml"), 32),
+        ("steep waves", steep, 32),
+        ("grid 3", Scene::default_scene().unwrap(), 3),
+    ];
+    let ctx = common::context();
+    for (name, scene, water_grid) in &scenes {
+        let mut lit = false;
+        let settings = Settings {
+            size: [64, 64],
+            texture_size: 128,
+            water_grid: *water_grid,
+            ..Settings::default()
+        }
+        .with_planes(Planes::Auto, PlaneChoice::default());
+        for shadows in [true, false] {
+            let toggles = |full_walk| caustics::passes::Toggles {
+                shadows,
+                full_walk,
+                ..Default::default()
+            };
+            let culled = common::render_with(&ctx, scene, settings, 1.0, toggles(false));
+            let full = common::render_with(&ctx, scene, settings, 1.0, toggles(true));
+            for (a, b) in culled.maps.iter().zip(&full.maps) {
+                let largest = b.caustic.iter().map(|c| c[0].abs()).fold(0.0f32, f32::max);
+                let worst = a
+                    .caustic
+                    .iter()
+                    .zip(&b.caustic)
+                    .map(|(x, y)| (x[0] - y[0]).abs().max((x[1] - y[1]).abs()))
+                    .fold(0.0f32, f32::max);
+                println!(
+                    "{name}, shadows {shadows}: {} differs by {worst:.3e} of up to {largest:.3e}",
+                    a.name
+                );
+                lit |= largest > 0.0;
+                assert!(
+                    worst <= 1e-5 * largest.max(1e-6),
+                    "{name}, shadows {shadows}: {}'s culled lists differ from the full walk's by {worst} (largest {largest})",
+                    a.name
+                );
+            }
+        }
+        assert!(lit, "{name}: every caustic map is dark");
+    }
+    common::assert_no_validation_errors(&ctx);
+}

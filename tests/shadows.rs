@@ -28,6 +28,7 @@ const NO_SHADOWS: Toggles = Toggles {
     refraction: true,
     wireframe: false,
     shadows: false,
+    full_walk: false,
 };
 
 fn settings(method: Method, planes: u32) -> Settings {

@@ -195,7 +195,7 @@ pub(super) fn frame_uniforms(
             u32::from(toggles.caustics),
             u32::from(toggles.refraction),
             u32::from(toggles.shadows),
-            0,
+            u32::from(toggles.full_walk),
         ],
         sun: GpuLightFrame::of(&inputs.light.sun, settings.texture_size),
         under_water: GpuLightFrame::of(&inputs.light.under_water, settings.texture_size),

@@ -232,6 +232,9 @@ pub struct Toggles {
     /// Off: the paper's model, where nothing shadows the light ([`super::light_visibility`]
     /// is not run).
     pub shadows: bool,
+    /// On: the fitted planes' beam-list walk descends into every node, culling nothing
+    /// (`glsl/fitted_beams.comp`); the lists, and so the caustic maps, must not change.
+    pub full_walk: bool,
 }
 
 impl Default for Toggles {
@@ -241,6 +244,7 @@ impl Default for Toggles {
             refraction: true,
             wireframe: false,
             shadows: true,
+            full_walk: false,
         }
     }
 }

@@ -219,6 +219,7 @@ mod tests {
                 refraction: true,
                 wireframe: false,
                 shadows: true,
+                full_walk: false,
             },
             debug_view: None,
             debug_object: 0,

@@ -114,6 +114,17 @@ impl<'a> Recorder<'a> {
         unsafe { self.ctx.device.cmd_dispatch(self.cmd, x, y, 1) };
     }
 
+    /// A dispatch whose group counts the GPU wrote into `buffer` at `offset`.
+    pub fn dispatch_indirect(&self, buffer: &Buffer, offset: u64) {
+        // SAFETY: a compute pipeline is bound, outside any render pass; the buffer holds a
+        // VkDispatchIndirectCommand at `offset` and was created with INDIRECT_BUFFER.
+        unsafe {
+            self.ctx
+                .device
+                .cmd_dispatch_indirect(self.cmd, buffer.raw, offset)
+        };
+    }
+
     /// Copies one aspect of a whole image into `buffer`, tightly packed; the image is
     /// in `layout` before and after. Earlier writes to the image must be available (a
     /// render pass's end dependency makes them so).

@@ -38,6 +38,8 @@ pub enum Blend {
     Opaque,
     /// `dst += src`: the caustic map's accumulation of beams.
     Additive,
+    /// Colour left as it is: a draw that writes depth only.
+    None,
 }
 
 /// Stride and `(location, format, offset)` of one interleaved vertex buffer.
@@ -320,6 +322,8 @@ impl Context {
                 .dst_alpha_blend_factor(vk::BlendFactor::ONE)
                 .alpha_blend_op(vk::BlendOp::ADD)
                 .color_write_mask(vk::ColorComponentFlags::RGBA),
+            Blend::None => vk::PipelineColorBlendAttachmentState::default()
+                .color_write_mask(vk::ColorComponentFlags::empty()),
         };
         let blend_attachments = vec![blend_attachment; desc.colour_attachments as usize];
         let blend =

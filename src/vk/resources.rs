@@ -69,6 +69,16 @@ impl ImageDesc {
             aspect,
         }
     }
+
+    /// A depth target that render passes alone use: neither sampled nor read back.
+    pub fn depth_attachment(format: vk::Format, extent: vk::Extent2D) -> Self {
+        Self {
+            format,
+            extent,
+            usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            aspect: vk::ImageAspectFlags::DEPTH,
+        }
+    }
 }
 
 pub fn has_stencil(format: vk::Format) -> bool {

@@ -19,9 +19,11 @@
 //!    depth jump places beams worst; a fit the sunlight grazes makes slivers). A finest
 //!    leaf over the tolerance is sliced instead into more planes across `v_r`, each
 //!    owning its slab's texels as the paper's planes do (a spout in front of the body).
-//! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): per water triangle, a walk down
-//!    each object's tree to the leaves its beam lands on, culled by the depths each
-//!    subtree's planes take over its texels; (triangle, leaf) goes on the object's list.
+//! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): the bounds of the refracted
+//!    light's slopes and the water's heights over the water's vertices; then per leaf,
+//!    the water cells from which light can reach its texels (its corners followed back
+//!    up to the water within those bounds), and of their triangles those whose beams
+//!    land on the leaf; (triangle, leaf) goes on the leaf's object's list.
 //! 3. per object, one indirect draw of its list (`glsl/caustic.vert` with
 //!    `FITTED_PLANES`): each beam meets its leaf's plane, eq. 3 takes the cross-section
 //!    on that plane, and the fragment shader keeps the texels of the leaf's rect that
@@ -33,7 +35,8 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::gpu_shared::{
-    FIT_MAX_LEVELS, FIT_MIN_TEXELS, FIT_NODES, MAX_OBJECTS, MAX_PLANE_BUDGET, method_binding,
+    FIT_MAX_LAYERS, FIT_MAX_LEVELS, FIT_MIN_TEXELS, FIT_NODES, MAX_OBJECTS, MAX_PLANE_BUDGET,
+    method_binding,
 };
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
@@ -56,6 +59,19 @@ const ENTRY_BYTES: u64 = 8;
 /// leaf, or a few where it straddles their edges, twice each where it is clipped at the
 /// water.
 const ENTRIES_PER_TRIANGLE: u64 = 6;
+
+/// `PlaneStats` of `glsl/common.glsl`: per object its choice (16 bytes), then the light's
+/// bounds (32), the beam lists' dispatch (16), the leaf keys' draw (16) and the leaves
+/// (4 bytes each).
+const LIST_DISPATCH_OFFSET: u64 = MAX_OBJECTS as u64 * 16 + 32;
+const KEY_DRAW_OFFSET: u64 = LIST_DISPATCH_OFFSET + 16;
+const STATS_BYTES: u64 = KEY_DRAW_OFFSET + 16 + MAX_PLANE_BUDGET as u64 * 4;
+
+/// The leaf keys' format (`glsl/leaf_keys.frag`): keys up to `MAX_PLANE_BUDGET` x
+/// `FIT_MAX_LAYERS`, each exact as a 16-bit depth, so that the beams' test `==` holds
+/// on any rasteriser.
+pub(super) const LEAF_KEY_FORMAT: vk::Format = vk::Format::D16_UNORM;
+const _: () = assert!(MAX_PLANE_BUDGET * FIT_MAX_LAYERS < u16::MAX as u32);
 
 /// How a frame chooses its fitted planes (`--plane-tolerance`, `--plane-budget`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -111,12 +127,11 @@ struct GpuPlaneNode {
     m2: [f32; 4],
     fit: [f32; 4],
     state: [u32; 4],
-    reach: [f32; 4],
 }
 
 /// Bytes of one `PlaneNode`.
 const NODE_BYTES: u64 = std::mem::size_of::<GpuPlaneNode>() as u64;
-const _: () = assert!(NODE_BYTES == 96);
+const _: () = assert!(NODE_BYTES == 80);
 
 /// `NODE_LEAF` of `glsl/common.glsl`.
 const NODE_LEAF: u32 = 2;
@@ -205,8 +220,10 @@ pub(super) struct FittedPlanes {
     merge: vk::Pipeline,
     residual: vk::Pipeline,
     select: vk::Pipeline,
+    bounds: vk::Pipeline,
     draws_pipeline: vk::Pipeline,
     beams_pipeline: vk::Pipeline,
+    keys: vk::Pipeline,
     draw: vk::Pipeline,
     /// Per object, its quadtree of planes (`FIT_NODES` nodes).
     nodes: Buffer,
@@ -250,15 +267,33 @@ impl FittedPlanes {
             "caustic map: fitted beam draws",
         )?;
         let stats = buffer(
-            MAX_OBJECTS as u64 * 16,
-            storage,
+            STATS_BYTES,
+            storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
             "caustic map: fitted plane choice",
         )?;
         let buffers = [&*nodes, &*beams, &*draws, &*stats];
         let set = PassSet::new(ctx, layout, &buffers, "caustic map: fitted planes bindings")?;
         let set = Guard::new(set, |s| s.destroy(ctx));
-        // Additive blending; the fragment shader keeps the leaf's texels with surface
-        // (the render pass has no depth attachment: it reads the depth texture).
+        // Each texel's leaf key into the depth attachment, colour untouched.
+        let (vs, fs) = (
+            layout.spirv("leaf_keys.vert"),
+            layout.spirv("leaf_keys.frag"),
+        );
+        let mut desc = GraphicsPipelineDesc::new(
+            "caustic map: leaf keys pipeline",
+            &vs,
+            &fs,
+            render_pass,
+            set.pipeline,
+        );
+        desc.blend = Blend::None;
+        desc.depth_test = true;
+        desc.depth_write = true;
+        desc.depth_compare = vk::CompareOp::ALWAYS;
+        let keys = ctx.create_graphics_pipeline(&desc)?;
+        let keys = Guard::new(keys, |p| ctx.destroy_pipeline(p));
+        // Additive blending of the texels whose leaf key is the beam's own: the depth
+        // test `==` keeps them before the fragment shader runs.
         let (vs, fs) = (
             layout.spirv("caustic_fitted.vert"),
             layout.spirv("caustic_fitted.frag"),
@@ -271,6 +306,8 @@ impl FittedPlanes {
             set.pipeline,
         );
         desc.blend = Blend::Additive;
+        desc.depth_test = true;
+        desc.depth_compare = vk::CompareOp::EQUAL;
         let draw = ctx.create_graphics_pipeline(&desc)?;
         let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
         let compute = |shader: &str, name: &str| -> vk::Result<_> {
@@ -283,14 +320,17 @@ impl FittedPlanes {
         let residual = compute("fit_residual.comp", "caustic map: fit residuals")?;
         let select = compute("fit_select.comp", "caustic map: choose planes")?;
         let draws_pipeline = compute("fit_draws.comp", "caustic map: fitted beam draws")?;
+        let bounds = compute("fitted_light_bounds.comp", "caustic map: light bounds")?;
         let beams_pipeline = compute("fitted_beams.comp", "caustic map: fitted beam lists")?;
         Ok(Self {
             cells: cells.keep(),
             merge: merge.keep(),
             residual: residual.keep(),
             select: select.keep(),
+            bounds: bounds.keep(),
             draws_pipeline: draws_pipeline.keep(),
             beams_pipeline: beams_pipeline.keep(),
+            keys: keys.keep(),
             draw: draw.keep(),
             nodes: nodes.keep(),
             beams: beams.keep(),
@@ -350,11 +390,20 @@ impl FittedPlanes {
         f.end();
 
         f.begin(&format!("{}: beam lists", CausticMap::NAME), f.info.fine);
-        let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
-        for o in 0..objects {
-            f.bind_compute_with(&self.set, self.beams_pipeline, [o, 0, 0, self.capacity]);
-            f.rec.dispatch(x, y);
-        }
+        let vertices = f.info.water_vertices;
+        let (x, y) = groups_2d(f.limits(), vertices.div_ceil(64));
+        f.bind_compute_with(&self.set, self.bounds, [0, vertices, 0, 0]);
+        f.rec.dispatch(x, y);
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::COMPUTE_SHADER | S::DRAW_INDIRECT,
+            A::SHADER_READ | A::SHADER_WRITE | A::INDIRECT_COMMAND_READ,
+        );
+        // The water grid's cells a side, two triangles each.
+        let cells = ((f.info.water_triangles / 2) as f64).sqrt().round() as u32;
+        f.bind_compute_with(&self.set, self.beams_pipeline, [0, cells, 0, self.capacity]);
+        f.rec.dispatch_indirect(&self.stats, LIST_DISPATCH_OFFSET);
         compute(f);
         f.bind_compute_with(&self.set, self.draws_pipeline, [0, 0, 0, self.capacity]);
         f.rec.dispatch(objects.div_ceil(64), 1);
@@ -369,6 +418,8 @@ impl FittedPlanes {
         for (o, m) in maps.iter().enumerate() {
             f.begin(&format!("{}: {}", CausticMap::NAME, m.name), f.info.fine);
             targets.begin(f, o, true);
+            f.bind_with(&self.set, self.keys, [o as u32, 0, 0, 0]);
+            f.rec.draw_indirect(&self.stats, KEY_DRAW_OFFSET);
             f.bind_with(&self.set, self.draw, [o as u32, 0, 0, self.capacity]);
             f.rec.draw_indirect(&self.draws, o as u64 * 16);
             f.rec.end_render_pass();
@@ -426,8 +477,10 @@ impl FittedPlanes {
     pub(super) fn destroy(self, ctx: &Context) {
         for p in [
             self.draw,
+            self.keys,
             self.beams_pipeline,
             self.draws_pipeline,
+            self.bounds,
             self.select,
             self.residual,
             self.merge,

@@ -49,7 +49,7 @@ mod planes;
 
 pub use fitted::{Leaf, ObjectPlanes, PlaneChoice, fit_levels};
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, Guard};
+use crate::vk::{self, AttachmentDesc, Clear, Context, Guard, Image, ImageDesc};
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, Layout, Method, Settings, SlabTest};
@@ -118,8 +118,12 @@ pub struct CausticMap {
     render_pass: vk::RenderPass,
     /// The same target kept, for the second and later batches of planes.
     load_pass: vk::RenderPass,
-    /// Per object: the framebuffer over its caustic map (and depth texture, read-only).
+    /// Per object: the framebuffer over its caustic map (and depth texture, read-only,
+    /// or the leaf keys).
     framebuffers: Vec<vk::Framebuffer>,
+    /// With fitted planes: per texel, the key of the leaf plane (and layer) that owns it,
+    /// as depth, for the beams' depth test `==` (`fitted.rs`); every object's in turn.
+    leaf_keys: Option<Image>,
     method: MethodPass,
 }
 
@@ -161,6 +165,22 @@ impl CausticMap {
         let fitted = settings.method == Method::Planes && settings.fitted.is_some();
         let with_depth = (stencil && !fitted) || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
+        let attached = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+        let leaf_keys = match (fitted, maps.first()) {
+            (true, Some(m)) => {
+                let format = ctx.pick_format(
+                    &[fitted::LEAF_KEY_FORMAT],
+                    vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT,
+                    "the fitted planes' leaf keys",
+                )?;
+                let image = ctx.create_image(
+                    ImageDesc::depth_attachment(format, m.extent()),
+                    "caustic map: leaf keys",
+                )?;
+                Some(Guard::new(image, |i| ctx.destroy_image(i)))
+            }
+            _ => None,
+        };
         let pass = |clear: bool, name: &str| -> vk::Result<_> {
             let render_pass = ctx.create_render_pass(
                 &[AttachmentDesc {
@@ -180,14 +200,27 @@ impl CausticMap {
                 // samples the depth texture in the fragment shader instead, and that
                 // rejects them too: there, attaching it as well would make the render
                 // pass's store a write after the shader's reads.
-                with_depth.then_some(AttachmentDesc {
-                    format: depth_format,
-                    clear: false,
-                    store: true,
-                    initial: read_only,
-                    layout: read_only,
-                    final_layout: read_only,
-                }),
+                // Fitted planes: the leaf keys, made and used within the pass (no
+                // surface: the clear value 1, which no key takes).
+                if fitted {
+                    Some(AttachmentDesc {
+                        format: fitted::LEAF_KEY_FORMAT,
+                        clear: true,
+                        store: false,
+                        initial: vk::ImageLayout::UNDEFINED,
+                        layout: attached,
+                        final_layout: attached,
+                    })
+                } else {
+                    with_depth.then_some(AttachmentDesc {
+                        format: depth_format,
+                        clear: false,
+                        store: true,
+                        initial: read_only,
+                        layout: read_only,
+                        final_layout: read_only,
+                    })
+                },
                 name,
             )?;
             Ok(Guard::new(render_pass, move |rp| {
@@ -216,14 +249,23 @@ impl CausticMap {
                 )?),
             };
         let method = Guard::new(method, |m| m.destroy(ctx));
-        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
-            let views = [m.caustic.view, m.depth.view];
-            views[..if with_depth { 2 } else { 1 }].to_vec()
-        })?;
+        let framebuffers =
+            GpuObjectMaps::framebuffers(
+                ctx,
+                *render_pass,
+                maps,
+                Self::NAME,
+                |m| match &leaf_keys {
+                    Some(keys) => vec![m.caustic.view, keys.view],
+                    None if with_depth => vec![m.caustic.view, m.depth.view],
+                    None => vec![m.caustic.view],
+                },
+            )?;
         Ok(Self {
             render_pass: render_pass.keep(),
             load_pass: load_pass.keep(),
             framebuffers,
+            leaf_keys: leaf_keys.map(Guard::keep),
             method: method.keep(),
         })
     }
@@ -266,6 +308,9 @@ impl CausticMap {
             ctx.destroy_framebuffer(fb);
         }
         self.method.destroy(ctx);
+        if let Some(keys) = self.leaf_keys {
+            ctx.destroy_image(keys);
+        }
         ctx.destroy_render_pass(self.load_pass);
         ctx.destroy_render_pass(self.render_pass);
     }

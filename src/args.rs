@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Parser, Subcommand};
 
+use caustics::animation::{FPS_RANGE, Target};
 use caustics::bench;
 use caustics::capture::FrameCapture;
 use caustics::gpu_shared::MAX_PLANE_BUDGET;
@@ -42,14 +43,16 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 pub enum Command {
-    /// Render one frame headless to a PNG and print the GPU time of each pass.
+    /// Render one frame headless to a PNG and print the GPU time of each pass; with
+    /// --frames N, an animation (GIF, APNG, PNG frames or MP4) from one renderer.
     Render(RenderArgs),
     /// Show the moving water in a window: drag to orbit, wheel to zoom, right-drag to
     /// move the sun, A for fitted or even planes, +/- for planes (fitted: the
     /// tolerance), M for the caustic method, Space to pause, P or F12 for a screenshot,
     /// Esc to quit.
     View(ViewArgs),
-    /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON).
+    /// Write one frame's geometry (OBJ) and its light, camera and texture frames (JSON),
+    /// or (--format mitsuba) the frame as a Mitsuba 3 scene.
     Export(ExportArgs),
     /// Sweep reference planes (and optionally sizes, textures, water grids, objects):
     /// per-pass GPU times, frame rate and texture memory, as CSV, JSON and charts.
@@ -297,11 +300,27 @@ pub struct SceneArgs {
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Output PNG.
-    #[arg(long, short, value_name = "FILE", default_value = "frame.png", value_parser = parse_png)]
+    /// Output, by its name: FILE.png is the frame (with --frames N > 1 an animated
+    /// PNG, APNG); FILE.gif an animated GIF (delays in whole hundredths of a second);
+    /// FILE.mp4 an MP4 encoded by ffmpeg, which must be on the PATH; a path ending in /
+    /// (or an existing folder) numbered PNG frames DIR/frame-0000.png, frame-0001.png,
+    /// ... Animations loop.
+    #[arg(long, short, value_name = "FILE|DIR/", default_value = "frame.png",
+          value_parser = parse_render_out)]
     pub out: PathBuf,
+    /// Frames to render, at --time, --time + 1/FPS, ...: 1 is a still; more reuse one
+    /// renderer and show a progress bar.
+    #[arg(long, value_name = "N", default_value_t = 1, allow_negative_numbers = true,
+          value_parser = parse_frames)]
+    pub frames: u32,
+    /// Frames per second of the animation (--frames): the time step and the playback
+    /// rate, from 0.01 to 1000.
+    #[arg(long, value_name = "FPS", default_value_t = 30.0, allow_negative_numbers = true,
+          value_parser = parse_fps)]
+    pub fps: f64,
     /// Also write every object's depth texture, diffuse map, caustic map and shaded map
-    /// (PNG to look at, EXR floats to compute with) into this folder.
+    /// (PNG to look at, EXR floats to compute with) into this folder (one frame only:
+    /// not with --frames N > 1).
     #[arg(long, value_name = "DIR")]
     pub dump: Option<PathBuf>,
     /// Which files `--dump` writes.
@@ -431,9 +450,32 @@ fn parse_ripple(text: &str) -> Result<[f32; 2], String> {
 pub struct ExportArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Folder for the OBJ files and frame.json.
+    /// Folder for the OBJ files and frame.json (or scene.xml).
     #[arg(long, short, value_name = "DIR")]
     pub out: PathBuf,
+    /// What is written beside the OBJ files: obj, frame.json (light, camera, water and
+    /// texture frames); mitsuba, scene.xml, the frame as a Mitsuba 3 scene (water a
+    /// dielectric with its absorption inside, diffuse objects, the sun, the camera;
+    /// tools/render_mitsuba.py renders it).
+    #[arg(long, value_enum, value_name = "FORMAT", default_value_t = ExportFormatArg::Obj)]
+    pub format: ExportFormatArg,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum ExportFormatArg {
+    /// The OBJ files and frame.json.
+    Obj,
+    /// The OBJ files and a Mitsuba 3 scene.xml.
+    Mitsuba,
+}
+
+impl ExportFormatArg {
+    pub fn format(self) -> output::ExportFormat {
+        match self {
+            ExportFormatArg::Obj => output::ExportFormat::Obj,
+            ExportFormatArg::Mitsuba => output::ExportFormat::Mitsuba,
+        }
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -461,6 +503,33 @@ fn parse_png(s: &str) -> Result<PathBuf, String> {
         Ok(path)
     } else {
         Err("the frame is written as PNG; use a .png file name".into())
+    }
+}
+
+/// `render --out`: a name [`Target::of`] knows, refused before any work is done.
+fn parse_render_out(s: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(s);
+    Target::of(&path).map(|_| path)
+}
+
+/// `--frames`: at least one.
+fn parse_frames(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!(
+            "expected a number of frames, at least 1, got \"{s}\""
+        )),
+    }
+}
+
+/// `--fps`: a finite rate within [`FPS_RANGE`].
+fn parse_fps(s: &str) -> Result<f64, String> {
+    let (lo, hi) = FPS_RANGE;
+    match s.trim().parse::<f64>() {
+        Ok(f) if f.is_finite() && (lo..=hi).contains(&f) => Ok(f),
+        _ => Err(format!(
+            "expected a number of frames per second from {lo} to {hi}, got \"{s}\""
+        )),
     }
 }
 

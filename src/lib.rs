@@ -11,6 +11,9 @@
 //! - [`passes`]: one module per step of the paper, and [`passes::Renderer`], whose
 //!   `record_frame` shows a frame in order.
 //! - [`output`]: PNG and EXR files, the `--dump` of every intermediate texture, `export`.
+//! - [`mitsuba`]: `export --format mitsuba`'s Mitsuba 3 scene.
+//! - [`animation`]: `render --frames`: the frames' times and the GIF, APNG, PNG-sequence
+//!   and MP4 outputs.
 //! - [`reference`](mod@reference): the CPU ground truth: photon-traced caustic maps, depth and image.
 //! - [`capture`]: RenderDoc frame captures.
 //! - [`shader_compiler`]: shaders compiled at run time, for the viewer's hot reload.
@@ -19,9 +22,11 @@
 //! - [`viewer`]: `caustics view`, the renderer in a window with mouse and key controls.
 
 pub mod accuracy;
+pub mod animation;
 pub mod bench;
 pub mod capture;
 pub mod gpu_shared;
+pub mod mitsuba;
 pub mod optics;
 pub mod output;
 pub mod passes;

@@ -8,9 +8,11 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+use caustics::animation::{self, Target, Timeline};
 use caustics::bench::{self, sweep};
 use caustics::output;
 use caustics::passes::SlabTest;
+use caustics::passes::caustic_map::ObjectPlanes;
 use caustics::passes::{Renderer, Settings};
 use caustics::reference::{self, summary::ReferenceSummary};
 use caustics::scene::Scene;
@@ -116,9 +118,25 @@ fn progress_bar(len: u64) -> indicatif::ProgressBar {
 
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
-    if args.capture.renderdoc_capture.is_some_and(|f| f > 0) {
-        anyhow::bail!("render draws one frame: --renderdoc-capture must be 0");
+    let target = Target::of(&args.out).map_err(anyhow::Error::msg)?;
+    let timeline = Timeline::new(args.scene.frame.time, args.frames, args.fps)?;
+    // One frame to a .png is the still, printed pass by pass; anything else an animation.
+    let still = matches!(target, Target::Png(_)) && args.frames == 1;
+    let capture_frame = args.capture.renderdoc_capture;
+    if let Some(f) = capture_frame.filter(|f| *f >= args.frames) {
+        anyhow::bail!(
+            "--renderdoc-capture {f}: only {} frame(s) are drawn (--frames)",
+            args.frames
+        );
     }
+    if args.dump.is_some() && args.frames > 1 {
+        anyhow::bail!(
+            "--dump writes the textures of one frame: it cannot be used with --frames {}",
+            args.frames
+        );
+    }
+    // An MP4 without ffmpeg is refused before any GPU work.
+    let encoder = target.encoder()?;
     // Everything the command writes is staged and committed at its end: a failure on
     // the way leaves no file. What can be refused without the GPU is refused first.
     let mut staged = output::Staged::new();
@@ -141,22 +159,177 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
     renderer.toggles.shadows = !args.scene.no_shadows;
-    if let Some(c) = capture.as_mut() {
-        c.start();
-    }
-    let result = render_frame(&ctx, &mut renderer, &scene, args, settings, &mut staged);
-    let captured = capture.as_mut().map(|c| c.end());
+    let mut captured = None;
+    let result = if still {
+        if let Some(c) = capture.as_mut() {
+            c.start();
+        }
+        let result = render_frame(&ctx, &mut renderer, &scene, args, settings, &mut staged);
+        captured = capture.as_mut().map(|c| c.end());
+        result
+    } else {
+        let frames = Frames {
+            target: &target,
+            timeline: &timeline,
+            encoder: encoder.as_deref(),
+            capture: capture.as_mut().zip(capture_frame),
+        };
+        render_animation(&ctx, &mut renderer, &scene, frames, &mut staged).and_then(
+            |(report, c)| {
+                captured = c;
+                report.print(settings, &target);
+                // With one frame, --dump writes that frame's textures.
+                match &args.dump {
+                    Some(dir) => {
+                        let planes = renderer.fitted_planes(&ctx).transpose()?;
+                        let planes = planes.as_deref();
+                        dump_textures(&ctx, &renderer, args, settings, dir, planes, &mut staged)
+                    }
+                    None => Ok(0),
+                }
+            },
+        )
+    };
     renderer.destroy(&ctx);
     let dumped = result?;
     if let Some(path) = captured.transpose()? {
         println!("RenderDoc capture: {}", path.display());
     }
     check_validation(&args.device, &ctx)?;
-    staged.commit()?;
+    let written = staged.commit()?;
     if let Some(dir) = &args.dump {
         println!("dumped {dumped} files into {}", dir.display());
     }
+    if !still {
+        // The animation's files are staged before the dump's.
+        let files = written.len() - dumped;
+        let bytes: u64 = written[..files]
+            .iter()
+            .filter_map(|p| std::fs::metadata(p).ok())
+            .map(|m| m.len())
+            .sum();
+        println!(
+            "wrote {} ({}{}, {}){}",
+            args.out.display(),
+            target.describe(args.frames),
+            if files > 1 {
+                format!(", {files} files")
+            } else {
+                String::new()
+            },
+            if bytes >= 1_000_000 {
+                format!("{:.2} MB", bytes as f64 / 1e6)
+            } else {
+                format!("{:.1} kB", bytes as f64 / 1e3)
+            },
+            gif_rate_note(&target, &timeline)
+        );
+    }
     Ok(())
+}
+
+/// Where a GIF's whole hundredths of a second change the rate it plays at, says so.
+fn gif_rate_note(target: &Target, timeline: &Timeline) -> String {
+    let plays = 100.0 / f64::from(timeline.gif_delay_cs());
+    let animated = matches!(target, Target::Gif(_)) && timeline.frames > 1;
+    if animated && (plays - timeline.fps).abs() > 1e-6 * timeline.fps {
+        format!("; GIF delays are whole hundredths of a second: it plays at {plays:.3} fps")
+    } else {
+        String::new()
+    }
+}
+
+/// What an animation is drawn into and how.
+struct Frames<'a> {
+    target: &'a Target,
+    timeline: &'a Timeline,
+    /// `ffmpeg`, for an MP4.
+    encoder: Option<&'a std::path::Path>,
+    /// RenderDoc and the frame it captures.
+    capture: Option<(&'a mut caustics::capture::FrameCapture, u32)>,
+}
+
+/// What an animation took.
+struct AnimationReport {
+    frames: u32,
+    fps: f64,
+    first: f32,
+    last: f32,
+    gpu_ms: f64,
+    cpu_s: f64,
+}
+
+impl AnimationReport {
+    fn print(&self, settings: Settings, target: &Target) {
+        println!(
+            "{} frames at {} fps, t = {} to {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
+            self.frames,
+            self.fps,
+            self.first,
+            self.last,
+            settings.method,
+            settings.planes_label(),
+            settings.size[0],
+            settings.size[1],
+            settings.texture_size,
+            settings.water_grid,
+            target.path().display()
+        );
+        println!(
+            "  GPU {:.3} ms in all, {:.3} ms a frame; {:.1} s in all on the CPU (drawing, reading back, encoding)",
+            self.gpu_ms,
+            self.gpu_ms / f64::from(self.frames),
+            self.cpu_s
+        );
+    }
+}
+
+/// Draws every frame of the animation with one renderer and stages its output; the
+/// report and, where a frame was captured, the capture's result.
+fn render_animation(
+    ctx: &Context,
+    renderer: &mut Renderer,
+    scene: &Scene,
+    frames: Frames<'_>,
+    staged: &mut output::Staged,
+) -> anyhow::Result<(AnimationReport, Option<anyhow::Result<std::path::PathBuf>>)> {
+    let Frames {
+        target,
+        timeline,
+        encoder,
+        mut capture,
+    } = frames;
+    let start = std::time::Instant::now();
+    let bar = progress_bar(u64::from(timeline.frames));
+    bar.set_message("frames");
+    let mut gpu_ms = 0.0;
+    let mut captured = None;
+    let written = animation::write(staged, target, timeline, encoder, |i, time| {
+        let capturing = capture.as_ref().is_some_and(|(_, f)| *f == i);
+        if let Some((c, _)) = capture.as_mut().filter(|_| capturing) {
+            c.start();
+        }
+        let timings = renderer.render(ctx, scene, time);
+        if let Some((c, _)) = capture.as_mut().filter(|_| capturing) {
+            captured = Some(c.end());
+        }
+        gpu_ms += timings?.frame_ms();
+        let frame = output::read_frame(ctx, renderer)?;
+        bar.inc(1);
+        Ok(frame)
+    });
+    // Cleared on failure too, so that the error line stands alone.
+    bar.finish_and_clear();
+    written?;
+    let report = AnimationReport {
+        frames: timeline.frames,
+        fps: timeline.fps,
+        first: timeline.time(0),
+        last: timeline.time(timeline.frames - 1),
+        gpu_ms,
+        cpu_s: start.elapsed().as_secs_f64(),
+    };
+    Ok((report, captured))
 }
 
 /// Renders the frame and stages it and (`--dump`) every texture into `staged`; the
@@ -194,7 +367,24 @@ fn render_frame(
         timings.frame_ms()
     );
     let planes = renderer.fitted_planes(ctx).transpose()?;
-    for p in planes.iter().flatten() {
+    print_fitted_planes(planes.as_deref().unwrap_or_default());
+    match &args.dump {
+        Some(dir) => dump_textures(
+            ctx,
+            renderer,
+            args,
+            settings,
+            dir,
+            planes.as_deref(),
+            staged,
+        ),
+        None => Ok(0),
+    }
+}
+
+/// Prints each object's fitted planes (`--planes auto`).
+fn print_fitted_planes(planes: &[ObjectPlanes]) {
+    for p in planes {
         println!(
             "  {:<16} {:3} fitted planes, worst error {:.2} texels, {} beams listed{}",
             p.object,
@@ -208,20 +398,30 @@ fn render_frame(
             }
         );
     }
-    if let Some(dir) = &args.dump {
-        let maps = output::read_object_maps(ctx, renderer)?;
-        let light = output::read_light_maps(ctx, renderer)?;
-        let (png, exr) = args.dump_format.files();
-        let mut written = output::write_dump(staged, dir, &maps, &light, png, exr)?;
-        if let (Some(planes), Some(choice)) = (&planes, settings.fitted) {
-            let tolerance = choice.tolerance;
-            written.extend(output::write_fitted_planes(
-                staged, dir, &maps, planes, tolerance, png,
-            )?);
-        }
-        return Ok(written.len());
+}
+
+/// Stages every texture of the last frame (and its fitted `planes`) into `dir`; the
+/// number of files staged.
+fn dump_textures(
+    ctx: &Context,
+    renderer: &Renderer,
+    args: &RenderArgs,
+    settings: Settings,
+    dir: &std::path::Path,
+    planes: Option<&[ObjectPlanes]>,
+    staged: &mut output::Staged,
+) -> anyhow::Result<usize> {
+    let maps = output::read_object_maps(ctx, renderer)?;
+    let light = output::read_light_maps(ctx, renderer)?;
+    let (png, exr) = args.dump_format.files();
+    let mut written = output::write_dump(staged, dir, &maps, &light, png, exr)?;
+    if let (Some(planes), Some(choice)) = (planes, settings.fitted) {
+        let tolerance = choice.tolerance;
+        written.extend(output::write_fitted_planes(
+            staged, dir, &maps, planes, tolerance, png,
+        )?);
     }
-    Ok(0)
+    Ok(written.len())
 }
 
 fn bench(args: &BenchArgs) -> anyhow::Result<()> {
@@ -313,7 +513,8 @@ fn accuracy(args: &AccuracyArgs) -> anyhow::Result<()> {
 
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let (scene, settings) = args.scene.load()?;
-    let files = output::export(&args.out, &scene, &settings, args.scene.frame.time)?;
+    let format = args.format.format();
+    let files = output::export(&args.out, &scene, &settings, args.scene.frame.time, format)?;
     println!("wrote {}", files.join(", "));
     Ok(())
 }

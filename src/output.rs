@@ -24,6 +24,25 @@ use crate::vk::{self, Context};
 /// destination (it can seek, as image encoders need).
 pub type StagedWriter = BufWriter<NamedTempFile>;
 
+/// A file [`Staged::start`] opened and [`Staged::finish`] will stage: its contents go
+/// to `writer`, a temporary file beside `path`.
+pub struct PendingFile {
+    pub writer: StagedWriter,
+    path: PathBuf,
+}
+
+impl PendingFile {
+    /// Where the file goes at the commit.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The temporary file being written (for a program that writes it by name).
+    pub fn temporary_path(&self) -> &Path {
+        self.writer.get_ref().path()
+    }
+}
+
 /// Files one command writes, made visible together. Each is written at once to a
 /// temporary file in its destination's folder; [`Staged::commit`] renames them all over
 /// their destinations. Dropped without a commit (the command failed), it deletes the
@@ -60,6 +79,15 @@ impl Staged {
         path: &Path,
         write: impl FnOnce(&mut StagedWriter) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
+        let mut file = self.start(path)?;
+        write(&mut file.writer).with_context(|| format!("cannot write {}", path.display()))?;
+        self.finish(file)
+    }
+
+    /// Opens `path` to be written over several steps (an animation, frame by frame);
+    /// [`Staged::finish`] stages it. Dropped unfinished, its temporary file is deleted.
+    /// Refused, as in [`Staged::write_with`], for a folder or a path already staged.
+    pub fn start(&self, path: &Path) -> anyhow::Result<PendingFile> {
         let what = || format!("cannot write {}", path.display());
         anyhow::ensure!(
             !self.files.iter().any(|(_, p)| p == path),
@@ -82,13 +110,26 @@ impl Staged {
         #[cfg(unix)]
         builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
         let tmp = builder.tempfile_in(dir).with_context(what)?;
-        let mut w = BufWriter::new(tmp);
-        write(&mut w).with_context(what)?;
-        let tmp = w
+        Ok(PendingFile {
+            writer: BufWriter::new(tmp),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Flushes `file` and stages it for the commit.
+    pub fn finish(&mut self, file: PendingFile) -> anyhow::Result<()> {
+        let PendingFile { writer, path } = file;
+        let what = || format!("cannot write {}", path.display());
+        anyhow::ensure!(
+            !self.files.iter().any(|(_, p)| *p == path),
+            "{} would be written twice",
+            path.display()
+        );
+        let tmp = writer
             .into_inner()
             .map_err(|e| anyhow::Error::new(e.into_error()))
             .with_context(what)?;
-        self.files.push((tmp, path.to_path_buf()));
+        self.files.push((tmp, path));
         Ok(())
     }
 
@@ -597,6 +638,8 @@ struct ExportLight {
 struct ExportCamera {
     eye: [f32; 3],
     target: [f32; 3],
+    /// The view's up vector (y, or -z looking straight down).
+    up: [f32; 3],
     fov_y_deg: f32,
     view: [[f32; 4]; 4],
     proj: [[f32; 4]; 4],
@@ -613,6 +656,7 @@ struct ExportWater {
 struct ExportObject<'a> {
     name: &'a str,
     obj: String,
+    albedo: [f32; 3],
     /// `world = a (a_min + x' a_ext) + b (b_min + y' b_ext) + v_r (z_min + z' z_ext)`.
     texture_frame: &'a TextureFrame,
     texture_size: u32,
@@ -629,13 +673,33 @@ pub fn check_export_names(scene: &Scene) -> anyhow::Result<()> {
     )
 }
 
-/// Writes the frame's water mesh, every object in world space (OBJ) and `frame.json`:
-/// all of them, or (on any error) none; the files written.
+/// What `export` writes beside the OBJ files.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// `frame.json`: light, camera, water and every texture frame.
+    #[default]
+    Obj,
+    /// `scene.xml`: the frame as a Mitsuba 3 scene ([`crate::mitsuba`]).
+    Mitsuba,
+}
+
+/// The file `format` writes beside the OBJ files.
+pub fn export_description_file(format: ExportFormat) -> &'static str {
+    match format {
+        ExportFormat::Obj => "frame.json",
+        ExportFormat::Mitsuba => "scene.xml",
+    }
+}
+
+/// Writes the frame's water mesh, every object in world space (OBJ) and `frame.json`
+/// (or, for [`ExportFormat::Mitsuba`], `scene.xml`): all of them, or (on any error)
+/// none; the files written.
 pub fn export(
     dir: &Path,
     scene: &Scene,
     settings: &Settings,
     time: f32,
+    format: ExportFormat,
 ) -> anyhow::Result<Vec<String>> {
     check_export_names(scene)?;
     let mut staged = Staged::new();
@@ -650,6 +714,7 @@ pub fn export(
         objects.push(ExportObject {
             name: &o.name,
             obj,
+            albedo: o.albedo.to_array(),
             texture_frame: frame,
             texture_size: settings.texture_size,
             plane_depths: (0..settings.planes)
@@ -678,6 +743,7 @@ pub fn export(
         camera: ExportCamera {
             eye: d.camera.eye,
             target: d.camera.target,
+            up: scene.camera_up().to_array(),
             fov_y_deg: d.camera.fov_y_deg,
             view: camera.view.to_cols_array_2d(),
             proj: camera.proj.to_cols_array_2d(),
@@ -691,11 +757,46 @@ pub fn export(
         light_frames: inputs.light,
         light_map_size: settings.texture_size,
     };
-    staged.write(
-        &dir.join("frame.json"),
-        serde_json::to_string_pretty(&json)?,
-    )?;
+    let text = match format {
+        ExportFormat::Obj => serde_json::to_string_pretty(&json)?,
+        ExportFormat::Mitsuba => mitsuba_scene(&json, scene),
+    };
+    staged.write(&dir.join(export_description_file(format)), text)?;
     staged.commit()
+}
+
+/// `scene.xml` of the frame `json` describes.
+fn mitsuba_scene(json: &ExportFrame<'_>, scene: &Scene) -> String {
+    let stems: Vec<String> = scene.objects.iter().map(|o| file_stem(&o.name)).collect();
+    let objects = json
+        .objects
+        .iter()
+        .zip(&scene.objects)
+        .zip(&stems)
+        .map(|((e, o), stem)| crate::mitsuba::Object {
+            stem,
+            obj: &e.obj,
+            albedo: e.albedo,
+            tiled: o.tiles.is_some(),
+        })
+        .collect();
+    crate::mitsuba::scene_xml(&crate::mitsuba::Frame {
+        time: json.time,
+        size: json.settings.size,
+        eye: json.camera.eye,
+        target: json.camera.target,
+        up: json.camera.up,
+        fov_y_deg: json.camera.fov_y_deg,
+        clip: [crate::scene::NEAR_PLANE, crate::scene::FAR_PLANE],
+        light_direction: json.light.direction,
+        irradiance: json.light.irradiance_e0,
+        ambient: json.light.ambient,
+        eta: json.eta,
+        absorption: json.absorption_k,
+        fresnel: json.fresnel,
+        water_obj: &json.water.obj,
+        objects,
+    })
 }
 
 fn write_obj(staged: &mut Staged, path: &Path, name: &str, mesh: &Mesh) -> anyhow::Result<()> {

@@ -22,6 +22,10 @@ pub use water::{Lens, Surface, Wave};
 /// The default scene's text, embedded so that `caustics render` needs no file.
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/default.toml");
 
+/// The camera's near and far planes, metres.
+pub const NEAR_PLANE: f32 = 0.05;
+pub const FAR_PLANE: f32 = 100.0;
+
 /// Most underwater objects one scene may hold (the shaders index fixed-size arrays).
 pub use crate::gpu_shared::MAX_OBJECTS;
 
@@ -280,23 +284,28 @@ impl Scene {
         Vec3::from(self.desc.light.direction).normalize()
     }
 
+    /// The camera's up vector: y, or -z looking straight down ("up" on screen is then
+    /// the far side of the pool).
+    pub fn camera_up(&self) -> Vec3 {
+        let c = &self.desc.camera;
+        let forward = (Vec3::from(c.target) - Vec3::from(c.eye)).normalize_or(Vec3::NEG_Y);
+        if forward.cross(Vec3::Y).length() < 1e-4 {
+            Vec3::NEG_Z
+        } else {
+            Vec3::Y
+        }
+    }
+
     pub fn camera(&self, width: u32, height: u32) -> Camera {
         let c = &self.desc.camera;
         let eye = Vec3::from(c.eye);
         let target = Vec3::from(c.target);
-        let forward = (target - eye).normalize_or(Vec3::NEG_Y);
-        // Looking straight down, "up" on screen is -z (the far side of the pool).
-        let up = if forward.cross(Vec3::Y).length() < 1e-4 {
-            Vec3::NEG_Z
-        } else {
-            Vec3::Y
-        };
-        let view = Mat4::look_at_rh(eye, target, up);
+        let view = Mat4::look_at_rh(eye, target, self.camera_up());
         let mut proj = Mat4::perspective_rh(
             c.fov_y_deg.to_radians(),
             width as f32 / height.max(1) as f32,
-            0.05,
-            100.0,
+            NEAR_PLANE,
+            FAR_PLANE,
         );
         // Vulkan's framebuffer y points down.
         proj.y_axis.y *= -1.0;

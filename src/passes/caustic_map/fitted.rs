@@ -359,7 +359,7 @@ impl FittedPlanes {
                 A::SHADER_READ | A::SHADER_WRITE,
             )
         };
-        // The previous frame's draws and walks have read the nodes and lists before they
+        // The previous frame's draws and beam lists have read the nodes and lists before they
         // are written again.
         f.rec.memory_barrier(
             S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,

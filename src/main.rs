@@ -93,6 +93,7 @@ fn open_context(device: &DeviceArgs, slab_test: Option<SlabTest>) -> anyhow::Res
         validate: device.validate,
         device: device.device.clone(),
         stencil_export: SlabTest::stencil_export(slab_test),
+        gpu_assisted: false,
     })?)
 }
 

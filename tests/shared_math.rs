@@ -884,7 +884,9 @@ fn compare(check: &mut Checker, c: &Case, set: &Setting, r: &GpuResult) {
 
 /// Runs the test shader on `cases`, one dispatch per group, and reads its results.
 fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
-    let ctx = common::context();
+    // GPU-assisted validation as well: every buffer the shared functions read is
+    // checked as they run.
+    let ctx = common::context_gpu_assisted();
     let glsl = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl");
     let shader =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/shaders/shared_math.comp");

@@ -323,6 +323,7 @@ impl State {
                 validate: opts.validate,
                 device: opts.device.clone(),
                 stencil_export: None,
+                gpu_assisted: false,
             },
             &*window,
         )?;

@@ -46,6 +46,12 @@ pub struct ContextDesc {
     /// `VK_EXT_shader_stencil_export` (the stencil slab test): `None` enables it where
     /// the device has it, `Some(true)` requires it, `Some(false)` leaves it off.
     pub stencil_export: Option<bool>,
+    /// With `validate`, GPU-assisted validation as well: shaders are instrumented to
+    /// report out-of-bounds buffer and descriptor accesses as they run. On lavapipe
+    /// (Mesa 22.3, layers 1.3.239) the instrumented form of most of the renderer's
+    /// pipelines fails to build (`spirv_to_nir`: "Invalid back or cross-edge in the
+    /// CFG"), so only tests that build their own pipelines turn it on.
+    pub gpu_assisted: bool,
 }
 
 /// What was chosen, for printing and for results files.
@@ -183,9 +189,10 @@ impl Context {
         if validation_features {
             ext_names.push(ash::ext::validation_features::NAME.as_ptr());
         }
-        // GPU-assisted validation is left out: on lavapipe (Mesa 22.3, layers 1.3.239)
-        // its instrumented pipelines fail to build.
-        let enabled_checks = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut enabled_checks = vec![vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        if desc.gpu_assisted {
+            enabled_checks.push(vk::ValidationFeatureEnableEXT::GPU_ASSISTED);
+        }
         let mut features_info =
             vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_checks);
         if let Some((display, _)) = window {

@@ -20,12 +20,23 @@ pub fn context() -> TestContext {
 }
 
 pub fn context_with(slab_test: Option<SlabTest>) -> TestContext {
+    validated(slab_test, false)
+}
+
+/// A context with GPU-assisted validation on as well, for tests that build their own
+/// pipelines (see `ContextDesc::gpu_assisted`).
+pub fn context_gpu_assisted() -> TestContext {
+    validated(None, true)
+}
+
+fn validated(slab_test: Option<SlabTest>, gpu_assisted: bool) -> TestContext {
     // Taken before the context is made, released after it is dropped (field order).
     let serial = ValidatedThread::acquire();
     let ctx = Context::new(&ContextDesc {
         validate: true,
         device: None,
         stencil_export: SlabTest::stencil_export(slab_test),
+        gpu_assisted,
     })
     .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"));
     TestContext {

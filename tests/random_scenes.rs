@@ -5,7 +5,7 @@
 
 mod common;
 
-use caustics::passes::{Method, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 use caustics::scene::Scene;
 use proptest::prelude::*;
 
@@ -75,21 +75,30 @@ fn scene() -> impl Strategy<Value = String> {
 /// each beam once, onto the surface, so an object's whole map holds at most the entering
 /// flux; the planes method draws each beam once per plane, and the paper's model lets one
 /// beam light surfaces of an object in several slabs (a pool's floor and its walls), so
-/// there the bound holds slab by slab, each slab's texels lit by its own plane.
+/// there the bound holds slab by slab, each slab's texels lit by its own plane. Fitted
+/// planes (`planes` 0: `--planes auto`) light each texel from its own leaf's plane, and
+/// with the light's visibility on a texel takes only what reaches it: the whole map at
+/// most the entering flux, as image-space's.
 fn check(text: &str, planes: u32, image_space: bool, time: f32) -> Result<(), TestCaseError> {
     let scene = Scene::from_toml(text, std::path::Path::new("."), "random scene")
         .map_err(|e| TestCaseError::fail(format!("{e:#}\n{text}")))?;
+    let fitted = planes == 0 && !image_space;
     let settings = Settings {
         method: if image_space {
             Method::ImageSpace
         } else {
             Method::Planes
         },
-        planes,
+        planes: planes.max(1),
         fitted: None,
         size: [48, 40],
         texture_size: 64,
         water_grid: 24,
+    };
+    let settings = if fitted {
+        settings.with_planes(Planes::Auto, PlaneChoice::default())
+    } else {
+        settings
     };
     let ctx = common::context();
     let frame = common::render(&ctx, &scene, settings, time);
@@ -117,7 +126,7 @@ fn check(text: &str, planes: u32, image_space: bool, time: f32) -> Result<(), Te
         );
         let texel = f.texel_area([m.size, m.size]) as f64;
         // Per slab (planes), or the whole map as one (image-space).
-        let slabs = if image_space { 1 } else { planes };
+        let slabs = if image_space || fitted { 1 } else { planes };
         let mut landed = vec![0.0f64; slabs as usize];
         for (c, d) in m.caustic.iter().zip(&m.depth) {
             if let Some(k) = caustics::optics::slab_of(*d, slabs) {
@@ -155,7 +164,9 @@ proptest! {
     #[test]
     fn random_scenes_render_finite_and_lit(
         text in scene(),
-        planes in 1u32..64,
+        // Half the time 0: fitted planes (the planes method), or 1 plane's march
+        // (image-space).
+        planes in prop_oneof![Just(0u32), 1u32..64],
         image_space in any::<bool>(),
         time in -100.0f32..100.0,
     ) {

@@ -135,6 +135,9 @@ ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, 
     return ivec4(clamp(a, vec2(0.0), vec2(float(cells))), clamp(b, vec2(0.0), vec2(float(cells))));
 }
 
+// The leaf's water cells, found once per workgroup.
+shared ivec4 leaf_cells;
+
 void main() {
     uint node = fitted_leaves[gl_WorkGroupID.x];
     uint o = node / FIT_NODES;
@@ -148,7 +151,9 @@ void main() {
     vec3 fitted_normal;
     float fitted_depth;
     node_plane(f, n, fitted_normal, fitted_depth);
-    ivec4 w = water_cells(f, n, r, cells, fitted_normal, fitted_depth);
+    if (gl_LocalInvocationIndex == 0u) leaf_cells = water_cells(f, n, r, cells, fitted_normal, fitted_depth);
+    barrier();
+    ivec4 w = leaf_cells;
     uint across = uint(max(w.z - w.x, 0));
     uint count = 2u * across * uint(max(w.w - w.y, 0));
     uint stride = gl_WorkGroupSize.x * gl_NumWorkGroups.y;

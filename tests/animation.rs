@@ -2,9 +2,13 @@
 //! frames, MP4 through ffmpeg) holds N frames of the right size, at the times of the
 //! stills `render -t` draws, and bad input writes nothing.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
+
+use common::tree;
 
 /// A small frame: non-square, so that width and height cannot be swapped unseen.
 const SMALL: [&str; 6] = [
@@ -59,23 +63,6 @@ fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-/// Every entry under `dir`, as paths relative to it, sorted.
-fn tree(dir: &Path) -> Vec<String> {
-    let mut found = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let path = e.unwrap().path();
-            found.push(path.strip_prefix(dir).unwrap().display().to_string());
-            if path.is_dir() {
-                stack.push(path);
-            }
-        }
-    }
-    found.sort();
-    found
 }
 
 /// `render` with the small frame, `--frames 3 --fps 4` and `extra`.

@@ -1,8 +1,12 @@
 //! The command line as a user meets it: bad input gives one clear line and a non-zero
 //! exit, never a panic; good input writes what it says it writes.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
+
+use common::tree;
 
 fn caustics(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_caustics"));
@@ -572,23 +576,6 @@ fn accuracy_compares_fitted_planes_per_tolerance() {
         assert!(meta.len() > 1000, "{file} is nearly empty");
     }
     assert_no_temporaries(&dir);
-}
-
-/// Every entry under `dir`, recursively, as paths relative to it, sorted.
-fn tree(dir: &Path) -> Vec<String> {
-    let mut found = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let path = e.unwrap().path();
-            found.push(path.strip_prefix(dir).unwrap().display().to_string());
-            if path.is_dir() {
-                stack.push(path);
-            }
-        }
-    }
-    found.sort();
-    found
 }
 
 /// Fails if a temporary file of the atomic writes is left anywhere under `dir`.

@@ -14,18 +14,7 @@ const VALUES: u32 = 256;
 /// `VALUES`; the validation errors it gave, and the values read back.
 fn run(count: u32) -> (usize, Vec<u32>) {
     let ctx = common::context_gpu_assisted();
-    let glsl = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl");
-    let shader =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/shaders/out_of_bounds.comp");
-    let compiler = shaderc::Compiler::new().expect("shaderc initialises");
-    let spirv = caustics::shader_compiler::compile_shader(
-        &compiler,
-        &glsl,
-        shader.to_str().expect("UTF-8 path"),
-        &[],
-    )
-    .unwrap_or_else(|e| panic!("the test shader compiles:\n{e}"));
-    let code = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("SPIR-V");
+    let code = common::test_shader("out_of_bounds.comp");
     let bytes = u64::from(VALUES) * 4;
     let values = ctx
         .create_buffer(

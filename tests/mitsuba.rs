@@ -3,6 +3,8 @@
 //! the plain export's `frame.json` of the same frame; `tools/render_mitsuba.py` says
 //! clearly when Mitsuba is not installed.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -26,15 +28,6 @@ fn temp_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn sorted_entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    names
 }
 
 /// Exports the frame both ways; the Mitsuba folder, its scene.xml and `frame.json`.
@@ -153,7 +146,7 @@ fn the_mitsuba_scene_is_the_frame_of_the_plain_export() {
     }
     named.sort();
     assert_eq!(
-        sorted_entries(&xml_dir),
+        common::tree(&xml_dir),
         named,
         "files written and named differ"
     );

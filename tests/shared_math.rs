@@ -887,19 +887,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
     // GPU-assisted validation as well: every buffer the shared functions read is
     // checked as they run.
     let ctx = common::context_gpu_assisted();
-    let glsl = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl");
-    let shader =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/shaders/shared_math.comp");
-    let compiler = shaderc::Compiler::new().expect("shaderc initialises");
-    // An absolute source path replaces `glsl` in the join; includes still come from it.
-    let spirv = caustics::shader_compiler::compile_shader(
-        &compiler,
-        &glsl,
-        shader.to_str().expect("UTF-8 path"),
-        &[],
-    )
-    .unwrap_or_else(|e| panic!("the test shader compiles:\n{e}"));
-    let code = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("SPIR-V");
+    let code = common::test_shader("shared_math.comp");
 
     let n = cases.len();
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER;

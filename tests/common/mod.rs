@@ -347,3 +347,36 @@ pub fn entering_flux(scene: &Scene, inputs: &FrameInputs) -> f64 {
         .map(|b| b.flux as f64)
         .sum()
 }
+
+/// Every entry under `dir`, recursively, as paths relative to it, sorted.
+pub fn tree(dir: &Path) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let path = e.unwrap().path();
+            found.push(path.strip_prefix(dir).unwrap().display().to_string());
+            if path.is_dir() {
+                stack.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// `tests/shaders/<name>`, compiled as the renderer's shaders are (includes from `glsl`).
+pub fn test_shader(name: &str) -> Vec<u32> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shader = root.join("tests/shaders").join(name);
+    let compiler = shaderc::Compiler::new().expect("shaderc initialises");
+    // An absolute source path replaces `glsl` in the join; includes still come from it.
+    let spirv = caustics::shader_compiler::compile_shader(
+        &compiler,
+        &root.join("glsl"),
+        shader.to_str().expect("UTF-8 path"),
+        &[],
+    )
+    .unwrap_or_else(|e| panic!("{name} compiles:\n{e}"));
+    ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("SPIR-V")
+}

@@ -263,17 +263,12 @@ struct AnimationReport {
 impl AnimationReport {
     fn print(&self, settings: Settings, target: &Target) {
         println!(
-            "{} frames at {} fps, t = {} to {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
+            "{} frames at {} fps, t = {} to {} s, {} -> {}",
             self.frames,
             self.fps,
             self.first,
             self.last,
-            settings.method,
-            settings.planes_label(),
-            settings.size[0],
-            settings.size[1],
-            settings.texture_size,
-            settings.water_grid,
+            settings.summary(),
             target.path().display()
         );
         println!(
@@ -349,14 +344,9 @@ fn render_frame(
     let frame = output::read_frame(ctx, renderer)?;
     staged.image(&args.out, &frame)?;
     println!(
-        "frame t = {} s, {} caustics, {} planes, {}x{}, textures {}^2, water {}^2 -> {}",
+        "frame t = {} s, {} -> {}",
         args.scene.frame.time,
-        settings.method,
-        settings.planes_label(),
-        settings.size[0],
-        settings.size[1],
-        settings.texture_size,
-        settings.water_grid,
+        settings.summary(),
         args.out.display()
     );
     for (name, ms) in timings.passes() {

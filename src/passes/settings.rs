@@ -194,6 +194,20 @@ impl Settings {
         }
     }
 
+    /// The settings in one line, as `render` prints them: `planes caustics, 16 planes,
+    /// 512x512, textures 512^2, water 128^2`.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} caustics, {} planes, {}x{}, textures {}^2, water {}^2",
+            self.method,
+            self.planes_label(),
+            self.size[0],
+            self.size[1],
+            self.texture_size,
+            self.water_grid
+        )
+    }
+
     pub fn validate(&self) -> anyhow::Result<()> {
         anyhow::ensure!(
             (1..=MAX_PLANES).contains(&self.planes),

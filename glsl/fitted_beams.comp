@@ -23,8 +23,8 @@ void main() {
     if (i >= pc.indices.y) return;
     vec3 p = water_vertices[2u * i].xyz;
     vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
-    // A ray running along the water has no bounded slope: the bounds then hold the
-    // largest floats, and every leaf takes the whole water.
+    // A ray almost along the water has a slope of up to 1e6: every leaf then takes
+    // about the whole water (water_cells clamps its box to it).
     vec2 m = t.xz / max(-t.y, 1e-6);
     uvec3 key = uvec3(order_key(m.x), order_key(m.y), order_key(p.y));
     atomicMin(light_bounds[0].x, key.x);

@@ -162,10 +162,11 @@ fn bench_writes_results_and_charts() {
                 "passes ({sum} ms) exceed the frame ({frame} ms)"
             );
         }
-        // --fine times each object inside each pass.
+        // --fine times each object inside each pass (the object textures are kept from
+        // the warm-up frames: only the water moves).
         let scopes = result["scopes"].as_object().unwrap();
         for scope in [
-            "object textures: pool",
+            "light visibility: water",
             "caustic map: teapot",
             "caustic map: beam lists",
             "composite: pool",

@@ -295,24 +295,36 @@ impl LightVisibility {
 
     /// Both depth maps, the water's sunlit shares, then every object's visibility map
     /// (after the object textures, whose depth textures and diffuse maps it reads).
-    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh], maps: &[GpuObjectMaps]) {
+    /// With `keep_maps`, the depth maps and visibility maps are the last frame's (the
+    /// sun, the objects and their texture frames are the same): only the water's
+    /// sunlit share is found again.
+    pub fn record(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        meshes: &[GpuMesh],
+        maps: &[GpuObjectMaps],
+        keep_maps: bool,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let shaders = S::VERTEX_SHADER | S::FRAGMENT_SHADER | S::COMPUTE_SHADER;
-        self.record_depth(f, Light::Sun, meshes, "sun depth");
+        if !keep_maps {
+            self.record_depth(f, Light::Sun, meshes, "sun depth");
+        }
 
         f.begin(&format!("{}: water", Self::NAME), f.info.fine);
         f.bind_compute(self.sunlit_pipeline, 0);
         f.rec.dispatch(f.info.water_triangles.div_ceil(256), 1);
         f.end();
 
-        self.record_depth(f, Light::UnderWater, meshes, "under-water depth");
-
-        let groups = self.texture_size.div_ceil(8);
-        for (o, m) in maps.iter().enumerate() {
-            f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
-            f.bind_compute(self.visibility_pipeline, o as u32);
-            f.rec.dispatch(groups, groups);
-            f.end();
+        if !keep_maps {
+            self.record_depth(f, Light::UnderWater, meshes, "under-water depth");
+            let groups = self.texture_size.div_ceil(8);
+            for (o, m) in maps.iter().enumerate() {
+                f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
+                f.bind_compute(self.visibility_pipeline, o as u32);
+                f.rec.dispatch(groups, groups);
+                f.end();
+            }
         }
         // The water's shares and the visibility maps, for the caustic map and composite.
         f.rec

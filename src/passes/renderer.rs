@@ -118,6 +118,12 @@ pub struct Renderer {
     pub ripples: Ripples,
     slots: Vec<FrameSlot>,
     next_slot: usize,
+    /// The frame uniforms and object frames of the last frame recorded: while they stay
+    /// the same (the water alone moves), the object textures and the light's depth and
+    /// visibility maps it left are kept, not drawn again.
+    static_inputs: Option<Vec<u8>>,
+    /// Whether the last frame recorded kept them.
+    kept_static: bool,
     names: Vec<String>,
     /// What the per-object textures bind in a scene with no objects.
     placeholder: Option<vk::Image>,
@@ -294,6 +300,8 @@ impl Renderer {
             ripples: ripples.keep(),
             slots: slots.keep(),
             next_slot: 0,
+            static_inputs: None,
+            kept_static: false,
             names,
             placeholder: placeholder.keep(),
         };
@@ -373,14 +381,15 @@ impl Renderer {
         );
     }
 
-    /// Writes one frame's inputs into the slot's host-visible buffers.
+    /// Writes one frame's inputs into the slot's host-visible buffers; what of them the
+    /// object textures and the light's maps depend on (everything but the water).
     fn upload(
         slot: &mut FrameSlot,
         scene: &Scene,
         settings: &Settings,
         toggles: Toggles,
         inputs: &FrameInputs,
-    ) {
+    ) -> Vec<u8> {
         let uniforms = gpu_layout::frame_uniforms(scene, settings, toggles, inputs);
         slot.uniforms.write(bytemuck::bytes_of(&uniforms));
         let frames = gpu_layout::object_frames(scene, inputs);
@@ -389,6 +398,10 @@ impl Renderer {
         }
         let vertices = gpu_layout::water_vertices(inputs);
         slot.water_vertices.write(bytemuck::cast_slice(&vertices));
+        // The time (eye.w) moves only the water.
+        let mut still = uniforms;
+        still.eye[3] = 0.0;
+        [bytemuck::bytes_of(&still), bytemuck::cast_slice(&frames)].concat()
     }
 
     /// Submits the frame at `time` without waiting for it, as a real-time renderer
@@ -444,15 +457,20 @@ impl Renderer {
         // The slots leave `self` while one is recorded, so that the passes can be borrowed.
         let mut slots = std::mem::take(&mut self.slots);
         let slot = &mut slots[index];
-        Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
+        let static_inputs = Self::upload(slot, scene, &self.settings, self.toggles, &inputs);
+        let keep = self.static_inputs.as_ref() == Some(&static_inputs);
+        self.kept_static = keep;
+        // Until this frame is recorded, what the maps hold is unknown.
+        self.static_inputs = None;
         let ripple_step = self.ripples.next_step();
         let recorded = ctx.begin_commands(slot.cmd).and_then(|()| {
-            self.record_frame(ctx, slot, &info, ripple_step);
+            self.record_frame(ctx, slot, &info, ripple_step, keep);
             extra(&Recorder::new(ctx, slot.cmd), &self.camera.frame);
             ctx.end_and_submit_with(slot.cmd, slot.fence, waits, signals)
         });
         if recorded.is_ok() {
             slot.pending = Some(time);
+            self.static_inputs = Some(static_inputs);
         }
         self.slots = slots;
         recorded?;
@@ -498,13 +516,16 @@ impl Renderer {
             .ok_or_else(|| anyhow::anyhow!("the frame was not submitted"))
     }
 
-    /// The whole frame, in the paper's order.
+    /// The whole frame, in the paper's order; with `keep`, the object textures and the
+    /// light's depth and visibility maps are those the last frame left (its inputs but
+    /// the water were the same).
     fn record_frame(
         &self,
         ctx: &Context,
         slot: &mut FrameSlot,
         info: &FrameInfo<'_>,
         ripple_step: ripples::Step,
+        keep: bool,
     ) {
         let FrameSlot {
             cmd,
@@ -528,14 +549,16 @@ impl Renderer {
         self.ripples.record(&mut f, ripple_step);
 
         f.begin(ObjectTextures::NAME, true);
-        self.object_textures
-            .record(&mut f, &self.meshes, &self.maps);
+        if !keep {
+            self.object_textures
+                .record(&mut f, &self.meshes, &self.maps);
+        }
         f.end();
 
         if self.toggles.shadows {
             f.begin(LightVisibility::NAME, true);
             self.light_visibility
-                .record(&mut f, &self.meshes, &self.maps);
+                .record(&mut f, &self.meshes, &self.maps, keep);
             f.end();
         }
 
@@ -564,6 +587,12 @@ impl Renderer {
         f.end();
 
         f.end();
+    }
+
+    /// Whether the last frame recorded kept the object textures and the light's depth
+    /// and visibility maps of the frame before (only the water had moved).
+    pub fn kept_static_passes(&self) -> bool {
+        self.kept_static
     }
 
     pub fn object_names(&self) -> &[String] {

@@ -1,0 +1,127 @@
+//! While only the water moves, a renderer keeps the object textures and the light's
+//! depth and visibility maps its last frame left (it compares the frame's uniforms, time
+//! aside, and its object frames). Drawn after a frame at another time, or after a
+//! frame with the camera elsewhere, every map and the picture are those a fresh
+//! renderer draws: both methods, even and fitted planes, shadows on and off.
+
+mod common;
+
+use caustics::output;
+use caustics::passes::{Method, PlaneChoice, Planes, Renderer, Settings, Toggles};
+use caustics::scene::Scene;
+
+/// Every map of every object, and the picture, as bytes.
+fn snapshot(ctx: &caustics::vk::Context, renderer: &Renderer) -> Vec<(String, Vec<u8>)> {
+    let mut all = Vec::new();
+    for m in output::read_object_maps(ctx, renderer).expect("maps read back") {
+        let bytes = |v: &[f32]| bytemuck::cast_slice::<f32, u8>(v).to_vec();
+        all.push((format!("{} depth", m.name), bytes(&m.depth)));
+        all.push((
+            format!("{} diffuse", m.name),
+            bytes(m.diffuse.as_flattened()),
+        ));
+        all.push((
+            format!("{} caustic", m.name),
+            bytes(m.caustic.as_flattened()),
+        ));
+        all.push((format!("{} shaded", m.name), bytes(m.shaded.as_flattened())));
+        all.push((format!("{} visibility", m.name), bytes(&m.visibility)));
+    }
+    let frame = output::read_frame(ctx, renderer).expect("frame reads back");
+    all.push(("picture".to_string(), frame.into_raw()));
+    all
+}
+
+fn assert_same(kept: &[(String, Vec<u8>)], fresh: &[(String, Vec<u8>)], what: &str) {
+    assert_eq!(kept.len(), fresh.len());
+    for ((name, a), (_, b)) in kept.iter().zip(fresh) {
+        let differ = a.iter().zip(b).filter(|(x, y)| x != y).count();
+        assert!(
+            differ == 0,
+            "{what}: {name} differs from a fresh renderer's in {differ} bytes"
+        );
+    }
+}
+
+#[test]
+fn kept_textures_give_the_frame_a_fresh_renderer_draws() {
+    let still = Scene::default_scene().unwrap();
+    let moved = common::scene(
+        &caustics::scene::DEFAULT_SCENE.replace("eye = [1.3, 3.4, 3.1]", "eye = [0.9, 3.7, 2.8]"),
+    );
+    let base = Settings {
+        size: [64, 64],
+        texture_size: 128,
+        water_grid: 32,
+        ..Settings::default()
+    };
+    let ctx = common::context();
+    for (label, settings) in [
+        ("16 even planes", base),
+        (
+            "fitted planes",
+            base.with_planes(Planes::Auto, PlaneChoice::default()),
+        ),
+        (
+            "image-space",
+            Settings {
+                method: Method::ImageSpace,
+                ..base
+            },
+        ),
+    ] {
+        for shadows in [true, false] {
+            let toggles = Toggles {
+                shadows,
+                ..Toggles::default()
+            };
+            let fresh = |scene: &Scene, time: f32| {
+                let mut r = Renderer::new(&ctx, scene, settings).expect("renderer");
+                r.toggles = toggles;
+                r.render(&ctx, scene, time).expect("frame");
+                let s = snapshot(&ctx, &r);
+                r.destroy(&ctx);
+                s
+            };
+            let mut renderer = Renderer::new(&ctx, &still, settings).expect("renderer");
+            renderer.toggles = toggles;
+            renderer.render(&ctx, &still, 1.0).expect("frame");
+            assert!(
+                !renderer.kept_static_passes(),
+                "a first frame kept textures"
+            );
+            // The water alone moves: the textures are kept.
+            renderer.render(&ctx, &still, 1.5).expect("frame");
+            assert!(
+                renderer.kept_static_passes(),
+                "the textures were drawn again"
+            );
+            let kept = snapshot(&ctx, &renderer);
+            // The camera moves: they are drawn again.
+            renderer.render(&ctx, &moved, 1.5).expect("frame");
+            assert!(
+                !renderer.kept_static_passes(),
+                "a moved camera kept the textures"
+            );
+            let redrawn = snapshot(&ctx, &renderer);
+            renderer.destroy(&ctx);
+            let what = format!("{label}, shadows {shadows}");
+            assert_same(&kept, &fresh(&still, 1.5), &format!("{what}, water moved"));
+            assert_same(
+                &redrawn,
+                &fresh(&moved, 1.5),
+                &format!("{what}, camera moved"),
+            );
+            // The water did move: the caustic maps of 1 and 1.5 differ.
+            let first = fresh(&still, 1.0);
+            assert!(
+                first
+                    .iter()
+                    .zip(&kept)
+                    .any(|((n, a), (_, b))| n.ends_with("caustic") && a != b),
+                "{what}: the caustic maps did not move with the water"
+            );
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+}

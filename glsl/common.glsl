@@ -32,6 +32,10 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
                    // z: light visibility (shadows) on (1) or the paper's model (0)
     LightFrame sun;          // along L, over the water and what stands above it
     LightFrame under_water;  // along t_mean, over every object under the water
+    mat4 inverse_view_proj;  // clip space back to the world
+    mat4 mirror_view_proj;   // the eye's view, widened, of the world mirrored in y = 0
+    vec4 reflection;         // x: reflection on (1) or off (0), y: highest point of any
+                             // object, zw: frame (and mirror view) size in pixels
 } frame;
 
 struct ObjectFrame {
@@ -74,6 +78,11 @@ layout(set = 0, binding = BINDING_VISIBILITY_MAPS, std430) VISIBILITY_ACCESS buf
 readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_SUNLIT, std430) buffer WaterSunlit { float water_sunlit[]; };
+// The mirror view (reflection.rs): per pixel of the frame, the radiance of the nearest
+// mirrored surface above the water and its distance from the eye, as half floats
+// (rg, ba), or distance 65504 where there is none. Copied out of its image, for the
+// reason above.
+layout(set = 0, binding = BINDING_REFLECTION_VIEW, std430) readonly buffer ReflectionView { uvec2 reflection_view[]; };
 #ifdef PLANES_METHOD
 // The planes method's own set. Which slabs hold surface in each tile of an object's
 // textures: per object, per tile of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs
@@ -280,6 +289,7 @@ bool shadows_on() { return frame.toggles.z != 0u; }
 // The fitted planes' beam lists take every water triangle for every leaf (tests check
 // the lists' culling against it).
 bool full_walk() { return frame.toggles.w != 0u; }
+bool reflection_on() { return frame.reflection.x > 0.5; }
 
 vec3 to_box(vec4 a, vec4 b, vec4 v, vec4 extent, vec3 p) {
     return (vec3(dot(p, a.xyz), dot(p, b.xyz), dot(p, v.xyz)) - vec3(a.w, b.w, v.w)) / extent.xyz;
@@ -546,6 +556,32 @@ bool lands_on_slab(uint o, uint k, vec2 t0, vec2 t1, vec2 t2) {
     return false;
 }
 #endif
+
+// Radiance of the sky along unit direction d, in units of E0 (optics.rs's twin): the
+// sky colour overhead, paler toward the horizon (directions below it see the
+// horizon's), an aureole round the sun, and the sun's disc, whose radiance delivers E0
+// over its solid angle.
+vec3 sky_radiance(vec3 d) {
+    vec3 zenith = frame.sky.rgb;
+    float whitest = max(max(zenith.r, zenith.g), zenith.b);
+    vec3 horizon = mix(zenith, vec3(whitest), 0.6);
+    vec3 base = mix(horizon, zenith, sqrt(clamp(d.y, 0.0, 1.0)));
+    float c = max(dot(d, -frame.light.xyz), 0.0);
+    float aureole = 0.5 * pow(c, 12.0) + 2.0 * pow(c, 400.0);
+    float disc = c >= cos(SUN_ANGULAR_RADIUS)
+        ? 1.0 / (3.14159265 * SUN_ANGULAR_RADIUS * SUN_ANGULAR_RADIUS) : 0.0;
+    return (base + vec3(aureole + disc)) * frame.light.w;
+}
+
+// A surface above the water as the eye sees it, directly or in the water's
+// reflection: diffuse, lit by the sun where its depth map shows the point first (with
+// shadows on) and by the ambient light.
+vec3 shade_in_air(ObjectFrame f, vec3 p, vec3 n) {
+    vec3 albedo = albedo_at(f, p, n);
+    float sun = max(0.0, dot(n, -frame.light.xyz));
+    if (shadows_on() && sun > 0.0) sun *= light_reaches(SUN, p, sun);
+    return albedo * (sun + frame.t_mean.w) * frame.light.w;
+}
 
 // Linear radiance to the display's range (applied before the sRGB target encodes).
 vec3 tone_map(vec3 c) { return vec3(1.0) - exp(-frame.sky.w * c); }

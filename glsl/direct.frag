@@ -4,6 +4,10 @@
 // surface within 0.1 mm above it, which would otherwise fight the water surface for the
 // same depth where the two lie in one plane (a plate at the level of flat water). With
 // shadows on, the sun lights it only where its depth map along L shows it first.
+//
+// MIRRORED (the reflection pass): the same surfaces, drawn in the mirror view, keep
+// their linear radiance and their mirror image's distance from the eye, which the
+// water's reflected rays march against (water.frag).
 #include "common.glsl"
 
 layout(location = 0) in vec3 world;
@@ -12,11 +16,19 @@ layout(location = 0) out vec4 colour;
 
 void main() {
     if (world.y < frame.water.w + WATER_CONTACT) discard;
-    ObjectFrame f = objects[pc.indices.x];
+#ifdef MIRRORED
+    // Seen from the eye's mirror image: the side the water's reflected rays meet.
+    vec3 viewer = vec3(frame.eye.x, -frame.eye.y, frame.eye.z);
+#else
+    vec3 viewer = frame.eye.xyz;
+#endif
+    // The side facing the viewer is the one lit or not (a plane seen from below).
     vec3 n = normalize(world_normal);
-    vec3 albedo = albedo_at(f, world, n);
-    float sun = max(0.0, dot(n, -frame.light.xyz));
-    if (shadows_on() && sun > 0.0) sun *= light_reaches(SUN, world, sun);
-    float lit = sun + frame.t_mean.w;
-    colour = vec4(tone_map(albedo * lit * frame.light.w), 1.0);
+    if (dot(n, world - viewer) > 0.0) n = -n;
+    vec3 radiance = shade_in_air(objects[pc.indices.x], world, n);
+#ifdef MIRRORED
+    colour = vec4(radiance, length(vec3(world.x, -world.y, world.z) - frame.eye.xyz));
+#else
+    colour = vec4(tone_map(radiance), 1.0);
+#endif
 }

@@ -1,5 +1,6 @@
 #version 450
-// Camera pass: geometry above the water, drawn directly from the eye.
+// Camera pass: geometry above the water, drawn directly from the eye (MIRRORED: in the
+// mirror view, the reflection pass).
 #include "common.glsl"
 
 layout(location = 0) in vec3 position;
@@ -10,5 +11,9 @@ layout(location = 1) out vec3 world_normal;
 void main() {
     world = position;
     world_normal = normal;
+#ifdef MIRRORED
+    gl_Position = frame.mirror_view_proj * vec4(position, 1.0);
+#else
     gl_Position = frame.view_proj * vec4(position, 1.0);
+#endif
 }

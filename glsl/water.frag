@@ -5,6 +5,8 @@
 // The nearest hit over all objects, by the distance to its surface (not its plane),
 // gives the colour from that object's shaded map; at equal distances (within 0.1 mm)
 // the object listed later wins: what lies on another object is listed after it.
+// With reflection on, the Fresnel share of the eye ray is reflected: it sees the
+// geometry above the water, marched through the mirror view, or else the sky.
 #include "common.glsl"
 
 layout(location = 0) in vec3 world;
@@ -128,6 +130,90 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     return hit < 0.0 ? -1.0 : on_surface(o, f, origin, r, dz, hit, at, uv);
 }
 
+// The reflected ray from water point p along d, as the mirror view sees it: the clip
+// position of its mirror image at s is origin + s along (linear in s), and its mirror
+// image's distance from the eye |m + s dm|.
+struct MirrorRay {
+    vec4 origin;
+    vec4 along;
+    vec3 m;
+    vec3 dm;
+};
+
+MirrorRay mirror_ray(vec3 p, vec3 d) {
+    MirrorRay r;
+    r.origin = frame.mirror_view_proj * vec4(p, 1.0);
+    r.along = frame.mirror_view_proj * vec4(d, 0.0);
+    r.m = vec3(p.x, -p.y, p.z) - frame.eye.xyz;
+    r.dm = vec3(d.x, -d.y, d.z);
+    return r;
+}
+
+// How far the ray's mirror image at s lies behind the surface the mirror view shows on
+// its pixel (< 0: in front of it), and that pixel; false where the image is outside the
+// view.
+bool behind_mirror(MirrorRay r, float s, out float behind, out uint index) {
+    vec4 clip = r.origin + s * r.along;
+    behind = 0.0;
+    index = 0u;
+    if (clip.w <= 0.0) return false;
+    vec2 ndc = clip.xy / clip.w;
+    if (any(greaterThanEqual(abs(ndc), vec2(1.0)))) return false;
+    uvec2 size = uvec2(frame.reflection.zw);
+    uvec2 px = min(uvec2((0.5 * ndc + 0.5) * vec2(size)), size - 1u);
+    index = px.y * size.x + px.x;
+    float distance = unpackHalf2x16(reflection_view[index].y).y;
+    behind = length(r.m + s * r.dm) - distance;
+    return true;
+}
+
+// Radiance along the reflected ray from water point p, direction d: the first surface
+// above the water it meets, else the sky. The ray's mirror image in y = 0, seen from
+// the eye, runs across the mirror view's pixels (along one pixel only where the water
+// is flat); it is stepped from the water up to the highest object, about a pixel and a
+// half a step (at most REFLECTION_STEPS), and the first step that passes behind the
+// mirror view's surface by less than a step's length is the hit, found more closely by
+// halving. A step that passes further behind went behind an occluder; geometry hidden
+// there, or outside the view, is not seen (the sky is).
+vec3 reflected(vec3 p, vec3 d) {
+    float top = frame.reflection.y;
+    if (d.y > 1e-4 && top > p.y) {
+        MirrorRay r = mirror_ray(p, d);
+        float reach = min((top - p.y) / d.y, 100.0);
+        vec4 end = r.origin + reach * r.along;
+        float pixels = end.w > 0.0 && r.origin.w > 0.0
+            ? length((end.xy / end.w - r.origin.xy / r.origin.w) * 0.5 * frame.reflection.zw)
+            : 1e9;
+        uint steps = uint(clamp(ceil(pixels / 1.5), 2.0, float(REFLECTION_STEPS)));
+        float step = reach / float(steps);
+        float before = 0.0;
+        for (uint k = 1u; k <= steps; ++k) {
+            float s = step * float(k);
+            float behind;
+            uint index;
+            if (!behind_mirror(r, s, behind, index)) break;
+            if (behind >= 0.0 && behind <= step + 0.01) {
+                float lo = before, hi = s;
+                for (int i = 0; i < 5; ++i) {
+                    float mid = 0.5 * (lo + hi);
+                    float b;
+                    uint at;
+                    if (behind_mirror(r, mid, b, at) && b >= 0.0) {
+                        hi = mid;
+                        index = at;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                uvec2 texel = reflection_view[index];
+                return vec3(unpackHalf2x16(texel.x), unpackHalf2x16(texel.y).x);
+            }
+            before = s;
+        }
+    }
+    return sky_radiance(d);
+}
+
 void main() {
     vec3 n = normalize(world_normal);
     vec3 i = normalize(world - frame.eye.xyz);
@@ -144,7 +230,12 @@ void main() {
             seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
         }
     }
-    if (frame.water.z > 0.5) {
+    if (reflection_on()) {
+        // The normal facing the eye: the ray reflects off the side it meets.
+        vec3 nf = dot(n, i) > 0.0 ? -n : n;
+        float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);
+        seen = mix(seen, reflected(world, reflect(i, nf)), reflectance);
+    } else if (frame.water.z > 0.5) {
         float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);
         seen = mix(seen, frame.sky.rgb * frame.light.w, reflectance);
     }

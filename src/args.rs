@@ -209,6 +209,10 @@ pub struct BenchArgs {
     /// visibility pass).
     #[arg(long)]
     pub no_shadows: bool,
+    /// Measure the paper's picture at every point: the water reflects nothing (no
+    /// reflection pass).
+    #[arg(long)]
+    pub no_reflection: bool,
     /// Frames rendered before measuring, at each point.
     #[arg(long, value_name = "FRAMES", default_value_t = 3)]
     pub warmup: u32,
@@ -265,6 +269,10 @@ pub struct FrameArgs {
     #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
           value_parser = clap::value_parser!(u32).range(2..=2048))]
     pub water_grid: u32,
+    /// The paper's picture: the water reflects nothing (with the scene's `fresnel`, a
+    /// constant sky colour), instead of the sky, the sun and the geometry above it.
+    #[arg(long)]
+    pub no_reflection: bool,
 }
 
 /// A frame and how the renderer makes it: the caustic method and the planes.
@@ -444,9 +452,11 @@ fn parse_ripple(text: &str) -> Result<[f32; 2], String> {
     Ok([number(x)?, number(z)?])
 }
 
-/// `--no-shadows` of the scene flags is accepted but hidden: export draws nothing.
+/// `--no-shadows` and `--no-reflection` of the scene flags are accepted but hidden:
+/// export draws nothing.
 #[derive(Args)]
 #[command(mut_arg("no_shadows", |a| a.hide(true)))]
+#[command(mut_arg("no_reflection", |a| a.hide(true)))]
 pub struct ExportArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
@@ -687,6 +697,7 @@ impl BenchArgs {
             tolerances: self.fitted.plane_tolerance.clone(),
             budget: self.fitted.plane_budget,
             shadows: !self.no_shadows,
+            reflection: !self.no_reflection,
         }
     }
 }
@@ -698,6 +709,7 @@ impl ReferenceArgs {
             seed: self.seed,
             radius: self.radius,
             image: !self.no_image,
+            reflection: !self.frame.no_reflection,
         }
     }
 }
@@ -734,12 +746,14 @@ impl AccuracyArgs {
             budget: self.fitted.plane_budget,
             methods: self.method.clone(),
             shadows: self.shadows(),
+            reflection: !self.frame.no_reflection,
             filter: self.filter,
             reference: reference::Config {
                 photons: self.photons,
                 seed: self.seed,
                 radius: self.radius,
                 image: true,
+                reflection: !self.frame.no_reflection,
             },
             run: bench::Run {
                 warmup: 2,
@@ -816,6 +830,7 @@ impl ViewArgs {
                 wireframe: self.wireframe,
                 shadows: !self.scene.no_shadows,
                 full_walk: false,
+                reflection: !self.scene.frame.no_reflection,
             },
             report_memory: self.report_memory,
             ui: !self.no_ui,
@@ -875,6 +890,43 @@ mod tests {
         // Accepted (the scene flags are shared) but hidden: export draws nothing.
         assert!(matches!(
             command(&["export", "--no-shadows", "--out", "x"]),
+            Command::Export(_)
+        ));
+    }
+
+    #[test]
+    fn every_frame_command_takes_no_reflection() {
+        for (flag, reflection) in [(None, true), (Some("--no-reflection"), false)] {
+            let with = |args: &[&'static str]| -> Vec<&'static str> {
+                args.iter().copied().chain(flag).collect()
+            };
+            let Command::Render(a) = command(&with(&["render"])) else {
+                panic!("render")
+            };
+            assert_eq!(a.scene.frame.no_reflection, !reflection);
+            let Command::View(a) = command(&with(&["view"])) else {
+                panic!("view")
+            };
+            assert_eq!(a.options().unwrap().toggles.reflection, reflection);
+            let Command::Reference(a) = command(&with(&["reference"])) else {
+                panic!("reference")
+            };
+            assert_eq!(a.config().reflection, reflection);
+            let Command::Accuracy(a) = command(&with(&["accuracy"])) else {
+                panic!("accuracy")
+            };
+            let config = a.config(Settings::default()).unwrap();
+            assert_eq!(config.reflection, reflection);
+            assert_eq!(config.reference.reflection, reflection);
+            let Command::Bench(a) = command(&with(&["bench", "-n", "1,2"])) else {
+                panic!("bench")
+            };
+            let configs = a.sweep().configs().unwrap();
+            assert!(configs.iter().all(|c| c.reflection == reflection));
+        }
+        // Accepted (the frame flags are shared) but hidden: export draws nothing.
+        assert!(matches!(
+            command(&["export", "--no-reflection", "--out", "x"]),
             Command::Export(_)
         ));
     }

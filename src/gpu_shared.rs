@@ -52,6 +52,18 @@ pub const MAX_PLANE_BUDGET: u32 = 512;
 /// runs on one core.
 pub const FIT_LIST_CHUNKS: u32 = 8;
 
+/// Radians: the sun's angular radius as seen from the earth. The sky's sun disc has
+/// this radius and the radiance `E0 / (pi r^2)` that delivers `E0` over it.
+pub const SUN_ANGULAR_RADIUS: f32 = 0.004_65;
+
+/// Steps of a reflected eye ray's march through the mirror view, from the water up to
+/// the highest geometry above it (then five halvings at the first crossing).
+pub const REFLECTION_STEPS: u32 = 24;
+
+/// The mirror view's frustum is this much wider (in tangent) than the eye's, so that
+/// rays the waves tilt away from the mirror direction stay in it.
+pub const MIRROR_WIDENING: f32 = 1.25;
+
 /// Bytes of one image-space hit (`Hit`: the point and `s`, and the surface normal).
 pub const HIT_BYTES: u64 = 32;
 
@@ -82,7 +94,11 @@ pub mod binding {
     pub const UNDER_WATER_DEPTH: u32 = 11;
     pub const VISIBILITY_MAPS: u32 = 12;
     pub const WATER_SUNLIT: u32 = 13;
-    pub const COUNT: usize = 14;
+    /// The mirror view of the geometry above the water (radiance and distance per
+    /// pixel, as half floats), copied out of its image: what reflected eye rays march
+    /// through.
+    pub const REFLECTION_VIEW: u32 = 14;
+    pub const COUNT: usize = 15;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -126,6 +142,8 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_MAX_LAYERS".to_string(), uint(FIT_MAX_LAYERS)),
         ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
         ("FIT_LIST_CHUNKS".to_string(), uint(FIT_LIST_CHUNKS)),
+        ("SUN_ANGULAR_RADIUS".to_string(), float(SUN_ANGULAR_RADIUS)),
+        ("REFLECTION_STEPS".to_string(), uint(REFLECTION_STEPS)),
     ];
     let bindings = [
         ("FRAME", binding::FRAME),
@@ -142,6 +160,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("UNDER_WATER_DEPTH", binding::UNDER_WATER_DEPTH),
         ("VISIBILITY_MAPS", binding::VISIBILITY_MAPS),
         ("WATER_SUNLIT", binding::WATER_SUNLIT),
+        ("REFLECTION_VIEW", binding::REFLECTION_VIEW),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

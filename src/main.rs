@@ -160,6 +160,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     );
     let mut renderer = Renderer::new(&ctx, &scene, settings)?;
     renderer.toggles.shadows = !args.scene.no_shadows;
+    renderer.toggles.reflection = !args.scene.frame.no_reflection;
     let mut captured = None;
     let result = if still {
         if let Some(c) = capture.as_mut() {

@@ -28,6 +28,26 @@ pub fn fresnel_reflectance(cos_i: f32, eta: f32) -> f32 {
     0.5 * (rs * rs + rp * rp)
 }
 
+/// Radiance of the sky along unit direction `d`, in units of `E0` (`sky_radiance` of
+/// `glsl/common.glsl`): the colour `sky` overhead, paler toward the horizon (directions
+/// below it see the horizon's), an aureole round the sun (`light` is the direction
+/// sunlight travels), and the sun's disc, whose radiance `E0 / (pi r^2)` delivers `E0`
+/// over its solid angle.
+pub fn sky_radiance(d: Vec3, sky: Vec3, light: Vec3) -> Vec3 {
+    let whitest = sky.max_element();
+    let horizon = sky.lerp(Vec3::splat(whitest), 0.6);
+    let base = horizon.lerp(sky, d.y.clamp(0.0, 1.0).sqrt());
+    let c = d.dot(-light).max(0.0);
+    let aureole = 0.5 * c.powf(12.0) + 2.0 * c.powf(400.0);
+    let r = crate::gpu_shared::SUN_ANGULAR_RADIUS;
+    let disc = if c >= r.cos() {
+        1.0 / (std::f32::consts::PI * r * r)
+    } else {
+        0.0
+    };
+    base + Vec3::splat(aureole + disc)
+}
+
 /// The direction in which sunlight travels under flat water, `t_mean` in DESIGN: what
 /// the diffuse map's cosine is taken against.
 pub fn mean_transmitted(light: Vec3, eta: f32) -> Vec3 {

@@ -29,6 +29,7 @@ fn reference_of(
         seed: 7,
         radius: None,
         image,
+        reflection: true,
     };
     reference::render(scene, settings, time, &config, false).expect("the reference renders")
 }

@@ -6,11 +6,12 @@
 use std::path::Path;
 use std::process::Command;
 
-const PASSES: [&str; 5] = [
+const PASSES: [&str; 6] = [
     "object textures",
     "light visibility",
     "caustic map",
     "composite",
+    "reflection",
     "camera pass",
 ];
 

@@ -44,6 +44,7 @@ fn an_oblique_floor_needs_one_fitted_plane_for_the_error_of_fifty_even_ones() {
         seed: 11,
         radius: None,
         image: false,
+        reflection: true,
     };
     let reference = reference::render(&scene, &base, 0.0, &config, false).expect("reference");
     let halves = accuracy::reference_halves(&reference);
@@ -155,6 +156,7 @@ fn a_lens_over_an_oblique_floor_focuses_where_the_reference_does() {
         seed: 5,
         radius: None,
         image: false,
+        reflection: true,
     };
     let reference = reference::render(&scene, &base, 0.0, &config, false).expect("reference");
     let (peak_ref, at_ref) = spot(&reference.maps[0].caustic, 512);

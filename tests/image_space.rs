@@ -305,6 +305,7 @@ fn flat_water_lights_the_floor_up_to_the_near_walls() {
         seed: 7,
         radius: None,
         image: false,
+        reflection: true,
     };
     let reference = caustics::reference::render(&scene, &settings, 0.0, &config, false).unwrap();
     let truth = &reference.maps[0];

@@ -10,7 +10,7 @@
 
 mod common;
 
-use caustics::passes::{Method, PlaneChoice, Planes, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings, Toggles};
 use caustics::scene::Scene;
 use glam::{Vec3, Vec4};
 
@@ -98,7 +98,12 @@ fn check(plate_height: f32, what: &str) {
                 ..Settings::default()
             }
             .with_planes(planes, PlaneChoice::default());
-            let frame = common::render(&ctx, &scene, settings, 0.0);
+            // Without reflection: the sun's glint on the water whitens plate pixels.
+            let toggles = Toggles {
+                reflection: false,
+                ..Toggles::default()
+            };
+            let frame = common::render_with(&ctx, &scene, settings, 0.0, toggles);
             let (mut plate, mut floor, mut wrong) = (0, 0, 0);
             for (k, e) in expect.iter().enumerate() {
                 let Some(is_plate) = e else { continue };

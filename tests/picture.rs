@@ -7,10 +7,16 @@ use caustics::passes::SlabTest;
 use caustics::passes::{Settings, Toggles};
 use image::{Rgba, RgbaImage};
 
-/// With light visibility (the default): the teapot's shadow on the floor.
+/// With light visibility and reflection (the default): the teapot's shadow on the
+/// floor, the walls above the water and the sky in the water.
 const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/default-256.png");
-/// The paper's model (`--no-shadows`): the golden image from before light visibility,
-/// kept unchanged.
+/// `--no-reflection`: the golden image from before reflection, kept unchanged.
+const GOLDEN_NO_REFLECTION: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/golden/default-256-no-reflection.png"
+);
+/// The paper's model and picture (`--no-shadows --no-reflection`): the golden image
+/// from before light visibility, kept unchanged.
 const GOLDEN_NO_SHADOWS: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/tests/golden/default-256-no-shadows.png"
@@ -34,17 +40,23 @@ fn golden_settings() -> Settings {
 /// changes isolated pixels, not the picture. So: mean absolute error under 1.5/255 per
 /// channel and under 1% of pixels off by more than 24/255. A wrong pass (no caustics, a
 /// missing object, a wrong refraction) changes tens of per cent of the pixels by far more.
-/// `UPDATE_GOLDEN=1` rewrites the golden image (with shadows) from the stencil path and
-/// then fails, so that a refresh is never reported as a pass; the `--no-shadows` golden
-/// is never rewritten.
+/// `UPDATE_GOLDEN=1` rewrites the golden image (with shadows and reflection) from the
+/// stencil path and then fails, so that a refresh is never reported as a pass; the
+/// older goldens are never rewritten.
 #[test]
 fn default_scene_matches_the_golden_image() {
-    let no_shadows = Toggles {
+    let no_reflection = Toggles {
+        reflection: false,
+        ..Toggles::default()
+    };
+    let paper = Toggles {
         shadows: false,
+        reflection: false,
         ..Toggles::default()
     };
     check_golden(GOLDEN, Toggles::default(), true);
-    check_golden(GOLDEN_NO_SHADOWS, no_shadows, false);
+    check_golden(GOLDEN_NO_REFLECTION, no_reflection, false);
+    check_golden(GOLDEN_NO_SHADOWS, paper, false);
 }
 
 fn check_golden(path: &str, toggles: Toggles, may_update: bool) {
@@ -73,7 +85,15 @@ fn check_golden(path: &str, toggles: Toggles, may_update: bool) {
         let ctx = common::context_with(Some(slab));
         assert_eq!(SlabTest::of(&ctx), slab);
         let frame = common::render_with(&ctx, &scene, golden_settings(), 1.0, toggles);
-        let name = if toggles.shadows { "" } else { ", no shadows" };
+        let name = format!(
+            "{}{}",
+            if toggles.shadows { "" } else { ", no shadows" },
+            if toggles.reflection {
+                ""
+            } else {
+                ", no reflection"
+            }
+        );
         compare_with_golden(
             &frame.image,
             &golden,

@@ -94,6 +94,7 @@ fn capture_has_labelled_passes_with_draws() {
         "light visibility",
         "caustic map",
         "composite",
+        "reflection",
         "camera pass",
     ];
     for pass in passes {
@@ -113,7 +114,13 @@ fn capture_has_labelled_passes_with_draws() {
         let name = format!("light visibility: {depth}");
         assert_eq!(draws(&name), 2, "{json}");
     }
-    for step in ["camera pass: above water", "camera pass: water surface"] {
+    // The mirror view draws every object.
+    assert_eq!(draws("reflection: above water, mirrored"), 2, "{json}");
+    for step in [
+        "camera pass: above water",
+        "camera pass: water surface",
+        "camera pass: sky",
+    ] {
         assert!(draws(step) >= 1, "label \"{step}\" holds no draw:\n{json}");
     }
     // Every draw of the frame is inside one of the pass labels.

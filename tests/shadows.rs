@@ -29,6 +29,7 @@ const NO_SHADOWS: Toggles = Toggles {
     wireframe: false,
     shadows: false,
     full_walk: false,
+    reflection: true,
 };
 
 fn settings(method: Method, planes: u32) -> Settings {
@@ -275,6 +276,7 @@ albedo = [0.6, 0.6, 0.6]
         seed: 3,
         radius: None,
         image: false,
+        reflection: true,
     };
     let truth = reference::render(&scene, &settings, 0.0, &config, false).expect("reference");
     let expected = truth.flux.emitted - truth.flux.shadowed_above_water;
@@ -307,6 +309,7 @@ fn the_default_scene_lands_the_reference_flux() {
         seed: 5,
         radius: None,
         image: false,
+        reflection: true,
     };
     let truth = reference::render(&scene, &base, 1.0, &config, false).expect("reference");
     let ctx = common::context();

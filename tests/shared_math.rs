@@ -37,6 +37,8 @@ use glam::Vec3;
 const REL: f32 = 1e-5;
 const RANDOM_CASES: usize = 200;
 const LOCAL_SIZE: u32 = 64;
+/// The sky colour of every case's frame.
+const SKY: [f32; 3] = [0.5, 0.7, 1.0];
 
 /// `Case` of the test shader (std430: vec4s only).
 #[repr(C)]
@@ -66,13 +68,14 @@ struct GpuResult {
     loaded_t: [[f32; 4]; 3],
     corner: [f32; 4],
     tone: [f32; 4],
+    sky: [f32; 4],
 }
 
 const _: () = {
     use std::mem::size_of;
     assert!(size_of::<GpuCase>() == 13 * 16);
-    assert!(size_of::<GpuResult>() == 15 * 16);
-    assert!(size_of::<FrameUniforms>() == 320);
+    assert!(size_of::<GpuResult>() == 16 * 16);
+    assert!(size_of::<FrameUniforms>() == 464);
     assert!(size_of::<GpuObjectFrame>() == 7 * 16);
 };
 
@@ -466,6 +469,15 @@ fn table(sets: &[Setting; 4]) -> Vec<Case> {
     }));
     out.push(with("black and bright tone map", &|c| {
         c.colour = Vec3::new(0.0, 1e-4, 20.0);
+    }));
+    // The sky toward the sun (its disc), at 2 degrees (the aureole) and below the
+    // horizon.
+    let light = sets[0].light;
+    out.push(with("sky: the sun's disc", &|c| c.incident = -light));
+    let near_sun = (-light + 0.035 * light.any_orthonormal_vector()).normalize();
+    out.push(with("sky: beside the sun", &|c| c.incident = near_sun));
+    out.push(with("sky: below the horizon", &|c| {
+        c.incident = Vec3::new(0.3, -0.2, 0.9).normalize();
     }));
     // Below a texel: the one-texel splat, each corner, on both receivers.
     let tiny = |c: &mut Case| {
@@ -880,6 +892,10 @@ fn compare(check: &mut Checker, c: &Case, set: &Setting, r: &GpuResult) {
     // 1 - exp(-c) cancels near c = 0, where exp's few ulps of 1 remain: to 1e-6.
     let tone = caustics::passes::tone_map(c.colour);
     check.vector(name, "tone_map", &r.tone[..3], &tone.to_array(), 0.1);
+
+    // The sky's aureole raises c to the 400th power: to 1e-5 of the sky's scale (1).
+    let sky = optics::sky_radiance(c.incident.normalize(), Vec3::from(SKY), set.light) * set.e0;
+    check.vector(name, "sky_radiance", &r.sky[..3], &sky.to_array(), 1.0);
 }
 
 /// Runs the test shader on `cases`, one dispatch per group, and reads its results.
@@ -912,13 +928,16 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
                 -0.05,
             ],
             // w: the exposure `passes::tone_map` uses (1).
-            sky: [0.5, 0.7, 1.0, 1.0],
+            sky: [SKY[0], SKY[1], SKY[2], 1.0],
             deep: [0.0, 0.1, 0.2, 0.05],
             counts: [16, n as u32, in_group, set.size],
             toggles: [1, 1, 0, 0],
             // The light frames: unused by the functions under test.
             sun: Zeroable::zeroed(),
             under_water: Zeroable::zeroed(),
+            inverse_view_proj: glam::Mat4::IDENTITY.to_cols_array_2d(),
+            mirror_view_proj: glam::Mat4::IDENTITY.to_cols_array_2d(),
+            reflection: [1.0, 0.0, 1.0, 1.0],
         };
         let mut b = host(
             size_of::<FrameUniforms>(),

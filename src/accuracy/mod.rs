@@ -42,6 +42,9 @@ pub struct Config {
     /// Light visibility at each point: on ([`crate::passes::Toggles::shadows`]), off (the
     /// paper's model, nothing shadows the light), or both.
     pub shadows: Vec<bool>,
+    /// The water's reflection, in both the renderer and the reference
+    /// ([`crate::passes::Toggles::reflection`]).
+    pub reflection: bool,
     /// Box-filter scale of the caustic-map errors, texels.
     pub filter: u32,
     pub reference: reference::Config,
@@ -218,6 +221,7 @@ pub fn run(
                 // One renderer per point: the frame compared, then the harness's frames.
                 let mut renderer = Renderer::new(ctx, scene, settings)?;
                 renderer.toggles.shadows = shadows;
+                renderer.toggles.reflection = config.reflection;
                 let mut at_point = |renderer: &mut Renderer| -> anyhow::Result<Point> {
                     let gpu = render_with(ctx, renderer, scene, config.time)?;
                     let fitted_planes = renderer
@@ -244,6 +248,7 @@ pub fn run(
                             settings,
                             objects: scene.objects.len(),
                             shadows,
+                            reflection: config.reflection,
                         },
                         &config.run,
                         &mut None,
@@ -525,6 +530,7 @@ mod tests {
             budget: 32,
             methods: vec![Method::Planes],
             shadows: vec![true, false],
+            reflection: true,
             filter: 4,
             reference: reference::Config::default(),
             run: bench::Run {

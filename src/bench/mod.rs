@@ -40,6 +40,9 @@ pub struct Config {
     /// Light visibility on ([`crate::passes::Toggles::shadows`]); off, the paper's model
     /// is drawn and the light visibility pass skipped.
     pub shadows: bool,
+    /// The water's reflection ([`crate::passes::Toggles::reflection`]); off, the paper's
+    /// picture is drawn and the reflection pass skipped.
+    pub reflection: bool,
 }
 
 /// A [`Config`] as the results files hold it: with fitted planes `settings.planes` is
@@ -50,6 +53,7 @@ pub struct ConfigRecord {
     pub settings: Settings,
     pub objects: usize,
     pub shadows: bool,
+    pub reflection: bool,
     #[serde(serialize_with = "serialize_planes")]
     pub planes: Planes,
     pub plane_tolerance: Option<f32>,
@@ -63,6 +67,7 @@ impl From<Config> for ConfigRecord {
             settings: s,
             objects: c.objects,
             shadows: c.shadows,
+            reflection: c.reflection,
             planes: s.plane_setting(),
             plane_tolerance: s.fitted.map(|f| f.tolerance),
             plane_budget: s.fitted.map(|f| f.budget),
@@ -94,7 +99,7 @@ impl std::fmt::Display for Config {
         let s = self.settings;
         write!(
             f,
-            "{}, {}, {}x{}, textures {}, water {}, {} objects{}",
+            "{}, {}, {}x{}, textures {}, water {}, {} objects{}{}",
             s.method,
             planes_text(&s),
             s.size[0],
@@ -102,7 +107,12 @@ impl std::fmt::Display for Config {
             s.texture_size,
             s.water_grid,
             self.objects,
-            if self.shadows { "" } else { ", no shadows" }
+            if self.shadows { "" } else { ", no shadows" },
+            if self.reflection {
+                ""
+            } else {
+                ", no reflection"
+            }
         )
     }
 }
@@ -277,6 +287,9 @@ struct CsvRow<'a> {
     composite_median_ms: f64,
     composite_p5_ms: f64,
     composite_p95_ms: f64,
+    reflection_median_ms: f64,
+    reflection_p5_ms: f64,
+    reflection_p95_ms: f64,
     camera_pass_median_ms: f64,
     camera_pass_p5_ms: f64,
     camera_pass_p95_ms: f64,
@@ -370,6 +383,7 @@ pub fn measure_with(
 ) -> anyhow::Result<Measurement> {
     renderer.fine_timestamps = run.fine;
     renderer.toggles.shadows = config.shadows;
+    renderer.toggles.reflection = config.reflection;
     let (timings, cpu_ms, wall) =
         run_frames(ctx, scene, renderer, run, capture, frame_counter, &mut tick)?;
     let texture_bytes: u64 = renderer.texture_bytes().iter().map(|t| t.1).sum();
@@ -541,7 +555,7 @@ fn write_csv(
     for m in results {
         let s = m.config.settings;
         let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
-        let [ot, lv, cm, co, cp] = PASSES.map(p);
+        let [ot, lv, cm, co, rf, cp] = PASSES.map(p);
         let fitted = m.fitted_planes.as_deref().map(FittedRecord::totals);
         w.serialize(CsvRow {
             device: &device.device,
@@ -573,6 +587,9 @@ fn write_csv(
             composite_median_ms: co.median,
             composite_p5_ms: co.p5,
             composite_p95_ms: co.p95,
+            reflection_median_ms: rf.median,
+            reflection_p5_ms: rf.p5,
+            reflection_p95_ms: rf.p95,
             camera_pass_median_ms: cp.median,
             camera_pass_p5_ms: cp.p5,
             camera_pass_p95_ms: cp.p95,
@@ -598,7 +615,7 @@ fn write_csv(
 /// rate, GPU frame time and the median of each of [`PASSES`], and memory.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
         "method",
         "planes",
         "tol px",
@@ -615,6 +632,7 @@ pub fn summary(results: &[Measurement]) -> String {
         "light",
         "caustic",
         "compos.",
+        "reflect.",
         "camera",
         "tex MiB",
         "slices MiB"
@@ -622,13 +640,13 @@ pub fn summary(results: &[Measurement]) -> String {
     let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".to_string());
     for m in results {
         let s = m.config.settings;
-        let [ot, lv, cm, co, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
+        let [ot, lv, cm, co, rf, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
         let chosen = m
             .fitted_planes
             .as_deref()
             .map(|f| FittedRecord::totals(f).0.to_string());
         out.push_str(&format!(
-            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
+            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
             s.method.name(),
             s.plane_setting().to_string(),
             or_dash(s.fitted.map(|f| f.tolerance.to_string())),
@@ -645,6 +663,7 @@ pub fn summary(results: &[Measurement]) -> String {
             lv,
             cm,
             co,
+            rf,
             cp,
             m.texture_bytes as f64 / (1 << 20) as f64,
             or_dash(
@@ -679,6 +698,7 @@ mod tests {
                 settings: Settings::default(),
                 objects: 2,
                 shadows,
+                reflection: true,
             },
             frames: 1,
             passes: PASSES
@@ -697,7 +717,7 @@ mod tests {
             scopes: BTreeMap::new(),
             per_frame: vec![FrameRecord {
                 gpu_frame_ms: 20.0,
-                passes_ms: [1.0, 2.0, 3.0, 4.0, 5.0],
+                passes_ms: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
                 cpu_frame_ms: 21.0,
             }],
         }
@@ -731,7 +751,7 @@ mod tests {
         assert_eq!(json["light_visibility_bytes"], 7);
         assert_eq!(
             json["per_frame"][0]["passes_ms"].as_array().unwrap().len(),
-            5
+            PASSES.len()
         );
         let table = summary(&[measurement(true), measurement(false)]);
         let rows: Vec<&str> = table.lines().collect();

@@ -25,6 +25,9 @@ pub struct Sweep {
     pub budget: u32,
     /// Light visibility at every point (off: the paper's model, `--no-shadows`).
     pub shadows: bool,
+    /// The water's reflection at every point (off: the paper's picture,
+    /// `--no-reflection`).
+    pub reflection: bool,
 }
 
 impl Sweep {
@@ -61,6 +64,7 @@ impl Sweep {
                                     settings,
                                     objects,
                                     shadows: self.shadows,
+                                    reflection: self.reflection,
                                 });
                             }
                         }

@@ -23,10 +23,21 @@ pub struct Overlays {
     pub debug_view: Option<DebugView>,
 }
 
+/// The water surface as the camera pass draws it: this frame's vertices and the
+/// shared indices.
+#[derive(Clone, Copy)]
+pub struct WaterMesh<'a> {
+    pub vertices: &'a Buffer,
+    pub indices: &'a Buffer,
+    pub index_count: u32,
+}
+
 pub struct CameraPass {
     render_pass: vk::RenderPass,
     direct: vk::Pipeline,
     water: vk::Pipeline,
+    /// The sky where nothing else is seen, with reflection on.
+    sky: vk::Pipeline,
     /// An object texture over the whole frame ([`super::debug_view`]).
     debug: vk::Pipeline,
     /// The water surface in polygon mode LINE; `None` without `fillModeNonSolid`.
@@ -88,6 +99,18 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let water = pipeline(&desc)?;
+        let (svs, sfs) = (layout.spirv("sky.vert"), layout.spirv("sky.frag"));
+        let mut desc = GraphicsPipelineDesc::new(
+            "camera pass: sky",
+            &svs,
+            &sfs,
+            *render_pass,
+            layout.pipeline,
+        );
+        // At the far plane, where the depth buffer is still clear.
+        desc.depth_test = true;
+        desc.depth_compare = vk::CompareOp::LESS_OR_EQUAL;
+        let sky = pipeline(&desc)?;
         let wire_fs = layout.spirv("wireframe.frag");
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
@@ -142,6 +165,7 @@ impl CameraPass {
             render_pass: render_pass.keep(),
             direct: direct.keep(),
             water: water.keep(),
+            sky: sky.keep(),
             debug: debug.keep(),
             wireframe: wireframe.keep(),
             frame: frame.keep(),
@@ -155,13 +179,14 @@ impl CameraPass {
         self.wireframe.is_some()
     }
 
+    /// The eye's view: geometry above the water, the water surface, then (`sky`) the
+    /// sky where nothing else was drawn, and the overlays.
     pub fn record(
         &self,
         f: &mut FrameRecorder<'_>,
         meshes: &[GpuMesh],
-        water_vertices: &Buffer,
-        water_indices: &Buffer,
-        water_index_count: u32,
+        water: WaterMesh<'_>,
+        sky: bool,
         overlays: Overlays,
     ) {
         let Overlays {
@@ -183,13 +208,19 @@ impl CameraPass {
         f.end();
         f.begin(&format!("{}: water surface", Self::NAME), f.info.fine);
         f.bind(self.water, 0, 0);
-        f.rec.bind_mesh(water_vertices, water_indices);
-        f.rec.draw_indexed(water_index_count);
+        f.rec.bind_mesh(water.vertices, water.indices);
+        f.rec.draw_indexed(water.index_count);
         f.end();
+        if sky {
+            f.begin(&format!("{}: sky", Self::NAME), f.info.fine);
+            f.bind(self.sky, 0, 0);
+            f.rec.draw(3);
+            f.end();
+        }
         if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
             f.begin(&format!("{}: water wireframe", Self::NAME), false);
             f.bind(wire, 0, 0);
-            f.rec.draw_indexed(water_index_count);
+            f.rec.draw_indexed(water.index_count);
             f.end();
         }
         if let Some(d) = debug_view {
@@ -211,6 +242,7 @@ impl CameraPass {
             ctx.destroy_pipeline(p);
         }
         ctx.destroy_pipeline(self.debug);
+        ctx.destroy_pipeline(self.sky);
         ctx.destroy_pipeline(self.water);
         ctx.destroy_pipeline(self.direct);
         ctx.destroy_render_pass(self.render_pass);

@@ -13,6 +13,7 @@ use super::caustic_map::{self, CausticMap};
 use super::composite::Composite;
 use super::light_visibility::LightVisibility;
 use super::object_textures::ObjectTextures;
+use super::reflection::Reflection;
 
 /// The bindings every pass shares (one descriptor set per frame in flight), the
 /// pipeline layout built on them, and the shaders the passes build their pipelines from.
@@ -206,22 +207,24 @@ impl FrameTimings {
     }
 }
 
-/// The paper's steps and light visibility, in the frame's order, as scopes and labels
-/// name them.
-pub const PASSES: [&str; 5] = [
+/// The paper's steps, light visibility and reflection, in the frame's order, as scopes
+/// and labels name them.
+pub const PASSES: [&str; 6] = [
     ObjectTextures::NAME,
     LightVisibility::NAME,
     CausticMap::NAME,
     Composite::NAME,
+    Reflection::NAME,
     CameraPass::NAME,
 ];
 
 /// Each step's label colour, so that the passes are easy to tell apart in RenderDoc.
-const PASS_COLOURS: [[f32; 4]; 5] = [
+const PASS_COLOURS: [[f32; 4]; PASSES.len()] = [
     [0.2, 0.6, 1.0, 1.0],
     [0.45, 0.3, 0.8, 1.0],
     [1.0, 0.85, 0.2, 1.0],
     [0.4, 0.9, 0.4, 1.0],
+    [0.3, 0.85, 0.85, 1.0],
     [0.9, 0.4, 0.8, 1.0],
 ];
 
@@ -234,9 +237,10 @@ fn label_colour(scope: &str) -> [f32; 4] {
         .map_or([0.7, 0.7, 0.7, 1.0], |i| PASS_COLOURS[i])
 }
 
-/// Timed scopes a frame may open: the frame, five passes, per object one scope in each
-/// pass plus one per batch of planes, and the light visibility's three shared steps.
+/// Timed scopes a frame may open: the frame, the passes, per object one scope in each
+/// pass plus one per batch of planes, the light visibility's three shared steps, and
+/// the reflection's two steps and the camera pass's sky.
 pub(super) fn timestamp_scopes() -> u32 {
     let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
-    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (5 + batches) + 3 + 3
+    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (5 + batches) + 3 + 3 + 3
 }

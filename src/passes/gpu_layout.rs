@@ -91,6 +91,14 @@ pub struct FrameUniforms {
     pub toggles: [u32; 4],
     pub sun: GpuLightFrame,
     pub under_water: GpuLightFrame,
+    /// Clip space back to the world: the sky's view directions.
+    pub inverse_view_proj: [[f32; 4]; 4],
+    /// The eye's view, widened, of the world mirrored in the rest level
+    /// ([`super::reflection`]).
+    pub mirror_view_proj: [[f32; 4]; 4],
+    /// x: reflection on (1) or off (0), y: the highest point of any object, z and w:
+    /// the frame's width and height in pixels (the mirror view's too).
+    pub reflection: [f32; 4],
 }
 
 /// `LightFrame` of `glsl/common.glsl`: a light frame's basis and box, as an
@@ -134,7 +142,10 @@ pub struct GpuObjectFrame {
 // vec4s and a mat4 only, so each field sits at 16 bytes times its index.
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(size_of::<FrameUniforms>() == 320);
+    assert!(size_of::<FrameUniforms>() == 464);
+    assert!(offset_of!(FrameUniforms, inverse_view_proj) == 320);
+    assert!(offset_of!(FrameUniforms, mirror_view_proj) == 384);
+    assert!(offset_of!(FrameUniforms, reflection) == 448);
     assert!(offset_of!(FrameUniforms, sun) == 192);
     assert!(offset_of!(FrameUniforms, under_water) == 256);
     assert!(offset_of!(FrameUniforms, eye) == 64);
@@ -170,8 +181,14 @@ pub(super) fn frame_uniforms(
     let camera = scene.camera(settings.size[0], settings.size[1]);
     let light = scene.light_dir();
     let t_mean = optics::mean_transmitted(light, d.water.eta);
+    let view_proj = camera.proj * camera.view;
+    let highest_object = scene
+        .objects
+        .iter()
+        .flat_map(|o| o.mesh.positions.iter().map(|p| p.y))
+        .fold(f32::NEG_INFINITY, f32::max);
     FrameUniforms {
-        view_proj: (camera.proj * camera.view).to_cols_array_2d(),
+        view_proj: view_proj.to_cols_array_2d(),
         eye: camera.eye.extend(inputs.time).to_array(),
         light: light.extend(d.light.irradiance).to_array(),
         t_mean: t_mean.extend(d.light.ambient).to_array(),
@@ -199,6 +216,14 @@ pub(super) fn frame_uniforms(
         ],
         sun: GpuLightFrame::of(&inputs.light.sun, settings.texture_size),
         under_water: GpuLightFrame::of(&inputs.light.under_water, settings.texture_size),
+        inverse_view_proj: view_proj.inverse().to_cols_array_2d(),
+        mirror_view_proj: super::reflection::mirror_view_proj(&camera).to_cols_array_2d(),
+        reflection: [
+            if toggles.reflection { 1.0 } else { 0.0 },
+            highest_object,
+            settings.size[0] as f32,
+            settings.size[1] as f32,
+        ],
     }
 }
 

@@ -9,7 +9,9 @@
 //! 2. [`caustic_map`]: beams of every water triangle through every reference plane (or,
 //!    with [`Method::ImageSpace`], to where their light rays meet the depth texture);
 //! 3. [`composite`]: eq. 4 into each object's shaded map;
-//! 4. [`camera`]: the eye's view through the water.
+//! 4. [`camera`]: the eye's view through the water; before it, [`reflection`] (not in
+//!    the paper): the mirror view of the geometry above the water, which the water's
+//!    reflected eye rays march through.
 //!
 //! Every texture is rebuilt every frame, as in the paper; the water mesh is evaluated on
 //! the CPU each frame and written to a host-visible buffer the passes read.
@@ -29,6 +31,7 @@ mod gpu_layout;
 pub mod light_visibility;
 pub mod object_maps;
 pub mod object_textures;
+pub mod reflection;
 mod renderer;
 pub mod ripples;
 mod settings;

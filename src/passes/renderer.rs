@@ -23,6 +23,7 @@ use super::gpu_layout::{self, GpuMesh, tone_map};
 use super::light_visibility::{LightFrames, LightVisibility};
 use super::object_maps::GpuObjectMaps;
 use super::object_textures::ObjectTextures;
+use super::reflection::Reflection;
 use super::ripples::{self, Ripples};
 use super::{Settings, Toggles, check_limits};
 
@@ -113,6 +114,7 @@ pub struct Renderer {
     pub light_visibility: LightVisibility,
     pub caustic_map: CausticMap,
     pub composite: Composite,
+    pub reflection: Reflection,
     pub camera: CameraPass,
     /// Clicked ripples on the water, stepped on the GPU (see [`ripples`]).
     pub ripples: Ripples,
@@ -214,6 +216,8 @@ impl Renderer {
         let caustic_map = Guard::new(caustic_map, |p| p.destroy(ctx));
         let composite = Composite::new(ctx, &layout, &maps)?;
         let composite = Guard::new(composite, |p| p.destroy(ctx));
+        let reflection = Reflection::new(ctx, &layout, settings.size)?;
+        let reflection = Guard::new(reflection, |p| p.destroy(ctx));
         let camera = CameraPass::new(ctx, &layout, settings.size)?;
         let camera = Guard::new(camera, |p| p.destroy(ctx));
         let ripples = Ripples::new(ctx, &layout, settings.water_grid)?;
@@ -296,6 +300,7 @@ impl Renderer {
             light_visibility: light_visibility.keep(),
             caustic_map: caustic_map.keep(),
             composite: composite.keep(),
+            reflection: reflection.keep(),
             camera: camera.keep(),
             ripples: ripples.keep(),
             slots: slots.keep(),
@@ -377,6 +382,7 @@ impl Renderer {
                     binding::WATER_SUNLIT,
                     &self.light_visibility.water_sunlit,
                 ),
+                DescriptorWrite::Storage(binding::REFLECTION_VIEW, &self.reflection.view),
             ],
         );
     }
@@ -570,13 +576,25 @@ impl Renderer {
         self.composite.record(&mut f, &self.maps);
         f.end();
 
+        // The mirror view depends on the eye, the sun and the objects only.
+        if self.toggles.reflection {
+            f.begin(Reflection::NAME, true);
+            if !keep {
+                self.reflection.record(&mut f, &self.meshes);
+            }
+            f.end();
+        }
+
         f.begin(CameraPass::NAME, true);
         self.camera.record(
             &mut f,
             &self.meshes,
-            water_vertices,
-            &self.water_indices,
-            self.water_index_count,
+            camera::WaterMesh {
+                vertices: water_vertices,
+                indices: &self.water_indices,
+                index_count: self.water_index_count,
+            },
+            self.toggles.reflection,
             camera::Overlays {
                 wireframe: self.toggles.wireframe,
                 debug_view: self
@@ -652,6 +670,7 @@ impl Renderer {
         }
         self.ripples.destroy(ctx);
         self.camera.destroy(ctx);
+        self.reflection.destroy(ctx);
         self.composite.destroy(ctx);
         self.caustic_map.destroy(ctx);
         self.light_visibility.destroy(ctx);

@@ -249,6 +249,11 @@ pub struct Toggles {
     /// On: the fitted planes' beam-list walk descends into every node, culling nothing
     /// (`glsl/fitted_beams.comp`); the lists, and so the caustic maps, must not change.
     pub full_walk: bool,
+    /// Off: the paper's picture, where the water shows only what it refracts (and, with
+    /// the scene's `fresnel`, a constant sky colour); on, the Fresnel share of each eye
+    /// ray is reflected and sees the sky, the sun and the geometry above the water
+    /// ([`super::reflection`]).
+    pub reflection: bool,
 }
 
 impl Default for Toggles {
@@ -259,6 +264,7 @@ impl Default for Toggles {
             wireframe: false,
             shadows: true,
             full_walk: false,
+            reflection: true,
         }
     }
 }

@@ -5,9 +5,11 @@ use glam::{Vec2, Vec3, Vec4};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
+use super::bvh::Hit;
 use super::photons::Photon;
 use super::{Geometry, ReferenceImage};
-use crate::optics::{fresnel_reflectance, refract};
+use crate::gpu_shared::WATER_CONTACT;
+use crate::optics::{self, fresnel_reflectance, refract};
 use crate::output::srgb_image;
 use crate::passes::Settings;
 use crate::scene::{Object, Scene};
@@ -124,6 +126,7 @@ pub(crate) fn render_image(
     geometry: &Geometry,
     photons: &[Photon],
     radius: f32,
+    config: &super::Config,
     progress: bool,
 ) -> ReferenceImage {
     let [width, height] = settings.size;
@@ -142,6 +145,53 @@ pub(crate) fn render_image(
         let h = inverse * Vec4::new(x, y, z, 1.0);
         h.truncate() / h.w
     };
+    let reflection = config.reflection;
+    // What the eye sees of the sky along `dir` (a constant colour without reflection).
+    let sky_along = |dir: Vec3| {
+        if reflection {
+            optics::sky_radiance(dir, Vec3::from(d.light.sky), light) * e0
+        } else {
+            sky
+        }
+    };
+    // A surface above the water hit at `hit` along the ray from `origin` in `dir`,
+    // shaded as `glsl/direct.frag` shades it: sunlit only where nothing stands between
+    // the point and the sun.
+    let in_air = |hit: Hit, origin: Vec3, dir: Vec3| {
+        let p = origin + hit.t * dir;
+        // The side the ray meets (a plane seen from below is not sunlit).
+        let mut n = geometry.normal(hit.triangle, p);
+        if n.dot(dir) > 0.0 {
+            n = -n;
+        }
+        let obj = &geometry.objects[geometry.owner[hit.triangle as usize] as usize];
+        let cos = n.dot(-light).max(0.0);
+        let sun = if cos > 0.0
+            && geometry
+                .all
+                .first(p + 1e-4 * n, -light, 1e-4, f32::INFINITY)
+                .is_some()
+        {
+            0.0
+        } else {
+            cos
+        };
+        albedo_at(obj, p, n) * (sun + ambient) * e0
+    };
+    // Along the reflected ray from water point `p`: the first surface above the water,
+    // else the sky (`reflected` of `glsl/water.frag`, which marches the mirror view).
+    let reflected = |p: Vec3, r: Vec3| {
+        if r.y > 1e-4 {
+            let above = lowest + WATER_CONTACT;
+            if let Some(hit) = geometry
+                .all
+                .cast(p, r, 1e-6, f32::INFINITY, |_, q| q.y >= above)
+            {
+                return in_air(hit, p, r);
+            }
+        }
+        sky_along(r)
+    };
     let bar = super::bar(height as u64, "image", progress);
     let pixel = |i: u32, j: u32| -> [Vec3; 2] {
         let x = (i as f32 + 0.5) / width as f32 * 2.0 - 1.0;
@@ -149,7 +199,7 @@ pub(crate) fn render_image(
         let near = unproject(x, y, 0.0);
         let far = unproject(x, y, 1.0);
         let Some(dir) = (far - near).try_normalize() else {
-            return [sky; 2];
+            return [sky_along(Vec3::Y); 2];
         };
         let water = geometry.water.first(near, dir, 0.0, f32::INFINITY);
         // Below the lowest water level objects are seen only through the water.
@@ -157,22 +207,7 @@ pub(crate) fn render_image(
             .all
             .cast(near, dir, 0.0, f32::INFINITY, |_, p| p.y >= lowest);
         if let Some(o) = object.filter(|o| water.is_none_or(|w| o.t <= w.t)) {
-            let p = near + o.t * dir;
-            let n = geometry.normal(o.triangle, p);
-            let obj = &geometry.objects[geometry.owner[o.triangle as usize] as usize];
-            // Sunlit only where nothing stands between the point and the sun.
-            let cos = n.dot(-light).max(0.0);
-            let sun = if cos > 0.0
-                && geometry
-                    .all
-                    .first(p + 1e-4 * n, -light, 1e-4, f32::INFINITY)
-                    .is_some()
-            {
-                0.0
-            } else {
-                cos
-            };
-            [albedo_at(obj, p, n) * (sun + ambient) * e0; 2]
+            [in_air(o, near, dir); 2]
         } else if let Some(w) = water {
             let p = near + w.t * dir;
             let tri = w.triangle as usize;
@@ -193,14 +228,18 @@ pub(crate) fn render_image(
                     Some(e.map(|e| albedo * (e as f32 + ambient * e0)))
                 })
                 .unwrap_or([deep; 2]);
-            if d.water.fresnel {
-                let reflectance = fresnel_reflectance(n.dot(dir).abs(), eta);
+            let reflectance = fresnel_reflectance(n.dot(dir).abs(), eta);
+            if reflection {
+                let r = dir - 2.0 * n.dot(dir) * n;
+                let seen_above = reflected(p, r);
+                seen.map(|s| s.lerp(seen_above, reflectance))
+            } else if d.water.fresnel {
                 seen.map(|s| s.lerp(sky, reflectance))
             } else {
                 seen
             }
         } else {
-            [sky; 2]
+            [sky_along(dir); 2]
         }
     };
     let rows: Vec<Vec<[Vec3; 2]>> = (0..height)

@@ -83,6 +83,9 @@ pub struct Config {
     pub radius: Option<f32>,
     /// Also render the final image.
     pub image: bool,
+    /// The image's water reflects the sky, the sun and the geometry above it
+    /// ([`crate::passes::Toggles::reflection`]).
+    pub reflection: bool,
 }
 
 impl Default for Config {
@@ -92,6 +95,7 @@ impl Default for Config {
             seed: 1,
             radius: None,
             image: true,
+            reflection: true,
         }
     }
 }
@@ -403,6 +407,7 @@ pub fn render(
             &geometry,
             &traced.photons,
             radius,
+            config,
             progress,
         )
     });

@@ -30,6 +30,7 @@ fn flat_water_lights_the_floor_with_the_analytic_intensity() {
         seed: 7,
         radius: None,
         image: false,
+        reflection: true,
     };
     let r = render(&scene, &s, 0.0, &config, false).unwrap();
     let d = &scene.desc;
@@ -104,6 +105,7 @@ fn the_photon_map_gives_the_floor_irradiance_of_flat_water() {
         seed: 5,
         radius: None,
         image: true,
+        reflection: true,
     };
     let geometry = Geometry::new(&scene, FrameInputs::new(&scene, &s, 0.0));
     let traced = photons::trace(&scene, &s, &geometry, &config, false);
@@ -152,6 +154,7 @@ fn the_flux_budget_closes() {
         seed: 3,
         radius: None,
         image: false,
+        reflection: true,
     };
     let r = render(&scene, &s, 1.0, &config, false).unwrap();
     let f = r.flux;
@@ -213,6 +216,7 @@ fn the_same_seed_gives_the_same_result_on_any_number_of_threads() {
         seed: 11,
         radius: Some(0.05),
         image: true,
+        reflection: true,
     };
     let on = |threads: usize, config: Config| {
         rayon::ThreadPoolBuilder::new()
@@ -302,6 +306,7 @@ fn an_empty_pool_of_water_loses_all_light_and_shows_deep_water() {
         seed: 1,
         radius: None,
         image: true,
+        reflection: true,
     };
     let r = render(&scene, &s, 0.0, &config, false).unwrap();
     assert!(r.maps.is_empty());

@@ -41,6 +41,8 @@ pub enum Command {
     ToggleWireframe,
     /// Light visibility on / off (off: the paper's model, nothing shadows the light).
     ToggleShadows,
+    /// The water's reflection on / off (off: the paper's picture).
+    ToggleReflection,
     /// Frame, then each map of the current object, then the frame again.
     NextDebugMap,
     /// The next object whose maps [`Command::NextDebugMap`] shows.
@@ -105,6 +107,7 @@ pub fn key_command(key: &Key, code: PhysicalKey) -> Option<Command> {
         _ if is("r") => Command::ToggleRefraction,
         _ if is("w") => Command::ToggleWireframe,
         _ if is("s") => Command::ToggleShadows,
+        _ if is("f") => Command::ToggleReflection,
         // "=" is "+" without shift on most layouts.
         _ if character == "+" || character == "=" => Command::PlanesUp,
         _ if character == "-" => Command::PlanesDown,
@@ -221,6 +224,7 @@ mod tests {
             ("r", Command::ToggleRefraction),
             ("w", Command::ToggleWireframe),
             ("s", Command::ToggleShadows),
+            ("f", Command::ToggleReflection),
             ("+", Command::PlanesUp),
             ("=", Command::PlanesUp),
             ("-", Command::PlanesDown),

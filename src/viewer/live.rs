@@ -220,6 +220,7 @@ mod tests {
                 wireframe: false,
                 shadows: true,
                 full_walk: false,
+                reflection: true,
             },
             debug_view: None,
             debug_object: 0,

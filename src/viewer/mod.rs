@@ -89,8 +89,8 @@ pub struct ViewOptions {
     pub capture: Option<FrameCapture>,
     /// Capture the frame presented as number FRAME (0 is the first).
     pub capture_frame: Option<u32>,
-    /// Caustics, refraction, wireframe and shadows at start (`C`, `R`, `W`, `S` change
-    /// them).
+    /// Caustics, refraction, wireframe, shadows and reflection at start (`C`, `R`, `W`,
+    /// `S`, `F` change them).
     pub toggles: Toggles,
     /// Print the live GPU allocations before each script step and at the end of a
     /// `--frames` run (`--report-memory`).
@@ -467,6 +467,10 @@ impl State {
             Command::ToggleShadows => {
                 // The renderer reads the toggle every frame: no rebuild.
                 live.toggles.shadows = !live.toggles.shadows;
+                self.update_title(true);
+            }
+            Command::ToggleReflection => {
+                live.toggles.reflection = !live.toggles.reflection;
                 self.update_title(true);
             }
             Command::NextDebugMap => {

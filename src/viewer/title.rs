@@ -6,7 +6,7 @@ use std::time::Instant;
 use crate::passes::{Method, Toggles};
 
 pub const KEY_HELP: &str = "drag: orbit, wheel: zoom, right-drag: sun, +/-: planes (fitted: tolerance), A: fitted planes, M: method, \
-                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, S: shadows, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
+                            space: pause, F1: UI, C: caustics, R: refraction, W: wireframe, S: shadows, F: reflection, V: view, Tab: object, click: ripple, Backspace: flatten ripples, P/F12: screenshot, F9: RenderDoc capture, Esc: quit";
 
 /// Presented frames per second, measured over half a second at a time.
 pub struct FrameRate {
@@ -72,10 +72,11 @@ impl Title<'_> {
             }
         };
         let toggles = format!(
-            "{}{}{}{}",
+            "{}{}{}{}{}",
             off(self.toggles.caustics, "caustics"),
             off(self.toggles.refraction, "refraction"),
             off(self.toggles.shadows, "shadows"),
+            off(self.toggles.reflection, "reflection"),
             if self.toggles.wireframe {
                 ", wireframe"
             } else {
@@ -109,6 +110,7 @@ mod tests {
                 wireframe: false,
                 shadows: true,
                 full_walk: false,
+                reflection: true,
             },
             fps: 0.0,
             gpu_ms: None,
@@ -130,6 +132,7 @@ mod tests {
                 wireframe: true,
                 shadows: false,
                 full_walk: false,
+                reflection: false,
             },
             fps: 59.94,
             gpu_ms: Some(3.24),
@@ -141,7 +144,7 @@ mod tests {
         assert_eq!(
             title.text(),
             format!(
-                "caustics [teapot caustic map, caustics off, refraction off, shadows off, wireframe]: \
+                "caustics [teapot caustic map, caustics off, refraction off, shadows off, reflection off, wireframe]: \
                  59.9 fps, \
                  GPU 3.2 ms, {} caustics, 16 planes, t = 1.50 s, paused | shader error: \
                  composite.frag:22: error | {KEY_HELP}",
@@ -162,6 +165,7 @@ mod tests {
             title.text()
         );
         assert!(KEY_HELP.contains("S: shadows") && KEY_HELP.contains("A: fitted planes"));
+        assert!(KEY_HELP.contains("F: reflection"));
         title.planes = "planes auto 0.5 px";
         assert!(
             title

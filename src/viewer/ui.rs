@@ -1,5 +1,5 @@
 //! The in-window UI (egui): frame rate and GPU times with a live graph of the five
-//! passes, checkboxes for caustics, refraction, wireframe and shadows, the planes (even
+//! passes, checkboxes for caustics, refraction, wireframe, shadows and reflection, the planes (even
 //! or fitted, with the fitted planes' tolerance and what they chose per object),
 //! sliders for planes, water grid, sun, IOR, absorption and wave height, and the key
 //! help. egui-winit turns window events into egui input; [`crate::vk::UiPass`] draws
@@ -19,8 +19,8 @@ pub const HISTORY: usize = 120;
 /// UI frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Controls {
-    /// Caustics, refraction, wireframe and shadows, as the keys `C`, `R`, `W`, `S` set
-    /// them too.
+    /// Caustics, refraction, wireframe, shadows and reflection, as the keys `C`, `R`,
+    /// `W`, `S`, `F` set them too.
     pub toggles: Toggles,
     /// Fitted planes (`A`), else `planes` even ones.
     pub fitted: bool,
@@ -106,6 +106,7 @@ const PASS_COLOURS: [egui::Color32; PASSES.len()] = [
     egui::Color32::from_rgb(160, 120, 240),
     egui::Color32::from_rgb(90, 200, 250),
     egui::Color32::from_rgb(140, 220, 120),
+    egui::Color32::from_rgb(80, 210, 200),
     egui::Color32::from_rgb(230, 110, 200),
 ];
 
@@ -206,6 +207,7 @@ impl Ui {
                             (&mut toggles.refraction, "refraction"),
                             (&mut toggles.wireframe, "wireframe"),
                             (&mut toggles.shadows, "shadows"),
+                            (&mut toggles.reflection, "reflection"),
                         ] {
                             requests.toggles |= ui.checkbox(on, text).changed();
                         }

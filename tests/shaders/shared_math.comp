@@ -28,6 +28,7 @@ struct Result {
     vec4 loaded_t[3]; // load_beam's t
     vec4 corner;      // caustic_corner: tex (xy), intensity, plane_irradiance
     vec4 tone;        // rgb: tone_map
+    vec4 sky;         // rgb: sky_radiance along the incident direction
 };
 
 layout(set = 1, binding = 0, std430) readonly buffer Cases { Case cases[]; };
@@ -78,5 +79,6 @@ void main() {
                                    tex, intensity, irradiance));
     r.corner = vec4(tex, intensity, irradiance);
     r.tone = vec4(tone_map(c.colour.rgb), 0.0);
+    r.sky = vec4(sky_radiance(normalize(c.incident.xyz)), 0.0);
     results[i] = r;
 }

@@ -24,7 +24,8 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     vec4 eye;      // xyz: eye position, w: time
     vec4 light;    // xyz: L, w: E0
     vec4 t_mean;   // xyz: refract(L, +y, 1/eta), w: ambient I_a relative to E0
-    vec4 water;    // x: eta, y: K, z: Fresnel on (1) or off (0), w: lowest water height
+    vec4 water;    // x: eta, y: K of the caustic maps (green's), z: Fresnel on (1) or off (0),
+                   // w: lowest water height
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit, w: highest water height
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
@@ -36,6 +37,7 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     mat4 mirror_view_proj;   // the eye's view, widened, of the world mirrored in y = 0
     vec4 reflection;         // x: reflection on (1) or off (0), y: highest point of any
                              // object, zw: frame (and mirror view) size in pixels
+    vec4 absorption;         // rgb: K per colour, 1/m
 } frame;
 
 struct ObjectFrame {

@@ -4,6 +4,12 @@
 // lit evenly: E0 |L.y| T / |t_mean.y|, T the Fresnel transmittance at the sun's angle (no
 // absorption), so that the picture keeps its brightness without the caustic pattern,
 // and with shadows on only where the refracted sun reaches (the visibility map).
+//
+// The caustic map carries green's absorption along each beam; red and blue take theirs
+// here, over the texel's path under flat water: from the surface point up along
+// t_mean to the rest level. Beams reach a texel along paths that differ from it by the
+// waves' height and tilt (a few cm), so red is off by about (K_r - K_g) times that
+// (README, "Water colour").
 #include "common.glsl"
 
 layout(location = 0) out vec4 shaded;
@@ -19,7 +25,15 @@ void main() {
         ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
         if (shadows_on()) ic *= visibility_at(o, texel);
     }
+    vec3 colour = vec3(1.0);
+    if (caustics_on()) {
+        float size = float(frame.counts.w);
+        float z = texelFetch(depth_textures[o], texel, 0).r;
+        vec3 p = from_texture(objects[o], vec3((vec2(texel) + 0.5) / size, min(z, 1.0)));
+        float path = max(-p.y, 0.0) / max(abs(frame.t_mean.y), 1e-3);
+        colour = exp(-(frame.absorption.rgb - frame.water.y) * path);
+    }
     vec3 i_d = d.rgb * d.a;
     vec3 i_a = d.rgb * frame.t_mean.w * frame.light.w;
-    shaded = vec4(ic * i_d + i_a, 1.0);
+    shaded = vec4(ic * colour * i_d + i_a, 1.0);
 }

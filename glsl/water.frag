@@ -230,6 +230,8 @@ void main() {
             seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
         }
     }
+    // Absorbed along the eye's path under the water, per colour.
+    if (closest < 1e30) seen *= exp(-frame.absorption.rgb * closest);
     if (reflection_on()) {
         // The normal facing the eye: the ray reflects off the side it meets.
         vec3 nf = dot(n, i) > 0.0 ? -n : n;

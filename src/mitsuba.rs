@@ -24,8 +24,8 @@ pub struct Frame<'a> {
     /// The renderer's ambient `I_a` relative to `E0`.
     pub ambient: f32,
     pub eta: f32,
-    /// `K`, 1/m.
-    pub absorption: f32,
+    /// `K` of red, green and blue, 1/m.
+    pub absorption: [f32; 3],
     pub fresnel: bool,
     /// The water's OBJ file, relative to `scene.xml`.
     pub water_obj: &'a str,
@@ -137,14 +137,14 @@ pub fn scene_xml(f: &Frame<'_>) -> String {
     );
     x.close("emitter");
 
-    let absorbing = f.absorption > 0.0;
+    let absorbing = f.absorption.iter().any(|k| *k > 0.0);
     if absorbing {
         x.comment(
-            "The water's absorption K (1/m, the paper's e^(-K s)): extinction K, no \
-             scattering.",
+            "The water's absorption K of red, green and blue (1/m, the paper's e^(-K s)): \
+             extinction K, no scattering.",
         );
         x.open("medium", &[("type", "homogeneous"), ("id", WATER_MEDIUM)]);
-        x.rgb("sigma_t", [f.absorption; 3]);
+        x.rgb("sigma_t", f.absorption);
         x.rgb("albedo", [0.0; 3]);
         x.close("medium");
     }

@@ -614,7 +614,8 @@ struct ExportFrame<'a> {
     time: f32,
     settings: &'a Settings,
     eta: f32,
-    absorption_k: f32,
+    /// `K` of red, green and blue, 1/m.
+    absorption: [f32; 3],
     fresnel: bool,
     light: ExportLight,
     camera: ExportCamera,
@@ -731,7 +732,7 @@ pub fn export(
         time,
         settings,
         eta: d.water.eta,
-        absorption_k: d.water.absorption,
+        absorption: d.water.absorption,
         fresnel: d.water.fresnel,
         light: ExportLight {
             direction: light.to_array(),
@@ -792,7 +793,7 @@ fn mitsuba_scene(json: &ExportFrame<'_>, scene: &Scene) -> String {
         irradiance: json.light.irradiance_e0,
         ambient: json.light.ambient,
         eta: json.eta,
-        absorption: json.absorption_k,
+        absorption: json.absorption,
         fresnel: json.fresnel,
         water_obj: &json.water.obj,
         objects,

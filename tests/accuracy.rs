@@ -301,9 +301,12 @@ fn a_water_lens_focuses_at_the_paraxial_depth() {
     }
 }
 
+/// On the grey-water scene (the default before water colour), whose long waves focus
+/// below the floor. The default's short waves focus on the floor, where one or two
+/// planes miss the lines either way (pool error 1.47 at 1 plane, 1.64 at 2).
 #[test]
 fn gpu_error_against_the_reference_falls_as_planes_grow() {
-    let scene = Scene::default_scene().unwrap();
+    let scene = common::scene(include_str!("scenes/grey-water.toml"));
     let base = Settings {
         size: [256, 256],
         texture_size: 256,

@@ -179,7 +179,7 @@ fn beams_partly_above_the_water_are_clipped_not_dropped() {
     // No absorption: the rasteriser interpolates e^{-K s} linearly across a beam, which
     // over a beam 2 m wide is an error of its own.
     let mut desc = common::default_with_waves("").desc;
-    desc.water.absorption = 0.0;
+    desc.water.absorption = [0.0; 3];
     let scene = Scene::from_desc(desc, std::path::Path::new(".")).unwrap();
     let s = settings(Method::Planes, 16);
     // Without shadows: a water triangle's share of sunlight is one number, so the 2 x 2

@@ -40,7 +40,7 @@ fn expected_flux(scene: &Scene, frame: &common::Frame, plane_depth: f32) -> (f64
     let water = &frame.inputs.water;
     let v = frame.inputs.frames[0].v;
     let light = scene.light_dir();
-    let (eta, k) = (scene.desc.water.eta, scene.desc.water.absorption);
+    let (eta, k) = (scene.desc.water.eta, scene.desc.water.map_absorption());
     let mut total = 0.0f64;
     let mut folded = 0;
     for t in water.indices.chunks_exact(3) {
@@ -158,7 +158,7 @@ fn check_analytic(method: Method, planes: u32) {
     let eta = scene.desc.water.eta;
     let t = optics::mean_transmitted(light, eta);
     let s = 1.0 / t.y.abs();
-    let k = scene.desc.water.absorption;
+    let k = scene.desc.water.map_absorption();
     let analytic = light.y.abs() / t.y.abs() * (-k * s).exp();
 
     // Texels well inside the lit footprint: lit, and so are all neighbours two away.

@@ -10,35 +10,59 @@ use caustics::output;
 use caustics::passes::{Method, PlaneChoice, Planes, Renderer, Settings, Toggles};
 use caustics::scene::Scene;
 
-/// Every map of every object, and the picture, as bytes.
-fn snapshot(ctx: &caustics::vk::Context, renderer: &Renderer) -> Vec<(String, Vec<u8>)> {
+/// Every map of every object, and the picture (its bytes), as numbers.
+fn snapshot(ctx: &caustics::vk::Context, renderer: &Renderer) -> Vec<(String, Vec<f32>)> {
     let mut all = Vec::new();
     for m in output::read_object_maps(ctx, renderer).expect("maps read back") {
-        let bytes = |v: &[f32]| bytemuck::cast_slice::<f32, u8>(v).to_vec();
-        all.push((format!("{} depth", m.name), bytes(&m.depth)));
+        all.push((format!("{} depth", m.name), m.depth.clone()));
         all.push((
             format!("{} diffuse", m.name),
-            bytes(m.diffuse.as_flattened()),
+            m.diffuse.as_flattened().to_vec(),
         ));
         all.push((
             format!("{} caustic", m.name),
-            bytes(m.caustic.as_flattened()),
+            m.caustic.as_flattened().to_vec(),
         ));
-        all.push((format!("{} shaded", m.name), bytes(m.shaded.as_flattened())));
-        all.push((format!("{} visibility", m.name), bytes(&m.visibility)));
+        all.push((
+            format!("{} shaded", m.name),
+            m.shaded.as_flattened().to_vec(),
+        ));
+        all.push((format!("{} visibility", m.name), m.visibility.clone()));
     }
     let frame = output::read_frame(ctx, renderer).expect("frame reads back");
-    all.push(("picture".to_string(), frame.into_raw()));
+    all.push((
+        "picture".to_string(),
+        frame.into_raw().into_iter().map(f32::from).collect(),
+    ));
     all
 }
 
-fn assert_same(kept: &[(String, Vec<u8>)], fresh: &[(String, Vec<u8>)], what: &str) {
+/// What a kept map must equal exactly; the caustic map, drawn anew in both, only to
+/// the order of its additions: the beam lists are appended to atomically, so the
+/// beams' order, and the last bits of a texel's sum, differ from run to run (1e-5 of
+/// the map's largest value), and the shaded map and the picture by the rounding of
+/// such a texel (1e-3 of the largest, one step of 255).
+fn assert_same(kept: &[(String, Vec<f32>)], fresh: &[(String, Vec<f32>)], what: &str) {
     assert_eq!(kept.len(), fresh.len());
     for ((name, a), (_, b)) in kept.iter().zip(fresh) {
-        let differ = a.iter().zip(b).filter(|(x, y)| x != y).count();
+        let largest = a.iter().chain(b).fold(0.0f32, |m, x| m.max(x.abs()));
+        let tolerance = if name.ends_with("caustic") {
+            1e-5 * largest
+        } else if name.ends_with("shaded") {
+            1e-3 * largest
+        } else if name == "picture" {
+            1.0
+        } else {
+            0.0
+        };
+        let differ = a
+            .iter()
+            .zip(b)
+            .filter(|(x, y)| (*x - *y).abs() > tolerance)
+            .count();
         assert!(
-            differ == 0,
-            "{what}: {name} differs from a fresh renderer's in {differ} bytes"
+            a.len() == b.len() && differ == 0,
+            "{what}: {name} differs from a fresh renderer's in {differ} values (tolerance {tolerance})"
         );
     }
 }

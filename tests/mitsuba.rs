@@ -156,8 +156,8 @@ fn the_mitsuba_scene_is_the_frame_of_the_plain_export() {
     );
 
     // The water: a dielectric from air (1) into water (eta), absorbing inside (K > 0).
-    let k = json["absorption_k"].as_f64().unwrap();
-    assert!(k > 0.0, "the default scene absorbs");
+    let k = json_numbers(&json["absorption"]);
+    assert!(k.iter().all(|k| *k > 0.0), "the default scene absorbs");
     let water = shape_of(scene, json["water"]["obj"].as_str().unwrap());
     let dielectric = one(water, "bsdf", "dielectric");
     let eta = json_numbers(&json["eta"]);
@@ -177,7 +177,7 @@ fn the_mitsuba_scene_is_the_frame_of_the_plain_export() {
     let medium = one(scene, "medium", "homogeneous");
     assert_eq!(medium.attribute("id"), Some(id));
     let sigma_t = numbers(property(medium, "rgb", "sigma_t"));
-    assert_close("sigma_t", &sigma_t, &[k; 3]);
+    assert_close("sigma_t", &sigma_t, &k);
     assert_close(
         "albedo",
         &numbers(property(medium, "rgb", "albedo")),
@@ -291,7 +291,7 @@ fn the_mitsuba_scene_is_the_frame_of_the_plain_export() {
 fn clear_water_has_no_medium_and_odd_names_stay_well_formed() {
     let dir = temp_dir("clear-water");
     let text = caustics::scene::DEFAULT_SCENE
-        .replace("absorption = 0.15", "absorption = 0.0")
+        .replace("absorption = [0.340, 0.0565, 0.00922]", "absorption = 0.0")
         .replace("name = \"teapot\"", "name = \"tea & <pot> \\\"x\\\"\"");
     assert!(text.contains("absorption = 0.0") && text.contains("tea & <pot>"));
     let file = dir.join("clear.toml");
@@ -300,7 +300,7 @@ fn clear_water_has_no_medium_and_odd_names_stay_well_formed() {
         "clear-water-export",
         &["--scene", file.to_str().unwrap(), "--water-grid", "8"],
     );
-    assert_eq!(json["absorption_k"], 0.0);
+    assert_eq!(json["absorption"], serde_json::json!([0.0, 0.0, 0.0]));
     let doc = roxmltree::Document::parse(&xml).expect("well-formed");
     let scene = doc.root_element();
     assert!(children(scene, "medium", ("type", "homogeneous")).is_empty());

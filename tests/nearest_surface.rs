@@ -146,10 +146,11 @@ fn a_plate_lying_on_the_floor_is_a_plate_at_any_plane_count() {
 }
 
 /// At 1 plane the teapot's single plane used to lie behind the pool's, and the teapot
-/// vanished: now it covers as many pixels as at 50 planes, within 5%.
+/// vanished: now it covers as many pixels as at 50 planes, within 5%. On the
+/// grey-water scene, where the teapot stays orange under the water.
 #[test]
 fn the_teapot_stays_visible_at_one_plane() {
-    let scene = Scene::default_scene().expect("default scene");
+    let scene = common::scene(include_str!("scenes/grey-water.toml"));
     let ctx = common::context();
     let teapot = |planes: u32| {
         let settings = Settings {

@@ -10,17 +10,21 @@ use image::{Rgba, RgbaImage};
 /// With light visibility and reflection (the default): the teapot's shadow on the
 /// floor, the walls above the water and the sky in the water.
 const GOLDEN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/default-256.png");
-/// `--no-reflection`: the golden image from before reflection, kept unchanged.
+/// `--no-reflection`, on the grey-water scene below.
 const GOLDEN_NO_REFLECTION: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/tests/golden/default-256-no-reflection.png"
 );
-/// The paper's model and picture (`--no-shadows --no-reflection`): the golden image
-/// from before light visibility, kept unchanged.
+/// The paper's model and picture (`--no-shadows --no-reflection`), on the grey-water
+/// scene below.
 const GOLDEN_NO_SHADOWS: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/tests/golden/default-256-no-shadows.png"
 );
+/// The default scene as it was before water colour (grey absorption 0.15 1/m, longer
+/// waves, paler tiles): the older goldens' scene, so that they guard the paper's model
+/// whatever the default scene becomes.
+const GREY_WATER: &str = include_str!("scenes/grey-water.toml");
 
 fn golden_settings() -> Settings {
     Settings {
@@ -40,9 +44,8 @@ fn golden_settings() -> Settings {
 /// changes isolated pixels, not the picture. So: mean absolute error under 1.5/255 per
 /// channel and under 1% of pixels off by more than 24/255. A wrong pass (no caustics, a
 /// missing object, a wrong refraction) changes tens of per cent of the pixels by far more.
-/// `UPDATE_GOLDEN=1` rewrites the golden image (with shadows and reflection) from the
-/// stencil path and then fails, so that a refresh is never reported as a pass; the
-/// older goldens are never rewritten.
+/// `UPDATE_GOLDEN=1` rewrites the golden images from the stencil path and then fails,
+/// so that a refresh is never reported as a pass.
 #[test]
 fn default_scene_matches_the_golden_image() {
     let no_reflection = Toggles {
@@ -54,25 +57,36 @@ fn default_scene_matches_the_golden_image() {
         reflection: false,
         ..Toggles::default()
     };
-    check_golden(GOLDEN, Toggles::default(), true);
-    check_golden(GOLDEN_NO_REFLECTION, no_reflection, false);
-    check_golden(GOLDEN_NO_SHADOWS, paper, false);
+    let default = caustics::scene::Scene::default_scene().unwrap();
+    let before = common::scene(GREY_WATER);
+    let goldens = [
+        (GOLDEN, &default, Toggles::default()),
+        (GOLDEN_NO_REFLECTION, &before, no_reflection),
+        (GOLDEN_NO_SHADOWS, &before, paper),
+    ];
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        for (path, scene, toggles) in goldens {
+            update_golden(path, scene, toggles);
+        }
+        panic!("the golden images were rewritten; run again without UPDATE_GOLDEN to compare");
+    }
+    for (path, scene, toggles) in goldens {
+        check_golden(path, scene, toggles);
+    }
 }
 
-fn check_golden(path: &str, toggles: Toggles, may_update: bool) {
-    let scene = caustics::scene::Scene::default_scene().unwrap();
+fn update_golden(path: &str, scene: &caustics::scene::Scene, toggles: Toggles) {
+    assert_eq!(
+        SlabTest::of(&common::context()),
+        SlabTest::Stencil,
+        "the golden image is made with the stencil slab test, which this device lacks"
+    );
+    let frame = common::render_with(&common::context(), scene, golden_settings(), 1.0, toggles);
+    frame.image.save(path).unwrap();
+}
+
+fn check_golden(path: &str, scene: &caustics::scene::Scene, toggles: Toggles) {
     let default_path = SlabTest::of(&common::context());
-    if may_update && std::env::var_os("UPDATE_GOLDEN").is_some() {
-        assert_eq!(
-            default_path,
-            SlabTest::Stencil,
-            "the golden image is made with the stencil slab test, which this device lacks"
-        );
-        let frame =
-            common::render_with(&common::context(), &scene, golden_settings(), 1.0, toggles);
-        frame.image.save(path).unwrap();
-        panic!("{path} rewritten; run again without UPDATE_GOLDEN to compare");
-    }
     let golden = image::open(path)
         .unwrap_or_else(|e| panic!("{path}: {e} (UPDATE_GOLDEN=1 makes the default one)"))
         .to_rgba8();
@@ -84,7 +98,7 @@ fn check_golden(path: &str, toggles: Toggles, may_update: bool) {
         }
         let ctx = common::context_with(Some(slab));
         assert_eq!(SlabTest::of(&ctx), slab);
-        let frame = common::render_with(&ctx, &scene, golden_settings(), 1.0, toggles);
+        let frame = common::render_with(&ctx, scene, golden_settings(), 1.0, toggles);
         let name = format!(
             "{}{}",
             if toggles.shadows { "" } else { ", no shadows" },
@@ -182,7 +196,7 @@ fn waves_make_caustics_and_flat_water_none() {
     };
     let clear = |scene: caustics::scene::Scene| {
         let mut desc = scene.desc;
-        desc.water.absorption = 0.0;
+        desc.water.absorption = [0.0; 3];
         caustics::scene::Scene::from_desc(desc, std::path::Path::new(".")).unwrap()
     };
     let wavy = common::render_with(

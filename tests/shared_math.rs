@@ -75,7 +75,7 @@ const _: () = {
     use std::mem::size_of;
     assert!(size_of::<GpuCase>() == 13 * 16);
     assert!(size_of::<GpuResult>() == 16 * 16);
-    assert!(size_of::<FrameUniforms>() == 464);
+    assert!(size_of::<FrameUniforms>() == 480);
     assert!(size_of::<GpuObjectFrame>() == 7 * 16);
 };
 
@@ -938,6 +938,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
             inverse_view_proj: glam::Mat4::IDENTITY.to_cols_array_2d(),
             mirror_view_proj: glam::Mat4::IDENTITY.to_cols_array_2d(),
             reflection: [1.0, 0.0, 1.0, 1.0],
+            absorption: [set.absorption; 4],
         };
         let mut b = host(
             size_of::<FrameUniforms>(),

@@ -99,6 +99,9 @@ pub struct FrameUniforms {
     /// x: reflection on (1) or off (0), y: the highest point of any object, z and w:
     /// the frame's width and height in pixels (the mirror view's too).
     pub reflection: [f32; 4],
+    /// rgb: the water's absorption `K` per colour, 1/m (`water.y` is green's, which
+    /// the caustic maps carry).
+    pub absorption: [f32; 4],
 }
 
 /// `LightFrame` of `glsl/common.glsl`: a light frame's basis and box, as an
@@ -142,7 +145,8 @@ pub struct GpuObjectFrame {
 // vec4s and a mat4 only, so each field sits at 16 bytes times its index.
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(size_of::<FrameUniforms>() == 464);
+    assert!(size_of::<FrameUniforms>() == 480);
+    assert!(offset_of!(FrameUniforms, absorption) == 464);
     assert!(offset_of!(FrameUniforms, inverse_view_proj) == 320);
     assert!(offset_of!(FrameUniforms, mirror_view_proj) == 384);
     assert!(offset_of!(FrameUniforms, reflection) == 448);
@@ -194,7 +198,7 @@ pub(super) fn frame_uniforms(
         t_mean: t_mean.extend(d.light.ambient).to_array(),
         water: [
             d.water.eta,
-            d.water.absorption,
+            d.water.map_absorption(),
             if d.water.fresnel { 1.0 } else { 0.0 },
             scene.surface.lowest(),
         ],
@@ -224,6 +228,7 @@ pub(super) fn frame_uniforms(
             settings.size[0] as f32,
             settings.size[1] as f32,
         ],
+        absorption: Vec3::from(d.water.absorption).extend(0.0).to_array(),
     }
 }
 

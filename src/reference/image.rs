@@ -1,7 +1,7 @@
 //! The reference depth textures (exact casts along `v_r`) and the reference image: eye
 //! rays through the water, lit by a photon-map estimate of the irradiance.
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{DVec3, Vec2, Vec3, Vec4};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
@@ -88,23 +88,28 @@ pub(crate) struct PhotonMap<'a> {
     photons: &'a [Photon],
     tree: Option<ImmutableKdTree<f32, 3>>,
     radius: f32,
+    /// Per colour, its absorption beyond green's (which the weights carry), 1/m.
+    beyond_green: DVec3,
 }
 
 impl<'a> PhotonMap<'a> {
-    pub(crate) fn new(photons: &'a [Photon], radius: f32) -> Self {
+    pub(crate) fn new(photons: &'a [Photon], radius: f32, absorption: [f32; 3]) -> Self {
         let positions: Vec<[f32; 3]> = photons.iter().map(|p| p.position).collect();
+        let k = Vec3::from(absorption).as_dvec3();
         Self {
             photons,
             tree: (!positions.is_empty()).then(|| ImmutableKdTree::new_from_slice(&positions)),
             radius,
+            beyond_green: k - DVec3::splat(k.y),
         }
     }
 
-    /// Irradiance at `p` with shading normal `n` from each half (`E0` units):
-    /// `sum w / (pi r^2)` over the photons within `r` that landed on a surface facing
-    /// the same way (so that light does not leak round corners and through thin walls).
-    pub(crate) fn irradiance(&self, p: Vec3, n: Vec3) -> [f64; 2] {
-        let mut sum = [0.0f64; 2];
+    /// Irradiance of each colour at `p` with shading normal `n` from each half (`E0`
+    /// units): `sum w e^(-(K - K_g) s) / (pi r^2)` over the photons within `r` that
+    /// landed on a surface facing the same way (so that light does not leak round
+    /// corners and through thin walls), `s` each photon's own path under the water.
+    pub(crate) fn irradiance(&self, p: Vec3, n: Vec3) -> [DVec3; 2] {
+        let mut sum = [DVec3::ZERO; 2];
         let Some(tree) = &self.tree else {
             return sum;
         };
@@ -112,7 +117,8 @@ impl<'a> PhotonMap<'a> {
         for nb in tree.within_unsorted::<SquaredEuclidean>(&p.to_array(), r2) {
             let ph = &self.photons[nb.item as usize];
             if Vec3::from(ph.normal).dot(n) > 0.5 {
-                sum[ph.half as usize] += ph.weight as f64;
+                let colour = (-self.beyond_green * ph.path as f64).exp();
+                sum[ph.half as usize] += ph.weight as f64 * colour;
             }
         }
         let disc = std::f64::consts::PI * (r2 as f64);
@@ -139,7 +145,8 @@ pub(crate) fn render_image(
     let sky = Vec3::from(d.light.sky) * e0;
     let deep = Vec3::from(d.water.deep);
     let eta = d.water.eta;
-    let map = PhotonMap::new(photons, radius);
+    let absorption = Vec3::from(d.water.absorption);
+    let map = PhotonMap::new(photons, radius, d.water.absorption);
     let lowest = geometry.lowest;
     let unproject = |x: f32, y: f32, z: f32| {
         let h = inverse * Vec4::new(x, y, z, 1.0);
@@ -225,7 +232,9 @@ pub(crate) fn render_image(
                     let obj = &geometry.objects[geometry.owner[hit.triangle as usize] as usize];
                     let albedo = albedo_at(obj, q, nq);
                     let e = map.irradiance(q, nq);
-                    Some(e.map(|e| albedo * (e as f32 + ambient * e0)))
+                    // Absorbed along the eye's path under the water, per colour.
+                    let eye_path = (-absorption * hit.t).exp();
+                    Some(e.map(|e| albedo * (e.as_vec3() + Vec3::splat(ambient * e0)) * eye_path))
                 })
                 .unwrap_or([deep; 2]);
             let reflectance = fresnel_reflectance(n.dot(dir).abs(), eta);

@@ -35,8 +35,10 @@
 //! and lands only where that surface is visible in the object's texture (what the
 //! depth texture holds: the first of the object's own triangles along `v_r` that faces
 //! against `v_r` by its winding, the object pass culling back faces, at or below the
-//! highest water level). What the GPU does not model, neither does this: no absorption
-//! along eye rays, one bounce of light. Surfaces seen directly above the water are
+//! highest water level). What the GPU does not model, neither does this: one bounce of
+//! light. Absorption is per colour, along each photon's own path (its weight carries
+//! green's, which the caustic maps hold; the image takes red's and blue's from its
+//! path) and along eye rays under the water. Surfaces seen directly above the water are
 //! shaded as `glsl/direct.frag` shades them, sunlit where a ray to the sun is free. The image's irradiance under water is
 //! `sum w / (pi r^2)` over the photons within `r` that landed on surfaces facing the
 //! same way (normals within 60 degrees), so that light does not leak round corners.

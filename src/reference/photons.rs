@@ -15,8 +15,11 @@ use crate::scene::Scene;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Photon {
     pub position: [f32; 3],
-    /// Flux after absorption, normalised as its half's estimate (`E0 m^2`).
+    /// Flux after green's absorption (the caustic maps'), normalised as its half's
+    /// estimate (`E0 m^2`).
     pub weight: f32,
+    /// Metres it travelled under the water: red and blue are absorbed along it too.
+    pub path: f32,
     /// Shading normal of the surface it landed on.
     pub normal: [f32; 3],
     pub half: u8,
@@ -139,7 +142,7 @@ pub(crate) fn trace(
         emitter: &emitter,
         light,
         eta: d.water.eta,
-        absorption: d.water.absorption,
+        absorption: d.water.map_absorption(),
         fresnel: d.water.fresnel,
         size,
         // The flux a photon of each half carries as that half's estimate.
@@ -252,6 +255,7 @@ impl Context<'_> {
                 out.photons.push(Photon {
                     position: q.to_array(),
                     weight: (weight * transmit * kept) as f32,
+                    path: hit.t,
                     normal: g.normal(hit.triangle, q).to_array(),
                     half: job.half,
                 });

@@ -1,6 +1,6 @@
 use std::path::Path;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use super::*;
 use crate::optics::{fresnel_reflectance, refract};
@@ -41,7 +41,7 @@ fn flat_water_lights_the_floor_with_the_analytic_intensity() {
     let transmit = 1.0 - fresnel_reflectance(light.y.abs(), eta);
     let path = depth / t.y.abs();
     let analytic = d.light.irradiance * light.y.abs() * transmit / t.y.abs()
-        * (-d.water.absorption * path).exp();
+        * (-d.water.map_absorption() * path).exp();
 
     // Floor texels lit through the water: the floor is what the texel shows, and the
     // way back to the sun (refracted at the flat surface) is free.
@@ -109,19 +109,20 @@ fn the_photon_map_gives_the_floor_irradiance_of_flat_water() {
     };
     let geometry = Geometry::new(&scene, FrameInputs::new(&scene, &s, 0.0));
     let traced = photons::trace(&scene, &s, &geometry, &config, false);
-    let map = image::PhotonMap::new(&traced.photons, 0.06);
     let d = &scene.desc;
+    let map = image::PhotonMap::new(&traced.photons, 0.06, d.water.absorption);
     let light = scene.light_dir();
     let eta = d.water.eta;
     let t = refract(light, Vec3::Y, 1.0 / eta).unwrap();
     let transmit = 1.0 - fresnel_reflectance(light.y.abs(), eta);
-    let analytic = (d.light.irradiance
-        * light.y.abs()
-        * transmit
-        * (-d.water.absorption * 1.5 / t.y.abs()).exp()) as f64;
+    // Per colour: each absorbed along the same path, red 37 times faster than blue.
+    let analytic = (Vec3::from(d.water.absorption) * (-1.5 / t.y.abs()))
+        .exp()
+        .as_dvec3()
+        * (d.light.irradiance * light.y.abs() * transmit) as f64;
     // Points on the floor clear of the teapot's shadow and of the strip by the -x and
     // -z walls where the light would have had to come through the wall.
-    let (mut sum, mut noise, mut count) = (0.0, 0.0, 0);
+    let (mut sum, mut noise, mut count) = (DVec3::ZERO, DVec3::ZERO, 0);
     for i in 0..12 {
         for j in 0..12 {
             let p = Vec3::new(-1.3 + 0.25 * i as f32, -1.5, -1.3 + 0.25 * j as f32);
@@ -130,19 +131,25 @@ fn the_photon_map_gives_the_floor_irradiance_of_flat_water() {
             }
             let e = map.irradiance(p, Vec3::Y);
             sum += 0.5 * (e[0] + e[1]);
-            noise += (0.5 * (e[0] - e[1])).powi(2);
+            noise += (0.5 * (e[0] - e[1])).powf(2.0);
             count += 1;
         }
     }
     let mean = sum / count as f64;
-    let sigma_mean = (noise / count as f64).sqrt() / (count as f64).sqrt();
+    let sigma_mean = (noise / count as f64).powf(0.5) / (count as f64).sqrt();
+    for c in 0..3 {
+        assert!(
+            (mean[c] - analytic[c]).abs() <= 4.0 * sigma_mean[c] + 1e-3 * analytic[c],
+            "colour {c}: floor irradiance {mean} vs analytic {analytic}, noise of the mean {sigma_mean}"
+        );
+    }
     assert!(
-        (mean - analytic).abs() <= 4.0 * sigma_mean + 1e-3 * analytic,
-        "floor irradiance {mean} vs analytic {analytic}, noise of the mean {sigma_mean}"
+        analytic.x < 0.7 * analytic.z,
+        "pure water absorbs red the most"
     );
     // A point facing the other way gathers nothing.
     let e = map.irradiance(Vec3::new(-1.0, -1.5, -1.0), Vec3::NEG_Y);
-    assert_eq!(e, [0.0, 0.0]);
+    assert_eq!(e, [DVec3::ZERO; 2]);
 }
 
 #[test]

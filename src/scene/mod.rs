@@ -73,11 +73,14 @@ pub struct WaterDesc {
     /// Relative index of refraction water / air.
     #[serde(default = "default_eta")]
     pub eta: f32,
-    /// Absorption coefficient `K`, 1/m (paper eq. 2).
-    #[serde(default)]
-    pub absorption: f32,
-    /// Fresnel transmittance of sunlight and reflection of the sky for eye rays. The
-    /// paper's model has neither (`false`).
+    /// Absorption coefficients `K` of the red, green and blue light, 1/m (paper eq. 2
+    /// has one); one number in a scene file is grey water. Absent: pure water's
+    /// ([`PURE_WATER_ABSORPTION`]).
+    #[serde(default = "default_absorption", deserialize_with = "one_or_three")]
+    pub absorption: [f32; 3],
+    /// Fresnel transmittance of sunlight into the water (the paper's model has none,
+    /// `false`). Eye rays are split by Fresnel's reflectance with reflection on; without
+    /// it, `true` mixes in the sky colour by it.
     #[serde(default)]
     pub fresnel: bool,
     /// Colour of water where an eye ray meets no object.
@@ -163,6 +166,40 @@ fn default_sky() -> [f32; 3] {
 fn default_eta() -> f32 {
     1.333
 }
+/// Pure water's absorption coefficients, 1/m, at 650, 550 and 450 nm for red, green and
+/// blue: Pope and Fry, "Absorption spectrum (380-700 nm) of pure water. II. Integrating
+/// cavity measurements", Applied Optics 36 (1997), table 3.
+pub const PURE_WATER_ABSORPTION: [f32; 3] = [0.340, 0.0565, 0.00922];
+
+fn default_absorption() -> [f32; 3] {
+    PURE_WATER_ABSORPTION
+}
+
+/// A number (grey) or a list of three.
+fn one_or_three<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 3], D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrThree {
+        One(f32),
+        Three([f32; 3]),
+    }
+    match OneOrThree::deserialize(d) {
+        Ok(OneOrThree::One(k)) => Ok([k; 3]),
+        Ok(OneOrThree::Three(k)) => Ok(k),
+        Err(_) => Err(serde::de::Error::custom(
+            "expected one number (grey water) or three (red, green, blue)",
+        )),
+    }
+}
+
+impl WaterDesc {
+    /// The absorption the caustic maps carry along each beam: green's (the renderer
+    /// turns it into red's and blue's per texel, `glsl/composite.frag`).
+    pub fn map_absorption(&self) -> f32 {
+        self.absorption[1]
+    }
+}
+
 fn default_deep() -> [f32; 3] {
     [0.02, 0.12, 0.18]
 }
@@ -344,5 +381,39 @@ mod tests {
         );
         let err = Scene::from_toml(&text, Path::new("."), "up.toml").unwrap_err();
         assert!(format!("{err:#}").contains("point down"), "{err:#}");
+    }
+
+    #[test]
+    fn absorption_is_one_number_or_three() {
+        let with = |line: &str| {
+            let text = DEFAULT_SCENE.replace("absorption = [0.340, 0.0565, 0.00922]", line);
+            assert_ne!(
+                text, DEFAULT_SCENE,
+                "the default scene states its absorption"
+            );
+            Scene::from_toml(&text, Path::new("."), "k.toml")
+        };
+        assert_eq!(
+            Scene::default_scene().unwrap().desc.water.absorption,
+            PURE_WATER_ABSORPTION
+        );
+        assert_eq!(
+            with("absorption = 0.2").unwrap().desc.water.absorption,
+            [0.2; 3]
+        );
+        let rgb = with("absorption = [1.0, 0.5, 0.25]").unwrap();
+        assert_eq!(rgb.desc.water.absorption, [1.0, 0.5, 0.25]);
+        assert_eq!(rgb.desc.water.map_absorption(), 0.5);
+        assert_eq!(
+            with("").unwrap().desc.water.absorption,
+            PURE_WATER_ABSORPTION
+        );
+        for bad in ["absorption = [1.0, 0.5]", "absorption = \"blue\""] {
+            let err = format!("{:#}", with(bad).unwrap_err());
+            assert!(
+                err.contains("one number (grey water) or three"),
+                "{bad}: {err}"
+            );
+        }
     }
 }

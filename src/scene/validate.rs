@@ -345,7 +345,7 @@ fn water(desc: &SceneDesc) -> Checked {
     let at = FieldPath::default().key("water");
     each(at.key("size"), &w.size, SIZE)?;
     number(at.key("eta"), w.eta, Range::above(1.0, MAX_ETA))?;
-    number(at.key("absorption"), w.absorption, NON_NEGATIVE)?;
+    each(at.key("absorption"), &w.absorption, NON_NEGATIVE)?;
     each(at.key("deep"), &w.deep, NON_NEGATIVE)?;
     for (i, wave) in w.waves.iter().enumerate() {
         let at = at.key("waves").index(i);
@@ -547,13 +547,19 @@ mod tests {
             "finite",
         );
         refused(
-            "absorption = 0.15",
-            "absorption = nan",
+            "absorption = [0.340, 0.0565, 0.00922]",
+            "absorption = [0.340, nan, 0.00922]",
             "water.absorption",
-            "got NaN",
+            "NaN",
         );
         refused(
-            "wavelength = 0.73",
+            "absorption = [0.340, 0.0565, 0.00922]",
+            "absorption = -0.1",
+            "water.absorption",
+            "-0.1",
+        );
+        refused(
+            "wavelength = 0.45",
             "wavelength = nan",
             "water.waves[1].wavelength",
             "got NaN",
@@ -561,7 +567,7 @@ mod tests {
         refused(
             "amplitude = 0.008",
             "amplitude = -inf",
-            "water.waves[2].amplitude",
+            "water.waves[1].amplitude",
             "got -inf",
         );
         refused(
@@ -675,8 +681,8 @@ mod tests {
             "every component in [0, 1], got [1.2, 0.55, 0.35]",
         );
         refused(
-            "grout = [0.25, 0.32, 0.36]",
-            "grout = [0.25, -0.32, 0.36]",
+            "grout = [0.18, 0.28, 0.36]",
+            "grout = [0.18, -0.28, 0.36]",
             "objects[0].tiles.grout",
             "in [0, 1]",
         );
@@ -747,7 +753,7 @@ mod tests {
     #[test]
     fn waves_lenses_and_the_water_are_checked() {
         refused(
-            "wavelength = 1.1",
+            "wavelength = 0.62",
             "wavelength = 0.0",
             "water.waves[0].wavelength",
             "must be in [0.001, 1000], got 0",

@@ -21,6 +21,7 @@ pub const TOLERANCES: std::ops::RangeInclusive<f32> = 0.05..=64.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Water {
     pub eta: f32,
+    /// Scale on the scene file's absorption of each colour.
     pub absorption: f32,
     /// Scale on every wave's amplitude in the scene file.
     pub wave_height: f32,
@@ -154,14 +155,20 @@ impl LiveSettings {
         }
     }
 
-    /// Puts the UI's water into the scene; `base_amplitudes` are the scene file's.
-    pub fn apply_water(&self, scene: &mut Scene, base_amplitudes: &[f32]) {
+    /// Puts the UI's water into the scene; `base_amplitudes` and `base_absorption` are
+    /// the scene file's.
+    pub fn apply_water(
+        &self,
+        scene: &mut Scene,
+        base_amplitudes: &[f32],
+        base_absorption: [f32; 3],
+    ) {
         let Some(w) = self.water else {
             return;
         };
         let water = &mut scene.desc.water;
         water.eta = w.eta;
-        water.absorption = w.absorption;
+        water.absorption = base_absorption.map(|k| k * w.absorption);
         for (wave, a) in water.waves.iter_mut().zip(base_amplitudes) {
             wave.amplitude = a * w.wave_height;
         }

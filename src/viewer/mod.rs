@@ -191,8 +191,10 @@ struct State {
     ui: ui::Ui,
     ui_pass: Option<UiPass>,
     controls: ui::Controls,
-    /// The scene file's wave amplitudes, which the wave height slider scales.
+    /// The scene file's wave amplitudes and absorption, which the wave height and
+    /// absorption sliders scale.
     base_amplitudes: Vec<f32>,
+    base_absorption: [f32; 3],
     /// `--screenshot-window` has been written.
     window_saved: bool,
     /// What fitted planes chose per object when last read, and when.
@@ -346,7 +348,7 @@ impl State {
             azimuth_deg: 0.0,
             elevation_deg: 0.0,
             eta: d.water.eta,
-            absorption: d.water.absorption,
+            absorption: 1.0,
             wave_height: 1.0,
         };
         let ui = ui::Ui::new(&window, &controls, opts.ui);
@@ -355,6 +357,7 @@ impl State {
             ui_pass: None,
             window_saved: false,
             controls,
+            base_absorption: opts.scene.desc.water.absorption,
             base_amplitudes: opts
                 .scene
                 .surface
@@ -631,7 +634,7 @@ impl State {
                 wave_height: c.wave_height.max(0.0),
             });
             self.live
-                .apply_water(&mut opts.scene, &self.base_amplitudes);
+                .apply_water(&mut opts.scene, &self.base_amplitudes, self.base_absorption);
         }
         if requests.rebuild {
             self.live.set_planes(if c.fitted {

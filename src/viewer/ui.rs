@@ -32,6 +32,7 @@ pub struct Controls {
     pub azimuth_deg: f32,
     pub elevation_deg: f32,
     pub eta: f32,
+    /// Scale on the water's absorption per colour (1: as in the scene file).
     pub absorption: f32,
     /// Scale on every wave's amplitude (1: as in the scene file).
     pub wave_height: f32,
@@ -294,7 +295,7 @@ impl Ui {
                     );
                     requests.water |= slide(ui, &mut controls.eta, 1.01..=2.0, "IOR (eta)", "");
                     requests.water |=
-                        slide(ui, &mut controls.absorption, 0.0..=2.0, "absorption K", "");
+                        slide(ui, &mut controls.absorption, 0.0..=4.0, "absorption", "x");
                     requests.water |=
                         slide(ui, &mut controls.wave_height, 0.0..=2.0, "wave height", "");
                     ui.separator();

@@ -85,6 +85,15 @@ layout(set = 0, binding = BINDING_WATER_SUNLIT, std430) buffer WaterSunlit { flo
 // (rg, ba), or distance 65504 where there is none. Copied out of its image, for the
 // reason above.
 layout(set = 0, binding = BINDING_REFLECTION_VIEW, std430) readonly buffer ReflectionView { uvec2 reflection_view[]; };
+// Per tile of REFLECTION_TILE pixels a side of the mirror view (row-major), the nearest
+// distance in it (reflection_tiles.comp writes it).
+#ifndef WRITES_REFLECTION_TILES
+readonly
+#endif
+layout(set = 0, binding = BINDING_REFLECTION_TILES, std430) buffer ReflectionTiles { float reflection_tiles[]; };
+
+// Tiles of the mirror view across and down.
+uvec2 reflection_tile_count() { return (uvec2(frame.reflection.zw) + REFLECTION_TILE - 1u) / REFLECTION_TILE; }
 #ifdef PLANES_METHOD
 // The planes method's own set. Which slabs hold surface in each tile of an object's
 // textures: per object, per tile of SLAB_TILES x SLAB_TILES, a 256-bit set of slabs

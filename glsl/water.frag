@@ -170,21 +170,41 @@ bool behind_mirror(MirrorRay r, float s, out float behind, out uint index) {
 // Radiance along the reflected ray from water point p, direction d: the first surface
 // above the water it meets, else the sky. The ray's mirror image in y = 0, seen from
 // the eye, runs across the mirror view's pixels (along one pixel only where the water
-// is flat); it is stepped from the water up to the highest object, about a pixel and a
-// half a step (at most REFLECTION_STEPS), and the first step that passes behind the
+// is flat); it is stepped from the water up to the highest object, REFLECTION_STEP_PIXELS
+// pixels a step (at most REFLECTION_STEPS), and the first step that passes behind the
 // mirror view's surface by less than a step's length is the hit, found more closely by
 // halving. A step that passes further behind went behind an occluder; geometry hidden
-// there, or outside the view, is not seen (the sky is).
+// there, or outside the view, is not seen (the sky is). A ray whose mirror image stays
+// nearer than every surface in the view's tiles it crosses (most of them, away from the
+// walls) is not stepped at all.
 vec3 reflected(vec3 p, vec3 d) {
     float top = frame.reflection.y;
     if (d.y > 1e-4 && top > p.y) {
         MirrorRay r = mirror_ray(p, d);
         float reach = min((top - p.y) / d.y, 100.0);
         vec4 end = r.origin + reach * r.along;
-        float pixels = end.w > 0.0 && r.origin.w > 0.0
-            ? length((end.xy / end.w - r.origin.xy / r.origin.w) * 0.5 * frame.reflection.zw)
-            : 1e9;
-        uint steps = uint(clamp(ceil(pixels / 1.5), 2.0, float(REFLECTION_STEPS)));
+        float pixels = 1e9;
+        if (end.w > 0.0 && r.origin.w > 0.0) {
+            vec2 a = (0.5 * r.origin.xy / r.origin.w + 0.5) * frame.reflection.zw;
+            vec2 b = (0.5 * end.xy / end.w + 0.5) * frame.reflection.zw;
+            pixels = length(b - a);
+            // The ray's mirror image is at most as far as its ends; where every tile
+            // its pixels cross holds nothing as near, it meets nothing.
+            uvec2 tiles = reflection_tile_count();
+            ivec2 lo = clamp(ivec2(floor(min(a, b) / float(REFLECTION_TILE))), ivec2(0), ivec2(tiles) - 1);
+            ivec2 hi = clamp(ivec2(floor(max(a, b) / float(REFLECTION_TILE))), ivec2(0), ivec2(tiles) - 1);
+            if (all(lessThanEqual(hi - lo, ivec2(3)))) {
+                float nearest = 65504.0;
+                for (int y = lo.y; y <= hi.y; ++y) {
+                    for (int x = lo.x; x <= hi.x; ++x) {
+                        nearest = min(nearest, reflection_tiles[uint(y) * tiles.x + uint(x)]);
+                    }
+                }
+                float farthest = max(length(r.m), length(r.m + reach * r.dm));
+                if (farthest < nearest) return sky_radiance(d);
+            }
+        }
+        uint steps = uint(clamp(ceil(pixels / REFLECTION_STEP_PIXELS), 2.0, float(REFLECTION_STEPS)));
         float step = reach / float(steps);
         float before = 0.0;
         for (uint k = 1u; k <= steps; ++k) {

@@ -57,8 +57,13 @@ pub const FIT_LIST_CHUNKS: u32 = 8;
 pub const SUN_ANGULAR_RADIUS: f32 = 0.004_65;
 
 /// Steps of a reflected eye ray's march through the mirror view, from the water up to
-/// the highest geometry above it (then five halvings at the first crossing).
-pub const REFLECTION_STEPS: u32 = 24;
+/// the highest geometry above it, one every `REFLECTION_STEP_PIXELS` pixels of the
+/// view and at most `REFLECTION_STEPS` (then five halvings at the first crossing).
+pub const REFLECTION_STEPS: u32 = 16;
+pub const REFLECTION_STEP_PIXELS: f32 = 3.0;
+
+/// Pixels a side of a tile of the mirror view's nearest distances.
+pub const REFLECTION_TILE: u32 = 16;
 
 /// The mirror view's frustum is this much wider (in tangent) than the eye's, so that
 /// rays the waves tilt away from the mirror direction stay in it.
@@ -98,7 +103,11 @@ pub mod binding {
     /// pixel, as half floats), copied out of its image: what reflected eye rays march
     /// through.
     pub const REFLECTION_VIEW: u32 = 14;
-    pub const COUNT: usize = 15;
+    /// Per tile of `REFLECTION_TILE` pixels a side of the mirror view, the nearest
+    /// surface's distance in it: a reflected ray that stays nearer than that over the
+    /// tiles it crosses meets nothing, and is not marched.
+    pub const REFLECTION_TILES: u32 = 15;
+    pub const COUNT: usize = 16;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -144,6 +153,11 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_LIST_CHUNKS".to_string(), uint(FIT_LIST_CHUNKS)),
         ("SUN_ANGULAR_RADIUS".to_string(), float(SUN_ANGULAR_RADIUS)),
         ("REFLECTION_STEPS".to_string(), uint(REFLECTION_STEPS)),
+        ("REFLECTION_TILE".to_string(), uint(REFLECTION_TILE)),
+        (
+            "REFLECTION_STEP_PIXELS".to_string(),
+            float(REFLECTION_STEP_PIXELS),
+        ),
     ];
     let bindings = [
         ("FRAME", binding::FRAME),
@@ -161,6 +175,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("VISIBILITY_MAPS", binding::VISIBILITY_MAPS),
         ("WATER_SUNLIT", binding::WATER_SUNLIT),
         ("REFLECTION_VIEW", binding::REFLECTION_VIEW),
+        ("REFLECTION_TILES", binding::REFLECTION_TILES),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

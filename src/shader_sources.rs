@@ -22,6 +22,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("direct.frag", &[], "direct.frag"),
     ("direct.vert", &["MIRRORED"], "mirrored.vert"),
     ("direct.frag", &["MIRRORED"], "mirrored.frag"),
+    ("reflection_tiles.comp", &[], "reflection_tiles.comp"),
     ("sky.vert", &[], "sky.vert"),
     ("sky.frag", &[], "sky.frag"),
     ("slab_tiles.comp", &[], "slab_tiles.comp"),

@@ -239,8 +239,8 @@ fn label_colour(scope: &str) -> [f32; 4] {
 
 /// Timed scopes a frame may open: the frame, the passes, per object one scope in each
 /// pass plus one per batch of planes, the light visibility's three shared steps, and
-/// the reflection's two steps and the camera pass's sky.
+/// the reflection's three steps and the camera pass's sky.
 pub(super) fn timestamp_scopes() -> u32 {
     let batches = MAX_PLANES.div_ceil(caustic_map::PLANE_BATCH);
-    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (5 + batches) + 3 + 3 + 3
+    1 + PASSES.len() as u32 + MAX_OBJECTS as u32 * (5 + batches) + 3 + 3 + 4
 }

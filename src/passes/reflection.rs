@@ -3,8 +3,10 @@
 //! frustum widened by [`MIRROR_WIDENING`], is drawn once per frame with the direct
 //! shading (`glsl/direct.frag`, `MIRRORED`): per pixel, the radiance of the nearest
 //! mirrored surface above the water and that mirror image's distance from the eye. The
-//! camera pass marches each reflected eye ray's mirror image through it
-//! (`glsl/water.frag`); where it meets nothing the ray sees the sky.
+//! camera pass steps each reflected eye ray's mirror image through it
+//! (`glsl/water.frag`); where it meets nothing the ray sees the sky. A compute step
+//! keeps the nearest distance in each tile of the view (`glsl/reflection_tiles.comp`):
+//! a ray that stays nearer than every tile it crosses is not marched.
 //!
 //! The shaders read the view as a storage buffer copied out of its image, as they read
 //! the light's depth maps (the frame's image arrays take the images a stage may see).
@@ -16,7 +18,7 @@
 
 use glam::{Mat4, Vec3};
 
-use crate::gpu_shared::MIRROR_WIDENING;
+use crate::gpu_shared::{MIRROR_WIDENING, REFLECTION_TILE};
 use crate::scene::Camera;
 use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Guard, Image, ImageDesc,
@@ -46,6 +48,11 @@ pub struct Reflection {
     framebuffer: vk::Framebuffer,
     /// The mirror view as the shaders read it: half floats, four per pixel.
     pub view: Buffer,
+    /// The nearest distance in each tile of the view.
+    pub tiles: Buffer,
+    tiles_pipeline: vk::Pipeline,
+    /// Tiles across and down.
+    tile_count: [u32; 2],
 }
 
 impl Reflection {
@@ -118,10 +125,26 @@ impl Reflection {
             "reflection: mirror view",
         )?;
         let view = Guard::new(view, |b| ctx.destroy_buffer(b));
+        let tile_count = size.map(|s| s.div_ceil(REFLECTION_TILE));
+        let tiles = ctx.create_buffer(
+            4 * u64::from(tile_count[0]) * u64::from(tile_count[1]),
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            "reflection: nearest distance per tile",
+        )?;
+        let tiles = Guard::new(tiles, |b| ctx.destroy_buffer(b));
+        let tiles_pipeline = ctx.create_compute_pipeline(
+            &layout.spirv("reflection_tiles.comp"),
+            layout.pipeline,
+            "reflection: tiles",
+        )?;
+        let tiles_pipeline = Guard::new(tiles_pipeline, |p| ctx.destroy_pipeline(p));
         // Nothing mirrored until the first frame draws it.
         ctx.submit_and_wait(|cmd| {
+            let rec = Recorder::new(ctx, cmd);
             // Half floats (0, 65504) in every word: radiance 0, distance NOTHING.
-            Recorder::new(ctx, cmd).fill_buffer(&view, 0x7bff_0000);
+            rec.fill_buffer(&view, 0x7bff_0000);
+            rec.fill_buffer(&tiles, NOTHING.to_bits());
             Ok(())
         })?;
         Ok(Self {
@@ -131,16 +154,19 @@ impl Reflection {
             depth: depth.keep(),
             framebuffer: framebuffer.keep(),
             view: view.keep(),
+            tiles: tiles.keep(),
+            tiles_pipeline: tiles_pipeline.keep(),
+            tile_count,
         })
     }
 
     /// Bytes of device memory the pass holds.
     pub fn bytes(&self) -> u64 {
-        self.colour.bytes() + self.depth.bytes() + self.view.size
+        self.colour.bytes() + self.depth.bytes() + self.view.size + self.tiles.size
     }
 
-    /// The mirror view of every mesh's part above the water, then its copy into the
-    /// buffer the camera pass reads.
+    /// The mirror view of every mesh's part above the water, its copy into the buffer
+    /// the camera pass reads, and its tiles' nearest distances.
     pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh]) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // The copy overwrites what the last frame's camera pass read.
@@ -176,6 +202,19 @@ impl Reflection {
         f.rec.memory_barrier(
             S::TRANSFER,
             A::TRANSFER_WRITE,
+            S::FRAGMENT_SHADER | S::COMPUTE_SHADER,
+            A::SHADER_READ,
+        );
+        f.end();
+        f.begin(&format!("{}: tiles", Self::NAME), f.info.fine);
+        f.bind_compute(self.tiles_pipeline, 0);
+        f.rec.dispatch(
+            self.tile_count[0].div_ceil(8),
+            self.tile_count[1].div_ceil(8),
+        );
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
             S::FRAGMENT_SHADER,
             A::SHADER_READ,
         );
@@ -183,6 +222,8 @@ impl Reflection {
     }
 
     pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_pipeline(self.tiles_pipeline);
+        ctx.destroy_buffer(self.tiles);
         ctx.destroy_buffer(self.view);
         ctx.destroy_framebuffer(self.framebuffer);
         ctx.destroy_image(self.depth);

@@ -383,6 +383,7 @@ impl Renderer {
                     &self.light_visibility.water_sunlit,
                 ),
                 DescriptorWrite::Storage(binding::REFLECTION_VIEW, &self.reflection.view),
+                DescriptorWrite::Storage(binding::REFLECTION_TILES, &self.reflection.tiles),
             ],
         );
     }

@@ -11,6 +11,8 @@
 //   the leaf whose split takes the most error off the most texels per plane is split;
 //   a finest leaf is sliced into one more plane across v_r instead (layer_plane). Each
 //   leaf lies on its fitted plane or on one across v_r, whichever errs less;
+// - FIT_RESET: each frame, whether the planes were chosen anew or kept (the depth
+//   textures were), the counters the beam lists fill and the light's bounds;
 // - FIT_DRAWS: per object, the indirect draw of its beam list (fitted_beams.comp counts
 //   the beams; the list holds pc.indices.w).
 // Cells and residuals dispatch an invocation per finest node (x) and object (y).
@@ -241,7 +243,7 @@ void main() {
     uint count = 0u;
     uint planes = 0u;
     for (uint o = 0u; o < frame.counts.y; ++o) {
-        plane_stats[o] = uvec4(0u);
+        plane_stats[o].xy = uvec2(0u);
         uint root = o * FIT_NODES;
         if (nodes[root].m0.x > 0.0) {
             put(count++, root, levels, tolerance);
@@ -299,6 +301,13 @@ void main() {
     }
     list_dispatch = uvec4(count, FIT_LIST_CHUNKS, 1u, 0u);
     key_draw = uvec4(6u * count, 1u, 0u, 0u);
+}
+#endif
+
+#ifdef FIT_RESET
+void main() {
+    if (gl_GlobalInvocationID.x != 0u) return;
+    for (uint o = 0u; o < frame.counts.y; ++o) plane_stats[o].zw = uvec2(0u);
     light_bounds[0] = uvec4(0xffffffffu);
     light_bounds[1] = uvec4(0u);
 }

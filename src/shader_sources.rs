@@ -31,6 +31,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("fit_planes.comp", &["FIT_MERGE"], "fit_merge.comp"),
     ("fit_planes.comp", &["FIT_RESIDUAL"], "fit_residual.comp"),
     ("fit_planes.comp", &["FIT_SELECT"], "fit_select.comp"),
+    ("fit_planes.comp", &["FIT_RESET"], "fit_reset.comp"),
     ("fit_planes.comp", &["FIT_DRAWS"], "fit_draws.comp"),
     ("fitted_beams.comp", &["LIGHT_BOUNDS"], "fitted_light_bounds.comp"),
     ("leaf_keys.vert", &[], "leaf_keys.vert"),

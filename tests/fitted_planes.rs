@@ -301,7 +301,8 @@ fn change(a: &[[f32; 2]], b: &[[f32; 2]]) -> f64 {
 /// The planes follow the surfaces, not the water: with the camera and sun still, the
 /// choice is the same every frame, and the caustic maps change from frame to frame no
 /// more than the water's motion changes 50 even planes' (a choice that jumped would add
-/// its own change on top).
+/// its own change on top). Each frame has a renderer of its own: one renderer keeps
+/// its planes while only the water moves, and would not choose again.
 #[test]
 fn the_plane_choice_holds_still_while_the_water_moves() {
     let scene = Scene::default_scene().unwrap();
@@ -317,15 +318,15 @@ fn the_plane_choice_holds_still_while_the_water_moves() {
         base.with_planes(Planes::Even(50), PlaneChoice::default()),
         base.with_planes(Planes::Auto, PlaneChoice::default()),
     ] {
-        let mut renderer = Renderer::new(&ctx, &scene, settings).expect("renderer");
         let mut frames = Vec::new();
         for t in times {
+            let mut renderer = Renderer::new(&ctx, &scene, settings).expect("renderer");
             renderer.render(&ctx, &scene, t).expect("frame");
             let maps = caustics::output::read_object_maps(&ctx, &renderer).expect("maps");
             let planes = renderer.fitted_planes(&ctx).transpose().expect("planes");
             frames.push((maps, planes));
+            renderer.destroy(&ctx);
         }
-        renderer.destroy(&ctx);
         if let Some(first) = &frames[0].1 {
             for (_, later) in &frames[1..] {
                 let later = later.as_ref().unwrap();

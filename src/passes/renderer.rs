@@ -570,7 +570,7 @@ impl Renderer {
         }
 
         f.begin(CausticMap::NAME, true);
-        self.caustic_map.record(&mut f, &self.maps);
+        self.caustic_map.record(&mut f, &self.maps, keep);
         f.end();
 
         f.begin(Composite::NAME, true);

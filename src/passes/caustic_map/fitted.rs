@@ -220,6 +220,7 @@ pub(super) struct FittedPlanes {
     merge: vk::Pipeline,
     residual: vk::Pipeline,
     select: vk::Pipeline,
+    reset: vk::Pipeline,
     bounds: vk::Pipeline,
     draws_pipeline: vk::Pipeline,
     beams_pipeline: vk::Pipeline,
@@ -319,6 +320,7 @@ impl FittedPlanes {
         let merge = compute("fit_merge.comp", "caustic map: fit merge")?;
         let residual = compute("fit_residual.comp", "caustic map: fit residuals")?;
         let select = compute("fit_select.comp", "caustic map: choose planes")?;
+        let reset = compute("fit_reset.comp", "caustic map: reset beam counts")?;
         let draws_pipeline = compute("fit_draws.comp", "caustic map: fitted beam draws")?;
         let bounds = compute("fitted_light_bounds.comp", "caustic map: light bounds")?;
         let beams_pipeline = compute("fitted_beams.comp", "caustic map: fitted beam lists")?;
@@ -327,6 +329,7 @@ impl FittedPlanes {
             merge: merge.keep(),
             residual: residual.keep(),
             select: select.keep(),
+            reset: reset.keep(),
             bounds: bounds.keep(),
             draws_pipeline: draws_pipeline.keep(),
             beams_pipeline: beams_pipeline.keep(),
@@ -343,8 +346,14 @@ impl FittedPlanes {
         })
     }
 
-    /// The frame's planes, then every object's beam lists, then one draw per object.
-    pub(super) fn record(&self, f: &mut FrameRecorder<'_>, targets: &Targets<'_>) {
+    /// The frame's planes (with `keep_planes`, the last frame's: the depth textures are
+    /// the same), then every object's beam lists, then one draw per object.
+    pub(super) fn record(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        targets: &Targets<'_>,
+        keep_planes: bool,
+    ) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let maps = targets.maps;
         let objects = maps.len() as u32;
@@ -368,23 +377,28 @@ impl FittedPlanes {
             A::SHADER_READ | A::SHADER_WRITE,
         );
         f.begin(&format!("{}: fitted planes", CausticMap::NAME), f.info.fine);
-        f.bind_compute_with(&self.set, self.cells, [0; 4]);
-        f.rec.dispatch(cells.div_ceil(64), objects);
-        compute(f);
-        for l in (0..levels).rev() {
-            f.bind_compute_with(&self.set, self.merge, [0, l, 0, 0]);
-            f.rec.dispatch((objects << (2 * l)).div_ceil(64), 1);
+        if !keep_planes {
+            f.bind_compute_with(&self.set, self.cells, [0; 4]);
+            f.rec.dispatch(cells.div_ceil(64), objects);
+            compute(f);
+            for l in (0..levels).rev() {
+                f.bind_compute_with(&self.set, self.merge, [0, l, 0, 0]);
+                f.rec.dispatch((objects << (2 * l)).div_ceil(64), 1);
+                compute(f);
+            }
+            f.bind_compute_with(&self.set, self.residual, [0; 4]);
+            f.rec.dispatch(cells.div_ceil(64), objects);
+            compute(f);
+            let tolerance = self.choice.tolerance.to_bits();
+            f.bind_compute_with(
+                &self.set,
+                self.select,
+                [0, self.choice.budget, tolerance, 0],
+            );
+            f.rec.dispatch(1, 1);
             compute(f);
         }
-        f.bind_compute_with(&self.set, self.residual, [0; 4]);
-        f.rec.dispatch(cells.div_ceil(64), objects);
-        compute(f);
-        let tolerance = self.choice.tolerance.to_bits();
-        f.bind_compute_with(
-            &self.set,
-            self.select,
-            [0, self.choice.budget, tolerance, 0],
-        );
+        f.bind_compute_with(&self.set, self.reset, [0; 4]);
         f.rec.dispatch(1, 1);
         compute(f);
         f.end();
@@ -481,6 +495,7 @@ impl FittedPlanes {
             self.beams_pipeline,
             self.draws_pipeline,
             self.bounds,
+            self.reset,
             self.select,
             self.residual,
             self.merge,

@@ -294,11 +294,13 @@ impl CausticMap {
     }
 
     /// Reads every object's depth texture (and the water), writes its caustic map.
-    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
+    /// With `keep_planes`, the depth textures are the last frame's: so are the slab
+    /// tiles or the fitted planes built from them.
+    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps], keep_planes: bool) {
         let targets = Targets { map: self, maps };
         match &self.method {
-            MethodPass::Planes(m) => m.record(f, &targets),
-            MethodPass::Fitted(m) => m.record(f, &targets),
+            MethodPass::Planes(m) => m.record(f, &targets, keep_planes),
+            MethodPass::Fitted(m) => m.record(f, &targets, keep_planes),
             MethodPass::ImageSpace(m) => m.record(f, &targets),
         }
     }

@@ -156,9 +156,16 @@ impl Planes {
     /// The paper's method: slab tiles, then per batch of planes (one, unless the beam
     /// lists would not fit the device) the beam lists and, per object and plane, one
     /// indirect draw of the plane's list.
-    pub(super) fn record(&self, f: &mut FrameRecorder<'_>, targets: &Targets<'_>) {
+    /// With `keep_tiles`, the depth textures, and so the slab tiles, are the last
+    /// frame's.
+    pub(super) fn record(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        targets: &Targets<'_>,
+        keep_tiles: bool,
+    ) {
         let maps = targets.maps;
-        self.record_slab_tiles(f, maps);
+        self.record_slab_tiles(f, maps, keep_tiles);
         let planes = f.info.planes;
         let capacity = self.plan.planes_per_batch;
         for first in (0..planes).step_by(capacity as usize) {
@@ -188,9 +195,15 @@ impl Planes {
         }
     }
 
-    /// Step 1: which slabs hold surface in each tile of every object's depth texture.
-    fn record_slab_tiles(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
+    /// Step 1: which slabs hold surface in each tile of every object's depth texture
+    /// (with `keep`, the last frame's: the depth textures are).
+    fn record_slab_tiles(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps], keep: bool) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
+        if keep {
+            f.begin(&format!("{}: slab tiles", CausticMap::NAME), f.info.fine);
+            f.end();
+            return;
+        }
         // The previous frame's caustic pass has written and read the tiles before they
         // reset.
         zero_for_compute(

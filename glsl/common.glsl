@@ -117,7 +117,8 @@ layout(set = PASS_SET, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer 
 // level l has 2^l x 2^l nodes, and each node holds the least-squares plane
 // z' = c + a u + b w of the surface texels in it (u, w: the texel centre across the
 // node, -1 to 1) and the plane's worst depth residual there. fit_planes.comp builds it
-// each frame and picks the leaves, the planes whose texels' beams are drawn on them.
+// from the depth textures and picks the leaves, the planes whose texels' beams are drawn
+// on them.
 #ifndef WRITES_BEAM_LISTS
 #define BEAM_ACCESS readonly
 #else

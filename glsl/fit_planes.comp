@@ -1,6 +1,6 @@
 #version 450
-// Fitted planes, built each frame from every object's depth texture, in four steps
-// (one source, one define each):
+// Fitted planes, built from every object's depth texture whenever it is drawn anew
+// (one source, one define each step):
 // - FIT_CELLS: per finest node, the sums of its surface texels and their plane;
 // - FIT_MERGE: per node of level pc.indices.y, its four children's sums, moved into its
 //   own coordinates, and its plane;

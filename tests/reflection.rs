@@ -153,8 +153,8 @@ fn flat_water_reflects_the_wall_as_the_reference_does() {
 }
 
 /// Under waves the mirror view misses what it hides and the floor's caustics carry the
-/// method's own error (measured: mean 1.10/255, 0.78% of pixels over 24; without
-/// reflection 17.5/255).
+/// method's own error (measured: mean 1.14/255, 0.86% of pixels over 24; without
+/// reflection 17.4/255).
 #[test]
 fn wavy_water_reflects_the_wall_as_the_reference_does() {
     let scene = wall_scene(

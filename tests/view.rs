@@ -468,6 +468,7 @@ fn toggles_change_the_frame() {
         "--no-refraction",
         "--wireframe",
         "--no-shadows",
+        "--no-reflection",
     ] {
         let changed = run(Some(flag), &format!("{}.png", &flag[2..]));
         let differing = plain

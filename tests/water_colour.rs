@@ -51,7 +51,7 @@ fn settings() -> Settings {
 
 /// Under flat water every beam reaches the floor along `t_mean`: each colour of the
 /// shaded map (no ambient light) is green's times `e^(-(K - K_g) s)`, `s = 1 m / |t.y|`,
-/// to the half float's precision (measured: 2.4e-4 at most).
+/// to the half float's precision (measured: 5.8e-4 at most).
 #[test]
 fn flat_water_absorbs_each_colour_along_the_sunlight_s_path() {
     let scene = scene("", ABSORPTION, 0.0);

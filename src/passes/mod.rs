@@ -13,8 +13,12 @@
 //!    the paper): the mirror view of the geometry above the water, which the water's
 //!    reflected eye rays march through.
 //!
-//! Every texture is rebuilt every frame, as in the paper; the water mesh is evaluated on
-//! the CPU each frame and written to a host-visible buffer the passes read.
+//! The paper rebuilds every texture every frame. Here, while only the water moves (the
+//! frame's uniforms, time aside, and the object frames are the last frame's), what
+//! depends on the objects, the eye and the sun alone is kept: the object textures, the
+//! light's depth and visibility maps, the slab tiles or fitted planes, and the mirror
+//! view. The water mesh is evaluated on the CPU each frame and written to a
+//! host-visible buffer the passes read.
 //!
 //! Beside the steps: [`object_maps`] makes each object's five textures; `settings.rs`
 //! holds what a frame is rendered with; `frame.rs` the frame's bindings (set 0, shared

@@ -12,9 +12,11 @@
 //! the light's depth maps (the frame's image arrays take the images a stage may see).
 //!
 //! The approximation: a reflected ray sees only what the mirror view shows first, so a
-//! surface hidden behind another from the mirrored eye, or outside the widened view, is
-//! not reflected (the sky is seen instead). On flat water every reflected ray's mirror
-//! image runs along its own pixel, and the picture is exact.
+//! surface hidden behind another from the mirrored eye, or outside the widened view, or
+//! more than 100 m along the ray, is not reflected (the sky is seen instead). On flat
+//! water every reflected ray's mirror image runs along its own pixel, and the picture
+//! is exact up to the view's pixels (nearest sampling, 1.25 times as coarse as the
+//! frame's).
 
 use glam::{Mat4, Vec3};
 
@@ -142,7 +144,8 @@ impl Reflection {
         // Nothing mirrored until the first frame draws it.
         ctx.submit_and_wait(|cmd| {
             let rec = Recorder::new(ctx, cmd);
-            // Half floats (0, 65504) in every word: radiance 0, distance NOTHING.
+            // Half floats (0, 65504) in every word: red and blue 0, green and the
+            // distance NOTHING (where the distance says nothing is, no colour is read).
             rec.fill_buffer(&view, 0x7bff_0000);
             rec.fill_buffer(&tiles, NOTHING.to_bits());
             Ok(())

@@ -250,8 +250,9 @@ pub struct Toggles {
     /// (`glsl/fitted_beams.comp`); the lists, and so the caustic maps, must not change.
     pub full_walk: bool,
     /// Off: the paper's picture, where the water shows only what it refracts (and, with
-    /// the scene's `fresnel`, a constant sky colour); on, the Fresnel share of each eye
-    /// ray is reflected and sees the sky, the sun and the geometry above the water
+    /// the scene's `fresnel`, a constant sky colour; the eye ray is still absorbed under
+    /// the water as the scene's absorption says); on, the Fresnel share of each eye ray
+    /// is reflected and sees the sky, the sun and the geometry above the water
     /// ([`super::reflection`]).
     pub reflection: bool,
 }

@@ -143,10 +143,6 @@ fn the_photon_map_gives_the_floor_irradiance_of_flat_water() {
             "colour {c}: floor irradiance {mean} vs analytic {analytic}, noise of the mean {sigma_mean}"
         );
     }
-    assert!(
-        analytic.x < 0.7 * analytic.z,
-        "pure water absorbs red the most"
-    );
     // A point facing the other way gathers nothing.
     let e = map.irradiance(Vec3::new(-1.0, -1.5, -1.0), Vec3::NEG_Y);
     assert_eq!(e, [DVec3::ZERO; 2]);

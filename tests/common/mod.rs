@@ -295,11 +295,22 @@ pub struct Xvfb {
 impl Xvfb {
     /// Starts Xvfb; `-displayfd` lets it pick a free display number itself (no race
     /// between tests running in parallel) and tells us which once it accepts clients.
+    /// `-noreset`: by default the server resets when its last client leaves, and a
+    /// client connecting meanwhile (the next `view` of a test) is refused.
     pub fn start() -> Self {
         use std::io::{BufRead, BufReader};
         use std::process::{Command, Stdio};
         let mut child = Command::new("Xvfb")
-            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1024x768x24",
+                "-nolisten",
+                "tcp",
+                "-noreset",
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()

@@ -1,5 +1,6 @@
 //! Fitted planes (`--planes auto`): the paper's reference planes, chosen per object from
-//! its own depth texture each frame instead of spaced evenly across its box.
+//! its own depth texture (whenever it is drawn anew) instead of spaced evenly across
+//! its box.
 //!
 //! A plane makes an error where a surface lies off it: a beam that would land on the
 //! surface is drawn where it meets the plane, `r z_ext |t x v_r| |n.v_r| / |n.t|` away

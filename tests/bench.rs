@@ -82,6 +82,7 @@ fn bench_writes_results_and_charts() {
         "fps",
         "texture_bytes",
         "light_visibility_bytes",
+        "reflection_bytes",
         "volumetric_bytes",
     ]);
     let stats: Vec<String> = [
@@ -89,6 +90,7 @@ fn bench_writes_results_and_charts() {
         "light_visibility",
         "caustic_map",
         "composite",
+        "reflection",
         "camera_pass",
         "gpu_frame",
         "cpu_frame",
@@ -123,6 +125,7 @@ fn bench_writes_results_and_charts() {
         assert!(col(row, "gpu_frame_median_ms") <= col(row, "gpu_frame_p95_ms"));
         assert!(col(row, "texture_bytes") > 0.0);
         assert!(col(row, "light_visibility_bytes") > 0.0);
+        assert!(col(row, "reflection_bytes") > 0.0);
         assert_eq!(
             &row[headers.iter().position(|h| h == "shadows").unwrap()],
             "true"

@@ -228,6 +228,9 @@ pub struct Measurement {
     /// Bytes of the light visibility's depth maps and water shares (held whether or not
     /// shadows are on).
     pub light_visibility_bytes: u64,
+    /// Bytes of the reflection's mirror view (image, depth, buffer and tiles; held
+    /// whether or not reflection is on).
+    pub reflection_bytes: u64,
     /// Bytes of the caustic pass's beam lists (planes x water triangles x objects x 4).
     pub beam_list_bytes: u64,
     /// What the volumetric-slice method would hold: one RGBA8 texture per plane, at the
@@ -302,6 +305,7 @@ struct CsvRow<'a> {
     fps: f64,
     texture_bytes: u64,
     light_visibility_bytes: u64,
+    reflection_bytes: u64,
     beam_list_bytes: u64,
     volumetric_bytes: Option<u64>,
 }
@@ -389,6 +393,7 @@ pub fn measure_with(
     let texture_bytes: u64 = renderer.texture_bytes().iter().map(|t| t.1).sum();
     let beam_list_bytes = renderer.beam_list_bytes(ctx);
     let light_visibility_bytes = renderer.light_visibility_bytes();
+    let reflection_bytes = renderer.reflection_bytes();
     let fitted_planes = renderer
         .fitted_planes(ctx)
         .transpose()?
@@ -439,6 +444,7 @@ pub fn measure_with(
         fps: frames as f64 / wall.as_secs_f64().max(1e-9),
         texture_bytes,
         light_visibility_bytes,
+        reflection_bytes,
         beam_list_bytes,
         volumetric_bytes: s.fitted.is_none().then(|| {
             config.objects as u64
@@ -602,6 +608,7 @@ fn write_csv(
             fps: m.fps,
             texture_bytes: m.texture_bytes,
             light_visibility_bytes: m.light_visibility_bytes,
+            reflection_bytes: m.reflection_bytes,
             beam_list_bytes: m.beam_list_bytes,
             volumetric_bytes: m.volumetric_bytes,
         })?;
@@ -711,6 +718,7 @@ mod tests {
             fps: 50.0,
             texture_bytes: 100,
             light_visibility_bytes: 7,
+            reflection_bytes: 5,
             beam_list_bytes: 3,
             volumetric_bytes: Some(9),
             fitted_planes: None,
@@ -746,6 +754,7 @@ mod tests {
             assert_eq!(at(1, &column).parse::<f64>().unwrap(), 1.0 + i as f64);
         }
         assert_eq!(at(1, "light_visibility_bytes"), "7");
+        assert_eq!(at(1, "reflection_bytes"), "5");
         let json = serde_json::to_value(measurement(false)).unwrap();
         assert_eq!(json["config"]["shadows"], false);
         assert_eq!(json["light_visibility_bytes"], 7);

@@ -651,6 +651,11 @@ impl Renderer {
         self.light_visibility.bytes()
     }
 
+    /// Bytes of the reflection's mirror view: its image and depth, its buffer and tiles.
+    pub fn reflection_bytes(&self) -> u64 {
+        self.reflection.bytes()
+    }
+
     /// Bytes of the caustic pass's beam lists, which grow with planes x water triangles.
     pub fn beam_list_bytes(&self, ctx: &Context) -> u64 {
         ctx.memory_report()

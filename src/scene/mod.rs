@@ -60,7 +60,9 @@ pub struct LightDesc {
     /// Ambient intensity `I_a` relative to `E0`, multiplied by each surface's albedo.
     #[serde(default = "default_ambient")]
     pub ambient: f32,
-    /// Colour of the sky, seen in Fresnel reflections and where no object is hit.
+    /// Colour of the sky overhead (`optics::sky_radiance` makes it paler toward the
+    /// horizon and brighter toward the sun), seen in the water's reflection and where
+    /// no object is hit.
     #[serde(default = "default_sky")]
     pub sky: [f32; 3],
 }

@@ -253,10 +253,9 @@ void main() {
     // Absorbed along the eye's path under the water, per colour.
     if (closest < 1e30) seen *= exp(-frame.absorption.rgb * closest);
     if (reflection_on()) {
-        // The normal facing the eye: the ray reflects off the side it meets.
-        vec3 nf = dot(n, i) > 0.0 ? -n : n;
+        // reflect() does not depend on which way n faces.
         float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);
-        seen = mix(seen, reflected(world, reflect(i, nf)), reflectance);
+        seen = mix(seen, reflected(world, reflect(i, n)), reflectance);
     } else if (frame.water.z > 0.5) {
         float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);
         seen = mix(seen, frame.sky.rgb * frame.light.w, reflectance);

@@ -186,11 +186,6 @@ pub(super) fn frame_uniforms(
     let light = scene.light_dir();
     let t_mean = optics::mean_transmitted(light, d.water.eta);
     let view_proj = camera.proj * camera.view;
-    let highest_object = scene
-        .objects
-        .iter()
-        .flat_map(|o| o.mesh.positions.iter().map(|p| p.y))
-        .fold(f32::NEG_INFINITY, f32::max);
     FrameUniforms {
         view_proj: view_proj.to_cols_array_2d(),
         eye: camera.eye.extend(inputs.time).to_array(),
@@ -224,7 +219,7 @@ pub(super) fn frame_uniforms(
         mirror_view_proj: super::reflection::mirror_view_proj(&camera).to_cols_array_2d(),
         reflection: [
             if toggles.reflection { 1.0 } else { 0.0 },
-            highest_object,
+            scene.highest_point,
             settings.size[0] as f32,
             settings.size[1] as f32,
         ],

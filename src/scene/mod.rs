@@ -224,6 +224,9 @@ pub struct Scene {
     pub desc: SceneDesc,
     pub objects: Vec<Object>,
     pub surface: Surface,
+    /// The highest point of any object (minus infinity without objects): how far up the
+    /// water's reflected rays can meet anything.
+    pub highest_point: f32,
 }
 
 /// The camera, resolved for one output size.
@@ -311,10 +314,15 @@ impl Scene {
             waves: desc.water.waves.clone(),
             lenses: desc.water.lenses.clone(),
         };
+        let highest_point = objects
+            .iter()
+            .flat_map(|o| o.mesh.positions.iter().map(|p| p.y))
+            .fold(f32::NEG_INFINITY, f32::max);
         Ok(Scene {
             desc,
             objects,
             surface,
+            highest_point,
         })
     }
 

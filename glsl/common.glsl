@@ -48,6 +48,7 @@ struct ObjectFrame {
     vec4 albedo;   // rgb: albedo, w: 1 if tiled
     vec4 tiles;    // x: tile size, y: grout width
     vec4 grout;    // rgb: grout albedo
+    vec4 plane;    // n . p + w = 0 holds every surface under the water; n = 0: none does
 };
 
 layout(set = 0, binding = BINDING_OBJECTS, std430) readonly buffer Objects { ObjectFrame objects[]; };

@@ -2,6 +2,7 @@
 // Camera pass: each eye ray is refracted at the water with the interpolated normal and
 // marched through every object's reference planes front to back; the first plane whose
 // slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
+// A flat object (the pool's floor and each of its walls) is met at its plane instead.
 // The nearest hit over all objects, by the distance to its surface (not its plane),
 // gives the colour from that object's shaded map; at equal distances (within 0.1 mm)
 // the object listed later wins: what lies on another object is listed after it.
@@ -54,6 +55,28 @@ float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, 
     return s2;
 }
 
+// Distance along r to the surface of flat object o (a floor, a wall: every surface under
+// the water in the plane f.plane), or -1; its texel in uv. The ray meets the plane
+// exactly; the depth texture says whether the object is there, and that nothing of it
+// nearer along v_r (what lies above the water) covers the point: its depth there must be
+// the plane's, to within a texel's slope of it.
+float on_plane(uint o, ObjectFrame f, vec3 origin, vec3 r, out vec2 uv) {
+    uv = vec2(0.0);
+    vec3 n = f.plane.xyz;
+    float toward = dot(n, r);
+    if (abs(toward) < 1e-6) return -1.0;
+    float s = -(dot(n, origin) + f.plane.w) / toward;
+    if (s < 0.0) return -1.0;
+    vec3 t = to_texture(f, origin + s * r);
+    if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) return -1.0;
+    float d = textureLod(depth_textures[o], t.xy, 0.0).r;
+    float slope = (abs(dot(n, f.a.xyz)) * f.extent.x + abs(dot(n, f.b.xyz)) * f.extent.y)
+                / max(abs(dot(n, f.v.xyz)) * f.extent.z, 1e-9);
+    if (d >= 1.0 || abs(d - t.z) > slope / float(frame.counts.w) + 1e-4) return -1.0;
+    uv = t.xy;
+    return s;
+}
+
 // Distance along r to the surface hit in object o, or -1; its texel in uv.
 //
 // Plane k accepts the ray where the depth texture's value lies in its slab (DESIGN), or
@@ -70,6 +93,7 @@ float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, 
 // water there, where the eye sees it directly (the direct draw hides this fragment).
 float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     ObjectFrame f = objects[o];
+    if (dot(f.plane.xyz, f.plane.xyz) > 0.5) return on_plane(o, f, origin, r, uv);
     uint n = planes();
     float spacing = 1.0 / float(n);
     float dz = dot(r, f.v.xyz);

@@ -342,7 +342,17 @@ fn bench_sweeps_fitted_planes_per_tolerance() {
         .iter()
         .map(|o| o["object"].as_str().unwrap())
         .collect();
-    assert_eq!(names, ["pool", "teapot"]);
+    assert_eq!(
+        names,
+        [
+            "pool",
+            "pool wall zmin",
+            "pool wall xmax",
+            "pool wall zmax",
+            "pool wall xmin",
+            "teapot"
+        ]
+    );
     let sum: u64 = objects.iter().map(|o| o["planes"].as_u64().unwrap()).sum();
     assert_eq!(sum as f64, fine, "the JSON's planes add up to the CSV's");
     for chart in ["fps", "passes", "memory"] {

@@ -251,7 +251,8 @@ fn export_writes_meshes_and_texture_frames() {
     assert!((json["eta"].as_f64().unwrap() - 1.333).abs() < 1e-6);
     assert!(json["light"]["direction"][1].as_f64().unwrap() < 0.0);
     let objects = json["objects"].as_array().unwrap();
-    assert_eq!(objects.len(), 2);
+    // The pool's floor and four walls, and the teapot.
+    assert_eq!(objects.len(), 6);
     for o in objects {
         let f = &o["texture_frame"];
         for key in ["a", "b", "v", "min", "extent"] {
@@ -563,7 +564,7 @@ fn accuracy_compares_fitted_planes_per_tolerance() {
     assert!(points[0]["plane_tolerance"].is_null());
     assert_eq!(points[1]["planes"], "auto");
     assert_eq!(points[1]["plane_tolerance"], 0.5);
-    assert_eq!(points[1]["fitted_planes"].as_array().unwrap().len(), 2);
+    assert_eq!(points[1]["fitted_planes"].as_array().unwrap().len(), 6);
     for file in [
         "error.png",
         "pareto.png",

@@ -242,6 +242,15 @@ fn the_leaves_tile_every_texel_with_surface_once_within_the_budget() {
             "{total} planes for budget {budget}"
         );
         for (depth, p) in &objects {
+            // A part seen only from behind (the pool's near wall) holds no surface.
+            if depth.iter().all(|d| *d >= 1.0) {
+                assert!(
+                    p.leaves.is_empty(),
+                    "{} has planes but no surface",
+                    p.object
+                );
+                continue;
+            }
             assert!(!p.leaves.is_empty(), "{} has no plane", p.object);
             assert_eq!(p.dropped, 0, "{}: beams dropped", p.object);
             let mut owners = vec![0u32; (size * size) as usize];
@@ -375,12 +384,18 @@ fn wide_beams_of_a_coarse_grid_all_find_room() {
             ..Settings::default()
         }
         .with_planes(Planes::Auto, PlaneChoice::default());
-        for (_, p) in planes_of(&scene, settings) {
+        for (depth, p) in planes_of(&scene, settings) {
             println!(
                 "grid {water_grid}: {} {} beams listed, {} dropped",
                 p.object, p.beams, p.dropped
             );
-            assert!(p.beams > 0, "grid {water_grid}: {} lists no beam", p.object);
+            // A part seen only from behind (the pool's near wall) holds no surface.
+            let surface = depth.iter().any(|d| *d < 1.0);
+            assert!(
+                p.beams > 0 || !surface,
+                "grid {water_grid}: {} lists no beam",
+                p.object
+            );
             assert_eq!(p.dropped, 0, "grid {water_grid}: {}", p.object);
         }
     }

@@ -42,8 +42,15 @@ fn every_target_stays_finite_for_any_sample_count() {
                 ] {
                     assert!(finite, "{name}: {what}");
                 }
+                // A part seen only from behind (a pool's near wall) holds no surface,
+                // and a wall facing away from the sun has none it could light.
+                let faces_the_sun = m.diffuse.iter().any(|d| d[3] > 0.05);
                 let flux: f64 = m.caustic.iter().map(|c| c[1] as f64).sum();
-                assert!(flux > 0.0, "no light reached the {}: {what}", m.name);
+                assert!(
+                    flux > 0.0 || !faces_the_sun,
+                    "no light reached the {}: {what}",
+                    m.name
+                );
             }
             assert!(
                 frame.image.pixels().any(|p| p[0] > 0),

@@ -306,7 +306,8 @@ fn clear_water_has_no_medium_and_odd_names_stay_well_formed() {
     assert!(children(scene, "medium", ("type", "homogeneous")).is_empty());
     let water = shape_of(scene, "water.obj");
     assert!(children(water, "ref", ("name", "interior")).is_empty());
-    let teapot = json["objects"][1]["obj"].as_str().unwrap();
+    // After the pool's floor and its four walls.
+    let teapot = json["objects"][5]["obj"].as_str().unwrap();
     let stem = caustics::output::file_stem("tea & <pot> \"x\"");
     assert_eq!(teapot, format!("{stem}.obj"));
     shape_of(scene, teapot);

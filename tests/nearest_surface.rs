@@ -12,7 +12,7 @@ mod common;
 
 use caustics::passes::{Method, PlaneChoice, Planes, Settings, Toggles};
 use caustics::scene::Scene;
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 
 fn scene(plate_height: f32) -> Scene {
     common::scene(&format!(
@@ -52,32 +52,20 @@ albedo = [0.9, 0.1, 0.1]
 /// the flat water, meets the plate 3 cm or more inside its outline, `Some(false)` where
 /// it meets the floor 3 cm or more outside it, `None` elsewhere.
 fn expected(scene: &Scene, size: [u32; 2]) -> Vec<Option<bool>> {
-    let camera = scene.camera(size[0], size[1]);
-    let inverse = (camera.proj * camera.view).inverse();
-    let unproject = |x: f32, y: f32, z: f32| {
-        let h = inverse * Vec4::new(x, y, z, 1.0);
-        h.truncate() / h.w
-    };
     let eta = scene.desc.water.eta;
     let mut out = Vec::new();
-    for j in 0..size[1] {
-        for i in 0..size[0] {
-            let x = (i as f32 + 0.5) / size[0] as f32 * 2.0 - 1.0;
-            let y = (j as f32 + 0.5) / size[1] as f32 * 2.0 - 1.0;
-            let near = unproject(x, y, 0.0);
-            let dir = (unproject(x, y, 1.0) - near).normalize();
-            let at_water = near + dir * (-near.y / dir.y);
-            let inside_water = at_water.x.abs() < 1.95 && at_water.z.abs() < 1.95;
-            let r = caustics::optics::refract(dir, Vec3::Y, 1.0 / eta).expect("refracts");
-            let q = at_water + r * ((-1.0 - at_water.y) / r.y);
-            let d = q.x.abs().max(q.z.abs());
-            out.push(match (inside_water, d) {
-                (false, _) => None,
-                (true, d) if d < 0.47 => Some(true),
-                (true, d) if d > 0.53 && d < 2.5 => Some(false),
-                _ => None,
-            });
-        }
+    for (near, dir) in common::eye_rays(scene, size) {
+        let at_water = near + dir * (-near.y / dir.y);
+        let inside_water = at_water.x.abs() < 1.95 && at_water.z.abs() < 1.95;
+        let r = caustics::optics::refract(dir, Vec3::Y, 1.0 / eta).expect("refracts");
+        let q = at_water + r * ((-1.0 - at_water.y) / r.y);
+        let d = q.x.abs().max(q.z.abs());
+        out.push(match (inside_water, d) {
+            (false, _) => None,
+            (true, d) if d < 0.47 => Some(true),
+            (true, d) if d > 0.53 && d < 2.5 => Some(false),
+            _ => None,
+        });
     }
     out
 }

@@ -112,10 +112,10 @@ fn capture_has_labelled_passes_with_draws() {
     // object's visibility map are dispatches.
     for depth in ["sun depth", "under-water depth"] {
         let name = format!("light visibility: {depth}");
-        assert_eq!(draws(&name), 2, "{json}");
+        assert_eq!(draws(&name), 6, "{json}");
     }
-    // The mirror view draws every object.
-    assert_eq!(draws("reflection: above water, mirrored"), 2, "{json}");
+    // The mirror view draws every object: the pool's floor, its four walls, the teapot.
+    assert_eq!(draws("reflection: above water, mirrored"), 6, "{json}");
     for step in [
         "camera pass: above water",
         "camera pass: water surface",

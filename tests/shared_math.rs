@@ -76,7 +76,7 @@ const _: () = {
     assert!(size_of::<GpuCase>() == 13 * 16);
     assert!(size_of::<GpuResult>() == 16 * 16);
     assert!(size_of::<FrameUniforms>() == 480);
-    assert!(size_of::<GpuObjectFrame>() == 7 * 16);
+    assert!(size_of::<GpuObjectFrame>() == 8 * 16);
 };
 
 /// What `frame` holds for one group of cases: one uniform buffer and dispatch each.
@@ -961,6 +961,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
                 albedo: [0.8, 0.8, 0.8, 0.0],
                 tiles: [0.0; 4],
                 grout: [0.0; 4],
+                plane: [0.0; 4],
             }
         })
         .collect();

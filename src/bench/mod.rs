@@ -876,9 +876,12 @@ mod tests {
     fn object_count_repeats_the_last_object() {
         let scene = Scene::default_scene().unwrap();
         let four = with_objects(&scene, 4).unwrap();
-        let names: Vec<_> = four.objects.iter().map(|o| o.name.as_str()).collect();
+        let names: Vec<_> = four.desc.objects.iter().map(|o| o.name.as_str()).collect();
         assert_eq!(names, ["pool", "teapot", "teapot 2", "teapot 3"]);
-        assert_eq!(with_objects(&scene, 1).unwrap().objects.len(), 1);
+        // The pool is drawn as its floor and four walls.
+        assert_eq!(four.objects.len(), 8);
+        assert_eq!(with_objects(&scene, 1).unwrap().desc.objects.len(), 1);
+        assert!(with_objects(&scene, 5).is_err());
         assert!(with_objects(&scene, 9).is_err());
     }
 }

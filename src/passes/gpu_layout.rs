@@ -139,6 +139,9 @@ pub struct GpuObjectFrame {
     pub albedo: [f32; 4],
     pub tiles: [f32; 4],
     pub grout: [f32; 4],
+    /// The plane that holds the object's surfaces under the water (`n . p + w = 0`), or
+    /// zero.
+    pub plane: [f32; 4],
 }
 
 // The blocks as `glsl/common.glsl` lays them out (std140 `Frame`, std430 `ObjectFrame`):
@@ -160,7 +163,8 @@ const _: () = {
     assert!(offset_of!(FrameUniforms, deep) == 144);
     assert!(offset_of!(FrameUniforms, counts) == 160);
     assert!(offset_of!(FrameUniforms, toggles) == 176);
-    assert!(size_of::<GpuObjectFrame>() == 7 * 16);
+    assert!(size_of::<GpuObjectFrame>() == 8 * 16);
+    assert!(offset_of!(GpuObjectFrame, plane) == 112);
     assert!(offset_of!(GpuObjectFrame, extent) == 48);
     assert!(offset_of!(GpuObjectFrame, grout) == 96);
     assert!(size_of::<[f32; 8]>() as u64 == WATER_VERTEX_BYTES);
@@ -252,6 +256,7 @@ pub(super) fn object_frames(scene: &Scene, inputs: &FrameInputs) -> Vec<GpuObjec
                     .map_or(Vec3::ZERO, |t| Vec3::from(t.grout))
                     .extend(0.0)
                     .to_array(),
+                plane: o.plane.unwrap_or(Vec4::ZERO).to_array(),
             }
         })
         .collect()

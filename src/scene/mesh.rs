@@ -104,10 +104,26 @@ impl Mesh {
         mesh
     }
 
+    /// Where each wall of [`Mesh::pool_parts`] stands, in the pool's own axes (`zmin`:
+    /// the wall at its smallest z): the suffixes of its parts' names.
+    pub const POOL_WALLS: [&str; 4] = ["zmin", "xmax", "zmax", "xmin"];
+
     /// An open pool: a floor `depth` below the rest water level, four walls facing
     /// inwards up to `rim` above it, and a deck `deck` wide around the opening. Only the
     /// inside faces exist: the method sees the pool from inside the water.
     pub fn pool(size: [f32; 2], depth: f32, rim: f32, deck: f32) -> Mesh {
+        let mut mesh = Mesh::default();
+        for part in Self::pool_parts(size, depth, rim, deck) {
+            mesh.append(&part);
+        }
+        mesh
+    }
+
+    /// The pool of [`Mesh::pool`] in the parts that get texture frames of their own: the
+    /// floor with the deck, then the walls in the order of [`POOL_WALLS`]. One frame
+    /// along the refracted eye ray sees the walls edge-on or from behind (all four, looking
+    /// straight down); each wall's own frame sees it as the eye does.
+    pub fn pool_parts(size: [f32; 2], depth: f32, rim: f32, deck: f32) -> Vec<Mesh> {
         let (hx, hz) = (0.5 * size[0], 0.5 * size[1]);
         let (bottom, top) = (-depth, rim);
         let h = top - bottom;
@@ -123,14 +139,10 @@ impl Mesh {
             (Vec3::new(hx, bottom, hz), Vec3::new(-size[0], 0.0, 0.0)),
             (Vec3::new(-hx, bottom, hz), Vec3::new(0.0, 0.0, -size[1])),
         ];
-        for (origin, along) in walls {
-            mesh.append(&Self::quad_grid(
-                origin,
-                along,
-                Vec3::new(0.0, h, 0.0),
-                cells,
-            ));
-        }
+        let walls: Vec<Mesh> = walls
+            .into_iter()
+            .map(|(origin, along)| Self::quad_grid(origin, along, Vec3::new(0.0, h, 0.0), cells))
+            .collect();
         if deck > 0.0 {
             let (ox, oz) = (hx + deck, hz + deck);
             // Four strips around the opening, normal +y.
@@ -161,7 +173,7 @@ impl Mesh {
                 ));
             }
         }
-        mesh
+        std::iter::once(mesh).chain(walls).collect()
     }
 
     /// Loads every shape of a Wavefront OBJ file into one mesh. Missing normals are

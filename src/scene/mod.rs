@@ -13,7 +13,7 @@ pub mod water;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec3, Vec4};
 use serde::{Deserialize, Serialize};
 
 pub use mesh::{Aabb, Mesh};
@@ -209,6 +209,23 @@ fn default_tessellation() -> u32 {
     8
 }
 
+impl ObjectDesc {
+    /// The names of the objects this one is rendered as, each with its own texture frame:
+    /// its own name, and for a pool `"{name} wall {side}"` for each wall
+    /// ([`Mesh::pool_parts`]).
+    pub fn part_names(&self) -> Vec<String> {
+        let mut names = vec![self.name.clone()];
+        if let Shape::Pool { .. } = self.shape {
+            names.extend(
+                Mesh::POOL_WALLS
+                    .iter()
+                    .map(|side| format!("{} wall {side}", self.name)),
+            );
+        }
+        names
+    }
+}
+
 /// An object ready to render: its mesh in world space and its material.
 #[derive(Clone, Debug)]
 pub struct Object {
@@ -216,6 +233,41 @@ pub struct Object {
     pub mesh: Mesh,
     pub albedo: Vec3,
     pub tiles: Option<Tiles>,
+    /// The plane `n . p + d = 0` (`n` unit, facing the mesh's normals) that holds every
+    /// surface of the object under the water, where one does: the camera pass then meets
+    /// it exactly, without marching.
+    pub plane: Option<Vec4>,
+}
+
+/// The plane that holds every triangle of `mesh` lying wholly at or below `clip`, if
+/// there are such triangles and one plane holds them (to 1e-5 of their extent).
+fn plane_below(mesh: &Mesh, clip: f32) -> Option<Vec4> {
+    let below: Vec<&[u32]> = mesh
+        .indices
+        .chunks_exact(3)
+        .filter(|t| t.iter().all(|&i| mesh.positions[i as usize].y <= clip))
+        .collect();
+    let at = |i: u32| mesh.positions[i as usize];
+    // The area-weighted normal: each triangle's cross product, turned to its normals' side.
+    let n = below
+        .iter()
+        .map(|t| {
+            let c = (at(t[1]) - at(t[0])).cross(at(t[2]) - at(t[0]));
+            let facing = mesh
+                .normals
+                .get(t[0] as usize)
+                .map_or(1.0, |n| c.dot(*n).signum());
+            c * facing
+        })
+        .sum::<Vec3>()
+        .try_normalize()?;
+    let points = || below.iter().flat_map(|t| t.iter().map(|&i| at(i)));
+    let d = -points().map(|p| n.dot(p)).sum::<f32>() / (3 * below.len()) as f32;
+    let (lo, hi) = points().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), p| (lo.min(p), hi.max(p)));
+    let tolerance = 1e-5 * (hi - lo).max_element().max(1.0);
+    points()
+        .all(|p| (n.dot(p) + d).abs() <= tolerance)
+        .then(|| n.extend(d))
 }
 
 /// A loaded scene.
@@ -277,43 +329,46 @@ impl Scene {
 
     /// Builds the meshes of a checked description.
     fn build(desc: SceneDesc, dir: &Path) -> anyhow::Result<Scene> {
-        let mut objects = Vec::with_capacity(desc.objects.len());
-        for o in &desc.objects {
-            let local = match &o.shape {
-                Shape::Teapot { tessellation } => teapot::default_teapot(*tessellation),
-                Shape::Pool {
-                    size,
-                    depth,
-                    rim,
-                    deck,
-                } => Mesh::pool(*size, *depth, *rim, *deck),
-                Shape::Plane { size } => Mesh::plane(*size, 8),
-                Shape::Obj { path } => {
-                    Mesh::load_obj(&dir.join(path)).with_context(|| format!("object {}", o.name))?
-                }
-            };
-            let transform = Mat4::from_translation(Vec3::from(o.position))
-                * Mat4::from_rotation_y(o.rotate_y_deg.to_radians())
-                * Mat4::from_scale(Vec3::splat(o.scale));
-            let mesh = local.transformed(transform);
-            if mesh.positions.iter().any(|p| !p.is_finite()) {
-                bail!(
-                    "object {}: a vertex is not finite once scaled and placed",
-                    o.name
-                );
-            }
-            objects.push(Object {
-                name: o.name.clone(),
-                mesh,
-                albedo: Vec3::from(o.albedo),
-                tiles: o.tiles,
-            });
-        }
         let surface = Surface {
             size: desc.water.size,
             waves: desc.water.waves.clone(),
             lenses: desc.water.lenses.clone(),
         };
+        // What lies above this is seen directly, never through the water.
+        let clip = surface.highest() + crate::optics::WATER_CONTACT;
+        let mut objects = Vec::with_capacity(desc.objects.len());
+        for o in &desc.objects {
+            let local = match &o.shape {
+                Shape::Teapot { tessellation } => vec![teapot::default_teapot(*tessellation)],
+                Shape::Pool {
+                    size,
+                    depth,
+                    rim,
+                    deck,
+                } => Mesh::pool_parts(*size, *depth, *rim, *deck),
+                Shape::Plane { size } => vec![Mesh::plane(*size, 8)],
+                Shape::Obj { path } => vec![
+                    Mesh::load_obj(&dir.join(path))
+                        .with_context(|| format!("object {}", o.name))?,
+                ],
+            };
+            let transform = Mat4::from_translation(Vec3::from(o.position))
+                * Mat4::from_rotation_y(o.rotate_y_deg.to_radians())
+                * Mat4::from_scale(Vec3::splat(o.scale));
+            for (local, name) in local.into_iter().zip(o.part_names()) {
+                let mesh = local.transformed(transform);
+                if mesh.positions.iter().any(|p| !p.is_finite()) {
+                    bail!("object {name}: a vertex is not finite once scaled and placed");
+                }
+                objects.push(Object {
+                    name,
+                    plane: plane_below(&mesh, clip),
+                    mesh,
+                    albedo: Vec3::from(o.albedo),
+                    tiles: o.tiles,
+                });
+            }
+        }
         let highest_point = objects
             .iter()
             .flat_map(|o| o.mesh.positions.iter().map(|p| p.y))
@@ -368,8 +423,37 @@ mod tests {
     fn default_scene_loads_with_a_pool_and_a_teapot() {
         let s = Scene::default_scene().unwrap();
         let names: Vec<_> = s.objects.iter().map(|o| o.name.as_str()).collect();
-        assert_eq!(names, ["pool", "teapot"]);
-        let teapot = s.objects[1].mesh.bounds().unwrap();
+        assert_eq!(
+            names,
+            [
+                "pool",
+                "pool wall zmin",
+                "pool wall xmax",
+                "pool wall zmax",
+                "pool wall xmin",
+                "teapot"
+            ]
+        );
+        // The floor and each wall lie in one plane under the water, facing into the pool;
+        // the teapot does not.
+        let depth = 1.5;
+        let planes = [
+            Vec4::new(0.0, 1.0, 0.0, depth),
+            Vec4::new(0.0, 0.0, 1.0, 2.0),
+            Vec4::new(-1.0, 0.0, 0.0, 2.0),
+            Vec4::new(0.0, 0.0, -1.0, 2.0),
+            Vec4::new(1.0, 0.0, 0.0, 2.0),
+        ];
+        for (o, want) in s.objects.iter().zip(planes) {
+            let got = o.plane.unwrap_or_else(|| panic!("{} is flat", o.name));
+            assert!(
+                (got - want).abs().max_element() < 1e-5,
+                "{}: {got} != {want}",
+                o.name
+            );
+        }
+        assert!(s.objects[5].plane.is_none());
+        let teapot = s.objects[5].mesh.bounds().unwrap();
         let pool = s.objects[0].mesh.bounds().unwrap();
         assert!(
             teapot.max.y < s.surface.lowest(),

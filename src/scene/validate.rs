@@ -15,7 +15,7 @@
 //! - `water.size` > 0, `eta` in (1, 3], `absorption` and `deep` >= 0; each wave's
 //!   `wavelength` in [0.001, 1000] ([`MIN_WAVELENGTH`]), `direction` not zero, `speed`
 //!   (if given), `amplitude` and `phase` finite; each lens `0 < aperture < radius`;
-//! - at most [`MAX_OBJECTS`] objects, names non-empty, unique and without control
+//! - at most [`MAX_OBJECTS`] texture frames (a pool makes 5), names non-empty, unique and without control
 //!   characters; `scale` > 0; `albedo` and `tiles.grout` in [0, 1] (reflectances);
 //!   `tiles.size` > 0, `tiles.grout_width` in [0, size); shapes of non-zero size, a
 //!   pool's `rim` and `deck` >= 0 (a rim below the water would leave the deck under it),
@@ -387,11 +387,15 @@ fn water(desc: &SceneDesc) -> Checked {
 
 fn objects(desc: &SceneDesc) -> Checked {
     let at = FieldPath::default().key("objects");
-    if desc.objects.len() > MAX_OBJECTS {
+    // Each part of an object (a pool's floor and walls) is drawn with a texture frame of
+    // its own, and the shaders hold MAX_OBJECTS of those.
+    let parts: usize = desc.objects.iter().map(|o| o.part_names().len()).sum();
+    if parts > MAX_OBJECTS {
         return fail(
             at,
             format!(
-                "must hold at most {MAX_OBJECTS} objects, got {}",
+                "must make at most {MAX_OBJECTS} texture frames, got {parts} from {} \
+                 objects (a pool makes 5: its floor and each wall)",
                 desc.objects.len()
             ),
         );
@@ -412,6 +416,20 @@ fn objects(desc: &SceneDesc) -> Checked {
                 at.key("name"),
                 format!("must be unique, {:?} is also objects[{first}].name", o.name),
             );
+        }
+        // A pool's walls are named after it: no other object may take those names.
+        for (j, other) in desc.objects.iter().enumerate().filter(|&(j, _)| j != i) {
+            if let Some(part) = other
+                .part_names()
+                .into_iter()
+                .skip(1)
+                .find(|p| *p == o.name)
+            {
+                return fail(
+                    at.key("name"),
+                    format!("must differ from {part:?}, a wall of objects[{j}]"),
+                );
+            }
         }
         shape(&at.key("shape"), &o.shape)?;
         each(at.key("position"), &o.position, COORDINATE)?;
@@ -822,7 +840,9 @@ mod tests {
             + 1;
         let message = error(&text);
         assert!(
-            message.starts_with(&format!("scene.toml:{first}: objects must hold at most 8")),
+            message.starts_with(&format!(
+                "scene.toml:{first}: objects must make at most 8 texture frames, got 14 from 10 objects"
+            )),
             "{message}"
         );
     }

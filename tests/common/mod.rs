@@ -232,6 +232,27 @@ pub fn output_dir() -> PathBuf {
     dir
 }
 
+/// The eye ray through each pixel's centre of a `size` frame of `scene`, row by row:
+/// its origin on the near plane and its direction (as the reference casts them).
+pub fn eye_rays(scene: &Scene, size: [u32; 2]) -> Vec<(glam::Vec3, glam::Vec3)> {
+    let camera = scene.camera(size[0], size[1]);
+    let inverse = (camera.proj * camera.view).inverse();
+    let unproject = |x: f32, y: f32, z: f32| {
+        let h = inverse * glam::Vec4::new(x, y, z, 1.0);
+        h.truncate() / h.w
+    };
+    let mut rays = Vec::with_capacity((size[0] * size[1]) as usize);
+    for j in 0..size[1] {
+        for i in 0..size[0] {
+            let x = (i as f32 + 0.5) / size[0] as f32 * 2.0 - 1.0;
+            let y = (j as f32 + 0.5) / size[1] as f32 * 2.0 - 1.0;
+            let near = unproject(x, y, 0.0);
+            rays.push((near, (unproject(x, y, 1.0) - near).normalize()));
+        }
+    }
+    rays
+}
+
 pub fn mean_and_cv(values: &[f32]) -> (f64, f64) {
     let n = values.len().max(1) as f64;
     let mean = values.iter().map(|v| *v as f64).sum::<f64>() / n;

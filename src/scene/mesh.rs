@@ -120,7 +120,7 @@ impl Mesh {
     }
 
     /// The pool of [`Mesh::pool`] in the parts that get texture frames of their own: the
-    /// floor with the deck, then the walls in the order of [`POOL_WALLS`]. One frame
+    /// floor with the deck, then the walls in the order of [`Mesh::POOL_WALLS`]. One frame
     /// along the refracted eye ray sees the walls edge-on or from behind (all four, looking
     /// straight down); each wall's own frame sees it as the eye does.
     pub fn pool_parts(size: [f32; 2], depth: f32, rim: f32, deck: f32) -> Vec<Mesh> {

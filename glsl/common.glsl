@@ -51,7 +51,7 @@ struct ObjectFrame {
     vec4 plane;    // n . p + w = 0 holds every surface under the water; n = 0: none does
 };
 
-layout(set = 0, binding = BINDING_OBJECTS, std430) readonly buffer Objects { ObjectFrame objects[]; };
+layout(set = 0, binding = BINDING_OBJECTS, std140) uniform Objects { ObjectFrame objects[MAX_OBJECTS]; };
 // Water vertices interleaved: position (xyz, 1), normal (xyz, w: 1 where the sun
 // reaches the vertex, 0 in a crest's shadow).
 #ifndef WRITES_WATER_VERTICES

@@ -29,6 +29,7 @@
 mod common;
 
 use bytemuck::{Pod, Zeroable};
+use caustics::gpu_shared::MAX_OBJECTS;
 use caustics::optics::{self, Beam, TextureFrame};
 use caustics::passes::{FrameUniforms, GpuObjectFrame};
 use caustics::vk::{self, DescriptorWrite, MemoryLocation, Recorder};
@@ -982,7 +983,14 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
         b.write(bytes);
         b
     };
-    let objects = upload(bytemuck::cast_slice(&objects), "shared math: objects");
+    let objects = upload(bytemuck::cast_slice(&objects), "shared math: case frames");
+    // The frame's object frames, which the shader does not read, bound as set 0 has them.
+    let frame_objects = host(
+        MAX_OBJECTS * std::mem::size_of::<GpuObjectFrame>(),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+        MemoryLocation::CpuToGpu,
+        "shared math: object frames",
+    );
     let vertices = upload(
         bytemuck::cast_slice(&vertices),
         "shared math: water vertices",
@@ -1011,11 +1019,12 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
     );
     let frame_bindings = [
         (vk::DescriptorType::UNIFORM_BUFFER, 1),
-        (vk::DescriptorType::STORAGE_BUFFER, 1),
+        (vk::DescriptorType::UNIFORM_BUFFER, 1),
         (vk::DescriptorType::STORAGE_BUFFER, 1),
         (vk::DescriptorType::STORAGE_BUFFER, 1),
     ];
     let test_bindings = [
+        (vk::DescriptorType::STORAGE_BUFFER, 1),
         (vk::DescriptorType::STORAGE_BUFFER, 1),
         (vk::DescriptorType::STORAGE_BUFFER, 1),
     ];
@@ -1041,7 +1050,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
             *set,
             &[
                 DescriptorWrite::Uniform(binding::FRAME, uniform),
-                DescriptorWrite::Storage(binding::OBJECTS, &objects),
+                DescriptorWrite::Uniform(binding::OBJECTS, &frame_objects),
                 DescriptorWrite::Storage(binding::WATER_VERTICES, &vertices),
                 DescriptorWrite::Storage(binding::WATER_INDICES, &indices),
             ],
@@ -1052,6 +1061,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
         &[
             DescriptorWrite::Storage(0, &inputs),
             DescriptorWrite::Storage(1, &results),
+            DescriptorWrite::Storage(2, &objects),
         ],
     );
     let layout = ctx
@@ -1092,7 +1102,7 @@ fn run_on_gpu(sets: &[Setting; 4], cases: &[Case]) -> Vec<GpuResult> {
     ctx.destroy_descriptor_pool(frame_pool);
     ctx.destroy_descriptor_set_layout(test_layout);
     ctx.destroy_descriptor_set_layout(frame_layout);
-    for b in [results, inputs, indices, vertices, objects]
+    for b in [results, inputs, indices, vertices, objects, frame_objects]
         .into_iter()
         .chain(uniforms)
     {

@@ -40,6 +40,7 @@ pub(super) const BINDINGS: [(vk::DescriptorType, u32); binding::COUNT] = {
     let per_object = MAX_OBJECTS as u32;
     let mut all = [(D::STORAGE_BUFFER, 1); binding::COUNT];
     all[binding::FRAME as usize] = (D::UNIFORM_BUFFER, 1);
+    all[binding::OBJECTS as usize] = (D::UNIFORM_BUFFER, 1);
     all[binding::DEPTH_TEXTURES as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
     all[binding::DIFFUSE_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
     all[binding::CAUSTIC_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);

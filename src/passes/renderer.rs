@@ -256,8 +256,8 @@ impl Renderer {
                 format!("frame {i}: uniforms"),
             )?;
             let object_frames = buffer(
-                (std::mem::size_of::<gpu_layout::GpuObjectFrame>() * names.len().max(1)) as u64,
-                vk::BufferUsageFlags::STORAGE_BUFFER,
+                (std::mem::size_of::<gpu_layout::GpuObjectFrame>() * MAX_OBJECTS) as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
                 format!("frame {i}: object texture frames"),
             )?;
             let water_vertices = buffer(
@@ -341,7 +341,7 @@ impl Renderer {
             slot.set,
             &[
                 DescriptorWrite::Uniform(binding::FRAME, &slot.uniforms),
-                DescriptorWrite::Storage(binding::OBJECTS, &slot.object_frames),
+                DescriptorWrite::Uniform(binding::OBJECTS, &slot.object_frames),
                 DescriptorWrite::Storage(binding::WATER_VERTICES, &slot.water_vertices),
                 DescriptorWrite::Storage(binding::WATER_INDICES, &self.water_indices),
                 DescriptorWrite::Images(

@@ -1,7 +1,8 @@
 #version 450
 // tests/shared_math.rs: evaluates the shared functions of common.glsl on one input
 // record per invocation, for comparison with their twins in src/optics.rs. Case i
-// uses object frame objects[i] and water triangle i; pc.indices: (first case, count).
+// uses object frame case_frames[i] (the frame's `objects` hold only MAX_OBJECTS) and
+// water triangle i; pc.indices: (first case, count).
 #include "common.glsl"
 
 layout(local_size_x = 64) in;
@@ -33,12 +34,13 @@ struct Result {
 
 layout(set = 1, binding = 0, std430) readonly buffer Cases { Case cases[]; };
 layout(set = 1, binding = 1, std430) writeonly buffer Results { Result results[]; };
+layout(set = 1, binding = 2, std430) readonly buffer CaseFrames { ObjectFrame case_frames[]; };
 
 void main() {
     if (gl_GlobalInvocationID.x >= pc.indices.y) return;
     uint i = pc.indices.x + gl_GlobalInvocationID.x;
     Case c = cases[i];
-    ObjectFrame f = objects[i];
+    ObjectFrame f = case_frames[i];
     Result r;
 
     r.refracted = vec4(refract(c.incident.xyz, c.normal.xyz, c.incident.w), 0.0);

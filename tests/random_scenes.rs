@@ -62,16 +62,7 @@ fn scene() -> impl Strategy<Value = String> {
                 e.cos() * a.sin(),
                 waves.concat()
             );
-            // One pool at most: each is drawn as five parts (its floor and walls), and a
-            // scene holds at most 8.
-            let mut pools = 0;
             for (i, o) in objects.iter().enumerate() {
-                if o.contains("kind = \"pool\"") {
-                    pools += 1;
-                    if pools > 1 {
-                        continue;
-                    }
-                }
                 text += &format!("\n[[objects]]\nname = \"object {i}\"\n{o}\n");
             }
             text

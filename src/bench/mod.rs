@@ -881,7 +881,9 @@ mod tests {
         // The pool is drawn as its floor and four walls.
         assert_eq!(four.objects.len(), 8);
         assert_eq!(with_objects(&scene, 1).unwrap().desc.objects.len(), 1);
-        assert!(with_objects(&scene, 5).is_err());
+        // Five objects with the pool's walls on their own would make nine frames: the
+        // pool keeps one.
+        assert_eq!(with_objects(&scene, 5).unwrap().objects.len(), 5);
         assert!(with_objects(&scene, 9).is_err());
     }
 }

@@ -214,8 +214,14 @@ impl ObjectDesc {
     /// its own name, and for a pool `"{name} wall {side}"` for each wall
     /// ([`Mesh::pool_parts`]).
     pub fn part_names(&self) -> Vec<String> {
+        self.names_as_drawn(true)
+    }
+
+    /// [`ObjectDesc::part_names`], or the object's own name alone where `split_pools` is
+    /// off.
+    fn names_as_drawn(&self, split_pools: bool) -> Vec<String> {
         let mut names = vec![self.name.clone()];
-        if let Shape::Pool { .. } = self.shape {
+        if let (Shape::Pool { .. }, true) = (&self.shape, split_pools) {
             names.extend(
                 Mesh::POOL_WALLS
                     .iter()
@@ -336,6 +342,17 @@ impl Scene {
         };
         // What lies above this is seen directly, never through the water.
         let clip = surface.highest() + crate::optics::WATER_CONTACT;
+        // The shaders hold MAX_OBJECTS texture frames: where a pool's five do not fit,
+        // pools keep one frame each (what a single frame cannot hold of the walls then
+        // goes missing, README "A pool's walls have texture frames of their own").
+        let frames: usize = desc.objects.iter().map(|o| o.part_names().len()).sum();
+        let split_pools = frames <= MAX_OBJECTS;
+        if !split_pools {
+            log::warn!(
+                "the scene's pools are drawn with one texture frame each: with a frame per \
+                 wall they would need {frames}, at most {MAX_OBJECTS}"
+            );
+        }
         let mut objects = Vec::with_capacity(desc.objects.len());
         for o in &desc.objects {
             let local = match &o.shape {
@@ -345,7 +362,13 @@ impl Scene {
                     depth,
                     rim,
                     deck,
-                } => Mesh::pool_parts(*size, *depth, *rim, *deck),
+                } if split_pools => Mesh::pool_parts(*size, *depth, *rim, *deck),
+                Shape::Pool {
+                    size,
+                    depth,
+                    rim,
+                    deck,
+                } => vec![Mesh::pool(*size, *depth, *rim, *deck)],
                 Shape::Plane { size } => vec![Mesh::plane(*size, 8)],
                 Shape::Obj { path } => vec![
                     Mesh::load_obj(&dir.join(path))
@@ -355,7 +378,7 @@ impl Scene {
             let transform = Mat4::from_translation(Vec3::from(o.position))
                 * Mat4::from_rotation_y(o.rotate_y_deg.to_radians())
                 * Mat4::from_scale(Vec3::splat(o.scale));
-            for (local, name) in local.into_iter().zip(o.part_names()) {
+            for (local, name) in local.into_iter().zip(o.names_as_drawn(split_pools)) {
                 let mesh = local.transformed(transform);
                 if mesh.positions.iter().any(|p| !p.is_finite()) {
                     bail!("object {name}: a vertex is not finite once scaled and placed");
@@ -463,6 +486,37 @@ mod tests {
             (teapot.min.y - pool.min.y).abs() < 0.01,
             "the teapot rests on the floor"
         );
+    }
+
+    #[test]
+    fn pools_keep_one_frame_where_their_walls_would_not_fit() {
+        let with_stones = |n: usize| {
+            let mut text = DEFAULT_SCENE.to_string();
+            for i in 0..n {
+                text += &format!(
+                    "\n[[objects]]\nname = \"stone {i}\"\nshape = {{ kind = \"plane\", size = [0.2, 0.2] }}\nposition = [{i}.0, -1.49, 0.5]\nalbedo = [0.4, 0.4, 0.4]\n"
+                );
+            }
+            Scene::from_toml(&text, Path::new("."), "stones.toml").unwrap()
+        };
+        // Pool (5), teapot and two stones: 8 frames.
+        assert_eq!(with_stones(2).objects.len(), 8);
+        // One stone more: the pool is drawn whole, and still holds every triangle.
+        let nine = with_stones(3);
+        assert_eq!(nine.objects.len(), 5);
+        assert_eq!(nine.objects[0].name, "pool");
+        let split = Scene::default_scene().unwrap();
+        let triangles = |s: &Scene| {
+            s.objects
+                .iter()
+                .map(|o| o.mesh.triangle_count())
+                .sum::<usize>()
+        };
+        assert_eq!(
+            nine.objects[0].mesh.triangle_count(),
+            triangles(&split) - split.objects[5].mesh.triangle_count()
+        );
+        assert!(nine.objects[0].plane.is_none());
     }
 
     #[test]

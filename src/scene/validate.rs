@@ -15,7 +15,7 @@
 //! - `water.size` > 0, `eta` in (1, 3], `absorption` and `deep` >= 0; each wave's
 //!   `wavelength` in [0.001, 1000] ([`MIN_WAVELENGTH`]), `direction` not zero, `speed`
 //!   (if given), `amplitude` and `phase` finite; each lens `0 < aperture < radius`;
-//! - at most [`MAX_OBJECTS`] texture frames (a pool makes 5), names non-empty, unique and without control
+//! - at most [`MAX_OBJECTS`] objects, names non-empty, unique and without control
 //!   characters; `scale` > 0; `albedo` and `tiles.grout` in [0, 1] (reflectances);
 //!   `tiles.size` > 0, `tiles.grout_width` in [0, size); shapes of non-zero size, a
 //!   pool's `rim` and `deck` >= 0 (a rim below the water would leave the deck under it),
@@ -387,15 +387,11 @@ fn water(desc: &SceneDesc) -> Checked {
 
 fn objects(desc: &SceneDesc) -> Checked {
     let at = FieldPath::default().key("objects");
-    // Each part of an object (a pool's floor and walls) is drawn with a texture frame of
-    // its own, and the shaders hold MAX_OBJECTS of those.
-    let parts: usize = desc.objects.iter().map(|o| o.part_names().len()).sum();
-    if parts > MAX_OBJECTS {
+    if desc.objects.len() > MAX_OBJECTS {
         return fail(
             at,
             format!(
-                "must make at most {MAX_OBJECTS} texture frames, got {parts} from {} \
-                 objects (a pool makes 5: its floor and each wall)",
+                "must hold at most {MAX_OBJECTS} objects, got {}",
                 desc.objects.len()
             ),
         );
@@ -840,9 +836,7 @@ mod tests {
             + 1;
         let message = error(&text);
         assert!(
-            message.starts_with(&format!(
-                "scene.toml:{first}: objects must make at most 8 texture frames, got 14 from 10 objects"
-            )),
+            message.starts_with(&format!("scene.toml:{first}: objects must hold at most 8")),
             "{message}"
         );
     }

@@ -148,8 +148,12 @@ float depth_slope(uint o, ObjectFrame f, vec2 uv, vec2 step, float d, float exte
     return 0.0;
 }
 
-// The normal of object o's surface seen at texel coordinates uv, from its depth texture.
+// The normal of object o's surface seen at texel coordinates uv: a flat object's plane's,
+// else from its depth texture (where a surface meets v_r so obliquely that its depth
+// changes by more than four texels' width per texel, a wall seen along its length, the
+// differences read as edges and the normal as v_r).
 vec3 surface_normal(uint o, ObjectFrame f, vec2 uv) {
+    if (dot(f.plane.xyz, f.plane.xyz) > 0.5) return f.plane.xyz;
     float size = float(frame.counts.w);
     float d = textureLod(depth_textures[o], uv, 0.0).r;
     if (d >= 1.0) return f.v.xyz;

@@ -176,3 +176,52 @@ fn the_wall_one_frame_sees_from_behind_is_there() {
         "the comparison cannot tell: {missing:.2}/255"
     );
 }
+
+/// Both caustic methods light the right-hand wall (from the default camera, flat water)
+/// as the reference does, in the wall's own frame: caustic map relative RMSE at 4x4
+/// texels. Image-space caustic mapping took the wall's normal from its depth texture,
+/// where a wall seen along its length reads as an edge and the normal as `v_r`: 7.7
+/// times too bright (`caustics accuracy`, before the flat object's plane gave it).
+#[test]
+fn both_methods_light_the_right_hand_wall_as_the_reference_does() {
+    use caustics::accuracy;
+    use caustics::passes::{Method, PlaneChoice, Planes};
+    let scene = pool_scene([1.3, 3.4, 3.1], [-0.1, -1.3, -0.3]);
+    let config = reference::Config {
+        photons: 4_000_000,
+        seed: 9,
+        radius: None,
+        image: false,
+        reflection: true,
+    };
+    let reference =
+        reference::render(&scene, &settings(), 0.0, &config, false).expect("reference renders");
+    let halves = accuracy::reference_halves(&reference);
+    let ctx = common::context();
+    for method in [Method::Planes, Method::ImageSpace] {
+        let settings = Settings {
+            method,
+            ..settings()
+        }
+        .with_planes(Planes::Auto, PlaneChoice::default());
+        let gpu = accuracy::render_gpu(&ctx, &scene, settings, 0.0).expect("GPU frame");
+        let (_, objects, _) = accuracy::compare(&gpu, &reference, halves.as_ref(), 4);
+        let (_, wall) = objects
+            .iter()
+            .find(|(name, _)| name == "pool wall xmax")
+            .expect("the wall's map");
+        println!(
+            "{}: pool wall xmax caustic rel RMSE {:.3} (reference noise {:.3})",
+            method.name(),
+            wall.rel_rmse,
+            wall.noise_rel_rmse
+        );
+        assert!(
+            wall.rel_rmse < 0.3,
+            "{}: {:.3}",
+            method.name(),
+            wall.rel_rmse
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}

@@ -14,12 +14,15 @@ use glam::Vec3;
 use image::RgbaImage;
 
 const SIZE: [u32; 2] = [256, 256];
+/// Eye and target: straight down, and the default scene's camera.
+const STRAIGHT_DOWN: ([f32; 3], [f32; 3]) = ([0.0, 4.5, 0.0], [0.0, -1.5, 0.0]);
+const DEFAULT_CAMERA: ([f32; 3], [f32; 3]) = ([1.3, 3.4, 3.1], [-0.1, -1.3, -0.3]);
 const HALF: f32 = 2.0;
 const DEPTH: f32 = 1.5;
 
 /// The default scene's pool without its teapot or tiles, under flat water, seen from
 /// `eye` towards `target`.
-fn pool_scene(eye: [f32; 3], target: [f32; 3]) -> Scene {
+fn pool_scene((eye, target): ([f32; 3], [f32; 3])) -> Scene {
     common::scene(&format!(
         r#"
 [camera]
@@ -115,9 +118,10 @@ fn mean_difference(a: &RgbaImage, b: &RgbaImage, pixels: &[usize]) -> f64 {
         / pixels.len() as f64
 }
 
-/// The frame's wall pixels against the reference's, and the reference's against the
-/// water's "deep" colour, which the frame showed where a wall went missing.
-fn compare(name: &str, scene: &Scene) -> (f64, f64, usize) {
+/// The frame's wall pixels against the reference's must be within 3/255 on average, and
+/// the reference's against the water's "deep" colour, which the frame showed where a
+/// wall went missing, at least three times that (else the comparison cannot tell).
+fn assert_walls_match_the_reference(name: &str, scene: &Scene) {
     let pixels = wall_pixels(scene);
     let frame = common::render_with(
         &common::context(),
@@ -147,34 +151,28 @@ fn compare(name: &str, scene: &Scene) -> (f64, f64, usize) {
          the deep colour against it {against_deep:.2}/255",
         pixels.len()
     );
-    (against_reference, against_deep, pixels.len())
+    assert!(pixels.len() > 5_000, "{name}: {} wall pixels", pixels.len());
+    assert!(
+        against_reference < 3.0,
+        "{name}: the walls are off by {against_reference:.2}/255"
+    );
+    assert!(
+        against_deep > 3.0 * against_reference,
+        "{name}: the comparison cannot tell: {against_deep:.2}/255"
+    );
 }
 
 /// Measured: 0.84/255 over 18 912 wall pixels; the deep colour, which one frame for
 /// the whole pool showed there, is 41.1/255 off.
 #[test]
 fn walls_seen_straight_down_are_there() {
-    let scene = pool_scene([0.0, 4.5, 0.0], [0.0, -1.5, 0.0]);
-    let (frame, missing, pixels) = compare("straight-down", &scene);
-    assert!(pixels > 5_000, "{pixels} wall pixels");
-    assert!(frame < 3.0, "the walls are off by {frame:.2}/255");
-    assert!(
-        missing > 3.0 * frame,
-        "the comparison cannot tell: {missing:.2}/255"
-    );
+    assert_walls_match_the_reference("straight-down", &pool_scene(STRAIGHT_DOWN));
 }
 
 /// Measured: 0.58/255 over 10 661 wall pixels; the deep colour 35.8/255.
 #[test]
 fn the_wall_one_frame_sees_from_behind_is_there() {
-    let scene = pool_scene([1.3, 3.4, 3.1], [-0.1, -1.3, -0.3]);
-    let (frame, missing, pixels) = compare("default-camera", &scene);
-    assert!(pixels > 5_000, "{pixels} wall pixels");
-    assert!(frame < 3.0, "the walls are off by {frame:.2}/255");
-    assert!(
-        missing > 3.0 * frame,
-        "the comparison cannot tell: {missing:.2}/255"
-    );
+    assert_walls_match_the_reference("default-camera", &pool_scene(DEFAULT_CAMERA));
 }
 
 /// Both caustic methods light the right-hand wall (from the default camera, flat water)
@@ -186,7 +184,7 @@ fn the_wall_one_frame_sees_from_behind_is_there() {
 fn both_methods_light_the_right_hand_wall_as_the_reference_does() {
     use caustics::accuracy;
     use caustics::passes::{Method, PlaneChoice, Planes};
-    let scene = pool_scene([1.3, 3.4, 3.1], [-0.1, -1.3, -0.3]);
+    let scene = pool_scene(DEFAULT_CAMERA);
     let config = reference::Config {
         photons: 4_000_000,
         seed: 9,

@@ -17,13 +17,16 @@ layout(location = 0) out vec4 colour;
 // Object o's depth texture at uv, interpolated between the four nearest texel centres
 // where all four hold surface (a plane's depth is then exact, where nearest sampling
 // is off by up to half a texel's slope: more than a plate's millimetre over a floor),
-// else the nearest texel's.
+// else the nearest texel's, picked from the same four.
 float surface_depth(uint o, vec2 uv) {
     float size = float(frame.counts.w);
     vec2 w = fract(uv * size - 0.5);
     // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv.
     vec4 g = textureGather(depth_textures[o], uv, 0);
-    if (max(max(g.x, g.y), max(g.z, g.w)) >= 1.0) return textureLod(depth_textures[o], uv, 0.0).r;
+    if (max(max(g.x, g.y), max(g.z, g.w)) >= 1.0) {
+        vec2 row = w.y >= 0.5 ? g.xy : g.wz;
+        return w.x >= 0.5 ? row.y : row.x;
+    }
     return mix(mix(g.w, g.z, w.x), mix(g.x, g.y, w.x), w.y);
 }
 
@@ -93,7 +96,6 @@ float on_plane(uint o, ObjectFrame f, vec3 origin, vec3 r, out vec2 uv) {
 // water there, where the eye sees it directly (the direct draw hides this fragment).
 float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     ObjectFrame f = objects[o];
-    if (dot(f.plane.xyz, f.plane.xyz) > 0.5) return on_plane(o, f, origin, r, uv);
     uint n = planes();
     float spacing = 1.0 / float(n);
     float dz = dot(r, f.v.xyz);
@@ -231,31 +233,45 @@ vec3 reflected(vec3 p, vec3 d) {
         uint steps = uint(clamp(ceil(pixels / REFLECTION_STEP_PIXELS), 2.0, float(REFLECTION_STEPS)));
         float step = reach / float(steps);
         float before = 0.0;
+        float hit = -1.0;
+        uint index = 0u;
         for (uint k = 1u; k <= steps; ++k) {
             float s = step * float(k);
             float behind;
-            uint index;
             if (!behind_mirror(r, s, behind, index)) break;
             if (behind >= 0.0 && behind <= step + 0.01) {
-                float lo = before, hi = s;
-                for (int i = 0; i < 5; ++i) {
-                    float mid = 0.5 * (lo + hi);
-                    float b;
-                    uint at;
-                    if (behind_mirror(r, mid, b, at) && b >= 0.0) {
-                        hi = mid;
-                        index = at;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                uvec2 texel = reflection_view[index];
-                return vec3(unpackHalf2x16(texel.x), unpackHalf2x16(texel.y).x);
+                hit = s;
+                break;
             }
             before = s;
         }
+        // Outside the loop, so that fragments run side by side halve once together,
+        // not once for each step at which one of them stops.
+        if (hit >= 0.0) {
+            float lo = before, hi = hit;
+            for (int i = 0; i < 5; ++i) {
+                float mid = 0.5 * (lo + hi);
+                float b;
+                uint at;
+                if (behind_mirror(r, mid, b, at) && b >= 0.0) {
+                    hi = mid;
+                    index = at;
+                } else {
+                    lo = mid;
+                }
+            }
+            uvec2 texel = reflection_view[index];
+            return vec3(unpackHalf2x16(texel.x), unpackHalf2x16(texel.y).x);
+        }
     }
     return sky_radiance(d);
+}
+
+// Whether object o's hit at distance s (< 0: none) is in front of the nearest so far,
+// object nearest's at closest. Within 0.1 mm the object listed later wins: what lies on
+// another object is listed after it.
+bool nearer(float s, uint o, float closest, uint nearest) {
+    return s >= 0.0 && s < closest + 1e-4 && (o > nearest || s < closest - 1e-4);
 }
 
 void main() {
@@ -264,13 +280,34 @@ void main() {
     float eta = frame.water.x;
     // Refraction off: the eye ray goes straight through the surface.
     vec3 r = refraction_on() ? refract(i, n, 1.0 / eta) : i;
+    // Flat objects and the others in loops of their own: a shader compiled for a CPU
+    // (lavapipe) runs both sides of every branch, so a branch on the kind of object
+    // would cost every object both the plane's test and the march.
+    uint flat_objects = 0u;
+    for (uint o = 0u; o < frame.counts.y; ++o) {
+        if (dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5) flat_objects |= 1u << o;
+    }
+    uint other_objects = ((1u << frame.counts.y) - 1u) & ~flat_objects;
     vec3 seen = frame.deep.rgb;
     float closest = 1e30;
-    for (uint o = 0u; o < frame.counts.y; ++o) {
+    uint nearest = 0u;
+    for (uint m = flat_objects; m != 0u; m &= m - 1u) {
+        uint o = findLSB(m);
+        vec2 uv;
+        float s = on_plane(o, objects[o], world, r, uv);
+        if (nearer(s, o, closest, nearest)) {
+            closest = s;
+            nearest = o;
+            seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
+        }
+    }
+    for (uint m = other_objects; m != 0u; m &= m - 1u) {
+        uint o = findLSB(m);
         vec2 uv;
         float s = march(o, world, r, uv);
-        if (s >= 0.0 && s < closest + 1e-4) {
+        if (nearer(s, o, closest, nearest)) {
             closest = s;
+            nearest = o;
             seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
         }
     }

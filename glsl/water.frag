@@ -8,6 +8,9 @@
 // the object listed later wins: what lies on another object is listed after it.
 // With reflection on, the Fresnel share of the eye ray is reflected: it sees the
 // geometry above the water, marched through the mirror view, or else the sky.
+#ifndef NO_SUBGROUPS
+#extension GL_KHR_shader_subgroup_arithmetic : require
+#endif
 #include "common.glsl"
 
 layout(location = 0) in vec3 world;
@@ -267,6 +270,37 @@ vec3 reflected(vec3 p, vec3 d) {
     return sky_radiance(d);
 }
 
+// Whether the ray from origin along r can meet object f at all, from its frame alone:
+// a flat object's plane inside the box, another's box. False only where on_plane and
+// march find nothing.
+bool may_meet(ObjectFrame f, bool is_flat, vec3 origin, vec3 r) {
+    if (is_flat) {
+        vec3 n = f.plane.xyz;
+        float toward = dot(n, r);
+        if (abs(toward) < 1e-6) return false;
+        float s = -(dot(n, origin) + f.plane.w) / toward;
+        if (s < 0.0) return false;
+        vec3 t = to_texture(f, origin + s * r);
+        return all(greaterThanEqual(t.xy, vec2(0.0))) && all(lessThan(t.xy, vec2(1.0)));
+    }
+    if (dot(r, f.v.xyz) < 1e-4) return false;
+    vec2 o2 = vec2(dot(origin, f.a.xyz), dot(origin, f.b.xyz)) - vec2(f.a.w, f.b.w);
+    vec2 r2 = vec2(dot(r, f.a.xyz), dot(r, f.b.xyz));
+    float enter = 0.0;
+    float leave = 1e30;
+    for (int i = 0; i < 2; ++i) {
+        if (abs(r2[i]) < 1e-9) {
+            if (o2[i] < 0.0 || o2[i] >= f.extent[i]) return false;
+        } else {
+            float a = -o2[i] / r2[i];
+            float b = (f.extent[i] - o2[i]) / r2[i];
+            enter = max(enter, min(a, b));
+            leave = min(leave, max(a, b));
+        }
+    }
+    return enter <= leave;
+}
+
 // Whether object o's hit at distance s (< 0: none) is in front of the nearest so far,
 // object nearest's at closest. Within 0.1 mm the object listed later wins: what lies on
 // another object is listed after it.
@@ -280,14 +314,26 @@ void main() {
     float eta = frame.water.x;
     // Refraction off: the eye ray goes straight through the surface.
     vec3 r = refraction_on() ? refract(i, n, 1.0 / eta) : i;
-    // Flat objects and the others in loops of their own: a shader compiled for a CPU
-    // (lavapipe) runs both sides of every branch, so a branch on the kind of object
-    // would cost every object both the plane's test and the march.
+    // Flat objects and the others in loops of their own, over the objects some ray of
+    // the subgroup may meet: a shader compiled for a CPU (lavapipe) runs both sides of
+    // every branch and ends only loops early, so a branch on the kind of object would
+    // cost every object both the plane's test and the march, and a branch on whether
+    // the ray meets it would cost every object its march whatever the ray meets.
     uint flat_objects = 0u;
+    uint met = 0u;
     for (uint o = 0u; o < frame.counts.y; ++o) {
-        if (dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5) flat_objects |= 1u << o;
+        bool is_flat = dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5;
+        if (is_flat) flat_objects |= 1u << o;
+        if (may_meet(objects[o], is_flat, world, r)) met |= 1u << o;
     }
-    uint other_objects = ((1u << frame.counts.y) - 1u) & ~flat_objects;
+#ifdef NO_SUBGROUPS
+    met = ~0u;
+#else
+    // The objects any ray of the subgroup may meet; only they are visited.
+    met = subgroupOr(met);
+#endif
+    uint other_objects = ((1u << frame.counts.y) - 1u) & ~flat_objects & met;
+    flat_objects &= met;
     vec3 seen = frame.deep.rgb;
     float closest = 1e30;
     uint nearest = 0u;

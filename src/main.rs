@@ -94,6 +94,7 @@ fn open_context(device: &DeviceArgs, slab_test: Option<SlabTest>) -> anyhow::Res
         device: device.device.clone(),
         stencil_export: SlabTest::stencil_export(slab_test),
         gpu_assisted: false,
+        fragment_subgroups: None,
     })?)
 }
 

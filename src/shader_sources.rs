@@ -17,6 +17,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
     ("water.frag", &[], "water.frag"),
+    ("water.frag", &["NO_SUBGROUPS"], "water_no_subgroups.frag"),
     ("wireframe.frag", &[], "wireframe.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),

@@ -270,3 +270,44 @@ fn stencil_and_discard_slab_tests_draw_the_same_caustic_map() {
         );
     }
 }
+
+/// The camera pass visits only the objects some ray of a subgroup may meet
+/// (`glsl/water.frag`); without subgroups it visits every object. An object left out
+/// is one whose plane test and march find nothing for every ray of the subgroup, so the
+/// two give the same frame, pixel for pixel: the default scene (a teapot in front of the
+/// pool's parts), the pool seen straight down (its walls met at their planes) and the
+/// default scene with image-space caustics.
+#[test]
+fn the_camera_pass_draws_the_same_frame_without_subgroups() {
+    let with = common::context();
+    if !with.info.fragment_subgroups {
+        eprintln!(
+            "{} has no subgroup arithmetic in fragment shaders: only the plain camera pass runs",
+            with.info.name
+        );
+    }
+    let without = common::context_without_fragment_subgroups();
+    assert!(!without.info.fragment_subgroups);
+    let default = caustics::scene::Scene::default_scene().unwrap();
+    let straight_down = common::scene(include_str!("../assets/straight-down.toml"));
+    let image_space = Settings {
+        method: caustics::passes::Method::ImageSpace,
+        ..golden_settings()
+    };
+    for (name, scene, settings) in [
+        ("default", &default, golden_settings()),
+        ("straight down", &straight_down, golden_settings()),
+        ("default, image-space", &default, image_space),
+    ] {
+        let a = common::render(&with, scene, settings, 1.0);
+        let b = common::render(&without, scene, settings, 1.0);
+        let differing = a
+            .image
+            .pixels()
+            .zip(b.image.pixels())
+            .filter(|(p, q)| p != q)
+            .count();
+        println!("{name}: {differing} pixels differ without subgroups");
+        assert_eq!(differing, 0, "{name}: the frames differ");
+    }
+}

@@ -87,7 +87,13 @@ impl CameraPass {
         desc.depth_test = true;
         desc.depth_write = true;
         let direct = pipeline(&desc)?;
-        let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv("water.frag"));
+        // Without subgroups every water fragment visits every object.
+        let water_fs = if ctx.info.fragment_subgroups {
+            "water.frag"
+        } else {
+            "water_no_subgroups.frag"
+        };
+        let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv(water_fs));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: water surface",
             &wvs,

@@ -326,6 +326,7 @@ impl State {
                 device: opts.device.clone(),
                 stencil_export: None,
                 gpu_assisted: false,
+                fragment_subgroups: None,
             },
             &*window,
         )?;

@@ -52,6 +52,10 @@ pub struct ContextDesc {
     /// pipelines fails to build (`spirv_to_nir`: "Invalid back or cross-edge in the
     /// CFG"), so only tests that build their own pipelines turn it on.
     pub gpu_assisted: bool,
+    /// Subgroup operations in fragment shaders (the camera pass visits only the objects
+    /// some ray of a subgroup may meet): `None` uses them where the device has them,
+    /// `Some(true)` requires them, `Some(false)` leaves them off.
+    pub fragment_subgroups: Option<bool>,
 }
 
 /// What was chosen, for printing and for results files.
@@ -67,6 +71,8 @@ pub struct DeviceInfo {
     /// `VK_EXT_shader_stencil_export` is enabled.
     #[serde(skip)]
     pub stencil_export: bool,
+    /// Fragment shaders may use subgroup arithmetic (`subgroupOr`).
+    pub fragment_subgroups: bool,
     /// `fillModeNonSolid` is supported (and enabled): line polygon mode for wireframes.
     #[serde(skip)]
     pub wireframe: bool,
@@ -304,6 +310,25 @@ impl Context {
             Some(wanted) => wanted,
             None => has_stencil_export,
         };
+        let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut subgroup);
+        // SAFETY: Vulkan 1.1 query on a device that reports 1.2 or later.
+        unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+        let has_fragment_subgroups = subgroup
+            .supported_stages
+            .contains(vk::ShaderStageFlags::FRAGMENT)
+            && subgroup
+                .supported_operations
+                .contains(vk::SubgroupFeatureFlags::ARITHMETIC);
+        let fragment_subgroups = match desc.fragment_subgroups {
+            Some(true) if !has_fragment_subgroups => {
+                return Err(Error::Unsupported(
+                    "subgroup arithmetic in fragment shaders".into(),
+                ));
+            }
+            Some(wanted) => wanted,
+            None => has_fragment_subgroups,
+        };
 
         let priorities = [1.0];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
@@ -398,6 +423,7 @@ impl Context {
 
         let mut info = device_info_of(&instance, physical, &props, queue_family, stencil_export);
         info.wireframe = wireframe;
+        info.fragment_subgroups = fragment_subgroups;
         let surface = surface.keep().map(|s| s.with_device(&instance, &device));
         // Nothing below fails: the context takes everything over, and its `Drop`
         // destroys it.
@@ -686,6 +712,7 @@ fn device_info_of(
         timestamp_period_ns: props.limits.timestamp_period,
         timestamp_valid_bits: families[family as usize].timestamp_valid_bits,
         stencil_export,
+        fragment_subgroups: false,
         wireframe: false,
         limits: Limits {
             max_storage_buffer_range: props.limits.max_storage_buffer_range as u64,

@@ -20,16 +20,26 @@ pub fn context() -> TestContext {
 }
 
 pub fn context_with(slab_test: Option<SlabTest>) -> TestContext {
-    validated(slab_test, false)
+    validated(slab_test, false, None)
+}
+
+/// A validated context whose camera pass visits every object, as on a device without
+/// subgroup operations in fragment shaders (see `ContextDesc::fragment_subgroups`).
+pub fn context_without_fragment_subgroups() -> TestContext {
+    validated(None, false, Some(false))
 }
 
 /// A context with GPU-assisted validation on as well, for tests that build their own
 /// pipelines (see `ContextDesc::gpu_assisted`).
 pub fn context_gpu_assisted() -> TestContext {
-    validated(None, true)
+    validated(None, true, None)
 }
 
-fn validated(slab_test: Option<SlabTest>, gpu_assisted: bool) -> TestContext {
+fn validated(
+    slab_test: Option<SlabTest>,
+    gpu_assisted: bool,
+    fragment_subgroups: Option<bool>,
+) -> TestContext {
     // Taken before the context is made, released after it is dropped (field order).
     let serial = ValidatedThread::acquire();
     let ctx = Context::new(&ContextDesc {
@@ -37,6 +47,7 @@ fn validated(slab_test: Option<SlabTest>, gpu_assisted: bool) -> TestContext {
         device: None,
         stencil_export: SlabTest::stencil_export(slab_test),
         gpu_assisted,
+        fragment_subgroups,
     })
     .unwrap_or_else(|e| panic!("the tests need a Vulkan device with validation layers: {e}"));
     TestContext {

@@ -21,6 +21,11 @@ void main() {
     float d = texelFetch(depth_textures[pc.indices.x], ivec2(gl_FragCoord.xy), 0).r;
     if (slab_of(d, planes()) != pc.indices.y) discard;
 #endif
+#ifdef FLOOR
+    // The floor: the slab test and the blend, without the visibility map.
+    float visible = 1.0;
+#else
     float visible = shadows_on() ? visibility_at(pc.indices.x, ivec2(gl_FragCoord.xy)) : 1.0;
+#endif
     caustic = visible * vec2(intensity, plane_irradiance);
 }

@@ -19,6 +19,11 @@ void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
     vec4 d = texelFetch(diffuse_maps[o], texel, 0);
     float ic = texelFetch(caustic_maps[o], texel, 0).r;
+#ifdef FLOOR
+    // The floor: the two maps read, the shaded map written.
+    shaded = vec4(ic * d.rgb, 1.0);
+    return;
+#endif
     if (!caustics_on()) {
         float cos_l = abs(frame.light.y);
         float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;

@@ -1,5 +1,7 @@
 #version 450
-// Camera pass: each eye ray is refracted at the water with the interpolated normal and
+// Camera pass, refraction: at every pixel that sees water (once per pixel, from the
+// surface images the first step drew), the eye ray is refracted with the interpolated
+// normal and
 // marched through every object's reference planes front to back; the first plane whose
 // slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
 // A flat object (the pool's floor and each of its walls) is met at its plane instead.
@@ -13,8 +15,9 @@
 #endif
 #include "common.glsl"
 
-layout(location = 0) in vec3 world;
-layout(location = 1) in vec3 world_normal;
+// The water surface per pixel (`water_surface.frag`): world position (w: 1 where the
+// eye sees water) and normal.
+layout(set = 0, binding = BINDING_WATER_SURFACE, rgba32f) uniform readonly image2D water_surface[2];
 layout(location = 0) out vec4 colour;
 
 // Object o's depth texture at uv, interpolated between the four nearest texel centres
@@ -309,6 +312,17 @@ bool nearer(float s, uint o, float closest, uint nearest) {
 }
 
 void main() {
+    ivec2 pixel = ivec2(gl_FragCoord.xy);
+    vec4 at = imageLoad(water_surface[0], pixel);
+    // Not water: what the first step drew there stands.
+    if (at.w == 0.0) discard;
+    vec3 world = at.xyz;
+    vec3 world_normal = imageLoad(water_surface[1], pixel).xyz;
+#ifdef FLOOR
+    // The floor: the same fragments, one shaded map read, the frame written.
+    colour = vec4(tone_map(textureLod(shaded_maps[0], fract(world.xz), 0.0).rgb), 1.0);
+    return;
+#endif
     vec3 n = normalize(world_normal);
     vec3 i = normalize(world - frame.eye.xyz);
     float eta = frame.water.x;

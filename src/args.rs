@@ -225,6 +225,11 @@ pub struct BenchArgs {
     /// Also time every object and every batch of 8 planes inside each pass.
     #[arg(long)]
     pub fine: bool,
+    /// Measure each point again at its floor: every raster pass with its fragment
+    /// shader cut to the reads and writes it cannot do without (same geometry, targets
+    /// and compute steps); prints each pass's time against its floor.
+    #[arg(long)]
+    pub floor: bool,
     /// Folder for bench.csv, bench.json and the charts.
     #[arg(long, short, value_name = "DIR", default_value = "bench")]
     pub out: PathBuf,
@@ -698,6 +703,7 @@ impl BenchArgs {
             budget: self.fitted.plane_budget,
             shadows: !self.no_shadows,
             reflection: !self.no_reflection,
+            floor: self.floor,
         }
     }
 }

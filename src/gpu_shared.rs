@@ -107,7 +107,11 @@ pub mod binding {
     /// surface's distance in it: a reflected ray that stays nearer than that over the
     /// tiles it crosses meets nothing, and is not marched.
     pub const REFLECTION_TILES: u32 = 15;
-    pub const COUNT: usize = 16;
+    /// The water surface as the camera pass's first step leaves it per pixel: its
+    /// world position (w: 1 where the eye sees water) and its normal, as storage
+    /// images that the refraction step reads.
+    pub const WATER_SURFACE: u32 = 16;
+    pub const COUNT: usize = 17;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -176,6 +180,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("WATER_SUNLIT", binding::WATER_SUNLIT),
         ("REFLECTION_VIEW", binding::REFLECTION_VIEW),
         ("REFLECTION_TILES", binding::REFLECTION_TILES),
+        ("WATER_SURFACE", binding::WATER_SURFACE),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

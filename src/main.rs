@@ -441,9 +441,18 @@ fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     progress.finish_and_clear();
     check_validation(&args.device, &ctx)?;
     bench::write_results(&mut staged, &args.out, &device, &results)?;
-    let charts = bench::charts::write_all(&mut staged, &args.out, &device.device, &results)?;
+    // The charts show what the renderer does; the floor is in the files and the table.
+    let measured: Vec<_> = results
+        .iter()
+        .filter(|m| !m.config.floor)
+        .cloned()
+        .collect();
+    let charts = bench::charts::write_all(&mut staged, &args.out, &device.device, &measured)?;
     staged.commit()?;
     print!("{}", bench::summary(&results));
+    if let Some(table) = bench::floor_table(&results) {
+        print!("{table}");
+    }
     println!(
         "wrote {}, {} and {} charts",
         args.out.join("bench.csv").display(),

@@ -57,6 +57,22 @@ impl ShaderSet {
         }
     }
 
+    /// These shaders with each fragment shader `X.frag` that has a floor variant
+    /// (`X.floor.frag`) replaced by it: what `bench --floor` draws with.
+    pub fn floor(&self) -> Self {
+        let spirv = self
+            .spirv
+            .iter()
+            .map(|(&name, words)| {
+                let floor = name
+                    .strip_suffix(".frag")
+                    .and_then(|stem| self.spirv.get(format!("{stem}.floor.frag").as_str()));
+                (name, floor.unwrap_or(words).clone())
+            })
+            .collect();
+        Self { spirv }
+    }
+
     /// The SPIR-V of shader `name`, as named in [`SHADERS`].
     pub fn get(&self, name: &str) -> Vec<u32> {
         self.spirv

@@ -16,8 +16,17 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("composite.frag", &[], "composite.frag"),
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
+    ("water_surface.frag", &[], "water_surface.frag"),
     ("water.frag", &[], "water.frag"),
     ("water.frag", &["NO_SUBGROUPS"], "water_no_subgroups.frag"),
+    // The floor (`bench --floor`): each raster pass's fragment shader cut to the writes
+    // and reads it cannot do without; `ShaderSet::floor` puts `X.floor.frag` for `X.frag`.
+    ("water.frag", &["FLOOR"], "water.floor.frag"),
+    ("water.frag", &["NO_SUBGROUPS", "FLOOR"], "water_no_subgroups.floor.frag"),
+    ("caustic.frag", &["FLOOR"], "caustic.floor.frag"),
+    ("caustic.frag", &["SLAB_DISCARD", "FLOOR"], "caustic_discard.floor.frag"),
+    ("caustic.frag", &["FITTED_PLANES", "FLOOR"], "caustic_fitted.floor.frag"),
+    ("composite.frag", &["FLOOR"], "composite.floor.frag"),
     ("wireframe.frag", &[], "wireframe.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),

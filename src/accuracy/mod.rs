@@ -249,6 +249,7 @@ pub fn run(
                             objects: scene.objects.len(),
                             shadows,
                             reflection: config.reflection,
+                            floor: false,
                         },
                         &config.run,
                         &mut None,

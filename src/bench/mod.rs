@@ -25,6 +25,7 @@ use crate::capture::FrameCapture;
 use crate::passes::caustic_map::ObjectPlanes;
 use crate::passes::{FrameTimings, PASSES, Planes, Renderer, Settings};
 use crate::scene::{MAX_OBJECTS, Scene};
+use crate::shader_compiler::ShaderSet;
 use crate::vk::Context;
 
 /// The paper's measurements (section 4 and Fig. 6b): 512x512 on a GeForce 6800.
@@ -43,6 +44,10 @@ pub struct Config {
     /// The water's reflection ([`crate::passes::Toggles::reflection`]); off, the paper's
     /// picture is drawn and the reflection pass skipped.
     pub reflection: bool,
+    /// The floor (`bench --floor`): the raster passes' fragment shaders cut to the
+    /// writes and reads they cannot do without ([`ShaderSet::floor`]), the same
+    /// geometry, targets and compute steps.
+    pub floor: bool,
 }
 
 /// A [`Config`] as the results files hold it: with fitted planes `settings.planes` is
@@ -54,6 +59,7 @@ pub struct ConfigRecord {
     pub objects: usize,
     pub shadows: bool,
     pub reflection: bool,
+    pub floor: bool,
     #[serde(serialize_with = "serialize_planes")]
     pub planes: Planes,
     pub plane_tolerance: Option<f32>,
@@ -68,6 +74,7 @@ impl From<Config> for ConfigRecord {
             objects: c.objects,
             shadows: c.shadows,
             reflection: c.reflection,
+            floor: c.floor,
             planes: s.plane_setting(),
             plane_tolerance: s.fitted.map(|f| f.tolerance),
             plane_budget: s.fitted.map(|f| f.budget),
@@ -99,7 +106,7 @@ impl std::fmt::Display for Config {
         let s = self.settings;
         write!(
             f,
-            "{}, {}, {}x{}, textures {}, water {}, {} objects{}{}",
+            "{}, {}, {}x{}, textures {}, water {}, {} objects{}{}{}",
             s.method,
             planes_text(&s),
             s.size[0],
@@ -112,7 +119,8 @@ impl std::fmt::Display for Config {
                 ""
             } else {
                 ", no reflection"
-            }
+            },
+            if self.floor { ", floor" } else { "" }
         )
     }
 }
@@ -277,6 +285,7 @@ struct CsvRow<'a> {
     water_grid: u32,
     objects: usize,
     shadows: bool,
+    floor: bool,
     frames: usize,
     object_textures_median_ms: f64,
     object_textures_p5_ms: f64,
@@ -357,7 +366,13 @@ pub fn measure(
     mut tick: impl FnMut(),
 ) -> anyhow::Result<Measurement> {
     let scene = with_objects(scene, config.objects)?;
-    let mut renderer = Renderer::new(ctx, &scene, config.settings)?;
+    let shaders = ShaderSet::built_in();
+    let shaders = if config.floor {
+        shaders.floor()
+    } else {
+        shaders
+    };
+    let mut renderer = Renderer::with_shaders(ctx, &scene, config.settings, &shaders)?;
     let result = measure_with(
         ctx,
         &scene,
@@ -580,6 +595,7 @@ fn write_csv(
             water_grid: s.water_grid,
             objects: m.config.objects,
             shadows: m.config.shadows,
+            floor: m.config.floor,
             frames: m.frames,
             object_textures_median_ms: ot.median,
             object_textures_p5_ms: ot.p5,
@@ -622,7 +638,7 @@ fn write_csv(
 /// rate, GPU frame time and the median of each of [`PASSES`], and memory.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
         "method",
         "planes",
         "tol px",
@@ -633,6 +649,7 @@ pub fn summary(results: &[Measurement]) -> String {
         "grid",
         "obj",
         "shadows",
+        "floor",
         "fps",
         "GPU ms",
         "objects",
@@ -653,7 +670,7 @@ pub fn summary(results: &[Measurement]) -> String {
             .as_deref()
             .map(|f| FittedRecord::totals(f).0.to_string());
         out.push_str(&format!(
-            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
+            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
             s.method.name(),
             s.plane_setting().to_string(),
             or_dash(s.fitted.map(|f| f.tolerance.to_string())),
@@ -664,6 +681,7 @@ pub fn summary(results: &[Measurement]) -> String {
             s.water_grid,
             m.config.objects,
             if m.config.shadows { "on" } else { "off" },
+            if m.config.floor { "yes" } else { "-" },
             m.fps,
             m.gpu_frame_ms.median,
             ot,
@@ -680,6 +698,49 @@ pub fn summary(results: &[Measurement]) -> String {
         ));
     }
     out
+}
+
+/// With `--floor`: each point's passes and frame against its floor (the point measured
+/// right after it with [`Config::floor`]), as `time / floor = ratio` in ms; `None`
+/// without floor points.
+pub fn floor_table(results: &[Measurement]) -> Option<String> {
+    let pairs: Vec<(&Measurement, &Measurement)> = results
+        .windows(2)
+        .filter(|w| !w[0].config.floor && w[1].config.floor)
+        .map(|w| (&w[0], &w[1]))
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let mut out = format!("{:>24}", "against the floor (ms)");
+    for p in PASSES {
+        out.push_str(&format!(" {p:>24}"));
+    }
+    out.push_str(&format!(" {:>24}\n", "frame"));
+    let cell = |ms: f64, floor: f64| {
+        let ratio = if floor > 0.0 {
+            format!("{:.1}x", ms / floor)
+        } else {
+            "-".to_string()
+        };
+        format!("{ms:.2} / {floor:.2} = {ratio}")
+    };
+    for (m, f) in pairs {
+        let s = m.config.settings;
+        out.push_str(&format!(
+            "{:>24}",
+            format!("{} {}", s.method, planes_text(&s))
+        ));
+        for p in PASSES {
+            let median = |m: &Measurement| m.passes.get(p).map_or(0.0, |s| s.median);
+            out.push_str(&format!(" {:>24}", cell(median(m), median(f))));
+        }
+        out.push_str(&format!(
+            " {:>24}\n",
+            cell(m.gpu_frame_ms.median, f.gpu_frame_ms.median)
+        ));
+    }
+    Some(out)
 }
 
 #[cfg(test)]
@@ -706,6 +767,7 @@ mod tests {
                 objects: 2,
                 shadows,
                 reflection: true,
+                floor: false,
             },
             frames: 1,
             passes: PASSES

@@ -28,6 +28,8 @@ pub struct Sweep {
     /// The water's reflection at every point (off: the paper's picture,
     /// `--no-reflection`).
     pub reflection: bool,
+    /// Each point measured again at its floor (`--floor`), right after it.
+    pub floor: bool,
 }
 
 impl Sweep {
@@ -60,12 +62,20 @@ impl Sweep {
                                     ..settings
                                 };
                                 settings.validate()?;
-                                configs.push(Config {
+                                let config = Config {
                                     settings,
                                     objects,
                                     shadows: self.shadows,
                                     reflection: self.reflection,
-                                });
+                                    floor: false,
+                                };
+                                configs.push(config);
+                                if self.floor {
+                                    configs.push(Config {
+                                        floor: true,
+                                        ..config
+                                    });
+                                }
                             }
                         }
                     }

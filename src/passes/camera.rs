@@ -1,6 +1,10 @@
 //! Step 4 (paper 3.3, Fig. 5): the frame seen from the eye. Geometry above the water is
-//! drawn directly; the water surface's fragments refract the eye ray and march it
-//! through every object's reference planes (`glsl/water.frag`).
+//! drawn directly, and the water surface is drawn into two images, its world position
+//! and normal per pixel (`glsl/water_surface.frag`). Then, in a render pass of its own,
+//! each pixel that sees water refracts the eye ray and marches it through every
+//! object's reference planes (`glsl/water.frag`): once per pixel, not once per
+//! fragment of the water's many small triangles, which a rasteriser shades in blocks
+//! that the triangles' edges leave partly empty.
 
 use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Guard, Image, ImageDesc,
@@ -11,6 +15,8 @@ use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// The water surface's position and normal, as exact as the rasteriser interpolates them.
+const SURFACE_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Where the frame waits after the pass: ready to be copied out.
 pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
 
@@ -33,9 +39,15 @@ pub struct WaterMesh<'a> {
 }
 
 pub struct CameraPass {
+    /// The eye's view: the frame, the water surface's two images and depth.
     render_pass: vk::RenderPass,
+    /// The refraction: the frame alone, loaded.
+    refraction_pass: vk::RenderPass,
     direct: vk::Pipeline,
-    water: vk::Pipeline,
+    /// The water surface into its two images.
+    surface: vk::Pipeline,
+    /// Per pixel that sees water: the refracted (and reflected) eye ray.
+    refraction: vk::Pipeline,
     /// The sky where nothing else is seen, with reflection on.
     sky: vk::Pipeline,
     /// An object texture over the whole frame ([`super::debug_view`]).
@@ -43,23 +55,39 @@ pub struct CameraPass {
     /// The water surface in polygon mode LINE; `None` without `fillModeNonSolid`.
     wireframe: Option<vk::Pipeline>,
     pub frame: Image,
+    /// The water surface per pixel: world position (w: 1 where water is seen), normal.
+    pub surface_images: [Image; 2],
     depth: Image,
     framebuffer: vk::Framebuffer,
+    refraction_framebuffer: vk::Framebuffer,
 }
 
 impl CameraPass {
     pub const NAME: &str = "camera pass";
 
     pub fn new(ctx: &Context, layout: &Layout, size: [u32; 2]) -> vk::Result<Self> {
+        let surface_attachment = AttachmentDesc {
+            format: SURFACE_FORMAT,
+            clear: true,
+            store: true,
+            initial: vk::ImageLayout::UNDEFINED,
+            layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            // Where the refraction reads it, as a storage image.
+            final_layout: vk::ImageLayout::GENERAL,
+        };
         let render_pass = ctx.create_render_pass(
-            &[AttachmentDesc {
-                format: FRAME_FORMAT,
-                clear: true,
-                store: true,
-                initial: vk::ImageLayout::UNDEFINED,
-                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                final_layout: FRAME_LAYOUT,
-            }],
+            &[
+                AttachmentDesc {
+                    format: FRAME_FORMAT,
+                    clear: true,
+                    store: true,
+                    initial: vk::ImageLayout::UNDEFINED,
+                    layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                    final_layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                },
+                surface_attachment,
+                surface_attachment,
+            ],
             Some(AttachmentDesc {
                 format: DEPTH_FORMAT,
                 clear: true,
@@ -71,10 +99,24 @@ impl CameraPass {
             "camera pass: render pass",
         )?;
         let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
+        let refraction_pass = ctx.create_render_pass(
+            &[AttachmentDesc {
+                format: FRAME_FORMAT,
+                clear: false,
+                store: true,
+                initial: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                final_layout: FRAME_LAYOUT,
+            }],
+            None,
+            "camera pass: refraction render pass",
+        )?;
+        let refraction_pass = Guard::new(refraction_pass, |rp| ctx.destroy_render_pass(rp));
         let pipeline = |desc: &GraphicsPipelineDesc<'_>| -> vk::Result<_> {
             let pipeline = ctx.create_graphics_pipeline(desc)?;
             Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
         };
+        // The eye's view: the frame (attachment 0) and the water surface's images (1, 2).
         let (dvs, dfs) = (layout.spirv("direct.vert"), layout.spirv("direct.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: above water",
@@ -86,44 +128,65 @@ impl CameraPass {
         desc.vertex_input = Some(GpuMesh::VERTEX_INPUT);
         desc.depth_test = true;
         desc.depth_write = true;
+        desc.colour_attachments = 3;
+        desc.colour_writes = 0b001;
         let direct = pipeline(&desc)?;
-        // Without subgroups every water fragment visits every object.
-        let water_fs = if ctx.info.fragment_subgroups {
-            "water.frag"
-        } else {
-            "water_no_subgroups.frag"
-        };
-        let (wvs, wfs) = (layout.spirv("water.vert"), layout.spirv(water_fs));
+        let (wvs, sfs) = (
+            layout.spirv("water.vert"),
+            layout.spirv("water_surface.frag"),
+        );
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: water surface",
             &wvs,
-            &wfs,
+            &sfs,
             *render_pass,
             layout.pipeline,
         );
         desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
         desc.depth_test = true;
         desc.depth_write = true;
-        let water = pipeline(&desc)?;
-        let (svs, sfs) = (layout.spirv("sky.vert"), layout.spirv("sky.frag"));
+        desc.colour_attachments = 3;
+        desc.colour_writes = 0b110;
+        let surface = pipeline(&desc)?;
+        let (svs, sky_fs) = (layout.spirv("sky.vert"), layout.spirv("sky.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: sky",
             &svs,
-            &sfs,
+            &sky_fs,
             *render_pass,
             layout.pipeline,
         );
         // At the far plane, where the depth buffer is still clear.
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::LESS_OR_EQUAL;
+        desc.colour_attachments = 3;
+        desc.colour_writes = 0b001;
         let sky = pipeline(&desc)?;
+
+        // The refraction and the overlays, over the frame alone.
+        let fvs = layout.spirv("fullscreen.vert");
+        // Without subgroups every water pixel visits every object.
+        let water_fs = if ctx.info.fragment_subgroups {
+            "water.frag"
+        } else {
+            "water_no_subgroups.frag"
+        };
+        let rfs = layout.spirv(water_fs);
+        let desc = GraphicsPipelineDesc::new(
+            "camera pass: refraction",
+            &fvs,
+            &rfs,
+            *refraction_pass,
+            layout.pipeline,
+        );
+        let refraction = pipeline(&desc)?;
         let wire_fs = layout.spirv("wireframe.frag");
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
                 "camera pass: water wireframe",
                 &wvs,
                 &wire_fs,
-                *render_pass,
+                *refraction_pass,
                 layout.pipeline,
             );
             desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
@@ -137,15 +200,12 @@ impl CameraPass {
                 ctx.destroy_pipeline(p);
             }
         });
-        let (fvs, dbg) = (
-            layout.spirv("fullscreen.vert"),
-            layout.spirv("debug_view.frag"),
-        );
+        let dbg = layout.spirv("debug_view.frag");
         let desc = GraphicsPipelineDesc::new(
             "camera pass: debug view",
             &fvs,
             &dbg,
-            *render_pass,
+            *refraction_pass,
             layout.pipeline,
         );
         let debug = pipeline(&desc)?;
@@ -159,24 +219,46 @@ impl CameraPass {
             Ok(Guard::new(image, move |image| ctx.destroy_image(image)))
         };
         let frame = image(ImageDesc::colour(FRAME_FORMAT, extent), "frame")?;
+        let surface_image = |name| {
+            let colour = ImageDesc::colour(SURFACE_FORMAT, extent);
+            let desc = ImageDesc {
+                usage: colour.usage | vk::ImageUsageFlags::STORAGE,
+                ..colour
+            };
+            image(desc, name)
+        };
+        let position = surface_image("water surface: position")?;
+        let normal = surface_image("water surface: normal")?;
         let depth = image(ImageDesc::depth(DEPTH_FORMAT, extent), "camera depth")?;
         let framebuffer = ctx.create_framebuffer(
             *render_pass,
-            &[frame.view, depth.view],
+            &[frame.view, position.view, normal.view, depth.view],
             extent,
             "camera pass framebuffer",
         )?;
         let framebuffer = Guard::new(framebuffer, |fb| ctx.destroy_framebuffer(fb));
+        let refraction_framebuffer = ctx.create_framebuffer(
+            *refraction_pass,
+            &[frame.view],
+            extent,
+            "camera pass: refraction framebuffer",
+        )?;
+        let refraction_framebuffer =
+            Guard::new(refraction_framebuffer, |fb| ctx.destroy_framebuffer(fb));
         Ok(Self {
             render_pass: render_pass.keep(),
+            refraction_pass: refraction_pass.keep(),
             direct: direct.keep(),
-            water: water.keep(),
+            surface: surface.keep(),
+            refraction: refraction.keep(),
             sky: sky.keep(),
             debug: debug.keep(),
             wireframe: wireframe.keep(),
             frame: frame.keep(),
+            surface_images: [position.keep(), normal.keep()],
             depth: depth.keep(),
             framebuffer: framebuffer.keep(),
+            refraction_framebuffer: refraction_framebuffer.keep(),
         })
     }
 
@@ -185,8 +267,9 @@ impl CameraPass {
         self.wireframe.is_some()
     }
 
-    /// The eye's view: geometry above the water, the water surface, then (`sky`) the
-    /// sky where nothing else was drawn, and the overlays.
+    /// The eye's view: geometry above the water, the water surface into its images,
+    /// then (`sky`) the sky where nothing else was drawn; then the refraction at every
+    /// pixel that sees water, and the overlays.
     pub fn record(
         &self,
         f: &mut FrameRecorder<'_>,
@@ -203,7 +286,12 @@ impl CameraPass {
             self.render_pass,
             self.framebuffer,
             self.frame.extent(),
-            &[Clear::Colour(f.info.sky), Clear::DepthStencil(1.0, 0)],
+            &[
+                Clear::Colour(f.info.sky),
+                Clear::Colour([0.0; 4]),
+                Clear::Colour([0.0; 4]),
+                Clear::DepthStencil(1.0, 0),
+            ],
         );
         f.begin(&format!("{}: above water", Self::NAME), f.info.fine);
         for (o, mesh) in meshes.iter().enumerate() {
@@ -213,7 +301,7 @@ impl CameraPass {
         }
         f.end();
         f.begin(&format!("{}: water surface", Self::NAME), f.info.fine);
-        f.bind(self.water, 0, 0);
+        f.bind(self.surface, 0, 0);
         f.rec.bind_mesh(water.vertices, water.indices);
         f.rec.draw_indexed(water.index_count);
         f.end();
@@ -223,9 +311,23 @@ impl CameraPass {
             f.rec.draw(3);
             f.end();
         }
+        f.rec.end_render_pass();
+        // The render passes' external dependencies order the surface images' writes
+        // before the refraction's reads.
+        f.rec.begin_render_pass(
+            self.refraction_pass,
+            self.refraction_framebuffer,
+            self.frame.extent(),
+            &[],
+        );
+        f.begin(&format!("{}: refraction", Self::NAME), f.info.fine);
+        f.bind(self.refraction, 0, 0);
+        f.rec.draw(3);
+        f.end();
         if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
             f.begin(&format!("{}: water wireframe", Self::NAME), false);
             f.bind(wire, 0, 0);
+            f.rec.bind_mesh(water.vertices, water.indices);
             f.rec.draw_indexed(water.index_count);
             f.end();
         }
@@ -241,16 +343,22 @@ impl CameraPass {
     }
 
     pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_framebuffer(self.refraction_framebuffer);
         ctx.destroy_framebuffer(self.framebuffer);
         ctx.destroy_image(self.depth);
+        for image in self.surface_images {
+            ctx.destroy_image(image);
+        }
         ctx.destroy_image(self.frame);
         if let Some(p) = self.wireframe {
             ctx.destroy_pipeline(p);
         }
         ctx.destroy_pipeline(self.debug);
         ctx.destroy_pipeline(self.sky);
-        ctx.destroy_pipeline(self.water);
+        ctx.destroy_pipeline(self.refraction);
+        ctx.destroy_pipeline(self.surface);
         ctx.destroy_pipeline(self.direct);
+        ctx.destroy_render_pass(self.refraction_pass);
         ctx.destroy_render_pass(self.render_pass);
     }
 }

@@ -384,6 +384,10 @@ impl Renderer {
                 ),
                 DescriptorWrite::Storage(binding::REFLECTION_VIEW, &self.reflection.view),
                 DescriptorWrite::Storage(binding::REFLECTION_TILES, &self.reflection.tiles),
+                DescriptorWrite::StorageImages(
+                    binding::WATER_SURFACE,
+                    self.camera.surface_images.iter().map(|i| i.view).collect(),
+                ),
             ],
         );
     }

@@ -274,6 +274,8 @@ pub enum DescriptorWrite<'a> {
     Storage(u32, &'a Buffer),
     /// Binding, sampler, then `(view, layout)` per array element.
     Images(u32, vk::Sampler, Vec<(vk::ImageView, vk::ImageLayout)>),
+    /// Binding, then the view of each array element, in layout `GENERAL`.
+    StorageImages(u32, Vec<vk::ImageView>),
 }
 
 impl Context {
@@ -297,6 +299,18 @@ impl Context {
                                 sampler: *sampler,
                                 image_view: view,
                                 image_layout: layout,
+                            })
+                            .collect::<Vec<_>>(),
+                    );
+                }
+                DescriptorWrite::StorageImages(_, views) => {
+                    image_infos.push(
+                        views
+                            .iter()
+                            .map(|&view| vk::DescriptorImageInfo {
+                                sampler: vk::Sampler::null(),
+                                image_view: view,
+                                image_layout: vk::ImageLayout::GENERAL,
                             })
                             .collect::<Vec<_>>(),
                     );
@@ -325,6 +339,12 @@ impl Context {
                         ii += 1;
                         base.dst_binding(*binding)
                             .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+                            .image_info(&image_infos[ii - 1])
+                    }
+                    DescriptorWrite::StorageImages(binding, _) => {
+                        ii += 1;
+                        base.dst_binding(*binding)
+                            .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
                             .image_info(&image_infos[ii - 1])
                     }
                 }

@@ -351,7 +351,14 @@ impl Context {
         // SAFETY: `physical` came from this instance.
         let supported = unsafe { instance.get_physical_device_features(physical) };
         let wireframe = supported.fill_mode_non_solid == vk::TRUE;
-        let features = vk::PhysicalDeviceFeatures::default().fill_mode_non_solid(wireframe);
+        // The camera pass writes the frame and the water surface's images from
+        // different pipelines, each masking the others' attachments.
+        if supported.independent_blend != vk::TRUE {
+            return Err(Error::Unsupported("the independentBlend feature".into()));
+        }
+        let features = vk::PhysicalDeviceFeatures::default()
+            .fill_mode_non_solid(wireframe)
+            .independent_blend(true);
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&device_ext_names)

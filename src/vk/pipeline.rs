@@ -60,6 +60,8 @@ pub struct GraphicsPipelineDesc<'a> {
     /// Stencil replaced by the fragment shader's exported value where depth passes.
     pub stencil_export: bool,
     pub colour_attachments: u32,
+    /// Bit i: colour attachment i is written (the others keep what they hold).
+    pub colour_writes: u32,
     pub blend: Blend,
     pub polygon_mode: vk::PolygonMode,
     pub topology: vk::PrimitiveTopology,
@@ -87,6 +89,7 @@ impl<'a> GraphicsPipelineDesc<'a> {
             stencil_equal: false,
             stencil_export: false,
             colour_attachments: 1,
+            colour_writes: !0,
             blend: Blend::Opaque,
             polygon_mode: vk::PolygonMode::FILL,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
@@ -325,7 +328,15 @@ impl Context {
             Blend::None => vk::PipelineColorBlendAttachmentState::default()
                 .color_write_mask(vk::ColorComponentFlags::empty()),
         };
-        let blend_attachments = vec![blend_attachment; desc.colour_attachments as usize];
+        let blend_attachments: Vec<_> = (0..desc.colour_attachments)
+            .map(|i| {
+                if desc.colour_writes & (1 << i) != 0 {
+                    blend_attachment
+                } else {
+                    blend_attachment.color_write_mask(vk::ColorComponentFlags::empty())
+                }
+            })
+            .collect();
         let blend =
             vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];

@@ -120,6 +120,39 @@ mod tests {
     }
 
     #[test]
+    fn the_floor_replaces_exactly_the_shaders_that_have_a_floor_variant() {
+        let built_in = ShaderSet::built_in();
+        let floor = built_in.floor();
+        let mut replaced = Vec::new();
+        for &(_, _, name) in SHADERS {
+            let variant = name
+                .strip_suffix(".frag")
+                .map(|stem| format!("{stem}.floor.frag"))
+                .filter(|v| SHADERS.iter().any(|&(_, _, n)| n == v));
+            match variant {
+                Some(v) => {
+                    assert!(floor.get(name) == built_in.get(&v), "{name} is not {v}");
+                    assert!(floor.get(name) != built_in.get(name), "{name} unchanged");
+                    replaced.push(name);
+                }
+                None => assert!(floor.get(name) == built_in.get(name), "{name} changed"),
+            }
+        }
+        // Each raster pass's fragment shaders: refraction (with and without subgroups),
+        // the caustic map's three slab tests, the composite.
+        for name in [
+            "water.frag",
+            "water_no_subgroups.frag",
+            "caustic.frag",
+            "caustic_discard.frag",
+            "caustic_fitted.frag",
+            "composite.frag",
+        ] {
+            assert!(replaced.contains(&name), "{name} has no floor");
+        }
+    }
+
+    #[test]
     fn a_broken_shader_names_its_file_and_line() {
         let dir = std::env::temp_dir().join(format!("caustics-broken-glsl-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -143,10 +176,15 @@ mod tests {
             error.contains("composite.frag:14:") && error.contains("no_such_variable"),
             "{error}"
         );
-        // Only the broken shader fails.
+        // Only the broken source's shaders fail: composite.frag and its floor.
+        let from_composite = SHADERS
+            .iter()
+            .filter(|&&(source, _, _)| source == "composite.frag")
+            .count();
+        assert_eq!(from_composite, 2);
         assert_eq!(
             error.lines().filter(|l| l.contains(": error:")).count(),
-            1,
+            from_composite,
             "{error}"
         );
     }

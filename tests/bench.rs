@@ -245,6 +245,75 @@ fn bench_without_shadows_skips_the_light_visibility_pass() {
     }
 }
 
+/// `--floor`: every point is followed by the same point at its floor, flagged as such in
+/// both results files, every pass of both timed, and stdout holds a line per point of
+/// each pass's time against its floor.
+#[test]
+fn bench_floor_measures_each_point_again_at_its_floor() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-floor");
+    let stdout = run_bench(
+        &dir,
+        &[
+            "--floor",
+            "--planes",
+            "2,auto",
+            "--method",
+            "planes,image-space",
+            "--size",
+            "48x32",
+            "--texture-size",
+            "32",
+            "--water-grid",
+            "8",
+            "--warmup",
+            "1",
+            "--frames",
+            "2",
+            "--validate",
+        ],
+    );
+    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
+    let headers = csv.headers().unwrap().clone();
+    let col = |row: &csv::StringRecord, name: &str| -> String {
+        row[headers.iter().position(|h| h == name).unwrap()].to_string()
+    };
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    // planes at 2 and auto, image-space at 2 and auto, each with its floor.
+    assert_eq!(rows.len(), 8);
+    for pair in rows.chunks(2) {
+        assert_eq!(col(&pair[0], "floor"), "false");
+        assert_eq!(col(&pair[1], "floor"), "true");
+        for name in ["method", "planes", "plane_tolerance", "width", "water_grid"] {
+            assert_eq!(col(&pair[0], name), col(&pair[1], name), "{name}");
+        }
+        for row in pair {
+            for pass in ["caustic_map", "composite", "camera_pass"] {
+                let ms: f64 = col(row, &format!("{pass}_median_ms")).parse().unwrap();
+                assert!(ms > 0.0, "{pass}: {ms} ms");
+            }
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    let flags: Vec<bool> = json["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["config"]["floor"].as_bool().unwrap())
+        .collect();
+    assert_eq!(flags, [false, true].repeat(4));
+    let table: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| !l.contains("against the floor"))
+        .take_while(|l| !l.starts_with("wrote"))
+        .collect();
+    assert_eq!(table.len(), 5, "{stdout}");
+    for line in &table[1..] {
+        // Each pass and the frame: "time / floor = ratio".
+        assert_eq!(line.matches(" / ").count(), PASSES.len() + 1, "{line}");
+    }
+}
+
 /// `-n 1,auto --plane-tolerance 0.5,8`: one even point and one fitted point per
 /// tolerance, validated. Every results file says `auto` with the tolerance and budget
 /// (empty for the even point), and the planes each fitted point chose: at least one per

@@ -712,7 +712,7 @@ pub fn floor_table(results: &[Measurement]) -> Option<String> {
     if pairs.is_empty() {
         return None;
     }
-    let mut out = format!("{:>24}", "against the floor (ms)");
+    let mut out = format!("{:>32}", "against the floor (ms)");
     for p in PASSES {
         out.push_str(&format!(" {p:>24}"));
     }
@@ -728,8 +728,8 @@ pub fn floor_table(results: &[Measurement]) -> Option<String> {
     for (m, f) in pairs {
         let s = m.config.settings;
         out.push_str(&format!(
-            "{:>24}",
-            format!("{} {}", s.method, planes_text(&s))
+            "{:>32}",
+            format!("{}, {}", s.method, planes_text(&s))
         ));
         for p in PASSES {
             let median = |m: &Measurement| m.passes.get(p).map_or(0.0, |s| s.median);

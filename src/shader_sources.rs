@@ -5,6 +5,8 @@
 /// Every stage the renderer uses: (source, defines, output name).
 pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("object.vert", &[], "object.vert"),
+    // The same texels, without the surface's attributes: the composite's coverage.
+    ("object.vert", &["COVERAGE"], "object_coverage.vert"),
     ("object.frag", &[], "object.frag"),
     ("object.frag", &["STENCIL_EXPORT"], "object_stencil.frag"),
     ("caustic.vert", &[], "caustic.vert"),

@@ -3,11 +3,15 @@
 //! The paper stores the result back into the diffuse map; a render pass cannot read
 //! and write the same texel without a feedback loop, so the result goes to a third
 //! texture per object, the shaded map, which the camera pass samples.
+//!
+//! Each object's mesh is drawn as the object textures drew it, so that only the texels
+//! holding its surface are shaded (a wall's are a sixth of its texture); the others
+//! keep the clear colour, which is what eq. 4 gives where the diffuse map is empty.
 
 use crate::vk::{self, AttachmentDesc, Clear, Context, GraphicsPipelineDesc, Guard};
 
 use super::object_maps::{GpuObjectMaps, SHADED_FORMAT};
-use super::{FrameRecorder, Layout};
+use super::{FrameRecorder, GpuMesh, Layout};
 
 pub struct Composite {
     render_pass: vk::RenderPass,
@@ -23,7 +27,7 @@ impl Composite {
         let render_pass = ctx.create_render_pass(
             &[AttachmentDesc {
                 format: SHADED_FORMAT,
-                // Every texel is written; clearing just tells the driver not to load.
+                // Texels without surface: I_o = 0 (the diffuse map holds 0 there).
                 clear: true,
                 store: true,
                 initial: vk::ImageLayout::UNDEFINED,
@@ -35,16 +39,19 @@ impl Composite {
         )?;
         let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
         let (vs, fs) = (
-            layout.spirv("fullscreen.vert"),
+            layout.spirv("object_coverage.vert"),
             layout.spirv("composite.frag"),
         );
-        let desc = GraphicsPipelineDesc::new(
+        let mut desc = GraphicsPipelineDesc::new(
             "composite: pipeline",
             &vs,
             &fs,
             *render_pass,
             layout.pipeline,
         );
+        // The object textures' coverage: the same vertices, the same culling.
+        desc.vertex_input = Some(GpuMesh::POSITION_INPUT);
+        desc.cull = vk::CullModeFlags::BACK;
         let pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
             ctx.destroy_pipeline(p)
         });
@@ -59,17 +66,18 @@ impl Composite {
     }
 
     /// Reads every object's diffuse and caustic maps, writes its shaded map.
-    pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps]) {
-        for (o, (fb, m)) in self.framebuffers.iter().zip(maps).enumerate() {
+    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh], maps: &[GpuObjectMaps]) {
+        for (o, ((fb, mesh), m)) in self.framebuffers.iter().zip(meshes).zip(maps).enumerate() {
             f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
             f.rec.begin_render_pass(
                 self.render_pass,
                 *fb,
                 m.extent(),
-                &[Clear::Colour([0.0; 4])],
+                &[Clear::Colour([0.0, 0.0, 0.0, 1.0])],
             );
             f.bind(self.pipeline, o as u32, 0);
-            f.rec.draw(3);
+            f.rec.bind_mesh(&mesh.vertices, &mesh.indices);
+            f.rec.draw_indexed(mesh.index_count);
             f.rec.end_render_pass();
             f.end();
         }

@@ -578,7 +578,7 @@ impl Renderer {
         f.end();
 
         f.begin(Composite::NAME, true);
-        self.composite.record(&mut f, &self.maps);
+        self.composite.record(&mut f, &self.meshes, &self.maps);
         f.end();
 
         // The mirror view depends on the eye, the sun and the objects only.

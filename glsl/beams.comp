@@ -11,6 +11,52 @@
 
 layout(local_size_x = 64) in;
 
+// For a flat object (every surface under the water in the plane f.plane), narrows the
+// planes [first, last) to those whose slab the beam can share with that surface. Along
+// corner ray i, g_i(z) = (the surface's depth under the ray's point at depth z) - z is
+// linear and crosses 0 where the ray meets the surface; plane k at depth z_k can accept
+// a texel only if the beam's g over its footprint there comes within half a slab of 0.
+// Where every g_i falls the same way (w_i of one sign), that holds only within half a
+// slab (in g) of some ray's crossing, widened by one texel's slope for the one-texel
+// splat and 1e-4 for rounding. Left as it is for a surface or a ray along the planes,
+// or rays that approach the surface from both sides.
+void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint first, inout uint last) {
+    vec3 nrm = f.plane.xyz;
+    float nv = dot(nrm, f.v.xyz);
+    if (dot(nrm, nrm) < 0.5 || abs(nv) < 1e-3) return;
+    // The surface's depth over texture point (x', y'): c0 + cx x' + cy y'.
+    float na = dot(nrm, f.a.xyz), nb = dot(nrm, f.b.xyz);
+    float cx = -na * f.extent.x / (nv * f.extent.z);
+    float cy = -nb * f.extent.y / (nv * f.extent.z);
+    float c0 = -(f.plane.w + na * f.a.w + nb * f.b.w + nv * f.v.w) / (nv * f.extent.z);
+    float h = 0.5 / float(n) + 1e-4 + (abs(cx) + abs(cy)) / float(frame.counts.w);
+    float zlo = 1e30, zhi = -1e30;
+    float falls = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        float tv = dot(t[i], f.v.xyz);
+        if (abs(tv) < 1e-6) return;
+        // The ray's texture points at depths 0 and 1.
+        float s0 = (f.v.w - dot(p[i], f.v.xyz)) / tv;
+        float s1 = s0 + f.extent.z / tv;
+        vec3 q0 = to_texture(f, p[i] + s0 * t[i]);
+        vec3 q1 = to_texture(f, p[i] + s1 * t[i]);
+        float g0 = c0 + cx * q0.x + cy * q0.y;
+        float w = c0 + cx * q1.x + cy * q1.y - 1.0 - g0;
+        if (abs(w) < 1e-6) return;
+        if (falls != 0.0 && sign(w) != falls) return;
+        falls = sign(w);
+        float crossing = -g0 / w;
+        float reach = h / abs(w);
+        zlo = min(zlo, crossing - reach);
+        zhi = max(zhi, crossing + reach);
+    }
+    // Plane k lies at z_k = (k + 1/2) / n.
+    float k_lo = clamp(ceil(zlo * float(n) - 0.5), 0.0, float(n));
+    float k_hi = clamp(floor(zhi * float(n) - 0.5) + 1.0, 0.0, float(n));
+    first = max(first, uint(k_lo));
+    last = min(last, uint(k_hi));
+}
+
 void main() {
     uint o = pc.indices.x;
     uint tri = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
@@ -29,7 +75,9 @@ void main() {
     vec3 p[3];
     vec3 t[3];
     load_beam(tri, p, t);
-    for (uint k = first; k < last; ++k) {
+    uint from = first, to = last;
+    if (!full_walk()) narrow_to_surface(f, p, t, n, from, to);
+    for (uint k = from; k < to; ++k) {
         vec3 q[3];
         float s[3];
         float depth = f.v.w + plane_depth(k, n) * f.extent.z;

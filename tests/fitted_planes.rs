@@ -402,10 +402,13 @@ fn wide_beams_of_a_coarse_grid_all_find_room() {
 }
 
 /// Each leaf's beam list takes only the water cells its light can come from
-/// (`glsl/fitted_beams.comp`); taking every water triangle for every leaf instead
-/// changes no caustic map beyond the order of its additions (1e-5 of the map's
-/// largest value): at the default, low and grazing suns, over a lens, under short steep
-/// waves, at coarse and fine grids, shadows on and off.
+/// (`glsl/fitted_beams.comp`), and with even planes a flat object's beams go only to
+/// the planes whose slab they can share with its surface (`glsl/beams.comp`); taking
+/// every water triangle for every leaf, and every plane for every beam, instead changes
+/// no caustic map beyond the order of its additions (1e-5 of the map's largest value):
+/// fitted planes and 16 and 64 even planes, at the default, low and grazing suns, over
+/// a lens, on a plate on a floor, the pool seen straight down (walls along `v_r`),
+/// under short steep waves, at coarse and fine grids, shadows on and off.
 #[test]
 fn the_beam_lists_cull_no_beam_that_lands() {
     let asset = |name: &str| {
@@ -444,18 +447,25 @@ direction = [-0.4, 1.0]
         ("plate on floor", asset("plate-on-floor.toml"), 32),
         ("steep waves", steep, 32),
         ("grid 3", Scene::default_scene().unwrap(), 3),
+        ("straight down", asset("straight-down.toml"), 32),
     ];
     let ctx = common::context();
     for (name, scene, water_grid) in &scenes {
         let mut lit = false;
-        let settings = Settings {
-            size: [64, 64],
-            texture_size: 128,
-            water_grid: *water_grid,
-            ..Settings::default()
-        }
-        .with_planes(Planes::Auto, PlaneChoice::default());
-        for shadows in [true, false] {
+        for (planes, shadows) in [
+            (Planes::Auto, true),
+            (Planes::Auto, false),
+            (Planes::Even(16), true),
+            (Planes::Even(64), false),
+        ] {
+            let settings = Settings {
+                size: [64, 64],
+                texture_size: 128,
+                water_grid: *water_grid,
+                ..Settings::default()
+            }
+            .with_planes(planes, PlaneChoice::default());
+            let name = format!("{name}, {planes} planes");
             let toggles = |full_walk| caustics::passes::Toggles {
                 shadows,
                 full_walk,

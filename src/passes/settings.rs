@@ -246,8 +246,9 @@ pub struct Toggles {
     /// Off: the paper's model, where nothing shadows the light ([`super::light_visibility`]
     /// is not run).
     pub shadows: bool,
-    /// On: the fitted planes' beam-list walk descends into every node, culling nothing
-    /// (`glsl/fitted_beams.comp`); the lists, and so the caustic maps, must not change.
+    /// On: the beam lists cull less: the fitted planes' walk descends into every node
+    /// (`glsl/fitted_beams.comp`), and even planes take every plane for a flat object
+    /// (`narrow_to_surface` in `glsl/beams.comp`); the caustic maps must not change.
     pub full_walk: bool,
     /// Off: the paper's picture, where the water shows only what it refracts (and, with
     /// the scene's `fresnel`, a constant sky colour; the eye ray is still absorbed under

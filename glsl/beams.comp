@@ -17,9 +17,8 @@ layout(local_size_x = 64) in;
 // linear and crosses 0 where the ray meets the surface; plane k at depth z_k can accept
 // a texel only if the beam's g over its footprint there comes within half a slab of 0.
 // Where every g_i falls the same way (w_i of one sign), that holds only within half a
-// slab (in g) of some ray's crossing, widened by one texel's slope for the one-texel
-// splat and 1e-4 for rounding. Left as it is for a surface or a ray along the planes,
-// or rays that approach the surface from both sides.
+// slab (in g) of some ray's crossing, widened below. Left as it is for a surface or a
+// ray along the planes, or rays that approach the surface from both sides.
 void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint first, inout uint last) {
     vec3 nrm = f.plane.xyz;
     float nv = dot(nrm, f.v.xyz);
@@ -29,7 +28,14 @@ void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint f
     float cx = -na * f.extent.x / (nv * f.extent.z);
     float cy = -nb * f.extent.y / (nv * f.extent.z);
     float c0 = -(f.plane.w + na * f.a.w + nb * f.b.w + nv * f.v.w) / (nv * f.extent.z);
-    float h = 0.5 / float(n) + 1e-4 + (abs(cx) + abs(cy)) / float(frame.counts.w);
+    // Half a slab, widened by a texel's slope (the one-texel splat), by how far the
+    // surface may lie off its plane (Object::plane holds its points to 1e-5 of their
+    // extent, or 1e-5 m) and by rounding: a floor seen straight down lies in a box a
+    // few millimetres deep, on a slab boundary.
+    float off_plane = 1e-5 * max(max(f.extent.x, f.extent.y), max(f.extent.z, 1.0))
+                    + 1e-6 * (abs(f.v.w) + f.extent.z);
+    float h = 0.5 / float(n) + 1e-4 + (abs(cx) + abs(cy)) / float(frame.counts.w)
+            + off_plane / f.extent.z;
     float zlo = 1e30, zhi = -1e30;
     float falls = 0.0;
     for (int i = 0; i < 3; ++i) {

@@ -86,6 +86,26 @@ float on_plane(uint o, ObjectFrame f, vec3 origin, vec3 r, out vec2 uv) {
     return s;
 }
 
+// The interval [enter, leave] of distances s >= 0 along r where the ray from origin is
+// inside object f's box across a and b (0 <= x', y' < 1); false where there is none.
+bool across_box(ObjectFrame f, vec3 origin, vec3 r, out float enter, out float leave) {
+    vec2 o2 = vec2(dot(origin, f.a.xyz), dot(origin, f.b.xyz)) - vec2(f.a.w, f.b.w);
+    vec2 r2 = vec2(dot(r, f.a.xyz), dot(r, f.b.xyz));
+    enter = 0.0;
+    leave = 1e30;
+    for (int i = 0; i < 2; ++i) {
+        if (abs(r2[i]) < 1e-9) {
+            if (o2[i] < 0.0 || o2[i] >= f.extent[i]) return false;
+        } else {
+            float a = -o2[i] / r2[i];
+            float b = (f.extent[i] - o2[i]) / r2[i];
+            enter = max(enter, min(a, b));
+            leave = min(leave, max(a, b));
+        }
+    }
+    return enter <= leave;
+}
+
 // Distance along r to the surface hit in object o, or -1; its texel in uv.
 //
 // Plane k accepts the ray where the depth texture's value lies in its slab (DESIGN), or
@@ -108,23 +128,9 @@ float march(uint o, vec3 origin, vec3 r, out vec2 uv) {
     // Rays running along the planes, or back up towards the eye, meet none of them.
     if (dz < 1e-4) return -1.0;
     float z0 = dot(origin, f.v.xyz);
-    // Only planes where the ray is inside the box across a and b can hold a hit: the
-    // interval of s where 0 <= x', y' < 1, turned into a range of planes.
-    vec2 o2 = vec2(dot(origin, f.a.xyz), dot(origin, f.b.xyz)) - vec2(f.a.w, f.b.w);
-    vec2 r2 = vec2(dot(r, f.a.xyz), dot(r, f.b.xyz));
-    float enter = 0.0;
-    float leave = 1e30;
-    for (int i = 0; i < 2; ++i) {
-        if (abs(r2[i]) < 1e-9) {
-            if (o2[i] < 0.0 || o2[i] >= f.extent[i]) return -1.0;
-        } else {
-            float a = -o2[i] / r2[i];
-            float b = (f.extent[i] - o2[i]) / r2[i];
-            enter = max(enter, min(a, b));
-            leave = min(leave, max(a, b));
-        }
-    }
-    if (enter > leave) return -1.0;
+    // Only planes where the ray is inside the box across a and b can hold a hit.
+    float enter, leave;
+    if (!across_box(f, origin, r, enter, leave)) return -1.0;
     // Plane k sits at s_k = (z_min + (k + 1/2) / n z_ext - z0) / dz.
     float k_enter = ((z0 + enter * dz - f.v.w) / f.extent.z) * float(n) - 0.5;
     float k_leave = ((z0 + leave * dz - f.v.w) / f.extent.z) * float(n) - 0.5;
@@ -287,21 +293,8 @@ bool may_meet(ObjectFrame f, bool is_flat, vec3 origin, vec3 r) {
         return all(greaterThanEqual(t.xy, vec2(0.0))) && all(lessThan(t.xy, vec2(1.0)));
     }
     if (dot(r, f.v.xyz) < 1e-4) return false;
-    vec2 o2 = vec2(dot(origin, f.a.xyz), dot(origin, f.b.xyz)) - vec2(f.a.w, f.b.w);
-    vec2 r2 = vec2(dot(r, f.a.xyz), dot(r, f.b.xyz));
-    float enter = 0.0;
-    float leave = 1e30;
-    for (int i = 0; i < 2; ++i) {
-        if (abs(r2[i]) < 1e-9) {
-            if (o2[i] < 0.0 || o2[i] >= f.extent[i]) return false;
-        } else {
-            float a = -o2[i] / r2[i];
-            float b = (f.extent[i] - o2[i]) / r2[i];
-            enter = max(enter, min(a, b));
-            leave = min(leave, max(a, b));
-        }
-    }
-    return enter <= leave;
+    float enter, leave;
+    return across_box(f, origin, r, enter, leave);
 }
 
 // Whether object o's hit at distance s (< 0: none) is in front of the nearest so far,

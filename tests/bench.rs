@@ -69,6 +69,8 @@ fn bench_writes_results_and_charts() {
         "device",
         "driver",
         "api_version",
+        "slab_test",
+        "fragment_subgroups",
         "planes",
         "width",
         "height",
@@ -136,6 +138,8 @@ fn bench_writes_results_and_charts() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
     assert!(!json["device"]["device"].as_str().unwrap().is_empty());
+    // Which camera pass ran: culled by subgroup, or visiting every object.
+    assert!(json["device"]["fragment_subgroups"].is_boolean());
     for result in json["results"].as_array().unwrap() {
         assert_eq!(result["config"]["shadows"], true);
         assert!(result["light_visibility_bytes"].as_u64().unwrap() > 0);

@@ -664,6 +664,7 @@ mod tests {
                 driver: "r".into(),
                 api_version: "1.3".into(),
                 slab_test: "Stencil".into(),
+                fragment_subgroups: true,
             },
             settings: crate::passes::Settings::default(),
             time: 1.0,

@@ -168,6 +168,9 @@ pub struct DeviceRecord {
     pub driver: String,
     pub api_version: String,
     pub slab_test: String,
+    /// The camera pass visits only the objects some ray of a subgroup may meet (the
+    /// device has subgroup arithmetic in fragment shaders); else every object.
+    pub fragment_subgroups: bool,
 }
 
 impl DeviceRecord {
@@ -177,6 +180,7 @@ impl DeviceRecord {
             driver: format!("{} {}", ctx.info.driver_name, ctx.info.driver_version),
             api_version: ctx.info.api_version.clone(),
             slab_test: format!("{:?}", crate::passes::SlabTest::of(ctx)),
+            fragment_subgroups: ctx.info.fragment_subgroups,
         }
     }
 }
@@ -271,6 +275,7 @@ struct CsvRow<'a> {
     driver: &'a str,
     api_version: &'a str,
     slab_test: &'a str,
+    fragment_subgroups: bool,
     method: &'static str,
     #[serde(serialize_with = "serialize_planes")]
     planes: Planes,
@@ -583,6 +588,7 @@ fn write_csv(
             driver: &device.driver,
             api_version: &device.api_version,
             slab_test: &device.slab_test,
+            fragment_subgroups: device.fragment_subgroups,
             method: s.method.name(),
             planes: s.plane_setting(),
             plane_tolerance: s.fitted.map(|f| f.tolerance),
@@ -800,6 +806,7 @@ mod tests {
             driver: "r".into(),
             api_version: "1.3".into(),
             slab_test: "Stencil".into(),
+            fragment_subgroups: true,
         };
         let mut csv = Vec::new();
         write_csv(&mut csv, &device, &[measurement(true), measurement(false)]).unwrap();
@@ -870,6 +877,7 @@ mod tests {
             driver: "r".into(),
             api_version: "1.3".into(),
             slab_test: "Stencil".into(),
+            fragment_subgroups: true,
         };
         let results = [measurement(true), fitted_measurement(0.5)];
         let mut csv = Vec::new();

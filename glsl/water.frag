@@ -64,6 +64,19 @@ float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, 
     return s2;
 }
 
+// Distance along r to flat object f's plane where the ray meets it inside the box
+// across a and b (its texture position in t), or -1.
+float plane_in_box(ObjectFrame f, vec3 origin, vec3 r, out vec3 t) {
+    t = vec3(0.0);
+    float toward = dot(f.plane.xyz, r);
+    if (abs(toward) < 1e-6) return -1.0;
+    float s = -(dot(f.plane.xyz, origin) + f.plane.w) / toward;
+    if (s < 0.0) return -1.0;
+    t = to_texture(f, origin + s * r);
+    if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) return -1.0;
+    return s;
+}
+
 // Distance along r to the surface of flat object o (a floor, a wall: every surface under
 // the water in the plane f.plane), or -1; its texel in uv. The ray meets the plane
 // exactly; the depth texture says whether the object is there, and that nothing of it
@@ -72,12 +85,9 @@ float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, 
 float on_plane(uint o, ObjectFrame f, vec3 origin, vec3 r, out vec2 uv) {
     uv = vec2(0.0);
     vec3 n = f.plane.xyz;
-    float toward = dot(n, r);
-    if (abs(toward) < 1e-6) return -1.0;
-    float s = -(dot(n, origin) + f.plane.w) / toward;
+    vec3 t;
+    float s = plane_in_box(f, origin, r, t);
     if (s < 0.0) return -1.0;
-    vec3 t = to_texture(f, origin + s * r);
-    if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) return -1.0;
     float d = textureLod(depth_textures[o], t.xy, 0.0).r;
     float slope = (abs(dot(n, f.a.xyz)) * f.extent.x + abs(dot(n, f.b.xyz)) * f.extent.y)
                 / max(abs(dot(n, f.v.xyz)) * f.extent.z, 1e-9);
@@ -284,13 +294,8 @@ vec3 reflected(vec3 p, vec3 d) {
 // march find nothing.
 bool may_meet(ObjectFrame f, bool is_flat, vec3 origin, vec3 r) {
     if (is_flat) {
-        vec3 n = f.plane.xyz;
-        float toward = dot(n, r);
-        if (abs(toward) < 1e-6) return false;
-        float s = -(dot(n, origin) + f.plane.w) / toward;
-        if (s < 0.0) return false;
-        vec3 t = to_texture(f, origin + s * r);
-        return all(greaterThanEqual(t.xy, vec2(0.0))) && all(lessThan(t.xy, vec2(1.0)));
+        vec3 t;
+        return plane_in_box(f, origin, r, t) >= 0.0;
     }
     if (dot(r, f.v.xyz) < 1e-4) return false;
     float enter, leave;

@@ -201,27 +201,6 @@ fn reference_conserves_flux_and_the_gpu_maps_carry_the_same() {
     );
 }
 
-const LENS_SCENE: &str = r#"
-[camera]
-eye = [0.0, 1.5, 0.0]
-target = [0.0, -1.0, 0.0]
-fov_y_deg = 20.0
-
-[light]
-direction = [0.0, -1.0, 0.0]
-
-[water]
-size = [0.12, 0.12]
-eta = 1.333
-lenses = [{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }]
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [0.12, 0.12] }
-position = [0.0, DEPTH, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#;
-
 /// Peak of `I_c` over `cell x cell` blocks.
 fn peak(caustic: &[[f32; 2]], size: u32, cell: u32) -> f64 {
     metrics::block_means(size, cell, |i| caustic[i][0] as f64, |_| true)
@@ -265,7 +244,7 @@ fn a_water_lens_focuses_at_the_paraxial_depth() {
         .collect();
     let (mut gpu, mut cpu) = (Vec::new(), Vec::new());
     for d in &depths {
-        let scene = common::scene(&LENS_SCENE.replace("DEPTH", &format!("{:.5}", -d)));
+        let scene = common::lens_over_floor(*d);
         let g = gpu_frame(&scene, settings, 0.0);
         let r = reference_of(&scene, &settings, 0.0, 300_000, false);
         gpu.push(peak(&g.maps[0].caustic, 512, 2));

@@ -35,6 +35,33 @@ fn run_bench(dir: &Path, args: &[&str]) -> String {
     stdout
 }
 
+/// `bench.csv` of a run: its header and its rows.
+struct Csv {
+    headers: csv::StringRecord,
+    rows: Vec<csv::StringRecord>,
+}
+
+impl Csv {
+    fn read(dir: &Path) -> Csv {
+        let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
+        let headers = csv.headers().unwrap().clone();
+        let rows = csv.records().map(Result::unwrap).collect();
+        Csv { headers, rows }
+    }
+
+    /// Column `name` of row `row`.
+    fn get(&self, row: usize, name: &str) -> &str {
+        let i = self.headers.iter().position(|h| h == name);
+        &self.rows[row][i.unwrap_or_else(|| panic!("bench.csv lacks {name}: {:?}", self.headers))]
+    }
+
+    fn number(&self, row: usize, name: &str) -> f64 {
+        self.get(row, name)
+            .parse()
+            .unwrap_or_else(|e| panic!("{name} of row {row}: {e}"))
+    }
+}
+
 #[test]
 fn bench_writes_results_and_charts() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench");
@@ -63,8 +90,7 @@ fn bench_writes_results_and_charts() {
     );
 
     // CSV: one row per point, every documented column.
-    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
-    let headers = csv.headers().unwrap().clone();
+    let csv = Csv::read(&dir);
     let mut columns = vec![
         "device",
         "driver",
@@ -106,32 +132,25 @@ fn bench_writes_results_and_charts() {
         .chain(stats.iter().map(String::as_str))
     {
         assert!(
-            headers.iter().any(|h| h == c),
-            "bench.csv lacks {c}: {headers:?}"
+            csv.headers.iter().any(|h| h == c),
+            "bench.csv lacks {c}: {:?}",
+            csv.headers
         );
     }
-    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 2);
-    let col = |row: &csv::StringRecord, name: &str| -> f64 {
-        row[headers.iter().position(|h| h == name).unwrap()]
-            .parse()
-            .unwrap()
-    };
-    for row in &rows {
-        assert_eq!(col(row, "frames"), 4.0);
-        assert!(col(row, "fps") > 0.0);
+    assert_eq!(csv.rows.len(), 2);
+    for row in 0..csv.rows.len() {
+        let col = |name: &str| csv.number(row, name);
+        assert_eq!(col("frames"), 4.0);
+        assert!(col("fps") > 0.0);
         for s in &stats {
-            assert!(col(row, s) > 0.0, "{s} must be positive");
+            assert!(col(s) > 0.0, "{s} must be positive");
         }
-        assert!(col(row, "gpu_frame_p5_ms") <= col(row, "gpu_frame_median_ms"));
-        assert!(col(row, "gpu_frame_median_ms") <= col(row, "gpu_frame_p95_ms"));
-        assert!(col(row, "texture_bytes") > 0.0);
-        assert!(col(row, "light_visibility_bytes") > 0.0);
-        assert!(col(row, "reflection_bytes") > 0.0);
-        assert_eq!(
-            &row[headers.iter().position(|h| h == "shadows").unwrap()],
-            "true"
-        );
+        assert!(col("gpu_frame_p5_ms") <= col("gpu_frame_median_ms"));
+        assert!(col("gpu_frame_median_ms") <= col("gpu_frame_p95_ms"));
+        assert!(col("texture_bytes") > 0.0);
+        assert!(col("light_visibility_bytes") > 0.0);
+        assert!(col("reflection_bytes") > 0.0);
+        assert_eq!(csv.get(row, "shadows"), "true");
     }
 
     // JSON: per frame, every pass timed, positive, and inside the frame's own span.
@@ -216,23 +235,13 @@ fn bench_without_shadows_skips_the_light_visibility_pass() {
             "2",
         ],
     );
-    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
-    let headers = csv.headers().unwrap().clone();
-    let col = |row: &csv::StringRecord, name: &str| -> String {
-        row[headers.iter().position(|h| h == name).unwrap()].to_string()
-    };
-    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 2);
-    for row in &rows {
-        assert_eq!(col(row, "shadows"), "false");
-        assert_eq!(
-            col(row, "light_visibility_median_ms")
-                .parse::<f64>()
-                .unwrap(),
-            0.0
-        );
-        assert!(col(row, "caustic_map_median_ms").parse::<f64>().unwrap() > 0.0);
-        assert!(col(row, "light_visibility_bytes").parse::<u64>().unwrap() > 0);
+    let csv = Csv::read(&dir);
+    assert_eq!(csv.rows.len(), 2);
+    for row in 0..csv.rows.len() {
+        assert_eq!(csv.get(row, "shadows"), "false");
+        assert_eq!(csv.number(row, "light_visibility_median_ms"), 0.0);
+        assert!(csv.number(row, "caustic_map_median_ms") > 0.0);
+        assert!(csv.number(row, "light_visibility_bytes") > 0.0);
     }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
@@ -276,23 +285,19 @@ fn bench_floor_measures_each_point_again_at_its_floor() {
             "--validate",
         ],
     );
-    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
-    let headers = csv.headers().unwrap().clone();
-    let col = |row: &csv::StringRecord, name: &str| -> String {
-        row[headers.iter().position(|h| h == name).unwrap()].to_string()
-    };
-    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    let csv = Csv::read(&dir);
     // planes at 2 and auto, image-space at 2 and auto, each with its floor.
-    assert_eq!(rows.len(), 8);
-    for pair in rows.chunks(2) {
-        assert_eq!(col(&pair[0], "floor"), "false");
-        assert_eq!(col(&pair[1], "floor"), "true");
+    assert_eq!(csv.rows.len(), 8);
+    for point in (0..csv.rows.len()).step_by(2) {
+        let floor = point + 1;
+        assert_eq!(csv.get(point, "floor"), "false");
+        assert_eq!(csv.get(floor, "floor"), "true");
         for name in ["method", "planes", "plane_tolerance", "width", "water_grid"] {
-            assert_eq!(col(&pair[0], name), col(&pair[1], name), "{name}");
+            assert_eq!(csv.get(point, name), csv.get(floor, name), "{name}");
         }
-        for row in pair {
+        for row in [point, floor] {
             for pass in ["caustic_map", "composite", "camera_pass"] {
-                let ms: f64 = col(row, &format!("{pass}_median_ms")).parse().unwrap();
+                let ms = csv.number(row, &format!("{pass}_median_ms"));
                 assert!(ms > 0.0, "{pass}: {ms} ms");
             }
         }
@@ -358,19 +363,10 @@ fn bench_sweeps_fitted_planes_per_tolerance() {
     assert_eq!(&table[1][1..4], ["auto", "0.5", "300"], "{stdout}");
     assert_eq!(&table[2][1..4], ["auto", "8", "300"], "{stdout}");
 
-    let mut csv = csv::Reader::from_path(dir.join("bench.csv")).unwrap();
-    let headers = csv.headers().unwrap().clone();
-    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 3);
-    let col = |row: usize, name: &str| -> &str {
-        let i = headers.iter().position(|h| h == name);
-        &rows[row][i.unwrap_or_else(|| panic!("bench.csv lacks {name}: {headers:?}"))]
-    };
-    let number = |row: usize, name: &str| -> f64 {
-        col(row, name)
-            .parse()
-            .unwrap_or_else(|e| panic!("{name} of row {row}: {e}"))
-    };
+    let csv = Csv::read(&dir);
+    assert_eq!(csv.rows.len(), 3);
+    let col = |row: usize, name: &str| csv.get(row, name);
+    let number = |row: usize, name: &str| csv.number(row, name);
     assert_eq!(
         (0..3).map(|r| col(r, "planes")).collect::<Vec<_>>(),
         ["1", "auto", "auto"]

@@ -401,34 +401,6 @@ fn wide_beams_of_a_coarse_grid_all_find_room() {
     }
 }
 
-/// A water lens over a floor seen straight down: the floor's box is a few millimetres
-/// deep along `v_r` and the floor lies at its middle, on a slab boundary for every even
-/// plane count, where rounding decides the slab.
-fn lens_straight_down() -> Scene {
-    common::scene(
-        r#"
-[camera]
-eye = [0.0, 1.5, 0.0]
-target = [0.0, -1.0, 0.0]
-fov_y_deg = 20.0
-
-[light]
-direction = [0.0, -1.0, 0.0]
-
-[water]
-size = [0.12, 0.12]
-eta = 1.333
-lenses = [{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }]
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [0.12, 0.12] }
-position = [0.0, -0.7647, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#,
-    )
-}
-
 /// Each leaf's beam list takes only the water cells its light can come from
 /// (`glsl/fitted_beams.comp`), and with even planes a flat object's beams go only to
 /// the planes whose slab they can share with its surface (`glsl/beams.comp`); taking
@@ -477,7 +449,11 @@ direction = [-0.4, 1.0]
         ("steep waves", steep, 32),
         ("grid 3", Scene::default_scene().unwrap(), 3),
         ("straight down", asset("straight-down.toml"), 32),
-        ("lens seen straight down", lens_straight_down(), 48),
+        (
+            "lens seen straight down",
+            common::lens_over_floor(0.7647),
+            48,
+        ),
     ];
     let ctx = common::context();
     for (name, scene, water_grid) in &scenes {

@@ -158,6 +158,36 @@ pub fn scene(toml: &str) -> Scene {
     Scene::from_toml(toml, Path::new("."), "test scene").expect("test scene parses")
 }
 
+/// A water lens (a spherical cap, `R` 0.2 m, aperture 0.04 m) straight under the sun and
+/// the eye, over a floor `depth` metres down. Seen straight down, the floor's box is a
+/// few millimetres deep along `v_r` and the floor lies at its middle, on a slab boundary
+/// for every even plane count.
+pub fn lens_over_floor(depth: f64) -> Scene {
+    scene(&format!(
+        r#"
+[camera]
+eye = [0.0, 1.5, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 20.0
+
+[light]
+direction = [0.0, -1.0, 0.0]
+
+[water]
+size = [0.12, 0.12]
+eta = 1.333
+lenses = [{{ center = [0.0, 0.0], radius = 0.2, aperture = 0.04 }}]
+
+[[objects]]
+name = "floor"
+shape = {{ kind = "plane", size = [0.12, 0.12] }}
+position = [0.0, {:.5}, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#,
+        -depth
+    ))
+}
+
 /// The default scene with its waves replaced by `waves` (TOML `[[water.waves]]` tables).
 pub fn default_with_waves(waves: &str) -> Scene {
     let text = caustics::scene::DEFAULT_SCENE;

@@ -24,9 +24,6 @@
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
 layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
 
-// A triangle outside the clip volume: no fragments.
-const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
-
 // The corners of the intersection triangle's part below the water (s >= 0), in order,
 // each with its texel position, I_c and plane irradiance: the corners the rays meet
 // below the water, and where its edges cross s = 0. `ic` and `irr` come without

@@ -304,6 +304,13 @@ bool shadows_on() { return frame.toggles.z != 0u; }
 bool full_walk() { return frame.toggles.w != 0u; }
 bool reflection_on() { return frame.reflection.x > 0.5; }
 
+// The position a vertex shader gives every corner of a triangle it drops: one point
+// inside the clip volume, so the triangle has no area and no fragments. A corner outside
+// the clip volume would send the triangle through the clipper, which costs lavapipe far
+// more than setup's rejection of a zero-area triangle (caustic map 80 -> 60-71 ms,
+// `bench -n 16 --fine`).
+const vec4 NOWHERE = vec4(-1.0, -1.0, 0.5, 1.0);
+
 vec3 to_box(vec4 a, vec4 b, vec4 v, vec4 extent, vec3 p) {
     return (vec3(dot(p, a.xyz), dot(p, b.xyz), dot(p, v.xyz)) - vec3(a.w, b.w, v.w)) / extent.xyz;
 }

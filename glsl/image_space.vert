@@ -14,9 +14,6 @@
 layout(location = 0) out float intensity;         // I_c (paper eq. 3)
 layout(location = 1) out float plane_irradiance;  // Phi exp(-K s) / A_d: flux per plane area
 
-// A triangle outside the clip volume: no fragments.
-const vec4 NOWHERE = vec4(2.0, 2.0, 0.5, 1.0);
-
 void main() {
     uint o = pc.indices.x;
     uint vertices = pc.indices.y;

@@ -10,7 +10,7 @@ layout(location = 0) flat out uint slot;
 void main() {
     slot = uint(gl_VertexIndex) / 6u;
     uint node = fitted_leaves[slot];
-    gl_Position = vec4(2.0, 2.0, 0.5, 1.0);
+    gl_Position = NOWHERE;
     if (node / FIT_NODES != pc.indices.x) return;
     const uvec2 CORNERS[6] =
         uvec2[](uvec2(0, 0), uvec2(1, 0), uvec2(1, 1), uvec2(0, 0), uvec2(1, 1), uvec2(0, 1));

@@ -1,10 +1,11 @@
 #version 450
-// Caustic map, second step: for one water triangle, every reference plane where its
-// beam lands on a tile holding that plane's slab. The triangle goes on that plane's
-// list, and the list's indirect draw grows by one triangle. One invocation walks the
-// planes of one batch (pc.indices.z the first, .w how many the lists hold), so the
-// refraction is computed once per beam and batch, not once per plane. The dispatch may
-// be two-dimensional (more groups than maxComputeWorkGroupCount[0]).
+// Caustic map, second step: for one water triangle and every object, every reference
+// plane where its beam lands on a tile holding that plane's slab. The triangle goes on
+// that object's list for the plane, and the list's indirect draw grows by one triangle.
+// One invocation walks every object's planes of one batch (pc.indices.z the first, .w
+// how many the lists hold), so the beam is loaded and refracted once per batch, not once
+// per object and plane. The dispatch may be two-dimensional (more groups than
+// maxComputeWorkGroupCount[0]).
 #define WRITES_BEAM_LISTS
 #define PLANES_METHOD
 #include "common.glsl"
@@ -64,7 +65,6 @@ void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint f
 }
 
 void main() {
-    uint o = pc.indices.x;
     uint tri = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
         + gl_GlobalInvocationID.x;
     uint n = planes();
@@ -73,28 +73,32 @@ void main() {
     uint last = min(n, first + capacity);
     if (tri == 0u) {
         // Each list is drawn once; its vertex count was cleared to 0 before this pass.
-        for (uint k = first; k < last; ++k) beam_draws[o * MAX_PLANES + k].y = 1u;
+        for (uint o = 0u; o < frame.counts.y; ++o) {
+            for (uint k = first; k < last; ++k) beam_draws[o * MAX_PLANES + k].y = 1u;
+        }
     }
     // A beam in a crest's shadow carries nothing (caustic_corner would draw nothing).
     if (tri >= frame.counts.z || !(beam_sunlit(tri) > 0.0)) return;
-    ObjectFrame f = objects[o];
     vec3 p[3];
     vec3 t[3];
     load_beam(tri, p, t);
-    uint from = first, to = last;
-    if (!full_walk()) narrow_to_surface(f, p, t, n, from, to);
-    for (uint k = from; k < to; ++k) {
-        vec3 q[3];
-        float s[3];
-        float depth = f.v.w + plane_depth(k, n) * f.extent.z;
-        if (!meet_plane(p, t, f.v.xyz, depth, q, s)) continue;
-        uint entries = clipped_triangles(s);
-        if (entries == 0u) continue;
-        vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
-        if (!lands_on_slab(o, k, t0, t1, t2)) continue;
-        uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u * entries) / 3u;
-        uint start = beam_list_start(o, k, first, capacity) + slot;
-        beam_lists[start] = tri;
-        if (entries == 2u) beam_lists[start + 1u] = tri | CLIPPED_HALF;
+    for (uint o = 0u; o < frame.counts.y; ++o) {
+        ObjectFrame f = objects[o];
+        uint from = first, to = last;
+        if (!full_walk()) narrow_to_surface(f, p, t, n, from, to);
+        for (uint k = from; k < to; ++k) {
+            vec3 q[3];
+            float s[3];
+            float depth = f.v.w + plane_depth(k, n) * f.extent.z;
+            if (!meet_plane(p, t, f.v.xyz, depth, q, s)) continue;
+            uint entries = clipped_triangles(s);
+            if (entries == 0u) continue;
+            vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
+            if (!lands_on_slab(o, k, t0, t1, t2)) continue;
+            uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u * entries) / 3u;
+            uint start = beam_list_start(o, k, first, capacity) + slot;
+            beam_lists[start] = tri;
+            if (entries == 2u) beam_lists[start + 1u] = tri | CLIPPED_HALF;
+        }
     }
 }

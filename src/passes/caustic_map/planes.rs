@@ -170,7 +170,7 @@ impl Planes {
         let capacity = self.plan.planes_per_batch;
         for first in (0..planes).step_by(capacity as usize) {
             let end = (first + capacity).min(planes);
-            self.record_beam_lists(f, maps.len(), first);
+            self.record_beam_lists(f, first);
             for (o, m) in maps.iter().enumerate() {
                 let object = format!("{}: {}", CausticMap::NAME, m.name);
                 f.begin(&object, f.info.fine);
@@ -229,7 +229,7 @@ impl Planes {
 
     /// Step 2, for the batch of planes from `first`: every object's beam lists and their
     /// draws.
-    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>, objects: usize, first: u32) {
+    fn record_beam_lists(&self, f: &mut FrameRecorder<'_>, first: u32) {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         // Earlier draws (the previous frame's, or batch's) have read the lists and their
         // draws, and the compute writes that made them are done, before they reset.
@@ -246,15 +246,10 @@ impl Planes {
             ),
         );
         f.begin(&format!("{}: beam lists", CausticMap::NAME), f.info.fine);
+        // One dispatch for every object: each invocation loads its beam once.
         let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
-        for o in 0..objects {
-            f.bind_compute_with(
-                &self.set,
-                self.beams,
-                [o as u32, 0, first, self.plan.planes_per_batch],
-            );
-            f.rec.dispatch(x, y);
-        }
+        f.bind_compute_with(&self.set, self.beams, [0, 0, first, self.plan.planes_per_batch]);
+        f.rec.dispatch(x, y);
         f.end();
         f.rec.memory_barrier(
             S::COMPUTE_SHADER,

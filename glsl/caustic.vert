@@ -63,18 +63,13 @@ void main() {
 #ifdef FITTED_PLANES
     uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
     uint entry = listed.x;
-    uint slot = listed.y & 0xffffu, layer = listed.y >> 16;
-    PlaneNode leaf = nodes[fitted_leaves[slot]];
-    uint layers = uint(leaf.m1.w);
+    uint slot = listed.y & 0x7fffu, layer = listed.y >> 16;
     float key = leaf_key(slot, layer);
     // A fitted plane lies on the surface; a sliced leaf's planes lie across v_r.
-    bool ON_SURFACE = layers == 0u;
-    if (ON_SURFACE) {
-        node_plane(f, leaf, normal, depth);
-    } else {
-        vec2 range;
-        layer_plane(f, leaf, layer, layers, normal, depth, range);
-    }
+    bool ON_SURFACE = (listed.y & LEAF_ON_SURFACE) != 0u;
+    vec4 plane = leaf_planes[slot * FIT_MAX_LAYERS + layer];
+    normal = plane.xyz;
+    depth = plane.w;
 #else
     uint k = pc.indices.y;
     uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];

@@ -147,8 +147,10 @@ layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffe
 // w beams dropped for want of room. Then, over all objects: where the refracted light
 // leaves the water (light_bounds[0] and [1]: order_key of the least and greatest of its
 // slope t.xz / -t.y and of the water's height), the beam lists' dispatch (a leaf a
-// workgroup), the leaf keys' draw (a rect a leaf), and the leaves chosen (nodes, object
-// o's from o * FIT_NODES), by slot.
+// workgroup), the leaf keys' draw (a rect a leaf), each leaf's planes (the beam
+// lists write them, normal and depth, at slot * FIT_MAX_LAYERS + layer, so that the
+// beams' draw reads one plane a vertex, not the leaf's node) and the leaves chosen
+// (nodes, object o's from o * FIT_NODES), by slot.
 #ifndef WRITES_PLANE_STATS
 readonly
 #endif
@@ -157,8 +159,12 @@ layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats 
     uvec4 light_bounds[2];
     uvec4 list_dispatch;
     uvec4 key_draw;
+    vec4 leaf_planes[MAX_PLANE_BUDGET * FIT_MAX_LAYERS];
     uint fitted_leaves[];
 };
+// In a listed beam's leaf (fitted_beams[].y: slot, layer << 16), where the leaf's plane
+// is its fitted plane on the surface, not one across v_r of a sliced leaf.
+const uint LEAF_ON_SURFACE = 0x8000u;
 
 // The depth that keys a leaf's slot and layer (leaf_keys.frag writes it per texel, a
 // beam drawn on it is kept where it is the same): exact in a 16-bit depth, and below

@@ -135,6 +135,15 @@ ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, 
     return ivec4(clamp(a, vec2(0.0), vec2(float(cells))), clamp(b, vec2(0.0), vec2(float(cells))));
 }
 
+// Layer l's plane of leaf n (its fitted plane where it has no layers).
+void leaf_plane(ObjectFrame f, PlaneNode n, uint l, uint layers, vec3 fitted_normal,
+                float fitted_depth, out vec3 normal, out float depth) {
+    normal = fitted_normal;
+    depth = fitted_depth;
+    vec2 range;
+    if (layers > 0u) layer_plane(f, n, l, layers, normal, depth, range);
+}
+
 // The leaf's water cells, found once per workgroup.
 shared ivec4 leaf_cells;
 
@@ -153,6 +162,13 @@ void main() {
     node_plane(f, n, fitted_normal, fitted_depth);
     if (gl_LocalInvocationIndex == 0u) leaf_cells = water_cells(f, n, r, cells, fitted_normal, fitted_depth);
     barrier();
+    if (gl_WorkGroupID.y == 0u && gl_LocalInvocationIndex < max(layers, 1u)) {
+        uint l = gl_LocalInvocationIndex;
+        vec3 normal;
+        float depth;
+        leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth);
+        leaf_planes[gl_WorkGroupID.x * FIT_MAX_LAYERS + l] = vec4(normal, depth);
+    }
     ivec4 w = leaf_cells;
     uint across = uint(max(w.z - w.x, 0));
     uint count = 2u * across * uint(max(w.w - w.y, 0));
@@ -167,10 +183,9 @@ void main() {
         vec3 t[3];
         load_beam(tri, p, t);
         for (uint l = 0u; l < max(layers, 1u); ++l) {
-            vec3 normal = fitted_normal;
-            float depth = fitted_depth;
-            vec2 range;
-            if (layers > 0u) layer_plane(f, n, l, layers, normal, depth, range);
+            vec3 normal;
+            float depth;
+            leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth);
             vec3 q[3];
             float s[3];
             if (!meet_plane(p, t, normal, depth, q, s)) continue;
@@ -181,7 +196,7 @@ void main() {
             if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
             uint slot = atomicAdd(plane_stats[o].z, entries);
             // The leaf's slot, and its layer in the high half.
-            uint leaf = gl_WorkGroupID.x | (l << 16);
+            uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
             if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
             if (entries == 2u && slot + 1u < capacity)
                 fitted_beams[o * capacity + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);

@@ -62,11 +62,12 @@ const ENTRY_BYTES: u64 = 8;
 const ENTRIES_PER_TRIANGLE: u64 = 6;
 
 /// `PlaneStats` of `glsl/common.glsl`: per object its choice (16 bytes), then the light's
-/// bounds (32), the beam lists' dispatch (16), the leaf keys' draw (16) and the leaves
-/// (4 bytes each).
+/// bounds (32), the beam lists' dispatch (16), the leaf keys' draw (16), the leaves'
+/// planes (16 bytes a layer) and the leaves (4 bytes each).
 const LIST_DISPATCH_OFFSET: u64 = MAX_OBJECTS as u64 * 16 + 32;
 const KEY_DRAW_OFFSET: u64 = LIST_DISPATCH_OFFSET + 16;
-const STATS_BYTES: u64 = KEY_DRAW_OFFSET + 16 + MAX_PLANE_BUDGET as u64 * 4;
+const LEAF_PLANES_BYTES: u64 = MAX_PLANE_BUDGET as u64 * FIT_MAX_LAYERS as u64 * 16;
+const STATS_BYTES: u64 = KEY_DRAW_OFFSET + 16 + LEAF_PLANES_BYTES + MAX_PLANE_BUDGET as u64 * 4;
 
 /// The leaf keys' format (`glsl/leaf_keys.frag`): keys up to `MAX_PLANE_BUDGET` x
 /// `FIT_MAX_LAYERS`, each exact as a 16-bit depth, so that the beams' test `==` holds

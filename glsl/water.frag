@@ -289,14 +289,16 @@ vec3 reflected(vec3 p, vec3 d) {
     return sky_radiance(d);
 }
 
+// Whether the ray from origin along r can meet flat object f at all, from its frame
+// alone: its plane inside the box. False only where on_plane finds nothing.
+bool may_meet_plane(ObjectFrame f, vec3 origin, vec3 r) {
+    vec3 t;
+    return plane_in_box(f, origin, r, t) >= 0.0;
+}
+
 // Whether the ray from origin along r can meet object f at all, from its frame alone:
-// a flat object's plane inside the box, another's box. False only where on_plane and
-// march find nothing.
-bool may_meet(ObjectFrame f, bool is_flat, vec3 origin, vec3 r) {
-    if (is_flat) {
-        vec3 t;
-        return plane_in_box(f, origin, r, t) >= 0.0;
-    }
+// its box. False only where march finds nothing.
+bool may_meet_box(ObjectFrame f, vec3 origin, vec3 r) {
     if (dot(r, f.v.xyz) < 1e-4) return false;
     float enter, leave;
     return across_box(f, origin, r, enter, leave);
@@ -331,12 +333,20 @@ void main() {
     // every branch and ends only loops early, so a branch on the kind of object would
     // cost every object both the plane's test and the march, and a branch on whether
     // the ray meets it would cost every object its march whatever the ray meets.
+    // The same loops for the test of whether a ray may meet each object at all.
     uint flat_objects = 0u;
-    uint met = 0u;
     for (uint o = 0u; o < frame.counts.y; ++o) {
-        bool is_flat = dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5;
-        if (is_flat) flat_objects |= 1u << o;
-        if (may_meet(objects[o], is_flat, world, r)) met |= 1u << o;
+        if (dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5) flat_objects |= 1u << o;
+    }
+    uint other_objects = ((1u << frame.counts.y) - 1u) & ~flat_objects;
+    uint met = 0u;
+    for (uint m = flat_objects; m != 0u; m &= m - 1u) {
+        uint o = findLSB(m);
+        if (may_meet_plane(objects[o], world, r)) met |= 1u << o;
+    }
+    for (uint m = other_objects; m != 0u; m &= m - 1u) {
+        uint o = findLSB(m);
+        if (may_meet_box(objects[o], world, r)) met |= 1u << o;
     }
 #ifdef NO_SUBGROUPS
     met = ~0u;
@@ -344,7 +354,7 @@ void main() {
     // The objects any ray of the subgroup may meet; only they are visited.
     met = subgroupOr(met);
 #endif
-    uint other_objects = ((1u << frame.counts.y) - 1u) & ~flat_objects & met;
+    other_objects &= met;
     flat_objects &= met;
     vec3 seen = frame.deep.rgb;
     float closest = 1e30;

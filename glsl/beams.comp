@@ -77,8 +77,8 @@ void main() {
             for (uint k = first; k < last; ++k) beam_draws[o * MAX_PLANES + k].y = 1u;
         }
     }
-    // A beam in a crest's shadow carries nothing (caustic_corner would draw nothing).
-    if (tri >= frame.counts.z || !(beam_sunlit(tri) > 0.0)) return;
+    // A beam without flux (in a shadow, facing away from the sun) draws nothing.
+    if (tri >= frame.counts.z || !(beam_flux(tri) > 0.0)) return;
     vec3 p[3];
     vec3 t[3];
     load_beam(tri, p, t);

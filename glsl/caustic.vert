@@ -85,7 +85,7 @@ void main() {
     vec3 q[3];
     float s[3];
     load_beam(tri, p, t);
-    float sunlit = beam_sunlit(tri);
+    float flux = beam_flux(tri);
     bool ok = meet_plane(p, t, normal, depth, q, s);
     gl_Position = NOWHERE;
     intensity = 0.0;
@@ -93,7 +93,7 @@ void main() {
     if (!ok) return;
     vec2 tex;
     if (min(min(s[0], s[1]), s[2]) >= 0.0) {
-        if (!caustic_corner(f, p, t, sunlit, q, s, corner, ON_SURFACE, normal, tex, intensity, plane_irradiance)) return;
+        if (!caustic_corner(f, t, flux, q, s, corner, ON_SURFACE, normal, tex, intensity, plane_irradiance)) return;
     } else {
         // Partly above the water: eq. 3 at all three corners without absorption (s = 0),
         // then the part below, absorbed corner by corner. A beam under a texel there
@@ -105,7 +105,7 @@ void main() {
         float ic[3];
         float irr[3];
         for (uint i = 0u; i < 3u; ++i) {
-            if (!caustic_corner(f, p, t, sunlit, q, AT_WATER, i, ON_SURFACE, normal, tx[i], ic[i], irr[i])) return;
+            if (!caustic_corner(f, t, flux, q, AT_WATER, i, ON_SURFACE, normal, tx[i], ic[i], irr[i])) return;
         }
         vec2 ctex[4];
         float cic[4];

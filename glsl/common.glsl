@@ -81,6 +81,16 @@ layout(set = 0, binding = BINDING_VISIBILITY_MAPS, std430) VISIBILITY_ACCESS buf
 readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_SUNLIT, std430) buffer WaterSunlit { float water_sunlit[]; };
+// Each water triangle's beam (water_beams.comp makes them at the start of the caustic
+// map): its corners p (p[0].w: its flux Phi) and refracted edge rays t.
+struct Beam {
+    vec4 p[3];
+    vec4 t[3];
+};
+#ifndef WRITES_BEAMS
+readonly
+#endif
+layout(set = 0, binding = BINDING_BEAMS, std430) buffer Beams { Beam beams[]; };
 // The mirror view (reflection.rs): per pixel of the frame, the radiance of the nearest
 // mirrored surface above the water and its distance from the eye, as half floats
 // (rg, ba), or distance 65504 where there is none. Copied out of its image, for the
@@ -447,9 +457,9 @@ uint beam_list_start(uint object, uint k, uint first, uint capacity) {
 // A beam-list entry is a water triangle's index; with this bit, the second triangle of
 // its intersection with the plane clipped at the water (a quadrilateral).
 
-// The beam of water triangle `tri`: its corners p and refracted edge rays t
-// (DESIGN: t_i = refract(L, n_i, 1/eta)).
-void load_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
+// The beam of water triangle `tri` from the water itself: its corners p and refracted
+// edge rays t (DESIGN: t_i = refract(L, n_i, 1/eta)).
+void water_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
     float inv_eta = 1.0 / frame.water.x;
     for (int i = 0; i < 3; ++i) {
         uint vi = water_indices[3u * tri + uint(i)];
@@ -470,6 +480,31 @@ float crest_sunlit(uint tri) {
 // light visibility pass measured (crests and whatever stands above the water), else
 // the crests' share alone.
 float beam_sunlit(uint tri) { return shadows_on() ? water_sunlit[tri] : crest_sunlit(tri); }
+
+// The flux Phi = E0 A_w max(0, n_W . -L) T of the beam of water triangle p, times the
+// share `sunlit` of it that the sun reaches; 0 for a degenerate triangle. Only the side
+// facing the sun takes in light (w points up: the triangles wind counter-clockwise seen
+// from above).
+float beam_flux_of(vec3 p[3], float sunlit) {
+    vec3 w = cross(p[1] - p[0], p[2] - p[0]);
+    float area_w = 0.5 * length(w);
+    if (!(area_w > 0.0)) return 0.0;
+    float cos_w = max(0.0, -dot(w / (2.0 * area_w), frame.light.xyz));
+    float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
+    return frame.light.w * area_w * cos_w * transmit * sunlit;
+}
+
+// Water triangle `tri`'s beam as this frame's `beams` hold it: corners p, edge rays t.
+void load_beam(uint tri, out vec3 p[3], out vec3 t[3]) {
+    Beam b = beams[tri];
+    for (int i = 0; i < 3; ++i) {
+        p[i] = b.p[i].xyz;
+        t[i] = b.t[i].xyz;
+    }
+}
+
+// Water triangle `tri`'s beam's flux (beam_flux_of), as `beams` hold it.
+float beam_flux(uint tri) { return beams[tri].p[0].w; }
 
 // Where the beam's edge rays, extended both ways, meet the plane dot(x, v) = depth:
 // corners q and signed distances s along the rays (s < 0: the plane meets that ray above
@@ -505,10 +540,9 @@ float area_across(vec3 q[3], vec3 v) {
 }
 
 // Paper eq. 3 at corner `corner` of the triangle a beam draws into object f's caustic
-// map: the beam of water triangle p with edge rays t meets the receiver at q, at
-// distances s along the rays. Phi = E0 A_w max(0, n_W . -L) T times the sunlit share of
-// its corners, and I_c is Phi over the beam's
-// cross-section across the corner's ray, times e^{-K s}. The planes method's receiver
+// map: the beam of water triangle p with edge rays t and flux Phi (`flux`,
+// beam_flux_of) meets the receiver at q, at distances s along the rays, and I_c is Phi
+// over the beam's cross-section across the corner's ray, times e^{-K s}. The planes method's receiver
 // is a reference plane across v_r (`on_surface` false): the cross-section is
 // |A_d| |t . v_r|, A_d the area of q on the plane, as in the paper. Image-space caustic
 // mapping's receiver is the surface itself (`on_surface` true): q lies on it, and the
@@ -516,17 +550,13 @@ float area_across(vec3 q[3], vec3 v) {
 // form would count the surface's tilt against v_r as focusing). The surface's, not the
 // hit triangle's: a triangle stretched across a depth discontinuity lies along the rays. A beam whose A_d is under a texel is drawn instead as a small triangle that
 // covers exactly one sample, the texel centre nearest its centroid, carrying the beam's
-// whole flux. `sunlit`: the share of the water triangle the sun reaches (beam_sunlit).
-// `tex`: the corner's position in the caustic map; `plane_irradiance`: flux per area of
-// the plane across v_r. False for a degenerate water triangle, or one the sun does not
-// light (nothing drawn).
-bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3], float s[3],
+// whole flux. `tex`: the corner's position in the caustic map; `plane_irradiance`:
+// flux per area of the plane across v_r. False for a beam without flux (a degenerate
+// water triangle, or one the sun does not light): nothing drawn.
+bool caustic_corner(ObjectFrame f, vec3 t[3], float flux, vec3 q[3], float s[3],
                     uint corner, bool on_surface, vec3 n, out vec2 tex, out float intensity,
                     out float plane_irradiance) {
-    vec3 L = frame.light.xyz;
     vec3 v = f.v.xyz;
-    vec3 w = cross(p[1] - p[0], p[2] - p[0]);
-    float area_w = 0.5 * length(w);
     float area_d = area_across(q, v);
     // Across the ray per area across v_r, on the surface: |n . v| / |n . t|.
     float n_v = abs(dot(n, v));
@@ -534,12 +564,6 @@ bool caustic_corner(ObjectFrame f, vec3 p[3], vec3 t[3], float sunlit, vec3 q[3]
     tex = vec2(0.0);
     intensity = 0.0;
     plane_irradiance = 0.0;
-    if (!(area_w > 0.0)) return false;
-    // Only the side facing the sun takes in light (w points up: the triangles wind
-    // counter-clockwise seen from above).
-    float cos_w = max(0.0, -dot(w / (2.0 * area_w), L));
-    float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_w, frame.water.x) : 1.0;
-    float flux = frame.light.w * area_w * cos_w * transmit * sunlit;
     if (!(flux > 0.0)) return false;
     if (area_d >= texel) {
         float absorbed = exp(-frame.water.y * s[corner]);

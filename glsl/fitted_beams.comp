@@ -177,8 +177,8 @@ void main() {
          k += stride) {
         uint cell = k >> 1u;
         uint tri = 2u * ((uint(w.y) + cell / across) * cells + uint(w.x) + cell % across) + (k & 1u);
-        // A beam in a crest's shadow carries nothing (caustic_corner would draw nothing).
-        if (!(beam_sunlit(tri) > 0.0)) continue;
+        // A beam without flux (in a shadow, facing away from the sun) draws nothing.
+        if (!(beam_flux(tri) > 0.0)) continue;
         vec3 p[3];
         vec3 t[3];
         load_beam(tri, p, t);

@@ -38,7 +38,7 @@ void main() {
     // its corners within that texel).
     vec3 n = hits[slot * vertices + water_indices[3u * tri + corner]].normal.xyz;
     vec2 tex;
-    if (!ok || !caustic_corner(f, p, t, beam_sunlit(tri), q, s, corner, true, n, tex, intensity, plane_irradiance)) {
+    if (!ok || !caustic_corner(f, t, beam_flux(tri), q, s, corner, true, n, tex, intensity, plane_irradiance)) {
         gl_Position = NOWHERE;
         intensity = 0.0;
         plane_irradiance = 0.0;

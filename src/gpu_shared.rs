@@ -111,7 +111,10 @@ pub mod binding {
     /// world position (w: 1 where the eye sees water) and its normal, as storage
     /// images that the refraction step reads.
     pub const WATER_SURFACE: u32 = 16;
-    pub const COUNT: usize = 17;
+    /// Each water triangle's beam (`Beam` in the shaders): its corners, refracted edge
+    /// rays and flux, made once per frame for the caustic map's steps.
+    pub const BEAMS: u32 = 17;
+    pub const COUNT: usize = 18;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -181,6 +184,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("REFLECTION_VIEW", binding::REFLECTION_VIEW),
         ("REFLECTION_TILES", binding::REFLECTION_TILES),
         ("WATER_SURFACE", binding::WATER_SURFACE),
+        ("BEAMS", binding::BEAMS),
         ("SLAB_TILES", method_binding::SLAB_TILES),
         ("BEAM_LISTS", method_binding::BEAM_LISTS),
         ("BEAM_DRAWS", method_binding::BEAM_DRAWS),

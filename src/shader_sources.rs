@@ -38,6 +38,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("sky.vert", &[], "sky.vert"),
     ("sky.frag", &[], "sky.frag"),
     ("slab_tiles.comp", &[], "slab_tiles.comp"),
+    ("water_beams.comp", &[], "water_beams.comp"),
     ("beams.comp", &[], "beams.comp"),
     ("fit_planes.comp", &["FIT_CELLS"], "fit_cells.comp"),
     ("fit_planes.comp", &["FIT_MERGE"], "fit_merge.comp"),

@@ -388,6 +388,7 @@ impl Renderer {
                     binding::WATER_SURFACE,
                     self.camera.surface_images.iter().map(|i| i.view).collect(),
                 ),
+                DescriptorWrite::Storage(binding::BEAMS, &self.caustic_map.beams),
             ],
         );
     }

@@ -208,6 +208,11 @@ impl Settings {
         )
     }
 
+    /// Triangles of the water grid: two per cell.
+    pub fn water_triangles(&self) -> u64 {
+        2 * (self.water_grid as u64 - 1).pow(2)
+    }
+
     pub fn validate(&self) -> anyhow::Result<()> {
         anyhow::ensure!(
             (1..=MAX_PLANES).contains(&self.planes),

@@ -195,8 +195,7 @@ pub(super) fn plan(
     objects: u64,
     settings: &Settings,
 ) -> anyhow::Result<BufferPlan> {
-    let grid = settings.water_grid as u64;
-    let triangles = 2 * (grid - 1).pow(2);
+    let triangles = settings.water_triangles();
     // A coarse grid's beams are wide and land on many leaves: room for each on every
     // plane (twice, clipped), up to 64k entries.
     let budget = settings.fitted.unwrap_or_default().budget as u64;

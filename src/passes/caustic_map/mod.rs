@@ -38,8 +38,10 @@
 //! reaches only the first surface along each vertex's ray, whatever lies between the
 //! vertices. As in the paper's method, objects do not shadow each other.
 //!
-//! This module owns what both methods share: the caustic map's render passes and the
-//! framebuffers over each object's caustic map. Each method (`planes.rs`,
+//! This module owns what both methods share: each water triangle's beam (its corners,
+//! refracted edge rays and flux, `glsl/water_beams.comp`, made once per frame and read
+//! by every later step instead of each working it out again), the caustic map's render
+//! passes and the framebuffers over each object's caustic map. Each method (`planes.rs`,
 //! `image_space.rs`) owns its pipelines and buffers, and binds its buffers as a set of
 //! its own ([`PassSet`](super::PassSet)) beside the frame's.
 
@@ -49,7 +51,7 @@ mod planes;
 
 pub use fitted::{Leaf, ObjectPlanes, PlaneChoice, fit_levels};
 
-use crate::vk::{self, AttachmentDesc, Clear, Context, Guard, Image, ImageDesc};
+use crate::vk::{self, AttachmentDesc, Buffer, Clear, Context, Guard, Image, ImageDesc, MemoryLocation};
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, Layout, Method, Settings, SlabTest};
@@ -124,8 +126,15 @@ pub struct CausticMap {
     /// With fitted planes: per texel, the key of the leaf plane (and layer) that owns it,
     /// as depth, for the beams' depth test `==` (`fitted.rs`); every object's in turn.
     leaf_keys: Option<Image>,
+    /// Each water triangle's beam (`Beam` in `glsl/common.glsl`), bound in the frame's
+    /// set, and the step that makes them.
+    pub beams: Buffer,
+    beams_pipeline: vk::Pipeline,
     method: MethodPass,
 }
+
+/// Bytes of one water triangle's `Beam`: three corners and three edge rays, as vec4.
+const BEAM_BYTES: u64 = 6 * 16;
 
 /// What a method records into: the caustic maps, opened per object.
 struct Targets<'a> {
@@ -227,6 +236,19 @@ impl CausticMap {
                 ctx.destroy_render_pass(rp)
             }))
         };
+        let beams = ctx.create_buffer(
+            BEAM_BYTES * settings.water_triangles(),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuOnly,
+            "caustic map: beams",
+        )?;
+        let beams = Guard::new(beams, |b| ctx.destroy_buffer(b));
+        let beams_pipeline = ctx.create_compute_pipeline(
+            &layout.spirv("water_beams.comp"),
+            layout.pipeline,
+            "caustic map: beams",
+        )?;
+        let beams_pipeline = Guard::new(beams_pipeline, |p| ctx.destroy_pipeline(p));
         let render_pass = pass(true, "caustic map: render pass")?;
         let load_pass = pass(false, "caustic map: render pass, later batches")?;
         let method =
@@ -266,6 +288,8 @@ impl CausticMap {
             load_pass: load_pass.keep(),
             framebuffers,
             leaf_keys: leaf_keys.map(Guard::keep),
+            beams: beams.keep(),
+            beams_pipeline: beams_pipeline.keep(),
             method: method.keep(),
         })
     }
@@ -297,6 +321,7 @@ impl CausticMap {
     /// With `keep_planes`, the depth textures are the last frame's: so are the slab
     /// tiles or the fitted planes built from them.
     pub fn record(&self, f: &mut FrameRecorder<'_>, maps: &[GpuObjectMaps], keep_planes: bool) {
+        self.record_beams(f);
         let targets = Targets { map: self, maps };
         match &self.method {
             MethodPass::Planes(m) => m.record(f, &targets, keep_planes),
@@ -305,7 +330,32 @@ impl CausticMap {
         }
     }
 
+    /// Every water triangle's beam, for the method's compute and vertex shaders.
+    fn record_beams(&self, f: &mut FrameRecorder<'_>) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        // The previous frame's steps have read the beams before they are made again.
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER | S::VERTEX_SHADER,
+            A::SHADER_READ,
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+        );
+        f.begin(&format!("{}: beams", Self::NAME), f.info.fine);
+        let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
+        f.bind_compute(self.beams_pipeline, 0);
+        f.rec.dispatch(x, y);
+        f.end();
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::COMPUTE_SHADER | S::VERTEX_SHADER,
+            A::SHADER_READ,
+        );
+    }
+
     pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_pipeline(self.beams_pipeline);
+        ctx.destroy_buffer(self.beams);
         for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
         }

@@ -27,11 +27,10 @@ pub(super) fn plan(
     objects: u64,
     settings: &Settings,
 ) -> anyhow::Result<BufferPlan> {
-    let grid = settings.water_grid as u64;
     // Every list has room for two entries per triangle: a beam lands on a plane at most
     // once, as one triangle, or two where the plane meets it partly above the water
     // and it is clipped there.
-    let triangles = 2 * (grid - 1).pow(2);
+    let triangles = settings.water_triangles();
     let per_plane = objects * triangles * 2 * ENTRY_BYTES;
     let planes = (cap / per_plane).min(settings.planes as u64) as u32;
     anyhow::ensure!(

@@ -2,8 +2,9 @@
 // Camera pass: sunlit diffuse shading above the water. Below the lowest the water can
 // reach, the surface is seen only through the water (the water pass draws it); so is a
 // surface within 0.1 mm above it, which would otherwise fight the water surface for the
-// same depth where the two lie in one plane (a plate at the level of flat water). With
-// shadows on, the sun lights it only where its depth map along L shows it first.
+// same depth where the two lie in one plane (a plate at the level of flat water):
+// direct.vert clips both away. With shadows on, the sun lights it only where its depth
+// map along L shows it first.
 //
 // MIRRORED (the reflection pass): the same surfaces, drawn in the mirror view, keep
 // their linear radiance and their mirror image's distance from the eye, which the
@@ -15,7 +16,6 @@ layout(location = 1) in vec3 world_normal;
 layout(location = 0) out vec4 colour;
 
 void main() {
-    if (world.y < frame.water.w + WATER_CONTACT) discard;
 #ifdef MIRRORED
     // Seen from the eye's mirror image: the side the water's reflected rays meet.
     vec3 viewer = vec3(frame.eye.x, -frame.eye.y, frame.eye.z);

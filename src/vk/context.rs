@@ -356,9 +356,15 @@ impl Context {
         if supported.independent_blend != vk::TRUE {
             return Err(Error::Unsupported("the independentBlend feature".into()));
         }
+        // The direct draws above the water clip their geometry at the water's lowest
+        // level (glsl/direct.vert).
+        if supported.shader_clip_distance != vk::TRUE {
+            return Err(Error::Unsupported("the shaderClipDistance feature".into()));
+        }
         let features = vk::PhysicalDeviceFeatures::default()
             .fill_mode_non_solid(wireframe)
-            .independent_blend(true);
+            .independent_blend(true)
+            .shader_clip_distance(true);
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&device_ext_names)

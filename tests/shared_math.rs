@@ -3,11 +3,12 @@
 //! `src/optics.rs`: every output to 1e-5 relative, or to 1e-5 of the scale of the
 //! operands where a value near zero comes from cancellation (each tolerance says which).
 //!
-//! Compared, per case: `refract` (GLSL's own, which `load_beam` uses; total internal
+//! Compared, per case: `refract` (GLSL's own, which `water_beam` uses; total internal
 //! reflection gives the zero vector where `optics::refract` gives `None`),
 //! `fresnel_reflectance`, `to_texture`, `slab_of`, `plane_depth`, `texel_area`,
-//! `area_across`, `load_beam` and `crest_sunlit` (against `Beam::new`'s rays and the
-//! sunlit share), `meet_plane`, `caustic_corner` (both receivers and both paths, against
+//! `area_across`, `water_beam` and `crest_sunlit` (against `Beam::new`'s rays and the
+//! sunlit share), `meet_plane`, `caustic_corner` with `beam_flux_of`'s flux (both
+//! receivers and both paths, against
 //! `Beam::caustic_corner`, and on the plane's regular path also against
 //! `Beam::intensity`), and `tone_map` (against `passes::tone_map`).
 //!
@@ -796,8 +797,8 @@ fn compare(check: &mut Checker, c: &Case, set: &Setting, r: &GpuResult) {
 
     let rays = c.rays(set);
     for (j, t) in rays.iter().enumerate() {
-        check.exact(name, "load_beam p", xyz(r.loaded_p[j]), c.water[j]);
-        check.vector(name, "load_beam t", &r.loaded_t[j][..3], &t.to_array(), 0.0);
+        check.exact(name, "water_beam p", xyz(r.loaded_p[j]), c.water[j]);
+        check.vector(name, "water_beam t", &r.loaded_t[j][..3], &t.to_array(), 0.0);
     }
 
     let v = c.frame.v;

@@ -25,8 +25,8 @@ struct Result {
     uvec4 ints;       // x: slab_of, y: meet_plane ok, z: caustic_corner ok
     vec4 texture;     // xyz: to_texture, w: crest_sunlit
     vec4 met[3];      // meet_plane's q (xyz) and s (w)
-    vec4 loaded_p[3]; // load_beam's p
-    vec4 loaded_t[3]; // load_beam's t
+    vec4 loaded_p[3]; // water_beam's p
+    vec4 loaded_t[3]; // water_beam's t
     vec4 corner;      // caustic_corner: tex (xy), intensity, plane_irradiance
     vec4 tone;        // rgb: tone_map
     vec4 sky;         // rgb: sky_radiance along the incident direction
@@ -61,7 +61,7 @@ void main() {
 
     vec3 p[3];
     vec3 lt[3];
-    load_beam(i, p, lt);
+    water_beam(i, p, lt);
     for (int j = 0; j < 3; ++j) {
         r.loaded_p[j] = vec4(p[j], 0.0);
         r.loaded_t[j] = vec4(lt[j], 0.0);
@@ -77,7 +77,8 @@ void main() {
     float irradiance;
     uint corner = c.ints.w & 3u;
     bool on_surface = (c.ints.w & 4u) != 0u;
-    r.ints.z = uint(caustic_corner(f, p, t, c.scalars.w, q, s, corner, on_surface, c.receiver.xyz,
+    float flux = beam_flux_of(p, c.scalars.w);
+    r.ints.z = uint(caustic_corner(f, t, flux, q, s, corner, on_surface, c.receiver.xyz,
                                    tex, intensity, irradiance));
     r.corner = vec4(tex, intensity, irradiance);
     r.tone = vec4(tone_map(c.colour.rgb), 0.0);

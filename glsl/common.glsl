@@ -540,9 +540,9 @@ float area_across(vec3 q[3], vec3 v) {
 }
 
 // Paper eq. 3 at corner `corner` of the triangle a beam draws into object f's caustic
-// map: the beam of water triangle p with edge rays t and flux Phi (`flux`,
-// beam_flux_of) meets the receiver at q, at distances s along the rays, and I_c is Phi
-// over the beam's cross-section across the corner's ray, times e^{-K s}. The planes method's receiver
+// map: a beam with edge rays t and flux Phi (`flux`, beam_flux_of) meets the receiver
+// at q, at distances s along the rays, and I_c is Phi over the beam's cross-section
+// across the corner's ray, times e^{-K s}. The planes method's receiver
 // is a reference plane across v_r (`on_surface` false): the cross-section is
 // |A_d| |t . v_r|, A_d the area of q on the plane, as in the paper. Image-space caustic
 // mapping's receiver is the surface itself (`on_surface` true): q lies on it, and the

@@ -798,7 +798,13 @@ fn compare(check: &mut Checker, c: &Case, set: &Setting, r: &GpuResult) {
     let rays = c.rays(set);
     for (j, t) in rays.iter().enumerate() {
         check.exact(name, "water_beam p", xyz(r.loaded_p[j]), c.water[j]);
-        check.vector(name, "water_beam t", &r.loaded_t[j][..3], &t.to_array(), 0.0);
+        check.vector(
+            name,
+            "water_beam t",
+            &r.loaded_t[j][..3],
+            &t.to_array(),
+            0.0,
+        );
     }
 
     let v = c.frame.v;

@@ -51,7 +51,9 @@ mod planes;
 
 pub use fitted::{Leaf, ObjectPlanes, PlaneChoice, fit_levels};
 
-use crate::vk::{self, AttachmentDesc, Buffer, Clear, Context, Guard, Image, ImageDesc, MemoryLocation};
+use crate::vk::{
+    self, AttachmentDesc, Buffer, Clear, Context, Guard, Image, ImageDesc, MemoryLocation,
+};
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
 use super::{FrameRecorder, Layout, Method, Settings, SlabTest};

@@ -247,7 +247,11 @@ impl Planes {
         f.begin(&format!("{}: beam lists", CausticMap::NAME), f.info.fine);
         // One dispatch for every object: each invocation loads its beam once.
         let (x, y) = groups_2d(f.limits(), f.info.water_triangles.div_ceil(64));
-        f.bind_compute_with(&self.set, self.beams, [0, 0, first, self.plan.planes_per_batch]);
+        f.bind_compute_with(
+            &self.set,
+            self.beams,
+            [0, 0, first, self.plan.planes_per_batch],
+        );
         f.rec.dispatch(x, y);
         f.end();
         f.rec.memory_barrier(

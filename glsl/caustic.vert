@@ -63,7 +63,7 @@ void main() {
 #ifdef FITTED_PLANES
     uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
     uint entry = listed.x;
-    uint slot = listed.y & 0x7fffu, layer = listed.y >> 16;
+    uint slot = listed.y & 0xffffu & ~LEAF_ON_SURFACE, layer = listed.y >> 16;
     float key = leaf_key(slot, layer);
     // A fitted plane lies on the surface; a sliced leaf's planes lie across v_r.
     bool ON_SURFACE = (listed.y & LEAF_ON_SURFACE) != 0u;

@@ -168,7 +168,7 @@ void main() {
     uint vertices = pc.indices.y;
     uint i = gl_GlobalInvocationID.x;
     if (i >= vertices) return;
-    // The same edge ray as load_beam's.
+    // The same edge ray as water_beam's.
     vec3 p = water_vertices[2u * i].xyz;
     vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
     float s = march(o, p, t);

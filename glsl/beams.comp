@@ -1,7 +1,10 @@
 #version 450
 // Caustic map, second step: for one water triangle and every object, every reference
 // plane where its beam lands on a tile holding that plane's slab. The triangle goes on
-// that object's list for the plane, and the list's indirect draw grows by one triangle.
+// that object's list for the plane, and the list's indirect draw grows by one triangle (or
+// two, where the plane meets the beam partly above the water in a quadrilateral): the
+// beams met wholly below the water on one side of the list, the others on its clipped
+// side (clipped_list_entry).
 // One invocation walks every object's planes of one batch (pc.indices.z the first, .w
 // how many the lists hold), so the beam is loaded and refracted once per batch, not once
 // per object and plane. The dispatch may be two-dimensional (more groups than
@@ -74,7 +77,10 @@ void main() {
     if (tri == 0u) {
         // Each list is drawn once; its vertex count was cleared to 0 before this pass.
         for (uint o = 0u; o < frame.counts.y; ++o) {
-            for (uint k = first; k < last; ++k) beam_draws[o * MAX_PLANES + k].y = 1u;
+            for (uint k = first; k < last; ++k) {
+                beam_draws[beam_draw(o, k, false)].y = 1u;
+                beam_draws[beam_draw(o, k, true)].y = 1u;
+            }
         }
     }
     // A beam without flux (in a shadow, facing away from the sun) draws nothing.
@@ -95,10 +101,14 @@ void main() {
             if (entries == 0u) continue;
             vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
             if (!lands_on_slab(o, k, t0, t1, t2)) continue;
-            uint slot = atomicAdd(beam_draws[o * MAX_PLANES + k].x, 3u * entries) / 3u;
-            uint start = beam_list_start(o, k, first, capacity) + slot;
-            beam_lists[start] = tri;
-            if (entries == 2u) beam_lists[start + 1u] = tri | CLIPPED_HALF;
+            bool whole = min(min(s[0], s[1]), s[2]) >= 0.0;
+            uint slot = atomicAdd(beam_draws[beam_draw(o, k, !whole)].x, 3u * entries) / 3u;
+            if (whole) {
+                beam_lists[beam_list_start(o, k, first, capacity) + slot] = tri;
+            } else {
+                beam_lists[clipped_list_entry(o, k, first, capacity, slot)] = tri;
+                if (entries == 2u) beam_lists[clipped_list_entry(o, k, first, capacity, slot + 1u)] = tri | CLIPPED_HALF;
+            }
         }
     }
 }

@@ -1,10 +1,10 @@
 #version 450
 // Caustic map, third step: the intersection triangle of one listed beam with reference
-// plane k (pc.indices.y), clipped where the plane meets the beam above the water, with
-// paper eq. 3 at its corners (`caustic_corner` in common.glsl, shared with image-space
-// caustic mapping). Vertex 3j+i is corner i of the
+// plane k (pc.indices.y), with paper eq. 3 at its corners (`caustic_corner` in
+// common.glsl, shared with image-space caustic mapping). Vertex 3j+i is corner i of the
 // j-th triangle on plane k's list; every corner computes the whole triangle so that all
-// three agree on its area A_d.
+// three agree on its area A_d. With CLIPPED_BEAMS it draws the list's clipped side: the
+// beams the plane meets partly above the water, clipped there (clipped_list_entry).
 //
 // An intersection triangle smaller than a texel (near a focus) would be rasterised
 // hit-or-miss, and one below the rasteriser's sub-pixel precision not at all: its flux
@@ -54,6 +54,42 @@ uint clip_at_water(float s[3], vec2 tex[3], float ic[3], float irr[3], out vec2 
     return n;
 }
 
+// Paper eq. 3 at corner `corner` of the intersection triangle q of a beam (edge rays t,
+// flux) that the plane meets below the water (s >= 0). False where nothing is drawn.
+bool below_water(ObjectFrame f, vec3 t[3], float flux, vec3 q[3], float s[3], uint corner,
+                 bool on_surface, vec3 normal, out vec2 tex) {
+    return caustic_corner(f, t, flux, q, s, corner, on_surface, normal, tex, intensity, plane_irradiance);
+}
+
+// The same for a beam the plane meets partly above the water: eq. 3 at all three corners
+// without absorption (s = 0), then the part below, absorbed corner by corner; the listed
+// entry `entry` is the first triangle of its fan (0, 1, 2), or with CLIPPED_HALF the second
+// (0, 2, 3). A beam under a texel there (its one-texel splat) is left out: it lights the
+// plane right at the water, where no surface lies below the water.
+bool partly_above_water(ObjectFrame f, vec3 t[3], float flux, vec3 q[3], float s[3], uint corner,
+                        bool on_surface, vec3 normal, uint entry, out vec2 tex) {
+    tex = vec2(0.0);
+    if (area_across(q, f.v.xyz) < texel_area(f)) return false;
+    const float AT_WATER[3] = float[](0.0, 0.0, 0.0);
+    vec2 tx[3];
+    float ic[3];
+    float irr[3];
+    for (uint i = 0u; i < 3u; ++i) {
+        if (!caustic_corner(f, t, flux, q, AT_WATER, i, on_surface, normal, tx[i], ic[i], irr[i])) return false;
+    }
+    vec2 ctex[4];
+    float cic[4];
+    float cirr[4];
+    uint n = clip_at_water(s, tx, ic, irr, ctex, cic, cirr);
+    uint second = (entry & CLIPPED_HALF) != 0u ? 1u : 0u;
+    if (second == 1u && n < 4u) return false;
+    uint c = corner == 0u ? 0u : corner + second;
+    tex = ctex[c];
+    intensity = cic[c];
+    plane_irradiance = cirr[c];
+    return true;
+}
+
 void main() {
     uint o = pc.indices.x;
     ObjectFrame f = objects[o];
@@ -61,7 +97,12 @@ void main() {
     vec3 normal;
     float depth;
 #ifdef FITTED_PLANES
-    uvec2 listed = fitted_beams[o * pc.indices.w + uint(gl_VertexIndex) / 3u];
+    uint i = uint(gl_VertexIndex) / 3u;
+#ifdef CLIPPED_BEAMS
+    uvec2 listed = fitted_beams[(o + 1u) * pc.indices.w - 1u - i];
+#else
+    uvec2 listed = fitted_beams[o * pc.indices.w + i];
+#endif
     uint entry = listed.x;
     uint slot = listed.y & 0xffffu & ~LEAF_ON_SURFACE, layer = listed.y >> 16;
     float key = leaf_key(slot, layer);
@@ -72,7 +113,12 @@ void main() {
     depth = plane.w;
 #else
     uint k = pc.indices.y;
-    uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + uint(gl_VertexIndex) / 3u];
+    uint i = uint(gl_VertexIndex) / 3u;
+#ifdef CLIPPED_BEAMS
+    uint entry = beam_lists[clipped_list_entry(o, k, pc.indices.z, pc.indices.w, i)];
+#else
+    uint entry = beam_lists[beam_list_start(o, k, pc.indices.z, pc.indices.w) + i];
+#endif
     normal = f.v.xyz;
     depth = f.v.w + plane_depth(k, planes()) * f.extent.z;
     const bool ON_SURFACE = false;
@@ -92,33 +138,11 @@ void main() {
     plane_irradiance = 0.0;
     if (!ok) return;
     vec2 tex;
-    if (min(min(s[0], s[1]), s[2]) >= 0.0) {
-        if (!caustic_corner(f, t, flux, q, s, corner, ON_SURFACE, normal, tex, intensity, plane_irradiance)) return;
-    } else {
-        // Partly above the water: eq. 3 at all three corners without absorption (s = 0),
-        // then the part below, absorbed corner by corner. A beam under a texel there
-        // (its one-texel splat) is left out: it lights the plane right at the water,
-        // where no surface lies below the water.
-        if (area_across(q, f.v.xyz) < texel_area(f)) return;
-        const float AT_WATER[3] = float[](0.0, 0.0, 0.0);
-        vec2 tx[3];
-        float ic[3];
-        float irr[3];
-        for (uint i = 0u; i < 3u; ++i) {
-            if (!caustic_corner(f, t, flux, q, AT_WATER, i, ON_SURFACE, normal, tx[i], ic[i], irr[i])) return;
-        }
-        vec2 ctex[4];
-        float cic[4];
-        float cirr[4];
-        uint n = clip_at_water(s, tx, ic, irr, ctex, cic, cirr);
-        // The fan (0, 1, 2), then (0, 2, 3) for the entry marked CLIPPED_HALF.
-        uint second = (entry & CLIPPED_HALF) != 0u ? 1u : 0u;
-        if (second == 1u && n < 4u) return;
-        uint c = corner == 0u ? 0u : corner + second;
-        tex = ctex[c];
-        intensity = cic[c];
-        plane_irradiance = cirr[c];
-    }
+#ifdef CLIPPED_BEAMS
+    if (!partly_above_water(f, t, flux, q, s, corner, ON_SURFACE, normal, entry, tex)) return;
+#else
+    if (!below_water(f, t, flux, q, s, corner, ON_SURFACE, normal, tex)) return;
+#endif
 #ifdef FITTED_PLANES
     gl_Position = vec4(2.0 * tex - 1.0, key, 1.0);
 #else

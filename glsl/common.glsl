@@ -149,12 +149,15 @@ const uint NODE_LEAF = 2u;   // a fitted plane: its texels' beams are drawn on i
 readonly
 #endif
 layout(set = PASS_SET, binding = BINDING_PLANE_NODES, std430) buffer PlaneNodes { PlaneNode nodes[]; };
-// Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) from
-// o * capacity (pc.indices.w), and the indirect draw of its list.
+// Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) in
+// capacity (pc.indices.w) entries from o * capacity: those met wholly below the water
+// from the start up, the others from the end down (as beam lists hold them, see
+// clipped_list_entry); and the indirect draws of the two sides, at o and MAX_OBJECTS + o.
 layout(set = PASS_SET, binding = BINDING_FITTED_BEAMS, std430) BEAM_ACCESS buffer FittedBeams { uvec2 fitted_beams[]; };
 layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffer FittedDraws { uvec4 fitted_draws[]; };
 // Per object: x leaves, y the worst leaf's error in texels (float bits), z beams listed,
-// w beams dropped for want of room. Then, over all objects: where the refracted light
+// w beams dropped for want of room (while the lists are made, z and w count the two
+// sides of the list). Then, over all objects: where the refracted light
 // leaves the water (light_bounds[0] and [1]: order_key of the least and greatest of its
 // slope t.xz / -t.y and of the water's height), the beam lists' dispatch (a leaf a
 // workgroup), the leaf keys' draw (a rect a leaf), each leaf's planes (the beam
@@ -454,8 +457,20 @@ uint beam_list_start(uint object, uint k, uint first, uint capacity) {
     return (object * capacity + (k - first)) * 2u * frame.counts.z;
 }
 
-// A beam-list entry is a water triangle's index; with this bit, the second triangle of
-// its intersection with the plane clipped at the water (a quadrilateral).
+// Entry i of the beams plane k meets partly above the water, which list (object, k) holds
+// from its end down (the others from its start up): they are drawn apart, by a vertex
+// shader that clips them at the water (caustic_clipped.vert), since a shader compiled for
+// a CPU (lavapipe) runs both sides of a branch, and one shader for both would cost every
+// beam the clipping. A beam takes at most two entries of a list, so the two never meet.
+uint clipped_list_entry(uint object, uint k, uint first, uint capacity, uint i) {
+    return beam_list_start(object, k, first, capacity) + 2u * frame.counts.z - 1u - i;
+}
+
+// The indirect draw of list (object, plane k): of its beams wholly below the water, or of
+// those it meets partly above (`clipped`).
+uint beam_draw(uint object, uint k, bool clipped) {
+    return (clipped ? MAX_OBJECTS * MAX_PLANES : 0u) + object * MAX_PLANES + k;
+}
 
 // The beam of water triangle `tri` from the water itself: its corners p and refracted
 // edge rays t (DESIGN: t_i = refract(L, n_i, 1/eta)).

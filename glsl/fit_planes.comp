@@ -13,8 +13,8 @@
 //   leaf lies on its fitted plane or on one across v_r, whichever errs less;
 // - FIT_RESET: each frame, whether the planes were chosen anew or kept (the depth
 //   textures were), the counters the beam lists fill and the light's bounds;
-// - FIT_DRAWS: per object, the indirect draw of its beam list (fitted_beams.comp counts
-//   the beams; the list holds pc.indices.w).
+// - FIT_DRAWS: per object, the indirect draws of its beam list's two sides
+//   (fitted_beams.comp counts the beams; the list holds pc.indices.w).
 // Cells and residuals dispatch an invocation per finest node (x) and object (y).
 #define FITTED_PLANES
 #define WRITES_PLANE_NODES
@@ -318,9 +318,13 @@ void main() {
     uint o = gl_GlobalInvocationID.x;
     if (o >= frame.counts.y) return;
     uint capacity = pc.indices.w;
-    uint listed = plane_stats[o].z;
-    uint kept = min(listed, capacity);
-    fitted_draws[o] = uvec4(3u * kept, 1u, 0u, 0u);
-    plane_stats[o].w = listed - kept;
+    // fitted_beams.comp counted the two sides of the list in z and w; they meet where
+    // it overflowed, and the entries both sides wrote are drawn by neither.
+    uint whole = plane_stats[o].z, clipped = plane_stats[o].w;
+    uint kept_whole = min(whole, capacity - min(clipped, capacity));
+    uint kept_clipped = min(clipped, capacity - min(whole, capacity));
+    fitted_draws[o] = uvec4(3u * kept_whole, 1u, 0u, 0u);
+    fitted_draws[MAX_OBJECTS + o] = uvec4(3u * kept_clipped, 1u, 0u, 0u);
+    plane_stats[o].zw = uvec2(whole + clipped, whole + clipped - kept_whole - kept_clipped);
 }
 #endif

@@ -105,8 +105,9 @@ fn capture_has_labelled_passes_with_draws() {
             let name = format!("{pass}: {object}");
             assert!(draws(&name) >= 1, "label \"{name}\" holds no draw:\n{json}");
         }
-        // One caustic draw per reference plane.
-        assert_eq!(draws(&format!("caustic map: {object}")), 3, "{json}");
+        // Two caustic draws per reference plane: the beams it meets wholly below the
+        // water, and those it meets partly above, clipped there.
+        assert_eq!(draws(&format!("caustic map: {object}")), 2 * 3, "{json}");
     }
     // Light visibility: each depth map draws every object; the water's shares and each
     // object's visibility map are dispatches.

@@ -226,12 +226,16 @@ pub(super) struct FittedPlanes {
     draws_pipeline: vk::Pipeline,
     beams_pipeline: vk::Pipeline,
     keys: vk::Pipeline,
+    /// The draws of the beams a leaf's plane meets wholly below the water, and of those
+    /// it meets partly above, clipped there (`glsl/caustic.vert`).
     draw: vk::Pipeline,
+    draw_clipped: vk::Pipeline,
     /// Per object, its quadtree of planes (`FIT_NODES` nodes).
     nodes: Buffer,
-    /// Per object, the listed (water triangle, leaf) pairs.
+    /// Per object, the listed (water triangle, leaf) pairs: those met wholly below the
+    /// water from the start of its list, the others from its end.
     beams: Buffer,
-    /// Per object, the indirect draw of its list.
+    /// Per object, the indirect draws of its list's two sides.
     draws: Buffer,
     /// Per object: leaves, worst error, beams listed and dropped.
     stats: Buffer,
@@ -264,7 +268,7 @@ impl FittedPlanes {
         )?;
         let beams = buffer(plan.bytes, storage, "caustic map: fitted beam lists")?;
         let draws = buffer(
-            MAX_OBJECTS as u64 * 16,
+            2 * MAX_OBJECTS as u64 * 16,
             storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
             "caustic map: fitted beam draws",
         )?;
@@ -296,22 +300,21 @@ impl FittedPlanes {
         let keys = Guard::new(keys, |p| ctx.destroy_pipeline(p));
         // Additive blending of the texels whose leaf key is the beam's own: the depth
         // test `==` keeps them before the fragment shader runs.
-        let (vs, fs) = (
-            layout.spirv("caustic_fitted.vert"),
-            layout.spirv("caustic_fitted.frag"),
-        );
-        let mut desc = GraphicsPipelineDesc::new(
-            "caustic map: fitted planes pipeline",
-            &vs,
-            &fs,
-            render_pass,
-            set.pipeline,
-        );
-        desc.blend = Blend::Additive;
-        desc.depth_test = true;
-        desc.depth_compare = vk::CompareOp::EQUAL;
-        let draw = ctx.create_graphics_pipeline(&desc)?;
-        let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
+        let fs = layout.spirv("caustic_fitted.frag");
+        let draw = |vertex: &str, name: &str| -> vk::Result<_> {
+            let vs = layout.spirv(vertex);
+            let mut desc = GraphicsPipelineDesc::new(name, &vs, &fs, render_pass, set.pipeline);
+            desc.blend = Blend::Additive;
+            desc.depth_test = true;
+            desc.depth_compare = vk::CompareOp::EQUAL;
+            let pipeline = ctx.create_graphics_pipeline(&desc)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
+        let draw_clipped = draw(
+            "caustic_fitted_clipped.vert",
+            "caustic map: fitted planes clipped beams pipeline",
+        )?;
+        let draw = draw("caustic_fitted.vert", "caustic map: fitted planes pipeline")?;
         let compute = |shader: &str, name: &str| -> vk::Result<_> {
             let pipeline =
                 ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
@@ -336,6 +339,7 @@ impl FittedPlanes {
             beams_pipeline: beams_pipeline.keep(),
             keys: keys.keep(),
             draw: draw.keep(),
+            draw_clipped: draw_clipped.keep(),
             nodes: nodes.keep(),
             beams: beams.keep(),
             draws: draws.keep(),
@@ -437,6 +441,13 @@ impl FittedPlanes {
             f.rec.draw_indirect(&self.stats, KEY_DRAW_OFFSET);
             f.bind_with(&self.set, self.draw, [o as u32, 0, 0, self.capacity]);
             f.rec.draw_indirect(&self.draws, o as u64 * 16);
+            f.bind_with(
+                &self.set,
+                self.draw_clipped,
+                [o as u32, 0, 0, self.capacity],
+            );
+            f.rec
+                .draw_indirect(&self.draws, (MAX_OBJECTS + o) as u64 * 16);
             f.rec.end_render_pass();
             f.end();
         }
@@ -482,7 +493,7 @@ impl FittedPlanes {
                     object: name.clone(),
                     leaves,
                     worst_error: f32::from_bits(s[1]),
-                    beams: s[2].min(self.capacity),
+                    beams: s[2] - s[3],
                     dropped: s[3],
                 }
             })
@@ -492,6 +503,7 @@ impl FittedPlanes {
     pub(super) fn destroy(self, ctx: &Context) {
         for p in [
             self.draw,
+            self.draw_clipped,
             self.keys,
             self.beams_pipeline,
             self.draws_pipeline,

@@ -68,20 +68,29 @@ fn zero_for_compute(
     );
 }
 
-/// Byte offset of the indirect draw of object `o`'s list for plane `k`.
-fn draw_offset(o: usize, k: u32) -> u64 {
-    ((o * MAX_PLANES as usize + k as usize) * 16) as u64
+/// Byte offset of the indirect draw of object `o`'s list for plane `k`: of its beams
+/// wholly below the water, or of its clipped side (`beam_draw` in common.glsl).
+fn draw_offset(o: usize, k: u32, clipped: bool) -> u64 {
+    let side = if clipped {
+        MAX_OBJECTS * MAX_PLANES as usize
+    } else {
+        0
+    };
+    ((side + o * MAX_PLANES as usize + k as usize) * 16) as u64
 }
 
 pub(super) struct Planes {
     tiles: vk::Pipeline,
     beams: vk::Pipeline,
+    /// The draws of the beams each plane meets wholly below the water, and of those it
+    /// meets partly above, which are clipped there (`glsl/caustic.vert`).
     draw: vk::Pipeline,
+    draw_clipped: vk::Pipeline,
     /// Per object and tile, the slabs holding surface there (`glsl/slab_tiles.comp`).
     slab_tiles: Buffer,
     /// Per object and plane, the triangles whose beams may land on it (`glsl/beams.comp`).
     beam_lists: Buffer,
-    /// Per object and plane, the indirect draw of its list.
+    /// Per object and plane, the indirect draws of its list's two sides.
     beam_draws: Buffer,
     set: PassSet,
     stencil: bool,
@@ -108,7 +117,7 @@ impl Planes {
         )?;
         let beam_lists = buffer(plan.bytes, storage, "caustic map: beam lists")?;
         let beam_draws = buffer(
-            (MAX_OBJECTS * MAX_PLANES as usize * 16) as u64,
+            (2 * MAX_OBJECTS * MAX_PLANES as usize * 16) as u64,
             storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
             "caustic map: beam draws",
         )?;
@@ -123,15 +132,22 @@ impl Planes {
         } else {
             "caustic_discard.frag"
         };
-        let (vs, fs) = (layout.spirv("caustic.vert"), layout.spirv(fragment));
-        let mut desc =
-            GraphicsPipelineDesc::new("caustic map: pipeline", &vs, &fs, render_pass, set.pipeline);
-        desc.blend = Blend::Additive;
-        desc.stencil_equal = stencil;
-        desc.depth_test = stencil;
-        desc.depth_compare = vk::CompareOp::NOT_EQUAL;
-        let draw = ctx.create_graphics_pipeline(&desc)?;
-        let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
+        let fs = layout.spirv(fragment);
+        let draw = |vertex: &str, name: &str| -> vk::Result<_> {
+            let vs = layout.spirv(vertex);
+            let mut desc = GraphicsPipelineDesc::new(name, &vs, &fs, render_pass, set.pipeline);
+            desc.blend = Blend::Additive;
+            desc.stencil_equal = stencil;
+            desc.depth_test = stencil;
+            desc.depth_compare = vk::CompareOp::NOT_EQUAL;
+            let pipeline = ctx.create_graphics_pipeline(&desc)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
+        let draw_clipped = draw(
+            "caustic_clipped.vert",
+            "caustic map: clipped beams pipeline",
+        )?;
+        let draw = draw("caustic.vert", "caustic map: pipeline")?;
         let compute = |shader: &str, name: &str| -> vk::Result<_> {
             let pipeline =
                 ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
@@ -143,6 +159,7 @@ impl Planes {
             tiles: tiles.keep(),
             beams: beams.keep(),
             draw: draw.keep(),
+            draw_clipped: draw_clipped.keep(),
             slab_tiles: slab_tiles.keep(),
             beam_lists: beam_lists.keep(),
             beam_draws: beam_draws.keep(),
@@ -179,12 +196,15 @@ impl Planes {
                 for from in (first..end).step_by(PLANE_BATCH as usize) {
                     let to = (from + PLANE_BATCH).min(end) - 1;
                     f.begin(&format!("{object}: planes {from}-{to}"), f.info.fine);
-                    for k in from..=to {
-                        f.bind_with(&self.set, self.draw, [o as u32, k, first, capacity]);
-                        if self.stencil {
-                            f.rec.set_stencil_reference(k);
+                    for (pipeline, clipped) in [(self.draw, false), (self.draw_clipped, true)] {
+                        for k in from..=to {
+                            f.bind_with(&self.set, pipeline, [o as u32, k, first, capacity]);
+                            if self.stencil {
+                                f.rec.set_stencil_reference(k);
+                            }
+                            f.rec
+                                .draw_indirect(&self.beam_draws, draw_offset(o, k, clipped));
                         }
-                        f.rec.draw_indirect(&self.beam_draws, draw_offset(o, k));
                     }
                     f.end();
                 }
@@ -263,6 +283,7 @@ impl Planes {
     }
 
     pub(super) fn destroy(self, ctx: &Context) {
+        ctx.destroy_pipeline(self.draw_clipped);
         ctx.destroy_pipeline(self.draw);
         ctx.destroy_pipeline(self.beams);
         ctx.destroy_pipeline(self.tiles);

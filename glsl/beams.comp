@@ -67,6 +67,59 @@ void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint f
     last = min(last, uint(k_hi));
 }
 
+// Narrows the planes [first, last) to those where the beam's intersection triangle may
+// touch object f's textures: lands_on_slab refuses a triangle whose texel coordinates all
+// lie more than a texel beyond one side of the texture. Along each corner ray they are
+// linear in the depth, so for each side the depths where all three lie beyond it are
+// one interval; the planes from the first to the last outside all four are kept (a gap
+// between two intervals is walked). With a margin of two texels, so that rounding
+// cannot take away a plane that lands_on_slab would accept.
+void narrow_to_texture(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint first, inout uint last) {
+    if (first >= last) return;
+    float margin = 2.0 / float(frame.counts.w);
+    // Corner i's texel coordinates at depth z: a[i] + b[i] z.
+    vec2 a[3], b[3];
+    for (int i = 0; i < 3; ++i) {
+        float tv = dot(t[i], f.v.xyz);
+        if (abs(tv) < 1e-6) return;
+        float s0 = (f.v.w - dot(p[i], f.v.xyz)) / tv;
+        a[i] = to_texture(f, p[i] + s0 * t[i]).xy;
+        b[i] = to_texture(f, p[i] + (s0 + f.extent.z / tv) * t[i]).xy - a[i];
+    }
+    // Side j: coordinate j / 2 below -margin (j even) or above 1 + margin (j odd).
+    vec2 beyond[4];
+    for (int j = 0; j < 4; ++j) {
+        int c = j / 2;
+        float sgn = (j & 1) != 0 ? 1.0 : -1.0;
+        float edge = (j & 1) != 0 ? 1.0 + margin : -margin;
+        vec2 z = vec2(-1e30, 1e30);
+        for (int i = 0; i < 3; ++i) {
+            // Beyond where d + w z > 0.
+            float d = sgn * (a[i][c] - edge), w = sgn * b[i][c];
+            if (w > 0.0) z.x = max(z.x, -d / w);
+            else if (w < 0.0) z.y = min(z.y, -d / w);
+            else if (!(d > 0.0)) z = vec2(1e30, -1e30);
+        }
+        beyond[j] = z;
+    }
+    // Plane k lies at z_k = (k + 1/2) / n.
+    float lo = (float(first) + 0.5) / float(n), hi = (float(last) - 0.5) / float(n);
+    for (int pass = 0; pass < 4; ++pass) {
+        for (int j = 0; j < 4; ++j) {
+            if (lo > beyond[j].x && lo < beyond[j].y) lo = beyond[j].y;
+            if (hi > beyond[j].x && hi < beyond[j].y) hi = beyond[j].x;
+        }
+    }
+    if (!(lo <= hi)) {
+        last = first;
+        return;
+    }
+    // Back to planes, with a thousandth of a plane to spare: an end not moved is a
+    // plane's own depth, which rounding may put just past it.
+    first = max(first, uint(clamp(ceil(lo * float(n) - 0.5 - 1e-3), 0.0, float(n))));
+    last = min(last, uint(clamp(floor(hi * float(n) - 0.5 + 1e-3) + 1.0, 0.0, float(n))));
+}
+
 void main() {
     uint tri = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
         + gl_GlobalInvocationID.x;
@@ -91,7 +144,10 @@ void main() {
     for (uint o = 0u; o < frame.counts.y; ++o) {
         ObjectFrame f = objects[o];
         uint from = first, to = last;
-        if (!full_walk()) narrow_to_surface(f, p, t, n, from, to);
+        if (!full_walk()) {
+            narrow_to_surface(f, p, t, n, from, to);
+            narrow_to_texture(f, p, t, n, from, to);
+        }
         for (uint k = from; k < to; ++k) {
             vec3 q[3];
             float s[3];

@@ -99,9 +99,9 @@ void main() {
 #ifdef FITTED_PLANES
     uint i = uint(gl_VertexIndex) / 3u;
 #ifdef CLIPPED_BEAMS
-    uvec2 listed = fitted_beams[(o + 1u) * pc.indices.w - 1u - i];
+    uvec2 listed = fitted_beams[fitted_list_side(o, true, pc.indices.w) + i];
 #else
-    uvec2 listed = fitted_beams[o * pc.indices.w + i];
+    uvec2 listed = fitted_beams[fitted_list_side(o, false, pc.indices.w) + i];
 #endif
     uint entry = listed.x;
     uint slot = listed.y & 0xffffu & ~LEAF_ON_SURFACE, layer = listed.y >> 16;

@@ -149,10 +149,10 @@ const uint NODE_LEAF = 2u;   // a fitted plane: its texels' beams are drawn on i
 readonly
 #endif
 layout(set = PASS_SET, binding = BINDING_PLANE_NODES, std430) buffer PlaneNodes { PlaneNode nodes[]; };
-// Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) in
-// capacity (pc.indices.w) entries from o * capacity: those met wholly below the water
-// from the start up, the others from the end down (as beam lists hold them, see
-// clipped_list_entry); and the indirect draws of the two sides, at o and MAX_OBJECTS + o.
+// Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) on the
+// two sides of its list, capacity (pc.indices.w) entries each (fitted_list_side): those
+// met wholly below the water, and the clipped ones (see clipped_list_entry); and the
+// indirect draws of the two sides, at o and MAX_OBJECTS + o.
 layout(set = PASS_SET, binding = BINDING_FITTED_BEAMS, std430) BEAM_ACCESS buffer FittedBeams { uvec2 fitted_beams[]; };
 layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffer FittedDraws { uvec4 fitted_draws[]; };
 // Per object: x leaves, y the worst leaf's error in texels (float bits), z beams listed,
@@ -175,6 +175,11 @@ layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats 
     vec4 leaf_planes[MAX_PLANE_BUDGET * FIT_MAX_LAYERS];
     uint fitted_leaves[];
 };
+// Where side `clipped` of object o's fitted beam list starts.
+uint fitted_list_side(uint o, bool clipped, uint capacity) {
+    return (2u * o + (clipped ? 1u : 0u)) * capacity;
+}
+
 // In a listed beam's leaf (fitted_beams[].y: slot, layer << 16), where the leaf's plane
 // is its fitted plane on the surface, not one across v_r of a sliced leaf.
 const uint LEAF_ON_SURFACE = 0x8000u;

@@ -318,11 +318,10 @@ void main() {
     uint o = gl_GlobalInvocationID.x;
     if (o >= frame.counts.y) return;
     uint capacity = pc.indices.w;
-    // fitted_beams.comp counted the two sides of the list in z and w; they meet where
-    // it overflowed, and the entries both sides wrote are drawn by neither.
+    // fitted_beams.comp counted the two sides of the list in z and w.
     uint whole = plane_stats[o].z, clipped = plane_stats[o].w;
-    uint kept_whole = min(whole, capacity - min(clipped, capacity));
-    uint kept_clipped = min(clipped, capacity - min(whole, capacity));
+    uint kept_whole = min(whole, capacity);
+    uint kept_clipped = min(clipped, capacity);
     fitted_draws[o] = uvec4(3u * kept_whole, 1u, 0u, 0u);
     fitted_draws[MAX_OBJECTS + o] = uvec4(3u * kept_clipped, 1u, 0u, 0u);
     plane_stats[o].zw = uvec2(whole + clipped, whole + clipped - kept_whole - kept_clipped);

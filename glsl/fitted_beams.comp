@@ -196,18 +196,14 @@ void main() {
             if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
             // The leaf's slot, and its layer in the high half.
             uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
-            // Beams met wholly below the water from the list's start (counted in z), the
-            // others from its end (in w), for the draws of the two (caustic.vert).
-            if (min(min(s[0], s[1]), s[2]) >= 0.0) {
-                uint slot = atomicAdd(plane_stats[o].z, 1u);
-                if (slot < capacity) fitted_beams[o * capacity + slot] = uvec2(tri, leaf);
-            } else {
-                uint slot = atomicAdd(plane_stats[o].w, entries);
-                uint end = o * capacity + capacity - 1u;
-                if (slot < capacity) fitted_beams[end - slot] = uvec2(tri, leaf);
-                if (entries == 2u && slot + 1u < capacity)
-                    fitted_beams[end - slot - 1u] = uvec2(tri | CLIPPED_HALF, leaf);
-            }
+            // Beams met wholly below the water on one side of the list (counted in z),
+            // the others on the other (in w), for the draws of the two (caustic.vert).
+            bool whole = min(min(s[0], s[1]), s[2]) >= 0.0;
+            uint slot = whole ? atomicAdd(plane_stats[o].z, 1u) : atomicAdd(plane_stats[o].w, entries);
+            uint side = fitted_list_side(o, !whole, capacity);
+            if (slot < capacity) fitted_beams[side + slot] = uvec2(tri, leaf);
+            if (entries == 2u && slot + 1u < capacity)
+                fitted_beams[side + slot + 1u] = uvec2(tri | CLIPPED_HALF, leaf);
         }
     }
 }

@@ -503,3 +503,75 @@ direction = [-0.4, 1.0]
     }
     common::assert_no_validation_errors(&ctx);
 }
+
+/// An object's fitted beam list with too little room: each of its two sides (the beams
+/// wholly below the water, the clipped ones) keeps what it has room for (`FIT_DRAWS` in
+/// `glsl/fit_planes.comp`). What is drawn is then a part of what a list with room draws:
+/// no texel takes more light than there, every beam left out is counted as dropped, and
+/// the list keeps its room's worth at least.
+#[test]
+fn an_overfull_fitted_list_draws_no_beam_it_does_not_hold() {
+    let scene = Scene::default_scene().unwrap();
+    let settings = Settings {
+        texture_size: 256,
+        size: [64, 64],
+        water_grid: 8,
+        ..Settings::default()
+    }
+    .with_planes(Planes::Auto, PlaneChoice::default());
+    let planes_and_maps = |ctx: &caustics::vk::Context| {
+        let mut renderer = Renderer::new(ctx, &scene, settings).expect("renderer");
+        renderer.render(ctx, &scene, 1.0).expect("frame");
+        let planes = renderer
+            .fitted_planes(ctx)
+            .expect("fitted planes")
+            .expect("read back");
+        let maps = caustics::output::read_object_maps(ctx, &renderer).expect("maps");
+        renderer.destroy(ctx);
+        common::assert_no_validation_errors(ctx);
+        (planes, maps)
+    };
+    let roomy = common::context();
+    let (roomy_planes, roomy_maps) = planes_and_maps(&roomy);
+    // Room for one entry per water triangle on each side of every object's list: the
+    // coarse grid's wide beams land on many of the teapot's leaves.
+    let room = settings.water_triangles();
+    let mut tight = common::context();
+    tight.info.limits.max_storage_buffer_range = 2 * roomy_maps.len() as u64 * room * 8;
+    let (tight_planes, tight_maps) = planes_and_maps(&tight);
+    let mut dropped = 0;
+    for (r, t) in roomy_planes.iter().zip(&tight_planes) {
+        println!(
+            "{}: {} beams listed with room; {} kept, {} dropped without",
+            r.object, r.beams, t.beams, t.dropped
+        );
+        assert_eq!(r.dropped, 0, "{}: dropped with room", r.object);
+        assert_eq!(
+            t.beams + t.dropped,
+            r.beams,
+            "{}: beams lost count",
+            r.object
+        );
+        assert!(
+            t.beams as u64 >= (r.beams as u64).min(room),
+            "{}: {} of {} beams kept",
+            r.object,
+            t.beams,
+            r.beams
+        );
+        dropped += t.dropped;
+    }
+    assert!(dropped > 0, "the tight lists must overflow");
+    for (r, t) in roomy_maps.iter().zip(&tight_maps) {
+        let peak = r.caustic.iter().map(|c| c[0]).fold(0.0f32, f32::max);
+        for (i, (a, b)) in r.caustic.iter().zip(&t.caustic).enumerate() {
+            assert!(
+                b[0] <= a[0] * (1.0 + 1e-4) + 1e-5 * peak,
+                "{}: texel {i} takes {} without room, {} with",
+                r.name,
+                b[0],
+                a[0]
+            );
+        }
+    }
+}

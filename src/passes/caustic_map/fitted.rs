@@ -200,8 +200,10 @@ pub(super) fn plan(
     // plane (twice, clipped), up to 64k entries.
     let budget = settings.fitted.unwrap_or_default().budget as u64;
     let wide = (triangles * 2 * budget).min(1 << 16);
+    // Each object's list has two sides of that room: the beams met wholly below the water,
+    // and the clipped ones (`glsl/caustic.vert`).
     let per_object =
-        (cap / objects / ENTRY_BYTES).min((triangles * ENTRIES_PER_TRIANGLE).max(wide));
+        (cap / objects / ENTRY_BYTES / 2).min((triangles * ENTRIES_PER_TRIANGLE).max(wide));
     anyhow::ensure!(
         per_object >= triangles,
         "the fitted planes' beam lists ({triangles} water triangles x {objects} objects) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
@@ -212,7 +214,7 @@ pub(super) fn plan(
     Ok(BufferPlan {
         planes_per_batch: settings.planes,
         objects_per_batch: objects as u32,
-        bytes: objects * per_object * ENTRY_BYTES,
+        bytes: 2 * objects * per_object * ENTRY_BYTES,
     })
 }
 
@@ -233,7 +235,7 @@ pub(super) struct FittedPlanes {
     /// Per object, its quadtree of planes (`FIT_NODES` nodes).
     nodes: Buffer,
     /// Per object, the listed (water triangle, leaf) pairs: those met wholly below the
-    /// water from the start of its list, the others from its end.
+    /// water, then (`capacity` entries on) the clipped ones.
     beams: Buffer,
     /// Per object, the indirect draws of its list's two sides.
     draws: Buffer,
@@ -345,7 +347,7 @@ impl FittedPlanes {
             draws: draws.keep(),
             stats: stats.keep(),
             set: set.keep(),
-            capacity: (plan.bytes / objects.max(1) / ENTRY_BYTES) as u32,
+            capacity: (plan.bytes / objects.max(1) / ENTRY_BYTES / 2) as u32,
             choice,
             plan,
         })

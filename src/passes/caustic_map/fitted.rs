@@ -207,7 +207,7 @@ pub(super) fn plan(
     anyhow::ensure!(
         per_object >= triangles,
         "the fitted planes' beam lists ({triangles} water triangles x {objects} objects) need {} MiB, more than the {} MiB this device's storage buffers may hold (maxStorageBufferRange {} MiB): lower --water-grid",
-        (objects * triangles * ENTRY_BYTES) >> 20,
+        (2 * objects * triangles * ENTRY_BYTES) >> 20,
         cap >> 20,
         limits.max_storage_buffer_range >> 20
     );

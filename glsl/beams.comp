@@ -15,6 +15,21 @@
 
 layout(local_size_x = 64) in;
 
+// Where each corner ray meets object f's depths z' = 0 and 1: its texture points there,
+// q0[i] and q1[i], which both narrowings below read. False where a ray runs along the
+// planes (nothing is narrowed then).
+bool rays_through_box(ObjectFrame f, vec3 p[3], vec3 t[3], out vec3 q0[3], out vec3 q1[3]) {
+    for (int i = 0; i < 3; ++i) {
+        float tv = dot(t[i], f.v.xyz);
+        if (abs(tv) < 1e-6) return false;
+        float s0 = (f.v.w - dot(p[i], f.v.xyz)) / tv;
+        float s1 = s0 + f.extent.z / tv;
+        q0[i] = to_texture(f, p[i] + s0 * t[i]);
+        q1[i] = to_texture(f, p[i] + s1 * t[i]);
+    }
+    return true;
+}
+
 // For a flat object (every surface under the water in the plane f.plane), narrows the
 // planes [first, last) to those whose slab the beam can share with that surface. Along
 // corner ray i, g_i(z) = (the surface's depth under the ray's point at depth z) - z is
@@ -23,7 +38,7 @@ layout(local_size_x = 64) in;
 // Where every g_i falls the same way (w_i of one sign), that holds only within half a
 // slab (in g) of some ray's crossing, widened below. Left as it is for a surface or a
 // ray along the planes, or rays that approach the surface from both sides.
-void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint first, inout uint last) {
+void narrow_to_surface(ObjectFrame f, vec3 q0[3], vec3 q1[3], uint n, inout uint first, inout uint last) {
     vec3 nrm = f.plane.xyz;
     float nv = dot(nrm, f.v.xyz);
     if (dot(nrm, nrm) < 0.5 || abs(nv) < 1e-3) return;
@@ -43,15 +58,8 @@ void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint f
     float zlo = 1e30, zhi = -1e30;
     float falls = 0.0;
     for (int i = 0; i < 3; ++i) {
-        float tv = dot(t[i], f.v.xyz);
-        if (abs(tv) < 1e-6) return;
-        // The ray's texture points at depths 0 and 1.
-        float s0 = (f.v.w - dot(p[i], f.v.xyz)) / tv;
-        float s1 = s0 + f.extent.z / tv;
-        vec3 q0 = to_texture(f, p[i] + s0 * t[i]);
-        vec3 q1 = to_texture(f, p[i] + s1 * t[i]);
-        float g0 = c0 + cx * q0.x + cy * q0.y;
-        float w = c0 + cx * q1.x + cy * q1.y - 1.0 - g0;
+        float g0 = c0 + cx * q0[i].x + cy * q0[i].y;
+        float w = c0 + cx * q1[i].x + cy * q1[i].y - 1.0 - g0;
         if (abs(w) < 1e-6) return;
         if (falls != 0.0 && sign(w) != falls) return;
         falls = sign(w);
@@ -68,23 +76,20 @@ void narrow_to_surface(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint f
 }
 
 // Narrows the planes [first, last) to those where the beam's intersection triangle may
-// touch object f's textures: lands_on_slab refuses a triangle whose texel coordinates all
+// touch the object's textures: lands_on_slab refuses a triangle whose texel coordinates all
 // lie more than a texel beyond one side of the texture. Along each corner ray they are
 // linear in the depth, so for each side the depths where all three lie beyond it are
 // one interval; the planes from the first to the last outside all four are kept (a gap
 // between two intervals is walked). With a margin of two texels, so that rounding
 // cannot take away a plane that lands_on_slab would accept.
-void narrow_to_texture(ObjectFrame f, vec3 p[3], vec3 t[3], uint n, inout uint first, inout uint last) {
+void narrow_to_texture(vec3 q0[3], vec3 q1[3], uint n, inout uint first, inout uint last) {
     if (first >= last) return;
     float margin = 2.0 / float(frame.counts.w);
     // Corner i's texel coordinates at depth z: a[i] + b[i] z.
     vec2 a[3], b[3];
     for (int i = 0; i < 3; ++i) {
-        float tv = dot(t[i], f.v.xyz);
-        if (abs(tv) < 1e-6) return;
-        float s0 = (f.v.w - dot(p[i], f.v.xyz)) / tv;
-        a[i] = to_texture(f, p[i] + s0 * t[i]).xy;
-        b[i] = to_texture(f, p[i] + (s0 + f.extent.z / tv) * t[i]).xy - a[i];
+        a[i] = q0[i].xy;
+        b[i] = q1[i].xy - q0[i].xy;
     }
     // Side j: coordinate j / 2 below -margin (j even) or above 1 + margin (j odd).
     vec2 beyond[4];
@@ -144,9 +149,10 @@ void main() {
     for (uint o = 0u; o < frame.counts.y; ++o) {
         ObjectFrame f = objects[o];
         uint from = first, to = last;
-        if (!full_walk()) {
-            narrow_to_surface(f, p, t, n, from, to);
-            narrow_to_texture(f, p, t, n, from, to);
+        vec3 q0[3], q1[3];
+        if (!full_walk() && rays_through_box(f, p, t, q0, q1)) {
+            narrow_to_surface(f, q0, q1, n, from, to);
+            narrow_to_texture(q0, q1, n, from, to);
         }
         for (uint k = from; k < to; ++k) {
             vec3 q[3];
@@ -157,7 +163,7 @@ void main() {
             if (entries == 0u) continue;
             vec2 t0 = to_texture(f, q[0]).xy, t1 = to_texture(f, q[1]).xy, t2 = to_texture(f, q[2]).xy;
             if (!lands_on_slab(o, k, t0, t1, t2)) continue;
-            bool whole = min(min(s[0], s[1]), s[2]) >= 0.0;
+            bool whole = wholly_below(s);
             uint slot = atomicAdd(beam_draws[beam_draw(o, k, !whole)].x, 3u * entries) / 3u;
             if (whole) {
                 beam_lists[beam_list_start(o, k, first, capacity) + slot] = tri;

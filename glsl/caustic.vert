@@ -55,13 +55,7 @@ uint clip_at_water(float s[3], vec2 tex[3], float ic[3], float irr[3], out vec2 
 }
 
 // Paper eq. 3 at corner `corner` of the intersection triangle q of a beam (edge rays t,
-// flux) that the plane meets below the water (s >= 0). False where nothing is drawn.
-bool below_water(ObjectFrame f, vec3 t[3], float flux, vec3 q[3], float s[3], uint corner,
-                 bool on_surface, vec3 normal, out vec2 tex) {
-    return caustic_corner(f, t, flux, q, s, corner, on_surface, normal, tex, intensity, plane_irradiance);
-}
-
-// The same for a beam the plane meets partly above the water: eq. 3 at all three corners
+// flux) that the plane meets partly above the water: eq. 3 at all three corners
 // without absorption (s = 0), then the part below, absorbed corner by corner; the listed
 // entry `entry` is the first triangle of its fan (0, 1, 2), or with CLIPPED_HALF the second
 // (0, 2, 3). A beam under a texel there (its one-texel splat) is left out: it lights the
@@ -141,7 +135,7 @@ void main() {
 #ifdef CLIPPED_BEAMS
     if (!partly_above_water(f, t, flux, q, s, corner, ON_SURFACE, normal, entry, tex)) return;
 #else
-    if (!below_water(f, t, flux, q, s, corner, ON_SURFACE, normal, tex)) return;
+    if (!caustic_corner(f, t, flux, q, s, corner, ON_SURFACE, normal, tex, intensity, plane_irradiance)) return;
 #endif
 #ifdef FITTED_PLANES
     gl_Position = vec4(2.0 * tex - 1.0, key, 1.0);

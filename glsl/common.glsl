@@ -549,6 +549,10 @@ uint clipped_triangles(float s[3]) {
     return below == 2u ? 2u : min(below, 1u);
 }
 
+// Whether the plane meets the beam wholly below the water (s >= 0 at every corner): its
+// list entry goes on the side caustic.vert draws, the others on the clipped side.
+bool wholly_below(float s[3]) { return min(min(s[0], s[1]), s[2]) >= 0.0; }
+
 // The area of one texel of object f's textures, across v_r.
 float texel_area(ObjectFrame f) {
     return f.extent.x * f.extent.y / float(frame.counts.w * frame.counts.w);

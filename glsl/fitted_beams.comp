@@ -198,7 +198,7 @@ void main() {
             uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
             // Beams met wholly below the water on one side of the list (counted in z),
             // the others on the other (in w), for the draws of the two (caustic.vert).
-            bool whole = min(min(s[0], s[1]), s[2]) >= 0.0;
+            bool whole = wholly_below(s);
             uint slot = whole ? atomicAdd(plane_stats[o].z, 1u) : atomicAdd(plane_stats[o].w, entries);
             uint side = fitted_list_side(o, !whole, capacity);
             if (slot < capacity) fitted_beams[side + slot] = uvec2(tri, leaf);

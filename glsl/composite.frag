@@ -1,6 +1,6 @@
 #version 450
 // Composite, step 3 (paper eq. 4): I_o = I_c * I_d + I_a, with I_d = albedo * cos and
-// I_a = albedo * ambient, in units of E0. With caustics off, I_c is that of flat water
+// I_a = albedo * ambient, in units of E0. With caustics off (`UNIFORM_LIGHT`), I_c is that of flat water
 // lit evenly: E0 |L.y| T / |t_mean.y|, T the Fresnel transmittance at the sun's angle (no
 // absorption), so that the picture keeps its brightness without the caustic pattern,
 // and with shadows on only where the refracted sun reaches (the visibility map).
@@ -24,20 +24,21 @@ void main() {
     shaded = vec4(ic * d.rgb, 1.0);
     return;
 #endif
-    if (!caustics_on()) {
-        float cos_l = abs(frame.light.y);
-        float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;
-        ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
-        if (shadows_on()) ic *= visibility_at(o, texel);
-    }
+    // Caustics off is a variant of its own (`UNIFORM_LIGHT`): lavapipe runs both sides
+    // of a branch, and this side is a tenth of the composite's time.
     vec3 colour = vec3(1.0);
-    if (caustics_on()) {
-        float size = float(frame.counts.w);
-        float z = texelFetch(depth_textures[o], texel, 0).r;
-        vec3 p = from_texture(objects[o], vec3((vec2(texel) + 0.5) / size, min(z, 1.0)));
-        float path = max(-p.y, 0.0) / max(abs(frame.t_mean.y), 1e-3);
-        colour = exp(-(frame.absorption.rgb - frame.water.y) * path);
-    }
+#ifdef UNIFORM_LIGHT
+    float cos_l = abs(frame.light.y);
+    float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;
+    ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
+    if (shadows_on()) ic *= visibility_at(o, texel);
+#else
+    float size = float(frame.counts.w);
+    float z = texelFetch(depth_textures[o], texel, 0).r;
+    vec3 p = from_texture(objects[o], vec3((vec2(texel) + 0.5) / size, min(z, 1.0)));
+    float path = max(-p.y, 0.0) / max(abs(frame.t_mean.y), 1e-3);
+    colour = exp(-(frame.absorption.rgb - frame.water.y) * path);
+#endif
     vec3 i_d = d.rgb * d.a;
     vec3 i_a = d.rgb * frame.t_mean.w * frame.light.w;
     shaded = vec4(ic * colour * i_d + i_a, 1.0);

@@ -18,6 +18,8 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("caustic.frag", &["FITTED_PLANES"], "caustic_fitted.frag"),
     ("fullscreen.vert", &[], "fullscreen.vert"),
     ("composite.frag", &[], "composite.frag"),
+    // Caustics off: every texel lit as under flat water.
+    ("composite.frag", &["UNIFORM_LIGHT"], "composite_uniform.frag"),
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
     ("water_surface.frag", &[], "water_surface.frag"),

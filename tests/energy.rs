@@ -14,7 +14,7 @@
 mod common;
 
 use caustics::optics::{self, Beam};
-use caustics::passes::{Method, Settings};
+use caustics::passes::{Method, Settings, Toggles};
 use caustics::scene::Scene;
 use glam::Vec3;
 
@@ -190,5 +190,55 @@ fn check_analytic(method: Method, planes: u32) {
     assert!(
         ((mean - analytic as f64) / analytic as f64).abs() < 0.01,
         "I_c {mean} differs from the analytic E0 |L.y| / |t.y| exp(-K s) = {analytic}"
+    );
+}
+
+/// Caustics off (the composite's own pipeline, `composite_uniform.frag`) lights the
+/// floor under focusing waves as flat water lights it with caustics on: the same shaded
+/// texels, without the waves' pattern. Checked inside the flat water's lit footprint,
+/// where its caustic map is within 1% of the analytic irradiance (above), to two steps
+/// of the shaded map's half floats (measured: equal); water that absorbs nothing, since
+/// caustics off leaves absorption out.
+#[test]
+fn caustics_off_lights_the_floor_as_flat_water_does() {
+    let ctx = common::context();
+    let settings = settings(Method::Planes, 1);
+    let flat = common::render(&ctx, &common::floor_scene("", 0.0), settings, 0.0);
+    let off = Toggles {
+        caustics: false,
+        ..Toggles::default()
+    };
+    let waves = common::floor_scene(common::FOCUSING_WAVES, 0.0);
+    let uniform = common::render_with(&ctx, &waves, settings, 0.0, off);
+    let (flat, uniform) = (common::map(&flat, "floor"), common::map(&uniform, "floor"));
+    let n = flat.size as usize;
+    let peak = flat.caustic.iter().map(|c| c[0]).fold(0.0, f32::max);
+    let lit = |i: usize, j: usize| flat.caustic[j * n + i][0] > 0.5 * peak;
+    let (mut green, mut worst) = (Vec::new(), 0.0f32);
+    for j in 2..n - 2 {
+        for i in 2..n - 2 {
+            if !(lit(i, j) && lit(i - 2, j) && lit(i + 2, j) && lit(i, j - 2) && lit(i, j + 2)) {
+                continue;
+            }
+            let (a, b) = (flat.shaded[j * n + i], uniform.shaded[j * n + i]);
+            for c in 0..3 {
+                worst = worst.max((b[c] / a[c] - 1.0).abs());
+            }
+            green.push(b[1]);
+        }
+    }
+    let (mean, cv) = common::mean_and_cv(&green);
+    let inside = green.len();
+    println!(
+        "{inside} texels: caustics off within {worst:.1e} of flat water; I_o {mean:.5}, std/mean {cv:.1e}"
+    );
+    assert!(inside > 40_000, "lit footprint too small: {inside} texels");
+    assert!(
+        worst < 1e-3,
+        "caustics off differs from flat water by {worst}"
+    );
+    assert!(
+        cv < 1e-3,
+        "caustics off must light the floor evenly (std/mean {cv})"
     );
 }

@@ -15,7 +15,10 @@ use super::{FrameRecorder, GpuMesh, Layout};
 
 pub struct Composite {
     render_pass: vk::RenderPass,
+    /// Eq. 4 with the caustic map's `I_c`.
     pipeline: vk::Pipeline,
+    /// Caustics off: `I_c` of flat water, the same at every texel.
+    uniform_light: vk::Pipeline,
     /// Per object: the framebuffer over its shaded map.
     framebuffers: Vec<vk::Framebuffer>,
 }
@@ -38,35 +41,46 @@ impl Composite {
             "composite: render pass",
         )?;
         let render_pass = Guard::new(render_pass, |rp| ctx.destroy_render_pass(rp));
-        let (vs, fs) = (
-            layout.spirv("object_coverage.vert"),
-            layout.spirv("composite.frag"),
-        );
-        let mut desc = GraphicsPipelineDesc::new(
-            "composite: pipeline",
-            &vs,
-            &fs,
-            *render_pass,
-            layout.pipeline,
-        );
-        // The object textures' coverage: the same vertices, the same culling.
-        desc.vertex_input = Some(GpuMesh::POSITION_INPUT);
-        desc.cull = vk::CullModeFlags::BACK;
-        let pipeline = Guard::new(ctx.create_graphics_pipeline(&desc)?, |p| {
-            ctx.destroy_pipeline(p)
-        });
+        let vs = layout.spirv("object_coverage.vert");
+        let pipeline = |name: &str, fs: &str| -> vk::Result<_> {
+            let fs = layout.spirv(fs);
+            let mut desc = GraphicsPipelineDesc::new(name, &vs, &fs, *render_pass, layout.pipeline);
+            // The object textures' coverage: the same vertices, the same culling.
+            desc.vertex_input = Some(GpuMesh::POSITION_INPUT);
+            desc.cull = vk::CullModeFlags::BACK;
+            let pipeline = ctx.create_graphics_pipeline(&desc)?;
+            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+        };
+        let lit = pipeline("composite: pipeline", "composite.frag")?;
+        let uniform_light = pipeline(
+            "composite: uniform light pipeline",
+            "composite_uniform.frag",
+        )?;
         let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
             vec![m.shaded.view]
         })?;
         Ok(Self {
             render_pass: render_pass.keep(),
-            pipeline: pipeline.keep(),
+            pipeline: lit.keep(),
+            uniform_light: uniform_light.keep(),
             framebuffers,
         })
     }
 
-    /// Reads every object's diffuse and caustic maps, writes its shaded map.
-    pub fn record(&self, f: &mut FrameRecorder<'_>, meshes: &[GpuMesh], maps: &[GpuObjectMaps]) {
+    /// Reads every object's diffuse and caustic maps, writes its shaded map; with
+    /// `caustics` off, lights every texel as flat water would.
+    pub fn record(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        meshes: &[GpuMesh],
+        maps: &[GpuObjectMaps],
+        caustics: bool,
+    ) {
+        let pipeline = if caustics {
+            self.pipeline
+        } else {
+            self.uniform_light
+        };
         for (o, ((fb, mesh), m)) in self.framebuffers.iter().zip(meshes).zip(maps).enumerate() {
             f.begin(&format!("{}: {}", Self::NAME, m.name), f.info.fine);
             f.rec.begin_render_pass(
@@ -75,7 +89,7 @@ impl Composite {
                 m.extent(),
                 &[Clear::Colour([0.0, 0.0, 0.0, 1.0])],
             );
-            f.bind(self.pipeline, o as u32, 0);
+            f.bind(pipeline, o as u32, 0);
             f.rec.bind_mesh(&mesh.vertices, &mesh.indices);
             f.rec.draw_indexed(mesh.index_count);
             f.rec.end_render_pass();
@@ -87,6 +101,7 @@ impl Composite {
         for fb in self.framebuffers {
             ctx.destroy_framebuffer(fb);
         }
+        ctx.destroy_pipeline(self.uniform_light);
         ctx.destroy_pipeline(self.pipeline);
         ctx.destroy_render_pass(self.render_pass);
     }

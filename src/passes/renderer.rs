@@ -579,7 +579,8 @@ impl Renderer {
         f.end();
 
         f.begin(Composite::NAME, true);
-        self.composite.record(&mut f, &self.meshes, &self.maps);
+        self.composite
+            .record(&mut f, &self.meshes, &self.maps, self.toggles.caustics);
         f.end();
 
         // The mirror view depends on the eye, the sun and the objects only.

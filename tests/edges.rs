@@ -1,11 +1,15 @@
 //! The edges of the method and of the device: buffers split to fit the device's limits
-//! give the same caustic map, a scene with nothing under the water renders cleanly, and
-//! at a grazing sun the water takes in no more light than the sun delivers.
+//! give the same caustic map, a scene with nothing under the water renders cleanly, at
+//! a grazing sun the water takes in no more light than the sun delivers, and a grazing
+//! eye sees the water mesh's first crest.
 
 mod common;
 
-use caustics::passes::{FrameInputs, Method, PlaneChoice, Planes, Settings};
+use caustics::optics;
+use caustics::output;
+use caustics::passes::{FrameInputs, Method, PlaneChoice, Planes, Settings, Toggles};
 use caustics::scene::Scene;
+use glam::{DVec2, DVec3, Vec3};
 
 fn settings(method: Method, planes: u32) -> Settings {
     Settings {
@@ -257,4 +261,135 @@ fn a_plate_at_the_water_level_is_seen_whole() {
             "plate {depth} m down: {red} of {inside} samples show the plate"
         );
     }
+}
+
+/// Water only, under steep crossing waves (crests 9 cm high, 0.5 m apart), seen from an
+/// eye 30 cm above it, looking across: eye rays cross many of the grid's cells before
+/// they meet it, and crests hide the troughs behind them.
+fn grazing_eye_scene() -> Scene {
+    common::scene(
+        r#"
+[camera]
+eye = [0.0, 0.3, 1.4]
+target = [0.0, 0.0, -1.0]
+fov_y_deg = 40.0
+
+[light]
+direction = [0.3, -1.0, 0.2]
+
+[water]
+size = [2.0, 2.0]
+fresnel = true
+
+[[water.waves]]
+amplitude = 0.05
+wavelength = 0.5
+direction = [0.2, 1.0]
+
+[[water.waves]]
+amplitude = 0.04
+wavelength = 0.37
+direction = [1.0, -0.3]
+"#,
+    )
+}
+
+/// Distance along `d` from `e` to triangle `t`, if the ray meets it; the barycentric
+/// weights of its second and third corners.
+fn ray_triangle(e: DVec3, d: DVec3, t: [DVec3; 3]) -> Option<(f64, f64, f64)> {
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let h = d.cross(e2);
+    let det = e1.dot(h);
+    if det.abs() < 1e-18 {
+        return None;
+    }
+    let q = e - t[0];
+    let u = q.dot(h) / det;
+    let c = q.cross(e1);
+    let v = d.dot(c) / det;
+    let s = e2.dot(c) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && s >= 0.0).then_some((s, u, v))
+}
+
+/// The camera pass's water surface is the water mesh's: rasterised, its position and
+/// normal interpolated at each pixel's centre. With nothing under the water and no
+/// reflection, a pixel's colour says where its eye ray first meets the mesh: the water's
+/// colour mixed with the sky's by Fresnel's reflectance at the interpolated normal
+/// there, or the clear colour where it misses. Against the same rays met with every
+/// triangle on the CPU, from a grazing eye over steep waves, every pixel agrees to
+/// 2/255 but those whose ray passes within rounding of a crest's outline or the water's
+/// edge (at most one in 500; measured: 3 of 12 288).
+#[test]
+fn a_grazing_eye_sees_the_water_mesh_s_first_crest() {
+    let scene = grazing_eye_scene();
+    let settings = Settings {
+        size: [128, 96],
+        water_grid: 48,
+        ..settings(Method::Planes, 1)
+    };
+    let toggles = Toggles {
+        reflection: false,
+        ..Toggles::default()
+    };
+    let frame = common::render_with(&common::context(), &scene, settings, 0.5, toggles);
+    let [w, h] = settings.size;
+    let camera = scene.camera(w, h);
+    let inverse = (camera.proj * camera.view).as_dmat4().inverse();
+    let mesh = &frame.inputs.water;
+    let triangles: Vec<[u32; 3]> = mesh.indices.chunks(3).map(|t| [t[0], t[1], t[2]]).collect();
+    let d = &scene.desc;
+    let (deep, sky) = (
+        Vec3::from(d.water.deep),
+        Vec3::from(d.light.sky) * d.light.irradiance,
+    );
+    let (mut water, mut wrong, mut worst) = (0, 0, 0u8);
+    let mut clear = None;
+    for (x, y, pixel) in frame.image.enumerate_pixels() {
+        let ndc = DVec2::new(
+            2.0 * (x as f64 + 0.5) / w as f64 - 1.0,
+            2.0 * (y as f64 + 0.5) / h as f64 - 1.0,
+        );
+        let near = inverse.project_point3(ndc.extend(0.0));
+        let dir = inverse.project_point3(ndc.extend(1.0)) - near;
+        let p = |i: u32| mesh.positions[i as usize].as_dvec3();
+        let first = triangles
+            .iter()
+            .filter_map(|t| ray_triangle(near, dir, t.map(p)).map(|hit| (hit, t)))
+            .min_by(|a, b| a.0.0.total_cmp(&b.0.0));
+        let Some(((s, u, v), t)) = first else {
+            // Missed: the clear colour, the same at every such pixel.
+            if *clear.get_or_insert(pixel.0) != pixel.0 {
+                wrong += 1;
+            }
+            continue;
+        };
+        water += 1;
+        let n = t.map(|i| mesh.normals[i as usize].as_dvec3());
+        let normal = ((1.0 - u - v) * n[0] + u * n[1] + v * n[2]).normalize();
+        let i = (near + s * dir - camera.eye.as_dvec3()).normalize();
+        let r = optics::fresnel_reflectance(normal.dot(i).abs() as f32, d.water.eta);
+        let expected = output::srgb_image(1, 1, &[deep.lerp(sky, r)])
+            .get_pixel(0, 0)
+            .0;
+        let off = (0..3)
+            .map(|c| pixel.0[c].abs_diff(expected[c]))
+            .max()
+            .unwrap();
+        if off > 2 {
+            wrong += 1;
+        }
+        worst = worst.max(off);
+    }
+    let pixels = (w * h) as usize;
+    println!(
+        "{water} of {pixels} pixels see water; {wrong} differ from the CPU's rays (worst water pixel {worst}/255)"
+    );
+    assert!(
+        water > pixels / 3 && water < pixels,
+        "{water} of {pixels} pixels see water"
+    );
+    assert!(
+        wrong <= pixels / 500,
+        "{wrong} pixels differ from the mesh the CPU's rays meet"
+    );
 }

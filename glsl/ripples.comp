@@ -3,8 +3,8 @@
 // water vertex. Without APPLY: one step from the current field (pc.x: 0 = ripple_a,
 // 1 = ripple_b) into the other, which holds the previous field, plus an optional
 // Gaussian impulse (pc.y = 1) at world (uintBitsToFloat(pc.z), uintBitsToFloat(pc.w)).
-// With APPLY: adds the field pc.x to the water vertices' heights and tilts their
-// normals by its slope.
+// With APPLY: adds the field pc.x (within RIPPLE_HEIGHT) to the water vertices' heights
+// and tilts their normals by its slope.
 #define WRITES_WATER_VERTICES
 #define WRITES_RIPPLES
 #include "common.glsl"
@@ -53,7 +53,8 @@ void main() {
         ripple_a[i] = next;
     }
 #else
-    float h = field(cur, c, g);
+    // Within the heights the camera pass walks (`water_surface.comp`).
+    float h = clamp(field(cur, c, g), -RIPPLE_HEIGHT, RIPPLE_HEIGHT);
     float hx = (field(cur, c + ivec2(1, 0), g) - field(cur, c - ivec2(1, 0), g)) / (2.0 * cell.x);
     float hz = (field(cur, c + ivec2(0, 1), g) - field(cur, c - ivec2(0, 1), g)) / (2.0 * cell.y);
     vec4 p = water_vertices[2u * i];

@@ -1,7 +1,7 @@
 #version 450
-// Camera pass, refraction: at every pixel that sees water (once per pixel, from the
-// surface images the first step drew), the eye ray is refracted with the interpolated
-// normal and
+// Camera pass, refraction: at every pixel that sees water in front of what stands above
+// it (once per pixel, from the surface images the first step wrote, at the water's depth
+// against the depth buffer), the eye ray is refracted with the interpolated normal and
 // marched through every object's reference planes front to back; the first plane whose
 // slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
 // A flat object (the pool's floor and each of its walls) is met at its plane instead.
@@ -15,8 +15,8 @@
 #endif
 #include "common.glsl"
 
-// The water surface per pixel (`water_surface.frag`): world position (w: 1 where the
-// eye sees water) and normal.
+// The water surface per pixel (`water_surface.comp`): world position (w: its depth, 0
+// where the eye sees no water) and normal.
 layout(set = 0, binding = BINDING_WATER_SURFACE, rgba32f) uniform readonly image2D water_surface[2];
 layout(location = 0) out vec4 colour;
 
@@ -314,8 +314,10 @@ bool nearer(float s, uint o, float closest, uint nearest) {
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
     vec4 at = imageLoad(water_surface[0], pixel);
-    // Not water: what the first step drew there stands.
+    // Not water: what the first step drew there stands, as it does where the depth test
+    // finds it in front of the water.
     if (at.w == 0.0) discard;
+    gl_FragDepth = at.w;
     vec3 world = at.xyz;
     vec3 world_normal = imageLoad(water_surface[1], pixel).xyz;
 #ifdef FLOOR

@@ -62,6 +62,11 @@ pub const SUN_ANGULAR_RADIUS: f32 = 0.004_65;
 pub const REFLECTION_STEPS: u32 = 16;
 pub const REFLECTION_STEP_PIXELS: f32 = 3.0;
 
+/// Metres: the most a clicked ripple raises or lowers the water (`glsl/ripples.comp`
+/// keeps it within), so that the camera pass's walk over the water's heights
+/// (`glsl/water_surface.comp`) still spans the surface while ripples run.
+pub const RIPPLE_HEIGHT: f32 = 0.1;
+
 /// Pixels a side of a tile of the mirror view's nearest distances.
 pub const REFLECTION_TILE: u32 = 16;
 
@@ -108,8 +113,8 @@ pub mod binding {
     /// tiles it crosses meets nothing, and is not marched.
     pub const REFLECTION_TILES: u32 = 15;
     /// The water surface as the camera pass's first step leaves it per pixel: its
-    /// world position (w: 1 where the eye sees water) and its normal, as storage
-    /// images that the refraction step reads.
+    /// world position (w: its depth, 0 where the eye sees no water) and its normal, as
+    /// storage images that the refraction step reads.
     pub const WATER_SURFACE: u32 = 16;
     /// Each water triangle's beam (`Beam` in the shaders): its corners, refracted edge
     /// rays and flux, made once per frame for the caustic map's steps.
@@ -161,6 +166,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("SUN_ANGULAR_RADIUS".to_string(), float(SUN_ANGULAR_RADIUS)),
         ("REFLECTION_STEPS".to_string(), uint(REFLECTION_STEPS)),
         ("REFLECTION_TILE".to_string(), uint(REFLECTION_TILE)),
+        ("RIPPLE_HEIGHT".to_string(), float(RIPPLE_HEIGHT)),
         (
             "REFLECTION_STEP_PIXELS".to_string(),
             float(REFLECTION_STEP_PIXELS),

@@ -22,7 +22,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("composite.frag", &["UNIFORM_LIGHT"], "composite_uniform.frag"),
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
-    ("water_surface.frag", &[], "water_surface.frag"),
+    ("water_surface.comp", &[], "water_surface.comp"),
     ("water.frag", &[], "water.frag"),
     ("water.frag", &["NO_SUBGROUPS"], "water_no_subgroups.frag"),
     // The floor (`bench --floor`): each raster pass's fragment shader cut to the writes

@@ -119,11 +119,17 @@ fn capture_has_labelled_passes_with_draws() {
     assert_eq!(draws("reflection: above water, mirrored"), 6, "{json}");
     for step in [
         "camera pass: above water",
-        "camera pass: water surface",
         "camera pass: sky",
+        "camera pass: refraction",
     ] {
         assert!(draws(step) >= 1, "label \"{step}\" holds no draw:\n{json}");
     }
+    // The water surface the eye sees is met per pixel, in one dispatch.
+    let surface = labels
+        .iter()
+        .find(|l| l["name"] == "camera pass: water surface")
+        .unwrap_or_else(|| panic!("no water surface label:\n{json}"));
+    assert_eq!(surface["dispatches"].as_u64(), Some(1), "{json}");
     // Every draw of the frame is inside one of the pass labels.
     let total = summary["totals"]["draws"].as_u64().expect("total draws");
     let in_passes: u64 = passes.iter().map(|p| draws(p)).sum();

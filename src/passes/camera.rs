@@ -1,10 +1,11 @@
-//! Step 4 (paper 3.3, Fig. 5): the frame seen from the eye. Geometry above the water is
-//! drawn directly, and the water surface is drawn into two images, its world position
-//! and normal per pixel (`glsl/water_surface.frag`). Then, in a render pass of its own,
-//! each pixel that sees water refracts the eye ray and marches it through every
-//! object's reference planes (`glsl/water.frag`): once per pixel, not once per
-//! fragment of the water's many small triangles, which a rasteriser shades in blocks
-//! that the triangles' edges leave partly empty.
+//! Step 4 (paper 3.3, Fig. 5): the frame seen from the eye. A compute step meets each
+//! pixel's eye ray with the water mesh and writes the water surface it sees into two
+//! images, its world position (and depth) and normal (`glsl/water_surface.comp`):
+//! rasterising the mesh would set up each of its many small triangles, and shade them in
+//! blocks their edges leave partly empty. Geometry above the water is drawn directly.
+//! Then, in a render pass of its own, each pixel that sees water in front of that
+//! geometry (the depth test, at the water's depth) refracts the eye ray and marches it
+//! through every object's reference planes (`glsl/water.frag`).
 
 use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Guard, Image, ImageDesc,
@@ -15,7 +16,7 @@ use super::{FrameRecorder, GpuMesh, Layout};
 
 pub const FRAME_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
-/// The water surface's position and normal, as exact as the rasteriser interpolates them.
+/// The water surface's position (and depth) and normal, in full floats.
 const SURFACE_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Where the frame waits after the pass: ready to be copied out.
 pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
@@ -29,22 +30,25 @@ pub struct Overlays {
     pub debug_view: Option<DebugView>,
 }
 
-/// The water surface as the camera pass draws it: this frame's vertices and the
-/// shared indices.
+/// The water surface as the camera pass sees it: this frame's vertices and the shared
+/// indices (the wireframe draws them; the surface step reads the vertices as a grid).
 #[derive(Clone, Copy)]
 pub struct WaterMesh<'a> {
     pub vertices: &'a Buffer,
     pub indices: &'a Buffer,
     pub index_count: u32,
+    /// Clicked ripples move it this frame: its heights reach `RIPPLE_HEIGHT` beyond the
+    /// waves'.
+    pub rippled: bool,
 }
 
 pub struct CameraPass {
-    /// The eye's view: the frame, the water surface's two images and depth.
+    /// The eye's view above the water: the frame and its depth.
     render_pass: vk::RenderPass,
-    /// The refraction: the frame alone, loaded.
+    /// The refraction: the frame and the depth, loaded.
     refraction_pass: vk::RenderPass,
     direct: vk::Pipeline,
-    /// The water surface into its two images.
+    /// The water surface into its two images (compute).
     surface: vk::Pipeline,
     /// Per pixel that sees water: the refracted (and reflected) eye ray.
     refraction: vk::Pipeline,
@@ -66,32 +70,20 @@ impl CameraPass {
     pub const NAME: &str = "camera pass";
 
     pub fn new(ctx: &Context, layout: &Layout, size: [u32; 2]) -> vk::Result<Self> {
-        let surface_attachment = AttachmentDesc {
-            format: SURFACE_FORMAT,
-            clear: true,
-            store: true,
-            initial: vk::ImageLayout::UNDEFINED,
-            layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            // Where the refraction reads it, as a storage image.
-            final_layout: vk::ImageLayout::GENERAL,
-        };
         let render_pass = ctx.create_render_pass(
-            &[
-                AttachmentDesc {
-                    format: FRAME_FORMAT,
-                    clear: true,
-                    store: true,
-                    initial: vk::ImageLayout::UNDEFINED,
-                    layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                    final_layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                },
-                surface_attachment,
-                surface_attachment,
-            ],
+            &[AttachmentDesc {
+                format: FRAME_FORMAT,
+                clear: true,
+                store: true,
+                initial: vk::ImageLayout::UNDEFINED,
+                layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                final_layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            }],
             Some(AttachmentDesc {
                 format: DEPTH_FORMAT,
                 clear: true,
-                store: false,
+                // The refraction's depth test.
+                store: true,
                 initial: vk::ImageLayout::UNDEFINED,
                 layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
                 final_layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
@@ -108,7 +100,14 @@ impl CameraPass {
                 layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
                 final_layout: FRAME_LAYOUT,
             }],
-            None,
+            Some(AttachmentDesc {
+                format: DEPTH_FORMAT,
+                clear: false,
+                store: false,
+                initial: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                final_layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+            }),
             "camera pass: refraction render pass",
         )?;
         let refraction_pass = Guard::new(refraction_pass, |rp| ctx.destroy_render_pass(rp));
@@ -116,7 +115,7 @@ impl CameraPass {
             let pipeline = ctx.create_graphics_pipeline(desc)?;
             Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
         };
-        // The eye's view: the frame (attachment 0) and the water surface's images (1, 2).
+        // The eye's view above the water.
         let (dvs, dfs) = (layout.spirv("direct.vert"), layout.spirv("direct.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: above water",
@@ -128,26 +127,13 @@ impl CameraPass {
         desc.vertex_input = Some(GpuMesh::VERTEX_INPUT);
         desc.depth_test = true;
         desc.depth_write = true;
-        desc.colour_attachments = 3;
-        desc.colour_writes = 0b001;
         let direct = pipeline(&desc)?;
-        let (wvs, sfs) = (
-            layout.spirv("water.vert"),
-            layout.spirv("water_surface.frag"),
-        );
-        let mut desc = GraphicsPipelineDesc::new(
-            "camera pass: water surface",
-            &wvs,
-            &sfs,
-            *render_pass,
+        let surface = ctx.create_compute_pipeline(
+            &layout.spirv("water_surface.comp"),
             layout.pipeline,
-        );
-        desc.vertex_input = Some(super::WATER_VERTEX_INPUT);
-        desc.depth_test = true;
-        desc.depth_write = true;
-        desc.colour_attachments = 3;
-        desc.colour_writes = 0b110;
-        let surface = pipeline(&desc)?;
+            "camera pass: water surface",
+        )?;
+        let surface = Guard::new(surface, |p| ctx.destroy_pipeline(p));
         let (svs, sky_fs) = (layout.spirv("sky.vert"), layout.spirv("sky.frag"));
         let mut desc = GraphicsPipelineDesc::new(
             "camera pass: sky",
@@ -159,8 +145,6 @@ impl CameraPass {
         // At the far plane, where the depth buffer is still clear.
         desc.depth_test = true;
         desc.depth_compare = vk::CompareOp::LESS_OR_EQUAL;
-        desc.colour_attachments = 3;
-        desc.colour_writes = 0b001;
         let sky = pipeline(&desc)?;
 
         // The refraction and the overlays, over the frame alone.
@@ -172,15 +156,17 @@ impl CameraPass {
             "water_no_subgroups.frag"
         };
         let rfs = layout.spirv(water_fs);
-        let desc = GraphicsPipelineDesc::new(
+        let mut desc = GraphicsPipelineDesc::new(
             "camera pass: refraction",
             &fvs,
             &rfs,
             *refraction_pass,
             layout.pipeline,
         );
+        // At the water's depth (`gl_FragDepth`), in front of what was drawn above it.
+        desc.depth_test = true;
         let refraction = pipeline(&desc)?;
-        let wire_fs = layout.spirv("wireframe.frag");
+        let (wvs, wire_fs) = (layout.spirv("water.vert"), layout.spirv("wireframe.frag"));
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
                 "camera pass: water wireframe",
@@ -222,7 +208,7 @@ impl CameraPass {
         let surface_image = |name| {
             let colour = ImageDesc::colour(SURFACE_FORMAT, extent);
             let desc = ImageDesc {
-                usage: colour.usage | vk::ImageUsageFlags::STORAGE,
+                usage: vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
                 ..colour
             };
             image(desc, name)
@@ -232,14 +218,14 @@ impl CameraPass {
         let depth = image(ImageDesc::depth(DEPTH_FORMAT, extent), "camera depth")?;
         let framebuffer = ctx.create_framebuffer(
             *render_pass,
-            &[frame.view, position.view, normal.view, depth.view],
+            &[frame.view, depth.view],
             extent,
             "camera pass framebuffer",
         )?;
         let framebuffer = Guard::new(framebuffer, |fb| ctx.destroy_framebuffer(fb));
         let refraction_framebuffer = ctx.create_framebuffer(
             *refraction_pass,
-            &[frame.view],
+            &[frame.view, depth.view],
             extent,
             "camera pass: refraction framebuffer",
         )?;
@@ -267,9 +253,9 @@ impl CameraPass {
         self.wireframe.is_some()
     }
 
-    /// The eye's view: geometry above the water, the water surface into its images,
+    /// The eye's view: the water surface into its images, geometry above the water,
     /// then (`sky`) the sky where nothing else was drawn; then the refraction at every
-    /// pixel that sees water, and the overlays.
+    /// pixel that sees water in front of them, and the overlays.
     pub fn record(
         &self,
         f: &mut FrameRecorder<'_>,
@@ -282,16 +268,33 @@ impl CameraPass {
             wireframe,
             debug_view,
         } = overlays;
+        use vk::{AccessFlags as A, ImageLayout as L, PipelineStageFlags as S};
+        let extent = self.frame.extent();
+        f.begin(&format!("{}: water surface", Self::NAME), f.info.fine);
+        // Every pixel is written: last frame's surface, which the refraction read, goes.
+        for image in &self.surface_images {
+            f.rec.image_barrier(
+                image,
+                (L::UNDEFINED, L::GENERAL),
+                (S::FRAGMENT_SHADER, A::empty()),
+                (S::COMPUTE_SHADER, A::SHADER_WRITE),
+            );
+        }
+        f.bind_compute_indices(self.surface, [u32::from(water.rippled), 0, 0, 0]);
+        f.rec
+            .dispatch(extent.width.div_ceil(8), extent.height.div_ceil(8));
+        f.rec.memory_barrier(
+            S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::FRAGMENT_SHADER,
+            A::SHADER_READ,
+        );
+        f.end();
         f.rec.begin_render_pass(
             self.render_pass,
             self.framebuffer,
-            self.frame.extent(),
-            &[
-                Clear::Colour(f.info.sky),
-                Clear::Colour([0.0; 4]),
-                Clear::Colour([0.0; 4]),
-                Clear::DepthStencil(1.0, 0),
-            ],
+            extent,
+            &[Clear::Colour(f.info.sky), Clear::DepthStencil(1.0, 0)],
         );
         f.begin(&format!("{}: above water", Self::NAME), f.info.fine);
         for (o, mesh) in meshes.iter().enumerate() {
@@ -300,11 +303,6 @@ impl CameraPass {
             f.rec.draw_indexed(mesh.index_count);
         }
         f.end();
-        f.begin(&format!("{}: water surface", Self::NAME), f.info.fine);
-        f.bind(self.surface, 0, 0);
-        f.rec.bind_mesh(water.vertices, water.indices);
-        f.rec.draw_indexed(water.index_count);
-        f.end();
         if sky {
             f.begin(&format!("{}: sky", Self::NAME), f.info.fine);
             f.bind(self.sky, 0, 0);
@@ -312,12 +310,12 @@ impl CameraPass {
             f.end();
         }
         f.rec.end_render_pass();
-        // The render passes' external dependencies order the surface images' writes
-        // before the refraction's reads.
+        // The render passes' external dependencies order the depth buffer's writes
+        // before the refraction's depth test.
         f.rec.begin_render_pass(
             self.refraction_pass,
             self.refraction_framebuffer,
-            self.frame.extent(),
+            extent,
             &[],
         );
         f.begin(&format!("{}: refraction", Self::NAME), f.info.fine);

@@ -600,6 +600,7 @@ impl Renderer {
                 vertices: water_vertices,
                 indices: &self.water_indices,
                 index_count: self.water_index_count,
+                rippled: self.ripples.active(),
             },
             self.toggles.reflection,
             camera::Overlays {

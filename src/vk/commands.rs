@@ -183,6 +183,45 @@ impl<'a> Recorder<'a> {
         };
     }
 
+    /// A barrier over the whole of one colour image: `src` writes at `src_stage` become
+    /// visible to `dst` accesses at `dst_stage`, and the image goes from layout `old` to
+    /// `new` (from `UNDEFINED`, its contents are dropped).
+    pub fn image_barrier(
+        &self,
+        image: &super::Image,
+        (old, new): (vk::ImageLayout, vk::ImageLayout),
+        (src_stage, src): (vk::PipelineStageFlags, vk::AccessFlags),
+        (dst_stage, dst): (vk::PipelineStageFlags, vk::AccessFlags),
+    ) {
+        let barrier = [vk::ImageMemoryBarrier::default()
+            .src_access_mask(src)
+            .dst_access_mask(dst)
+            .old_layout(old)
+            .new_layout(new)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .image(image.raw)
+            .subresource_range(vk::ImageSubresourceRange {
+                aspect_mask: image.desc.aspect,
+                base_mip_level: 0,
+                level_count: 1,
+                base_array_layer: 0,
+                layer_count: 1,
+            })];
+        // SAFETY: an image barrier outside any render pass, over an image this device made.
+        unsafe {
+            self.ctx.device.cmd_pipeline_barrier(
+                self.cmd,
+                src_stage,
+                dst_stage,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &barrier,
+            )
+        };
+    }
+
     pub fn push_constants<T: bytemuck::Pod>(&self, layout: vk::PipelineLayout, value: &T) {
         // SAFETY: the layout's push-constant range covers `T` for both stages.
         unsafe {

@@ -166,21 +166,10 @@ impl<'a> Recorder<'a> {
         dst_stage: vk::PipelineStageFlags,
         dst: vk::AccessFlags,
     ) {
-        let barrier = [vk::MemoryBarrier::default()
+        let barrier = vk::MemoryBarrier::default()
             .src_access_mask(src)
-            .dst_access_mask(dst)];
-        // SAFETY: a global memory barrier outside any render pass.
-        unsafe {
-            self.ctx.device.cmd_pipeline_barrier(
-                self.cmd,
-                src_stage,
-                dst_stage,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
-            )
-        };
+            .dst_access_mask(dst);
+        self.pipeline_barrier(src_stage, dst_stage, &[barrier], &[]);
     }
 
     /// A barrier over the whole of one colour image: `src` writes at `src_stage` become
@@ -193,7 +182,7 @@ impl<'a> Recorder<'a> {
         (src_stage, src): (vk::PipelineStageFlags, vk::AccessFlags),
         (dst_stage, dst): (vk::PipelineStageFlags, vk::AccessFlags),
     ) {
-        let barrier = [vk::ImageMemoryBarrier::default()
+        let barrier = vk::ImageMemoryBarrier::default()
             .src_access_mask(src)
             .dst_access_mask(dst)
             .old_layout(old)
@@ -207,17 +196,28 @@ impl<'a> Recorder<'a> {
                 level_count: 1,
                 base_array_layer: 0,
                 layer_count: 1,
-            })];
-        // SAFETY: an image barrier outside any render pass, over an image this device made.
+            });
+        self.pipeline_barrier(src_stage, dst_stage, &[], &[barrier]);
+    }
+
+    fn pipeline_barrier(
+        &self,
+        src_stage: vk::PipelineStageFlags,
+        dst_stage: vk::PipelineStageFlags,
+        memory: &[vk::MemoryBarrier<'_>],
+        images: &[vk::ImageMemoryBarrier<'_>],
+    ) {
+        // SAFETY: outside any render pass; every image barrier names an image this
+        // device made, over its whole range.
         unsafe {
             self.ctx.device.cmd_pipeline_barrier(
                 self.cmd,
                 src_stage,
                 dst_stage,
                 vk::DependencyFlags::empty(),
+                memory,
                 &[],
-                &[],
-                &barrier,
+                images,
             )
         };
     }

@@ -29,7 +29,8 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit, w: highest water height
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
-    uvec4 toggles; // x: caustics on (1) or flat-water light (0: the composite's own pipeline), y: refraction on (1) or off (0),
+    uvec4 toggles; // x: caustics on (1) or flat-water light (0; no shader reads it: it
+                   // picks the composite's pipeline), y: refraction on (1) or off (0),
                    // z: light visibility (shadows) on (1) or the paper's model (0)
     LightFrame sun;          // along L, over the water and what stands above it
     LightFrame under_water;  // along t_mean, over every object under the water

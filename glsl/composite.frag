@@ -1,9 +1,10 @@
 #version 450
 // Composite, step 3 (paper eq. 4): I_o = I_c * I_d + I_a, with I_d = albedo * cos and
-// I_a = albedo * ambient, in units of E0. With caustics off (`UNIFORM_LIGHT`), I_c is that of flat water
-// lit evenly: E0 |L.y| T / |t_mean.y|, T the Fresnel transmittance at the sun's angle (no
-// absorption), so that the picture keeps its brightness without the caustic pattern,
-// and with shadows on only where the refracted sun reaches (the visibility map).
+// I_a = albedo * ambient, in units of E0. With caustics off (`UNIFORM_LIGHT`), I_c is
+// that of flat water lit evenly: E0 |L.y| T / |t_mean.y|, T the Fresnel transmittance at
+// the sun's angle (no absorption), so that the picture keeps its brightness without the
+// caustic pattern, and with shadows on only where the refracted sun reaches (the
+// visibility map).
 //
 // The caustic map carries green's absorption along each beam; red and blue take theirs
 // here, over the texel's path under flat water: from the surface point up along
@@ -25,7 +26,7 @@ void main() {
     return;
 #endif
     // Caustics off is a variant of its own (`UNIFORM_LIGHT`): lavapipe runs both sides
-    // of a branch, and this side is a tenth of the composite's time.
+    // of a branch, and this side took about a sixth of the composite's time.
     vec3 colour = vec3(1.0);
 #ifdef UNIFORM_LIGHT
     float cos_l = abs(frame.light.y);

@@ -1,5 +1,6 @@
 #version 450
-// Camera pass, step 4: the water surface seen from the eye.
+// Camera pass: the water mesh seen from the eye, for its wireframe overlay (the surface
+// the refraction sees is met per pixel, `water_surface.comp`).
 #include "common.glsl"
 
 layout(location = 0) in vec4 position;

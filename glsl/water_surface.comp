@@ -8,8 +8,8 @@
 // reach: the point, normal and depth that rasterising the mesh interpolates there, for
 // the cost of the few cells the ray crosses, where a rasteriser sets up every triangle
 // (lavapipe: about a third of a microsecond each, 32 768 at the default grid; 131 072
-// at grid 256), whatever the output's size. pc.indices.x: 1 while ripples run (their heights reach RIPPLE_HEIGHT
-// beyond the waves').
+// at grid 256), whatever the output's size. pc.indices.x: 1 while ripples run (their
+// heights reach RIPPLE_HEIGHT beyond the waves').
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -71,10 +71,11 @@ bool meet_water(ivec2 pixel, out vec3 world, out vec3 world_normal, out float de
     vec2 start = (e.xz + enter * d.xz) / cell + 0.5 * float(cells);
     ivec2 c = clamp(ivec2(floor(start)), ivec2(0), ivec2(cells - 1u));
     ivec2 dir = ivec2(sign(d.xz));
-    vec2 per_cell = abs(cell / d.xz);
-    vec2 next = vec2(
-        abs(d.x) < 1e-12 ? 1e30 : ((float(c.x) + (dir.x > 0 ? 1.0 : 0.0) - 0.5 * float(cells)) * cell.x - e.x) / d.x,
-        abs(d.z) < 1e-12 ? 1e30 : ((float(c.y) + (dir.y > 0 ? 1.0 : 0.0) - 0.5 * float(cells)) * cell.y - e.z) / d.z);
+    // Distances to the next cell boundary across x and along z, and between boundaries
+    // (huge for a ray parallel to them, which then never crosses one).
+    vec2 per_cell = abs(cell / towards.xz);
+    vec2 ahead = vec2(c) + step(vec2(0.0), d.xz) - 0.5 * float(cells);
+    vec2 next = (ahead * cell - e.xz) / towards.xz;
     float hit = 2.0;
     uvec3 corners = uvec3(0u);
     vec2 weights = vec2(0.0);

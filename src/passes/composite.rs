@@ -56,9 +56,10 @@ impl Composite {
             "composite: uniform light pipeline",
             "composite_uniform.frag",
         )?;
-        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
-            vec![m.shaded.view]
-        })?;
+        let framebuffers =
+            GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |_, m| {
+                vec![m.shaded.view]
+            })?;
         Ok(Self {
             render_pass: render_pass.keep(),
             pipeline: lit.keep(),

@@ -106,24 +106,24 @@ impl GpuObjectMaps {
         self.depth.extent()
     }
 
-    /// One framebuffer of `render_pass` per object, over the views `views` picks of its
-    /// maps, named `"{object}: {pass} framebuffer"`; on failure none is left.
+    /// One framebuffer of `render_pass` per object, over the views `views` picks for it
+    /// (from its index and its maps), named `"{object}: {pass} framebuffer"`; on failure none is left.
     pub fn framebuffers(
         ctx: &Context,
         render_pass: vk::RenderPass,
         maps: &[Self],
         pass: &str,
-        views: impl Fn(&Self) -> Vec<vk::ImageView>,
+        views: impl Fn(usize, &Self) -> Vec<vk::ImageView>,
     ) -> vk::Result<Vec<vk::Framebuffer>> {
         let mut framebuffers = Guard::new(Vec::new(), |fbs: Vec<vk::Framebuffer>| {
             fbs.into_iter()
                 .rev()
                 .for_each(|fb| ctx.destroy_framebuffer(fb))
         });
-        for m in maps {
+        for (i, m) in maps.iter().enumerate() {
             framebuffers.push(ctx.create_framebuffer(
                 render_pass,
-                &views(m),
+                &views(i, m),
                 m.extent(),
                 &format!("{}: {pass} framebuffer", m.name),
             )?);

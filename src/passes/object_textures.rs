@@ -66,9 +66,10 @@ impl ObjectTextures {
             ctx.destroy_pipeline(p)
         });
 
-        let framebuffers = GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |m| {
-            vec![m.diffuse.view, m.depth.view]
-        })?;
+        let framebuffers =
+            GpuObjectMaps::framebuffers(ctx, *render_pass, maps, Self::NAME, |_, m| {
+                vec![m.diffuse.view, m.depth.view]
+            })?;
         Ok(Self {
             render_pass: render_pass.keep(),
             pipeline: pipeline.keep(),

@@ -25,10 +25,12 @@
 //!    the water cells from which light can reach its texels (its corners followed back
 //!    up to the water within those bounds), and of their triangles those whose beams
 //!    land on the leaf; (triangle, leaf) goes on the leaf's object's list.
-//! 3. per object, one indirect draw of its list (`glsl/caustic.vert` with
-//!    `FITTED_PLANES`): each beam meets its leaf's plane, eq. 3 takes the cross-section
-//!    on that plane, and the fragment shader keeps the texels of the leaf's rect that
-//!    hold surface. The leaves tile the texture, so every texel is lit by one plane.
+//! 3. per object, the leaf keys (`glsl/leaf_keys.*`): each texel of a leaf's rect that
+//!    holds surface takes the leaf's key as its depth, made whenever the planes are
+//!    chosen and kept with them; then indirect draws of its list (`glsl/caustic.vert`
+//!    with `FITTED_PLANES`): each beam meets its leaf's plane, eq. 3 takes the
+//!    cross-section on that plane, and the depth test `==` keeps the beam to its leaf's
+//!    texels. The leaves tile the texture, so every texel is lit by one plane.
 //!
 //! Nothing is read back within the frame; [`FittedPlanes::read`] reads the choice after
 //! it, for `render`'s report, `--dump` and the viewer.
@@ -438,9 +440,12 @@ impl FittedPlanes {
 
         for (o, m) in maps.iter().enumerate() {
             f.begin(&format!("{}: {}", CausticMap::NAME, m.name), f.info.fine);
-            targets.begin(f, o, true);
-            f.bind_with(&self.set, self.keys, [o as u32, 0, 0, 0]);
-            f.rec.draw_indirect(&self.stats, KEY_DRAW_OFFSET);
+            // Kept planes keep their leaves, and so the keys the last frame made.
+            targets.begin_fitted(f, o, keep_planes);
+            if !keep_planes {
+                f.bind_with(&self.set, self.keys, [o as u32, 0, 0, 0]);
+                f.rec.draw_indirect(&self.stats, KEY_DRAW_OFFSET);
+            }
             f.bind_with(&self.set, self.draw, [o as u32, 0, 0, self.capacity]);
             f.rec.draw_indirect(&self.draws, o as u64 * 16);
             f.bind_with(

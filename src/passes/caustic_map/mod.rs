@@ -125,9 +125,13 @@ pub struct CausticMap {
     /// Per object: the framebuffer over its caustic map (and depth texture, read-only,
     /// or the leaf keys).
     framebuffers: Vec<vk::Framebuffer>,
-    /// With fitted planes: per texel, the key of the leaf plane (and layer) that owns it,
-    /// as depth, for the beams' depth test `==` (`fitted.rs`); every object's in turn.
-    leaf_keys: Option<Image>,
+    /// With fitted planes, per object: per texel, the key of the leaf plane (and layer)
+    /// that owns it, as depth, for the beams' depth test `==` (`fitted.rs`). Made
+    /// whenever the planes are chosen, and kept with them.
+    leaf_keys: Vec<Image>,
+    /// With fitted planes, the pass that clears the caustic map over the leaf keys the
+    /// last frame made (its planes are kept).
+    keys_kept_pass: Option<vk::RenderPass>,
     /// Each water triangle's beam (`Beam` in `glsl/common.glsl`), bound in the frame's
     /// set, and the step that makes them.
     pub beams: Buffer,
@@ -145,6 +149,21 @@ struct Targets<'a> {
 }
 
 impl Targets<'_> {
+    /// Opens object `o`'s caustic map, cleared, with fitted planes: over leaf keys made
+    /// anew (cleared) or, with `keys_kept`, those the last frame made.
+    fn begin_fitted(&self, f: &FrameRecorder<'_>, o: usize, keys_kept: bool) {
+        let pass = match self.map.keys_kept_pass {
+            Some(kept) if keys_kept => kept,
+            _ => self.map.render_pass,
+        };
+        f.rec.begin_render_pass(
+            pass,
+            self.map.framebuffers[o],
+            self.maps[o].extent(),
+            &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
+        );
+    }
+
     /// Opens object `o`'s caustic map: cleared by the first batch, kept by later ones.
     fn begin(&self, f: &FrameRecorder<'_>, o: usize, first_batch: bool) {
         let pass = if first_batch {
@@ -177,22 +196,25 @@ impl CausticMap {
         let with_depth = (stencil && !fitted) || settings.method == Method::ImageSpace;
         let read_only = vk::ImageLayout::DEPTH_STENCIL_READ_ONLY_OPTIMAL;
         let attached = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
-        let leaf_keys = match (fitted, maps.first()) {
-            (true, Some(m)) => {
-                let format = ctx.pick_format(
-                    &[fitted::LEAF_KEY_FORMAT],
-                    vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT,
-                    "the fitted planes' leaf keys",
-                )?;
-                let image = ctx.create_image(
+        let mut leaf_keys = Guard::new(Vec::new(), |keys: Vec<Image>| {
+            keys.into_iter().for_each(|i| ctx.destroy_image(i))
+        });
+        if fitted && !maps.is_empty() {
+            let format = ctx.pick_format(
+                &[fitted::LEAF_KEY_FORMAT],
+                vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT,
+                "the fitted planes' leaf keys",
+            )?;
+            for m in maps {
+                leaf_keys.push(ctx.create_image(
                     ImageDesc::depth_attachment(format, m.extent()),
-                    "caustic map: leaf keys",
-                )?;
-                Some(Guard::new(image, |i| ctx.destroy_image(i)))
+                    &format!("{}: caustic map: leaf keys", m.name),
+                )?);
             }
-            _ => None,
-        };
-        let pass = |clear: bool, name: &str| -> vk::Result<_> {
+        }
+        // `clear_keys`: with fitted planes, whether the pass clears the leaf keys (to
+        // make them anew) or loads the last frame's.
+        let pass = |clear: bool, clear_keys: bool, name: &str| -> vk::Result<_> {
             let render_pass = ctx.create_render_pass(
                 &[AttachmentDesc {
                     format: CAUSTIC_FORMAT,
@@ -211,14 +233,18 @@ impl CausticMap {
                 // samples the depth texture in the fragment shader instead, and that
                 // rejects them too: there, attaching it as well would make the render
                 // pass's store a write after the shader's reads.
-                // Fitted planes: the leaf keys, made and used within the pass (no
-                // surface: the clear value 1, which no key takes).
+                // Fitted planes: the leaf keys (no surface: the clear value 1, which no
+                // key takes), stored for the frames that keep the planes.
                 if fitted {
                     Some(AttachmentDesc {
                         format: fitted::LEAF_KEY_FORMAT,
-                        clear: true,
-                        store: false,
-                        initial: vk::ImageLayout::UNDEFINED,
+                        clear: clear_keys,
+                        store: true,
+                        initial: if clear_keys {
+                            vk::ImageLayout::UNDEFINED
+                        } else {
+                            attached
+                        },
                         layout: attached,
                         final_layout: attached,
                     })
@@ -251,8 +277,16 @@ impl CausticMap {
             "caustic map: beams",
         )?;
         let beams_pipeline = Guard::new(beams_pipeline, |p| ctx.destroy_pipeline(p));
-        let render_pass = pass(true, "caustic map: render pass")?;
-        let load_pass = pass(false, "caustic map: render pass, later batches")?;
+        let render_pass = pass(true, true, "caustic map: render pass")?;
+        let load_pass = pass(false, true, "caustic map: render pass, later batches")?;
+        let keys_kept_pass = match fitted {
+            true => Some(pass(
+                true,
+                false,
+                "caustic map: render pass, leaf keys kept",
+            )?),
+            false => None,
+        };
         let method =
             match settings.method {
                 Method::Planes if fitted => MethodPass::Fitted(Box::new(
@@ -273,23 +307,23 @@ impl CausticMap {
                 )?),
             };
         let method = Guard::new(method, |m| m.destroy(ctx));
-        let framebuffers =
-            GpuObjectMaps::framebuffers(
-                ctx,
-                *render_pass,
-                maps,
-                Self::NAME,
-                |m| match &leaf_keys {
-                    Some(keys) => vec![m.caustic.view, keys.view],
-                    None if with_depth => vec![m.caustic.view, m.depth.view],
-                    None => vec![m.caustic.view],
-                },
-            )?;
+        let framebuffers = GpuObjectMaps::framebuffers(
+            ctx,
+            *render_pass,
+            maps,
+            Self::NAME,
+            |o, m| match leaf_keys.get(o) {
+                Some(keys) => vec![m.caustic.view, keys.view],
+                None if with_depth => vec![m.caustic.view, m.depth.view],
+                None => vec![m.caustic.view],
+            },
+        )?;
         Ok(Self {
             render_pass: render_pass.keep(),
             load_pass: load_pass.keep(),
             framebuffers,
-            leaf_keys: leaf_keys.map(Guard::keep),
+            leaf_keys: leaf_keys.keep(),
+            keys_kept_pass: keys_kept_pass.map(Guard::keep),
             beams: beams.keep(),
             beams_pipeline: beams_pipeline.keep(),
             method: method.keep(),
@@ -362,8 +396,11 @@ impl CausticMap {
             ctx.destroy_framebuffer(fb);
         }
         self.method.destroy(ctx);
-        if let Some(keys) = self.leaf_keys {
+        for keys in self.leaf_keys {
             ctx.destroy_image(keys);
+        }
+        if let Some(pass) = self.keys_kept_pass {
+            ctx.destroy_render_pass(pass);
         }
         ctx.destroy_render_pass(self.load_pass);
         ctx.destroy_render_pass(self.render_pass);

@@ -197,10 +197,11 @@ pub struct BenchArgs {
     #[arg(long, value_name = "S,..", value_delimiter = ',', default_value = "512",
           value_parser = clap::value_parser!(u32).range(8..=8192))]
     pub texture_size: Vec<u32>,
-    /// Water grids (vertices per side) to sweep.
-    #[arg(long, value_name = "G,..", value_delimiter = ',', default_value = "128",
-          value_parser = clap::value_parser!(u32).range(2..=2048))]
-    pub water_grid: Vec<u32>,
+    /// Water grids (vertices per side) to sweep, and `auto`: as many as the scene's
+    /// waves and lenses need.
+    #[arg(long, value_name = "G|auto,..", value_delimiter = ',', default_value = "128",
+          value_parser = parse_water_grid)]
+    pub water_grid: Vec<WaterGrid>,
     /// Object counts to sweep: the scene's objects, the last one repeated or dropped.
     #[arg(long, value_name = "K,..", value_delimiter = ',', default_value = "2",
           value_parser = clap::value_parser!(u32).range(1..=8))]
@@ -270,10 +271,13 @@ pub struct FrameArgs {
     #[arg(long, value_name = "S", default_value_t = Settings::default().texture_size,
           value_parser = clap::value_parser!(u32).range(8..=8192))]
     pub texture_size: u32,
-    /// Water surface vertices per side (G x G vertices, 2 (G-1)^2 triangles, one beam each).
-    #[arg(long, value_name = "G", default_value_t = Settings::default().water_grid,
-          value_parser = clap::value_parser!(u32).range(2..=2048))]
-    pub water_grid: u32,
+    /// Water surface vertices per side (G x G vertices, 2 (G-1)^2 triangles, one beam
+    /// each), or `auto`: as many as the scene's waves and lenses need (the default
+    /// scene's grid error at its 128 vertices, 96 cells across the smallest lens; 64 to
+    /// 512).
+    #[arg(long, value_name = "G|auto", default_value_t = WaterGrid::Vertices(Settings::default().water_grid),
+          value_parser = parse_water_grid)]
+    pub water_grid: WaterGrid,
     /// The paper's picture: the water reflects nothing (with the scene's `fresnel`, a
     /// constant sky colour), instead of the sky, the sun and the geometry above it.
     #[arg(long)]
@@ -592,6 +596,55 @@ fn parse_time(s: &str) -> Result<f32, String> {
     }
 }
 
+/// `--water-grid`: vertices per side, or as many as the scene's surface needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WaterGrid {
+    Auto,
+    Vertices(u32),
+}
+
+impl std::fmt::Display for WaterGrid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WaterGrid::Auto => f.write_str("auto"),
+            WaterGrid::Vertices(g) => write!(f, "{g}"),
+        }
+    }
+}
+
+impl WaterGrid {
+    /// The vertices per side on `scene`'s surface; says so (at `-v`) where a grid given
+    /// in numbers is too coarse for its waves (tests and quick looks choose such grids).
+    pub fn resolve(self, scene: &Scene) -> u32 {
+        match self {
+            WaterGrid::Auto => scene.surface.grid_needed(),
+            WaterGrid::Vertices(g) => {
+                if scene.surface.grid_too_coarse(g) {
+                    log::info!(
+                        "--water-grid {g} is too coarse for the scene's water: its caustic \
+                         maps err about 2.5 times as much as the default scene's at its \
+                         grid, or more; --water-grid auto gives {}",
+                        scene.surface.grid_needed()
+                    );
+                }
+                g
+            }
+        }
+    }
+}
+
+fn parse_water_grid(s: &str) -> Result<WaterGrid, String> {
+    if s.trim() == "auto" {
+        return Ok(WaterGrid::Auto);
+    }
+    s.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|g| (2..=2048).contains(g))
+        .map(WaterGrid::Vertices)
+        .ok_or_else(|| format!("expected auto or a number of vertices in 2..=2048, got \"{s}\""))
+}
+
 fn parse_size(s: &str) -> Result<[u32; 2], String> {
     let (w, h) = s
         .split_once(['x', 'X'])
@@ -621,7 +674,7 @@ impl FrameArgs {
         let settings = Settings {
             size: self.size,
             texture_size: self.texture_size,
-            water_grid: self.water_grid,
+            water_grid: self.water_grid.resolve(&scene),
             ..Settings::default()
         };
         settings.validate()?;
@@ -690,13 +743,20 @@ impl BenchArgs {
         })
     }
 
-    /// The axes of the sweep, as given.
-    pub fn sweep(&self) -> bench::sweep::Sweep {
+    /// The axes of the sweep, as given (`auto` water grids as `scene` needs them).
+    pub fn sweep(&self, scene: &Scene) -> bench::sweep::Sweep {
+        let mut water_grids: Vec<u32> = Vec::new();
+        for g in &self.water_grid {
+            let g = g.resolve(scene);
+            if !water_grids.contains(&g) {
+                water_grids.push(g);
+            }
+        }
         bench::sweep::Sweep {
             objects: self.objects.iter().map(|&k| k as usize).collect(),
             sizes: self.size.clone(),
             texture_sizes: self.texture_size.clone(),
-            water_grids: self.water_grid.clone(),
+            water_grids,
             methods: self.method.clone(),
             planes: self.planes.clone(),
             tolerances: self.fitted.plane_tolerance.clone(),
@@ -867,6 +927,36 @@ mod tests {
     }
 
     #[test]
+    fn the_water_grid_is_a_number_or_what_the_scene_needs() {
+        let oblique = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/oblique-floor.toml");
+        for (args, grid) in [
+            (&["render"][..], 128),
+            (&["render", "--water-grid", "96"][..], 96),
+            (&["render", "--water-grid", "auto"][..], 128),
+            (
+                &["render", "--scene", oblique, "--water-grid", "auto"][..],
+                160,
+            ),
+            (&["render", "--scene", oblique][..], 128),
+        ] {
+            let Command::Render(a) = command(args) else {
+                panic!("{args:?}")
+            };
+            let (_, settings) = a.scene.load().unwrap();
+            assert_eq!(settings.water_grid, grid, "{args:?}");
+        }
+        for bad in ["0", "1", "2049", "12x", "Auto2", ""] {
+            assert!(parse(&["render", "--water-grid", bad]).is_err(), "{bad}");
+        }
+        let Command::Bench(b) = command(&["bench", "--water-grid", "auto,128,64"]) else {
+            panic!("bench")
+        };
+        let scene = Scene::default_scene().unwrap();
+        // auto is the default scene's 128: swept once.
+        assert_eq!(b.sweep(&scene).water_grids, [128, 64]);
+    }
+
+    #[test]
     fn the_command_line_is_consistent() {
         Cli::command().debug_assert();
     }
@@ -927,7 +1017,7 @@ mod tests {
             let Command::Bench(a) = command(&with(&["bench", "-n", "1,2"])) else {
                 panic!("bench")
             };
-            let configs = a.sweep().configs().unwrap();
+            let configs = a.sweep(&Scene::default_scene().unwrap()).configs().unwrap();
             assert!(configs.iter().all(|c| c.reflection == reflection));
         }
         // Accepted (the frame flags are shared) but hidden: export draws nothing.
@@ -959,7 +1049,7 @@ mod tests {
             let Command::Bench(a) = command(args) else {
                 panic!("{args:?}")
             };
-            let configs = a.sweep().configs().unwrap();
+            let configs = a.sweep(&Scene::default_scene().unwrap()).configs().unwrap();
             assert_eq!(configs.len(), 4);
             assert!(configs.iter().all(|c| c.shadows == shadows), "{args:?}");
         }
@@ -971,7 +1061,7 @@ mod tests {
         else {
             panic!("bench")
         };
-        let configs = a.sweep().configs().unwrap();
+        let configs = a.sweep(&Scene::default_scene().unwrap()).configs().unwrap();
         let planes: Vec<String> = configs.iter().map(|c| c.settings.planes_label()).collect();
         assert_eq!(planes, ["1", "auto 0.5 px", "auto 2 px"]);
         assert!(
@@ -987,7 +1077,7 @@ mod tests {
         let Command::Bench(a) = command(&["bench", "-n", "auto", "--plane-budget", "9"]) else {
             panic!("bench")
         };
-        let configs = a.sweep().configs().unwrap();
+        let configs = a.sweep(&Scene::default_scene().unwrap()).configs().unwrap();
         assert_eq!(configs.len(), 1);
         assert_eq!(
             configs[0].settings.fitted,

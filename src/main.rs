@@ -420,7 +420,7 @@ fn dump_textures(
 fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let scene = args.scene()?;
     let run = args.run()?;
-    let configs = args.sweep().configs()?;
+    let configs = args.sweep(&scene).configs()?;
     // The results are staged and written together at the end, or not at all.
     let mut staged = output::Staged::new();
     staged.create_dir(&args.out)?;

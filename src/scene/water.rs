@@ -97,7 +97,81 @@ pub struct Surface {
     pub lenses: Vec<Lens>,
 }
 
+/// How the water grid's own error grows with its cell size `h`: as `S h^1.3`, for `S`
+/// the greatest curvature the waves reach together (`sum A k^2`, 1/m). Measured against
+/// 512-vertex grids (README, "The water grid"): the relative RMSE of the floor's caustic
+/// map at 8x8 texels is 0.09 for the default scene at 128 vertices and 0.08 for
+/// `assets/oblique-floor.toml` at 160; the law holds both scenes' grids from 64 to 256
+/// vertices within 12%.
+pub const GRID_ERROR_EXPONENT: f32 = 1.3;
+
+/// `S h^1.3` (`GRID_ERROR_EXPONENT`) of the default scene's waves (`S` = 6.707 1/m) at its
+/// 128 vertices over 4 m: [`Surface::grid_needed`] holds every surface to that error.
+pub const GRID_ERROR_BUDGET: f32 = 0.074_86;
+
+/// Cells on the shortest wave [`Surface::grid_needed`] gives at the least: a wave of
+/// little amplitude adds little error, but under 4 cells its normals alias.
+pub const CELLS_PER_WAVE: f32 = 4.0;
+
+/// Cells across a lens's diameter that [`Surface::grid_needed`] asks for: the lens
+/// tests' 160 vertices over 12 cm put 106 across their 8 cm lens, and its focus on the
+/// reference's texel.
+pub const CELLS_PER_LENS: f32 = 96.0;
+
+/// The water grids (vertices per side) [`Surface::grid_needed`] chooses from: flat water
+/// keeps enough vertices for clicked ripples (6 cm cells over the default's 4 m), and
+/// the finest (522 242 triangles) keeps frames within seconds on a CPU device.
+pub const NEEDED_GRIDS: std::ops::RangeInclusive<u32> = 64..=512;
+
 impl Surface {
+    /// The greatest curvature the waves reach together, `sum A k^2` (1/m).
+    fn curvature_bound(&self) -> f32 {
+        self.waves
+            .iter()
+            .map(|w| w.amplitude.abs() * w.wavenumber().powi(2))
+            .sum()
+    }
+
+    /// Water grid cells (per side, over the longer side) that hold the grid's error to
+    /// [`GRID_ERROR_BUDGET`], put [`CELLS_PER_WAVE`] on the shortest wave and
+    /// [`CELLS_PER_LENS`] across the smallest lens; 0 for flat water.
+    fn cells_needed(&self) -> f32 {
+        let side = self.size[0].max(self.size[1]);
+        let curvature = self.curvature_bound();
+        let error = if curvature > 0.0 {
+            side / (GRID_ERROR_BUDGET / curvature).powf(1.0 / GRID_ERROR_EXPONENT)
+        } else {
+            0.0
+        };
+        let waves = self
+            .waves
+            .iter()
+            .filter(|w| w.amplitude != 0.0)
+            .map(|w| CELLS_PER_WAVE * side / w.wavelength);
+        let lenses = self
+            .lenses
+            .iter()
+            .map(|l| CELLS_PER_LENS * side / (2.0 * l.aperture));
+        waves.chain(lenses).fold(error, f32::max)
+    }
+
+    /// The water grid (vertices per side) this surface needs (`--water-grid auto`): as
+    /// many cells as [`Self::cells_needed`] (to the nearest), rounded up to a multiple of
+    /// 16 vertices, within [`NEEDED_GRIDS`].
+    pub fn grid_needed(&self) -> u32 {
+        let cells = self.cells_needed().round().min(1e6) as u32;
+        (cells + 1)
+            .next_multiple_of(16)
+            .clamp(*NEEDED_GRIDS.start(), *NEEDED_GRIDS.end())
+    }
+
+    /// Whether `grid` vertices per side hold fewer than half of [`Self::cells_needed`]:
+    /// the grid's error is then about 2.5 times the default scene's, or the shortest wave
+    /// aliases, or a lens's focus spreads.
+    pub fn grid_too_coarse(&self, grid: u32) -> bool {
+        (grid.saturating_sub(1) as f32) < 0.5 * self.cells_needed()
+    }
+
     /// Height and gradient `(dh/dx, dh/dz)` at `(x, z)` and time `t`.
     pub fn height(&self, x: f32, z: f32, t: f32) -> (f32, Vec2) {
         let p = Vec2::new(x, z);
@@ -238,6 +312,39 @@ mod tests {
             ],
             lenses: vec![],
         }
+    }
+
+    #[test]
+    fn the_grid_needed_follows_the_waves_curvature_and_the_smallest_lens() {
+        // sum A k^2 = 4.62 1/m over 2 m: 47.7 cells, 49 vertices, the least 64.
+        assert_eq!(wavy().grid_needed(), 64);
+        let mut s = wavy();
+        // Four times the curvature: 138 cells, 139 vertices, rounded up to 144.
+        s.waves[0].amplitude *= 4.0;
+        s.waves[1].amplitude *= 4.0;
+        assert_eq!(s.grid_needed(), 144);
+        assert!(!s.grid_too_coarse(71) && s.grid_too_coarse(70));
+        // A wave far shorter than any grid takes the finest; a still one needs nothing.
+        s.waves[1].wavelength = 0.001;
+        assert_eq!(s.grid_needed(), *NEEDED_GRIDS.end());
+        s.waves[1].amplitude = 0.0;
+        s.waves[0].amplitude = 0.0;
+        assert_eq!(s.grid_needed(), *NEEDED_GRIDS.start());
+        // The default scene's waves need its default grid, 128.
+        let default = crate::scene::Scene::default_scene().unwrap();
+        assert_eq!(default.surface.grid_needed(), 128);
+        // A lens 8 cm across on 12 cm of water: 144 cells, 160 vertices.
+        let lens = Surface {
+            size: [0.12, 0.12],
+            waves: vec![],
+            lenses: vec![Lens {
+                center: [0.0, 0.0],
+                radius: 0.2,
+                aperture: 0.04,
+            }],
+        };
+        assert_eq!(lens.grid_needed(), 160);
+        assert!(!lens.grid_too_coarse(128) && lens.grid_too_coarse(64));
     }
 
     #[test]

@@ -264,10 +264,10 @@ void node_plane(ObjectFrame f, PlaneNode n, out vec3 normal, out float depth) {
     depth = d / len;
 }
 
-// A leaf holds one fitted plane (layers 0), or, where no plane fits the surface in a
-// finest node (a depth jump: a spout in front of the body), `layers` planes across v_r
-// evenly over its depth range, each owning the surface texels in its slab, as the
-// paper's planes do. Layer k's plane, and the z' range [lo, hi) of its slab (open at
+// A leaf holds one fitted plane (layers 0), or, where planes across v_r err less (a
+// curved body, a depth jump: a spout in front of the body), `layers` of them evenly
+// over its depth range, each owning the surface texels in its slab, as the paper's
+// planes do. Layer k's plane, and the z' range [lo, hi) of its slab (open at
 // both ends of the range, so that every surface texel falls in one slab).
 void layer_plane(ObjectFrame f, PlaneNode n, uint k, uint layers, out vec3 normal, out float depth,
                  out vec2 range) {

@@ -8,9 +8,10 @@
 // - FIT_SELECT: one invocation picks the leaves of all objects: from the roots, while
 //   leaves exceed the tolerance (pc.indices.z, float bits; errors in texels,
 //   plane_error_texels) and the frame's planes stay within the budget (pc.indices.y),
-//   the leaf whose split takes the most error off the most texels per plane is split;
-//   a finest leaf is sliced into one more plane across v_r instead (layer_plane). Each
-//   leaf lies on its fitted plane or on one across v_r, whichever errs less;
+//   the leaf whose step takes the most error off the most texels per plane takes it: a
+//   split into its children, or one more plane across v_r (layer_plane), whichever
+//   takes more off per plane (a finest leaf can only be sliced). Each leaf lies on its
+//   fitted plane or on one or more across v_r, whichever errs less;
 // - FIT_RESET: each frame, whether the planes were chosen anew or kept (the depth
 //   textures were), the counters the beam lists fill and the light's bounds;
 // - FIT_DRAWS: per object, the indirect draws of its beam list's two sides
@@ -183,31 +184,40 @@ float node_choice(uint node, out bool sliced) {
     return sliced ? across : fitted;
 }
 
-// The planes a step on node adds: splitting a node into its children with surface, or
-// one more layer for a finest node; its error afterwards through `after` (its
-// children's, weighted by their texels; -1 where nothing improves a finest node).
-uint step_cost(uint node, uint levels, out float after) {
+// The planes a step on node adds, and its error afterwards through `after` (-1 where no
+// step improves it); `slice`: the step slices it into one more layer across v_r, else it
+// splits it into its children with surface (their errors weighted by their texels). A
+// node is sliced where that takes more error off per plane than splitting does (a
+// curved body, whose children keep most of its depth range) and where it cannot split
+// (a finest node: a depth jump); a node of two or more layers is only sliced further.
+uint step_cost(uint node, uint levels, out float after, out bool slice) {
     PlaneNode n = nodes[node];
-    after = -1.0;
-    if (n.state.z < levels) {
-        uint children = 0u;
-        after = 0.0;
-        for (uint c = 0u; c < 4u; ++c) {
-            uint k = child(node, c);
-            if (!(nodes[k].m0.x > 0.0)) continue;
-            children++;
-            bool sliced;
-            after += node_choice(k, sliced) * nodes[k].m0.x;
-        }
-        after /= n.m0.x;
-        return children - 1u;
-    }
     uint layers = uint(n.m1.w);
-    if (layers >= FIT_MAX_LAYERS) return 0u;
-    uint more = layers == 0u ? 2u : layers + 1u;
-    float e = sliced_error(objects[node / FIT_NODES], n, more);
-    if (e < n.fit.w) after = e;
-    return 1u;
+    slice = true;
+    after = -1.0;
+    if (layers < FIT_MAX_LAYERS) {
+        float e = sliced_error(objects[node / FIT_NODES], n, layers == 0u ? 2u : layers + 1u);
+        if (e < n.fit.w) after = e;
+    }
+    if (n.state.z >= levels || layers >= 2u) return 1u;
+    uint children = 0u;
+    float split = 0.0;
+    for (uint c = 0u; c < 4u; ++c) {
+        uint k = child(node, c);
+        if (!(nodes[k].m0.x > 0.0)) continue;
+        children++;
+        bool sliced;
+        split += node_choice(k, sliced) * nodes[k].m0.x;
+    }
+    split /= n.m0.x;
+    uint cost = children - 1u;
+    // Error taken off per plane added (the texels are the node's either way).
+    float by_slice = after >= 0.0 ? 0.5 * (n.fit.w - after) : -1.0;
+    float by_split = max(n.fit.w - split, 0.0) / float(cost + 1u);
+    if (by_slice > by_split) return 1u;
+    slice = false;
+    after = split;
+    return cost;
 }
 
 // How much a step on node is worth: the error it takes off, times the texels it takes
@@ -230,7 +240,8 @@ void put(uint i, uint node, uint levels, float tolerance) {
     nodes[node].fit.w = e;
     frontier[i] = node;
     float after;
-    uint cost = step_cost(node, levels, after);
+    bool slice;
+    uint cost = step_cost(node, levels, after, slice);
     frontier_cost[i] = cost;
     frontier_error[i] = priority(node, cost, after, tolerance);
 }
@@ -251,9 +262,8 @@ void main() {
         }
     }
     // Every object with surface keeps its root, whatever the budget. While a leaf is over
-    // the tolerance, the one whose step is worth most and fits the budget is split (or,
-    // at the finest level, sliced into one more layer across v_r: a depth jump no plane
-    // fits).
+    // the tolerance, the one whose step is worth most and fits the budget is split or
+    // sliced into one more layer across v_r (step_cost).
     for (uint step = 0u; step < 4u * MAX_PLANE_BUDGET; ++step) {
         int best = -1;
         float most = 0.0;
@@ -267,14 +277,15 @@ void main() {
         uint node = frontier[best];
         PlaneNode n = nodes[node];
         float after;
-        uint cost = step_cost(node, levels, after);
+        bool slice;
+        uint cost = step_cost(node, levels, after, slice);
         planes += cost;
-        if (n.state.z >= levels) {
+        if (slice) {
             uint layers = uint(n.m1.w);
             nodes[node].m1.w = float(layers == 0u ? 2u : layers + 1u);
             nodes[node].fit.w = after;
             float next;
-            uint next_cost = step_cost(node, levels, next);
+            uint next_cost = step_cost(node, levels, next, slice);
             frontier_cost[best] = next_cost;
             frontier_error[best] = priority(node, next_cost, next, tolerance);
             continue;

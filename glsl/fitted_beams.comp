@@ -135,6 +135,42 @@ ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, 
     return ivec4(clamp(a, vec2(0.0), vec2(float(cells))), clamp(b, vec2(0.0), vec2(float(cells))));
 }
 
+// Whether a beam over texels lo..hi (widened by MARGIN) of leaf n's rect r can land on
+// surface in layer l's slab of the leaf's `layers`: whether a node under it holds depths
+// in that slab, of the finest level at which at most 4 x 4 nodes cover the beam. (A
+// curved body sliced whole: each beam is drawn only on the layers under it, as the even
+// planes' slab tiles keep theirs.)
+bool slab_under(uint o, ObjectFrame f, PlaneNode n, uint l, uint layers, vec2 lo, vec2 hi,
+                ivec4 r) {
+    vec3 normal;
+    float depth;
+    vec2 range;
+    layer_plane(f, n, l, layers, normal, depth, range);
+    vec2 a = max(lo - MARGIN, vec2(r.xy));
+    vec2 b = min(hi + MARGIN, vec2(r.zw) - 0.5);
+    // Loops of fixed trip counts, without early exits: with them, lavapipe listed a
+    // beam or not depending on the beams run beside it (the culled and the full walk's
+    // lists differed, tests/fitted_planes.rs).
+    // The finest level whose nodes are over a third of the box a side: at most 4 of
+    // them cover it.
+    float size = float(frame.counts.w);
+    float widest = max(max(b.x - a.x, b.y - a.y), 1e-3);
+    uint level = uint(clamp(floor(log2(3.0 * size / widest) - 1e-3), 0.0, float(fit_levels())));
+    float per_texel = float(1u << level) / size;
+    ivec2 first = max(ivec2(floor(a * per_texel)), ivec2(0));
+    ivec2 last = min(ivec2(floor(b * per_texel)), ivec2((1 << level) - 1));
+    bool holds = false;
+    for (int i = 0; i < 16; ++i) {
+        ivec2 xy = first + ivec2(i & 3, i >> 2);
+        if (all(lessThanEqual(xy, last))) {
+            vec4 m2 = nodes[o * FIT_NODES + node_index(level, uvec2(xy))].m2;
+            // An empty node's range is (1e30, -1e30): it holds no slab.
+            holds = holds || (m2.z < range.y && m2.w >= range.x);
+        }
+    }
+    return holds;
+}
+
 // Layer l's plane of leaf n (its fitted plane where it has no layers).
 void leaf_plane(ObjectFrame f, PlaneNode n, uint l, uint layers, vec3 fitted_normal,
                 float fitted_depth, out vec3 normal, out float depth) {
@@ -193,7 +229,9 @@ void main() {
             if (entries == 0u) continue;
             vec2 t0 = to_texture(f, q[0]).xy * size, t1 = to_texture(f, q[1]).xy * size,
                  t2 = to_texture(f, q[2]).xy * size;
-            if (!touches(min(min(t0, t1), t2), max(max(t0, t1), t2), r)) continue;
+            vec2 lo = min(min(t0, t1), t2), hi = max(max(t0, t1), t2);
+            if (!touches(lo, hi, r)) continue;
+            if (layers >= 2u && !slab_under(o, f, n, l, layers, lo, hi, r)) continue;
             // The leaf's slot, and its layer in the high half.
             uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
             // Beams met wholly below the water on one side of the list (counted in z),

@@ -35,7 +35,8 @@ pub const SUN_SAMPLES_PER_SIDE: u32 = 4;
 pub const FIT_MIN_TEXELS: u32 = 8;
 pub const FIT_MAX_LEVELS: u32 = 6;
 
-/// Most planes across `v_r` a finest leaf no plane fits (a depth jump) is sliced into.
+/// Most planes across `v_r` a fitted planes' leaf is sliced into (a curved body, a depth
+/// jump no plane fits).
 pub const FIT_MAX_LAYERS: u32 = 16;
 
 /// Nodes of one object's quadtree of fitted planes, at most (every level to

@@ -514,11 +514,27 @@ pub fn write_fitted_planes(
             } else {
                 Vec3::new(1.0, 0.45, 0.45)
             };
+            // A sliced leaf's planes across v_r: every other slab darker.
+            let [lo, hi] = leaf.depth_range;
+            let layer = |d: f32| {
+                let k = ((d - lo) / (hi - lo).max(1e-9) * leaf.layers as f32).floor();
+                (k.max(0.0) as u32).min(leaf.layers.saturating_sub(1))
+            };
             for y in y0..y1.min(size) {
                 for x in x0..x1.min(size) {
                     let edge = x == x0 || y == y0 || x + 1 == x1 || y + 1 == y1;
+                    let d = m.depth[y * size + x];
+                    let band = if leaf.layers >= 2 && d < 1.0 && layer(d) % 2 == 1 {
+                        0.7
+                    } else {
+                        1.0
+                    };
                     let px = &mut picture[y * size + x];
-                    *px = if edge { Vec3::splat(0.9) } else { *px * tint };
+                    *px = if edge {
+                        Vec3::splat(0.9)
+                    } else {
+                        *px * tint * band
+                    };
                 }
             }
         }

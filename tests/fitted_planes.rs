@@ -11,6 +11,7 @@
 mod common;
 
 use caustics::accuracy;
+use caustics::gpu_shared::FIT_MAX_LAYERS;
 use caustics::passes::{PlaneChoice, Planes, Renderer, Settings};
 use caustics::reference;
 use caustics::scene::Scene;
@@ -282,12 +283,13 @@ fn the_leaves_tile_every_texel_with_surface_once_within_the_budget() {
                 }
             }
             // With the budget to spare, every leaf over the tolerance is as small as
-            // leaves get.
+            // leaves get, or sliced into as many layers as a leaf takes (a curved body
+            // sliced whole: a split would leave each child most of its depth range).
             if total + 3 <= budget as usize {
                 for leaf in p.leaves.iter().filter(|l| l.error > choice.tolerance) {
-                    assert_eq!(
-                        leaf.level, levels,
-                        "{}: {leaf:?} could have split",
+                    assert!(
+                        leaf.level == levels || leaf.layers == FIT_MAX_LAYERS,
+                        "{}: {leaf:?} could have split or taken another layer",
                         p.object
                     );
                 }

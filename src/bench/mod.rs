@@ -201,7 +201,7 @@ impl FittedRecord {
     pub fn of(p: &ObjectPlanes) -> Self {
         FittedRecord {
             object: p.object.clone(),
-            planes: p.leaves.len() as u32,
+            planes: p.planes(),
             worst_error: p.worst_error,
             beams: p.beams,
             dropped: p.dropped,

@@ -135,7 +135,7 @@ impl Surface {
     /// Water grid cells (per side, over the longer side) that hold the grid's error to
     /// [`GRID_ERROR_BUDGET`], put [`CELLS_PER_WAVE`] on the shortest wave and
     /// [`CELLS_PER_LENS`] across the smallest lens; 0 for flat water.
-    fn cells_needed(&self) -> f32 {
+    pub fn cells_needed(&self) -> f32 {
         let side = self.size[0].max(self.size[1]);
         let curvature = self.curvature_bound();
         let error = if curvature > 0.0 {

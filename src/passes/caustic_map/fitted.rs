@@ -13,13 +13,15 @@
 //!    plane of its surface texels (sums per finest node, merged up the levels) and its
 //!    worst residual. One invocation then chooses the leaves over all objects: from the
 //!    roots, while leaves exceed the tolerance and the frame's planes stay within the
-//!    budget, it splits the leaf whose split takes the most error off the most texels
+//!    budget, it steps on the leaf whose step takes the most error off the most texels
 //!    per plane it adds (a floor off its walls before a curved spout that stays over
 //!    the tolerance however fine). Each leaf lies on its fitted plane or on a plane
 //!    across `v_r` through its depth range, whichever errs less (a steep fit across a
-//!    depth jump places beams worst; a fit the sunlight grazes makes slivers). A finest
-//!    leaf over the tolerance is sliced instead into more planes across `v_r`, each
-//!    owning its slab's texels as the paper's planes do (a spout in front of the body).
+//!    depth jump places beams worst; a fit the sunlight grazes makes slivers). A step
+//!    slices a leaf into one more plane across `v_r` instead of splitting it where that
+//!    takes more error off per plane (a curved body, sliced whole) or where it cannot
+//!    split (a finest leaf: a spout in front of the body); each plane owns its slab's
+//!    texels as the paper's planes do.
 //! 2. `beam lists` (compute, `glsl/fitted_beams.comp`): the bounds of the refracted
 //!    light's slopes and the water's heights over the water's vertices; then per leaf,
 //!    the water cells from which light can reach its texels (its corners followed back

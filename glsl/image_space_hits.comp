@@ -16,7 +16,8 @@
 // behind a silhouette: light shadowed, with the visibility map, by what the texture
 // shows in front). With the hit goes the surface's normal there, from the depth texture's
 // differences: once per vertex, for all the triangles that share it.
-// pc.indices: (object, water vertices, -, first object of the batch the hits hold).
+// pc.indices: (object, water vertices, first object of the batch the hits hold, whether
+// a flat object's rays meet its plane instead: with fitted planes).
 #define WRITES_HITS
 #define IMAGE_SPACE_METHOD
 #include "common.glsl"
@@ -132,6 +133,17 @@ float march(uint o, vec3 origin, vec3 r) {
     return 0.5 * (lo + hi);
 }
 
+// Distance along r to flat object f's plane, or -1 where the ray runs along it or away
+// from it. The hit may lie off the object's texels: the draw's depth test keeps what
+// lands on its surface, so that a triangle across the floor's edge is drawn in part
+// rather than dropped (the march runs on over the texture's clamped edge for the same).
+float to_plane(ObjectFrame f, vec3 origin, vec3 r) {
+    float toward = dot(f.plane.xyz, r);
+    if (abs(toward) < 1e-6) return -1.0;
+    float s = -(dot(f.plane.xyz, origin) + f.plane.w) / toward;
+    return s >= 0.0 ? s : -1.0;
+}
+
 // dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
 // where one neighbour lies across an edge (no surface, or a jump of more than four
 // texels' width in depth), 0 where both do.
@@ -171,7 +183,11 @@ void main() {
     // The same edge ray as water_beam's.
     vec3 p = water_vertices[2u * i].xyz;
     vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
-    float s = march(o, p, t);
+    // With fitted planes a flat object's one plane is its own (fit_planes.comp): the ray
+    // meets it there exactly and is not marched.
+    ObjectFrame f = objects[o];
+    bool at_plane = pc.indices.w != 0u && dot(f.plane.xyz, f.plane.xyz) > 0.5;
+    float s = at_plane ? to_plane(f, p, t) : march(o, p, t);
     vec3 hit = p + max(s, 0.0) * t;
     vec3 n = s >= 0.0 ? surface_normal(o, objects[o], to_texture(objects[o], hit).xy) : vec3(0.0);
     hits[(o - pc.indices.z) * vertices + i] = Hit(vec4(hit, s), vec4(n, 0.0));

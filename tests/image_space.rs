@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::Command;
 
 use caustics::passes::caustic_map::plan_buffers;
-use caustics::passes::{Method, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 use caustics::vk::Limits;
 
 #[test]
@@ -282,6 +282,65 @@ fn caustic_maps_against_the_finest_image_space_map() {
             "case {n}: the planes method ({p}) should differ more than image-space ({e})"
         );
     }
+}
+
+/// With fitted planes (`--planes auto`) a flat object's light rays meet its plane,
+/// which is its one fitted plane, instead of being marched: each water triangle is then
+/// drawn where its beam meets the floor, as the planes method draws it on the floor's
+/// fitted plane. Two methods that share nothing past the beams give the oblique floor
+/// the same caustic map (8x8-texel blocks within 1e-3 of its mean; measured 9e-7, the
+/// order of the additions), where the march's 50 samples stay 22% off (the depth
+/// texture's texel steps, its clamped edges).
+#[test]
+fn fitted_planes_light_a_flat_floor_alike_in_both_methods() {
+    let ctx = common::context();
+    let scene = caustics::scene::Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/oblique-floor.toml"),
+    )
+    .unwrap();
+    let map = |method: Method, planes: Planes| {
+        let settings = Settings {
+            method,
+            size: [64, 64],
+            texture_size: 256,
+            water_grid: 64,
+            ..Settings::default()
+        }
+        .with_planes(planes, PlaneChoice::default());
+        let frame = common::render(&ctx, &scene, settings, 1.0);
+        let size = 256 / 8;
+        let mut blocks = vec![0.0f64; size * size];
+        for (i, c) in common::map(&frame, "floor").caustic.iter().enumerate() {
+            let (x, y) = (i % 256, i / 256);
+            blocks[(y / 8) * size + x / 8] += c[1] as f64 / 64.0;
+        }
+        blocks
+    };
+    let planes = map(Method::Planes, Planes::Auto);
+    let mean = planes.iter().sum::<f64>() / planes.len() as f64;
+    assert!(mean > 0.0, "the floor is dark");
+    let off = |m: &[f64]| {
+        (m.iter()
+            .zip(&planes)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / m.len() as f64)
+            .sqrt()
+            / mean
+    };
+    let at_plane = off(&map(Method::ImageSpace, Planes::Auto));
+    let marched = off(&map(Method::ImageSpace, Planes::Even(50)));
+    println!(
+        "against the planes method's fitted plane: at the plane {at_plane:.2e}, marched (50) {marched:.3}"
+    );
+    assert!(
+        at_plane < 1e-3,
+        "image-space at the floor's plane is {at_plane} off"
+    );
+    assert!(
+        marched > 10.0 * at_plane,
+        "the march ({marched}) is as close"
+    );
 }
 
 /// Under flat water every floor texel the sun reaches is lit. The march samples each

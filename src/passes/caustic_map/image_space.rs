@@ -46,6 +46,9 @@ pub(super) struct ImageSpace {
     hits: Buffer,
     set: PassSet,
     pub(super) plan: BufferPlan,
+    /// With fitted planes (`--planes auto`), a flat object's rays meet its plane, which
+    /// is its one fitted plane, instead of being marched.
+    flat_at_plane: bool,
 }
 
 impl ImageSpace {
@@ -54,6 +57,7 @@ impl ImageSpace {
         layout: &Layout,
         render_pass: vk::RenderPass,
         plan: BufferPlan,
+        flat_at_plane: bool,
     ) -> anyhow::Result<Self> {
         let hits = ctx.create_buffer(
             plan.bytes,
@@ -94,6 +98,7 @@ impl ImageSpace {
             hits: hits.keep(),
             set: set.keep(),
             plan,
+            flat_at_plane,
         })
     }
 
@@ -119,7 +124,12 @@ impl ImageSpace {
                 f.info.fine,
             );
             for o in first..last {
-                f.bind_compute_with(&self.set, self.hits_pipeline, [o, vertices, first, 0]);
+                let at_plane = u32::from(self.flat_at_plane);
+                f.bind_compute_with(
+                    &self.set,
+                    self.hits_pipeline,
+                    [o, vertices, first, at_plane],
+                );
                 f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
             }
             f.end();

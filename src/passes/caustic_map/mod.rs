@@ -304,6 +304,7 @@ impl CausticMap {
                     layout,
                     *render_pass,
                     plan,
+                    settings.fitted.is_some(),
                 )?),
             };
         let method = Guard::new(method, |m| m.destroy(ctx));

@@ -273,8 +273,8 @@ pub struct FrameArgs {
     pub texture_size: u32,
     /// Water surface vertices per side (G x G vertices, 2 (G-1)^2 triangles, one beam
     /// each), or `auto`: as many as the scene's waves and lenses need (the default
-    /// scene's grid error at its 128 vertices, 96 cells across the smallest lens; 64 to
-    /// 512).
+    /// scene's grid error at its 128 vertices, 8 cells on the shortest wave, 96 across
+    /// the smallest lens; 64 to 512).
     #[arg(long, value_name = "G|auto", default_value_t = WaterGrid::Vertices(Settings::default().water_grid),
           value_parser = parse_water_grid)]
     pub water_grid: WaterGrid,

@@ -99,19 +99,21 @@ pub struct Surface {
 
 /// How the water grid's own error grows with its cell size `h`: as `S h^1.3`, for `S`
 /// the greatest curvature the waves reach together (`sum A k^2`, 1/m). Measured against
-/// 512-vertex grids (README, "The water grid"): the relative RMSE of the floor's caustic
-/// map at 8x8 texels is 0.09 for the default scene at 128 vertices and 0.08 for
-/// `assets/oblique-floor.toml` at 160; the law holds both scenes' grids from 64 to 256
-/// vertices within 12%.
+/// 512-vertex grids (README, "The grid a scene's water needs"): the relative RMSE of the
+/// floor's caustic map at 8x8 texels is 0.09 for the default scene at 128 vertices and
+/// 0.08 for `assets/oblique-floor.toml` at 160; the law holds both scenes' grids from 64
+/// to 256 vertices within 12%, but not every scene's (see [`CELLS_PER_WAVE`]).
 pub const GRID_ERROR_EXPONENT: f32 = 1.3;
 
 /// `S h^1.3` (`GRID_ERROR_EXPONENT`) of the default scene's waves (`S` = 6.707 1/m) at its
 /// 128 vertices over 4 m: [`Surface::grid_needed`] holds every surface to that error.
 pub const GRID_ERROR_BUDGET: f32 = 0.074_86;
 
-/// Cells on the shortest wave [`Surface::grid_needed`] gives at the least: a wave of
-/// little amplitude adds little error, but under 4 cells its normals alias.
-pub const CELLS_PER_WAVE: f32 = 4.0;
+/// Cells on the shortest wave [`Surface::grid_needed`] gives at the least, the default
+/// scene's 8: the grid's error does not fall with the waves' amplitude everywhere
+/// (`assets/poolside.toml`, the default's wavelengths at a third of their amplitudes,
+/// errs 0.085 at 128 vertices and 0.23 at 64, where `S h^1.3` promises a third).
+pub const CELLS_PER_WAVE: f32 = 8.0;
 
 /// Cells across a lens's diameter that [`Surface::grid_needed`] asks for: the lens
 /// tests' 160 vertices over 12 cm put 106 across their 8 cm lens, and its focus on the

@@ -351,6 +351,13 @@ fn render_frame(
         settings.summary(),
         args.out.display()
     );
+    if scene.surface.grid_too_coarse(settings.water_grid) {
+        println!(
+            "  the water grid ({}) is too coarse for these waves: --water-grid auto gives {}",
+            settings.water_grid,
+            scene.surface.grid_needed()
+        );
+    }
     for (name, ms) in timings.passes() {
         println!("  {name:<16} {ms:9.3} ms");
     }

@@ -176,6 +176,13 @@ fn render_writes_the_frame_and_every_texture() {
             "per-pass time of {pass} missing:\n{stdout}"
         );
     }
+    // 16 vertices over the default's 4 m put about one cell on its shortest wave.
+    assert!(
+        stdout.contains(
+            "the water grid (16) is too coarse for these waves: --water-grid auto gives 128"
+        ),
+        "no word of the coarse grid:\n{stdout}"
+    );
     assert_eq!(image::open(&png).unwrap().to_rgba8().dimensions(), (96, 64));
     for object in ["pool", "teapot"] {
         for map in ["depth", "diffuse", "caustic", "shaded"] {

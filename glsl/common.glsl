@@ -341,6 +341,15 @@ vec3 to_box(vec4 a, vec4 b, vec4 v, vec4 extent, vec3 p) {
 
 vec3 to_texture(ObjectFrame f, vec3 p) { return to_box(f.a, f.b, f.v, f.extent, p); }
 
+// Distance along r to flat object f's plane, or -1 where the ray runs along it or away
+// from it.
+float to_plane(ObjectFrame f, vec3 origin, vec3 r) {
+    float toward = dot(f.plane.xyz, r);
+    if (abs(toward) < 1e-6) return -1.0;
+    float s = -(dot(f.plane.xyz, origin) + f.plane.w) / toward;
+    return s >= 0.0 ? s : -1.0;
+}
+
 // The world point at (x', y', z') of object frame f.
 vec3 from_texture(ObjectFrame f, vec3 t) {
     vec3 q = vec3(f.a.w, f.b.w, f.v.w) + t * f.extent.xyz;

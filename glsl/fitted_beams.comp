@@ -135,17 +135,12 @@ ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, 
     return ivec4(clamp(a, vec2(0.0), vec2(float(cells))), clamp(b, vec2(0.0), vec2(float(cells))));
 }
 
-// Whether a beam over texels lo..hi (widened by MARGIN) of leaf n's rect r can land on
-// surface in layer l's slab of the leaf's `layers`: whether a node under it holds depths
-// in that slab, of the finest level at which at most 4 x 4 nodes cover the beam. (A
-// curved body sliced whole: each beam is drawn only on the layers under it, as the even
-// planes' slab tiles keep theirs.)
-bool slab_under(uint o, ObjectFrame f, PlaneNode n, uint l, uint layers, vec2 lo, vec2 hi,
-                ivec4 r) {
-    vec3 normal;
-    float depth;
-    vec2 range;
-    layer_plane(f, n, l, layers, normal, depth, range);
+// Whether a beam over texels lo..hi (widened by MARGIN) of object o's leaf rect r can
+// land on surface in the slab `range` of one of the leaf's layers (layer_plane): whether
+// a node under it holds depths in that slab, of the finest level (at most `levels`) at
+// which at most 4 x 4 nodes cover the beam. (A curved body sliced whole: each beam is
+// drawn only on the layers under it, as the even planes' slab tiles keep theirs.)
+bool slab_under(uint o, vec2 range, uint levels, vec2 lo, vec2 hi, ivec4 r) {
     vec2 a = max(lo - MARGIN, vec2(r.xy));
     vec2 b = min(hi + MARGIN, vec2(r.zw) - 0.5);
     // Loops of fixed trip counts, without early exits: with them, lavapipe listed a
@@ -155,7 +150,7 @@ bool slab_under(uint o, ObjectFrame f, PlaneNode n, uint l, uint layers, vec2 lo
     // them cover it.
     float size = float(frame.counts.w);
     float widest = max(max(b.x - a.x, b.y - a.y), 1e-3);
-    uint level = uint(clamp(floor(log2(3.0 * size / widest) - 1e-3), 0.0, float(fit_levels())));
+    uint level = uint(clamp(floor(log2(3.0 * size / widest) - 1e-3), 0.0, float(levels)));
     float per_texel = float(1u << level) / size;
     ivec2 first = max(ivec2(floor(a * per_texel)), ivec2(0));
     ivec2 last = min(ivec2(floor(b * per_texel)), ivec2((1 << level) - 1));
@@ -171,12 +166,13 @@ bool slab_under(uint o, ObjectFrame f, PlaneNode n, uint l, uint layers, vec2 lo
     return holds;
 }
 
-// Layer l's plane of leaf n (its fitted plane where it has no layers).
+// Layer l's plane of leaf n and its slab's range (its fitted plane, and every depth,
+// where it has no layers).
 void leaf_plane(ObjectFrame f, PlaneNode n, uint l, uint layers, vec3 fitted_normal,
-                float fitted_depth, out vec3 normal, out float depth) {
+                float fitted_depth, out vec3 normal, out float depth, out vec2 range) {
     normal = fitted_normal;
     depth = fitted_depth;
-    vec2 range;
+    range = vec2(-1e30, 1e30);
     if (layers > 0u) layer_plane(f, n, l, layers, normal, depth, range);
 }
 
@@ -202,13 +198,15 @@ void main() {
         uint l = gl_LocalInvocationIndex;
         vec3 normal;
         float depth;
-        leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth);
+        vec2 range;
+        leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth, range);
         leaf_planes[gl_WorkGroupID.x * FIT_MAX_LAYERS + l] = vec4(normal, depth);
     }
     ivec4 w = leaf_cells;
     uint across = uint(max(w.z - w.x, 0));
     uint count = 2u * across * uint(max(w.w - w.y, 0));
     uint stride = gl_WorkGroupSize.x * gl_NumWorkGroups.y;
+    uint levels = fit_levels();
     for (uint k = gl_WorkGroupID.y * gl_WorkGroupSize.x + gl_LocalInvocationIndex; k < count;
          k += stride) {
         uint cell = k >> 1u;
@@ -221,7 +219,8 @@ void main() {
         for (uint l = 0u; l < max(layers, 1u); ++l) {
             vec3 normal;
             float depth;
-            leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth);
+            vec2 range;
+            leaf_plane(f, n, l, layers, fitted_normal, fitted_depth, normal, depth, range);
             vec3 q[3];
             float s[3];
             if (!meet_plane(p, t, normal, depth, q, s)) continue;
@@ -231,7 +230,7 @@ void main() {
                  t2 = to_texture(f, q[2]).xy * size;
             vec2 lo = min(min(t0, t1), t2), hi = max(max(t0, t1), t2);
             if (!touches(lo, hi, r)) continue;
-            if (layers >= 2u && !slab_under(o, f, n, l, layers, lo, hi, r)) continue;
+            if (layers >= 2u && !slab_under(o, range, levels, lo, hi, r)) continue;
             // The leaf's slot, and its layer in the high half.
             uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
             // Beams met wholly below the water on one side of the list (counted in z),

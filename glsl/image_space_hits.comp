@@ -133,17 +133,6 @@ float march(uint o, vec3 origin, vec3 r) {
     return 0.5 * (lo + hi);
 }
 
-// Distance along r to flat object f's plane, or -1 where the ray runs along it or away
-// from it. The hit may lie off the object's texels: the draw's depth test keeps what
-// lands on its surface, so that a triangle across the floor's edge is drawn in part
-// rather than dropped (the march runs on over the texture's clamped edge for the same).
-float to_plane(ObjectFrame f, vec3 origin, vec3 r) {
-    float toward = dot(f.plane.xyz, r);
-    if (abs(toward) < 1e-6) return -1.0;
-    float s = -(dot(f.plane.xyz, origin) + f.plane.w) / toward;
-    return s >= 0.0 ? s : -1.0;
-}
-
 // dD/dx' along `step` (one texel) at uv from the depth texture's differences, one-sided
 // where one neighbour lies across an edge (no surface, or a jump of more than four
 // texels' width in depth), 0 where both do.
@@ -184,7 +173,10 @@ void main() {
     vec3 p = water_vertices[2u * i].xyz;
     vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
     // With fitted planes a flat object's one plane is its own (fit_planes.comp): the ray
-    // meets it there exactly and is not marched.
+    // meets it there exactly and is not marched. The hit may lie off the object's
+    // texels: the draw's depth test keeps what lands on its surface, so that a triangle
+    // across the floor's edge is drawn in part rather than dropped (the march runs on
+    // over the texture's clamped edge for the same).
     ObjectFrame f = objects[o];
     bool at_plane = pc.indices.w != 0u && dot(f.plane.xyz, f.plane.xyz) > 0.5;
     float s = at_plane ? to_plane(f, p, t) : march(o, p, t);

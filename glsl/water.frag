@@ -68,9 +68,7 @@ float on_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float dz, float s, 
 // across a and b (its texture position in t), or -1.
 float plane_in_box(ObjectFrame f, vec3 origin, vec3 r, out vec3 t) {
     t = vec3(0.0);
-    float toward = dot(f.plane.xyz, r);
-    if (abs(toward) < 1e-6) return -1.0;
-    float s = -(dot(f.plane.xyz, origin) + f.plane.w) / toward;
+    float s = to_plane(f, origin, r);
     if (s < 0.0) return -1.0;
     t = to_texture(f, origin + s * r);
     if (any(lessThan(t.xy, vec2(0.0))) || any(greaterThanEqual(t.xy, vec2(1.0)))) return -1.0;

@@ -149,21 +149,6 @@ struct Targets<'a> {
 }
 
 impl Targets<'_> {
-    /// Opens object `o`'s caustic map, cleared, with fitted planes: over leaf keys made
-    /// anew (cleared) or, with `keys_kept`, those the last frame made.
-    fn begin_fitted(&self, f: &FrameRecorder<'_>, o: usize, keys_kept: bool) {
-        let pass = match self.map.keys_kept_pass {
-            Some(kept) if keys_kept => kept,
-            _ => self.map.render_pass,
-        };
-        f.rec.begin_render_pass(
-            pass,
-            self.map.framebuffers[o],
-            self.maps[o].extent(),
-            &[Clear::Colour([0.0; 4]), Clear::DepthStencil(1.0, 0)],
-        );
-    }
-
     /// Opens object `o`'s caustic map: cleared by the first batch, kept by later ones.
     fn begin(&self, f: &FrameRecorder<'_>, o: usize, first_batch: bool) {
         let pass = if first_batch {
@@ -171,6 +156,23 @@ impl Targets<'_> {
         } else {
             self.map.load_pass
         };
+        self.open(f, o, pass);
+    }
+
+    /// Opens object `o`'s caustic map, cleared, with fitted planes: over leaf keys made
+    /// anew (cleared) or, with `keys_kept`, those the last frame made.
+    fn begin_fitted(&self, f: &FrameRecorder<'_>, o: usize, keys_kept: bool) {
+        let pass = if keys_kept {
+            self.map
+                .keys_kept_pass
+                .expect("a caustic map for fitted planes has the keys-kept pass")
+        } else {
+            self.map.render_pass
+        };
+        self.open(f, o, pass);
+    }
+
+    fn open(&self, f: &FrameRecorder<'_>, o: usize, pass: vk::RenderPass) {
         f.rec.begin_render_pass(
             pass,
             self.map.framebuffers[o],

@@ -63,10 +63,9 @@ layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIn
 layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textures[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];
-layout(set = 0, binding = BINDING_SHADED_MAPS) uniform sampler2D shaded_maps[MAX_OBJECTS];
 // Light visibility (light_visibility.rs): the depth maps along the sun and along t_mean
-// (copied from their depth images: storage buffers, since the four per-object arrays
-// above already take the 32 images a stage may see on some devices), each object's
+// (copied from their depth images: storage buffers, since the per-object arrays above
+// take most of the 32 images a stage may see on some devices), each object's
 // visibility map (the share of each texel the refracted sun reaches), and per water
 // triangle the share of it the sun reaches. Row-major, `extent.w` texels a side for the
 // depth maps, `counts.w` for the visibility maps (object o's from o counts.w^2).
@@ -321,6 +320,16 @@ layout(set = PASS_SET, binding = BINDING_HITS, std430) buffer Hits { Hit hits[];
 layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }
+// Whether the caustic map lights the objects (else flat water's even light does, eq4):
+// the frame's toggle, or fixed when compiled (CAUSTICS_OFF, the camera pass's variant
+// for it), since lavapipe runs both sides of a branch.
+bool caustics_on() {
+#ifdef CAUSTICS_OFF
+    return false;
+#else
+    return frame.toggles.x != 0u;
+#endif
+}
 bool refraction_on() { return frame.toggles.y != 0u; }
 bool shadows_on() { return frame.toggles.z != 0u; }
 // The fitted planes' beam lists take every water triangle for every leaf (tests check
@@ -664,6 +673,59 @@ vec3 shade_in_air(ObjectFrame f, vec3 p, vec3 n) {
     float sun = max(0.0, dot(n, -frame.light.xyz));
     if (shadows_on() && sun > 0.0) sun *= light_reaches(SUN, p, sun);
     return albedo * (sun + frame.t_mean.w) * frame.light.w;
+}
+
+// Step 3, paper eq. 4: I_o = I_c * I_d + I_a at texel `texel` of object o, with
+// I_d = albedo * cos and I_a = albedo * ambient, in units of E0; `path`: the texel's
+// path under flat water, from its surface up along t_mean to the rest level. The caustic
+// map's I_c (`ic`) carries green's absorption along each beam; red and blue take theirs
+// here, over `path`. Beams reach a texel along paths that differ from it by the waves'
+// height and tilt (a few cm), so red is off by about (K_r - K_g) times that (README,
+// "Water colour"). With caustics off, I_c is that of flat water lit evenly,
+// E0 |L.y| T / |t_mean.y| with T the Fresnel transmittance at the sun's angle and no
+// absorption, so that the picture keeps its brightness without the caustic pattern;
+// with shadows on, only where the refracted sun reaches (the visibility map).
+vec3 eq4(uint o, ivec2 texel, float ic, float path) {
+    vec4 d = texelFetch(diffuse_maps[o], texel, 0);
+    vec3 colour = exp(-(frame.absorption.rgb - frame.water.y) * path);
+    if (!caustics_on()) {
+        float cos_l = abs(frame.light.y);
+        float transmit = frame.water.z > 0.5 ? 1.0 - fresnel_reflectance(cos_l, frame.water.x) : 1.0;
+        ic = frame.light.w * cos_l * transmit / max(abs(frame.t_mean.y), 1e-6);
+        if (shadows_on()) ic *= visibility_at(o, texel);
+        colour = vec3(1.0);
+    }
+    return ic * colour * d.rgb * d.a + d.rgb * frame.t_mean.w * frame.light.w;
+}
+
+// The path under flat water (eq4's) of a surface point at height y.
+float path_under_water(float y) {
+    return max(-y, 0.0) / max(abs(frame.t_mean.y), 1e-3);
+}
+
+// Eq. 4 at texel `texel` of object o, its path from its depth texture: the shaded map's
+// texel.
+vec3 shaded_texel(uint o, ivec2 texel) {
+    float size = float(frame.counts.w);
+    float z = texelFetch(depth_textures[o], texel, 0).r;
+    vec3 p = from_texture(objects[o], vec3((vec2(texel) + 0.5) / size, min(z, 1.0)));
+    return eq4(o, texel, texelFetch(caustic_maps[o], texel, 0).r, path_under_water(p.y));
+}
+
+// Eq. 4 at texture position uv of object o, whose surface there lies `path` under flat
+// water: the four texels around uv shaded and weighted as a linear sampler weighs them
+// (clamped at the edges), so that eq. 4 is evaluated only where the eye sees it.
+vec3 shaded_at(uint o, vec2 uv, float path) {
+    int last = int(frame.counts.w) - 1;
+    vec2 f = uv * float(frame.counts.w) - 0.5;
+    vec2 w = fract(f);
+    ivec2 lo = clamp(ivec2(floor(f)), ivec2(0), ivec2(last));
+    ivec2 hi = clamp(ivec2(floor(f)) + 1, ivec2(0), ivec2(last));
+    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv.
+    vec4 ic = textureGather(caustic_maps[o], uv, 0);
+    vec3 below = mix(eq4(o, lo, ic.w, path), eq4(o, ivec2(hi.x, lo.y), ic.z, path), w.x);
+    vec3 above = mix(eq4(o, ivec2(lo.x, hi.y), ic.x, path), eq4(o, hi, ic.y, path), w.x);
+    return mix(below, above, w.y);
 }
 
 // Linear radiance to the display's range (applied before the sRGB target encodes).

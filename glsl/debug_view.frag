@@ -1,8 +1,9 @@
 #version 450
 // Debug view: one object texture of object pc.indices.x over the whole frame, square,
 // centred. pc.indices.y picks the map: 0 depth texture, 1 diffuse map I_d = rgb * a,
-// 2 caustic map I_c (tone-mapped with the frame's fixed exposure), 3 shaded map
-// (tone-mapped). pc.indices.zw: the frame's width and height in pixels.
+// 2 caustic map I_c (tone-mapped with the frame's fixed exposure), 3 shaded map (eq. 4
+// at the nearest texel, tone-mapped). pc.indices.zw: the frame's width and height in
+// pixels.
 #include "common.glsl"
 
 layout(location = 0) out vec4 colour;
@@ -30,7 +31,7 @@ void main() {
         c = tone_map(vec3(texture(caustic_maps[o], uv).r));
         break;
     default:
-        c = tone_map(texture(shaded_maps[o], uv).rgb);
+        c = tone_map(shaded_texel(o, ivec2(uv * float(frame.counts.w))));
         break;
     }
     colour = vec4(c, 1.0);

@@ -6,7 +6,7 @@
 // slab holds the depth texture's value at the ray's (x', y') is the hit (paper 3.3).
 // A flat object (the pool's floor and each of its walls) is met at its plane instead.
 // The nearest hit over all objects, by the distance to its surface (not its plane),
-// gives the colour from that object's shaded map; at equal distances (within 0.1 mm)
+// gives the colour, eq. 4 at its hit (`shaded_at`); at equal distances (within 0.1 mm)
 // the object listed later wins: what lies on another object is listed after it.
 // With reflection on, the Fresnel share of the eye ray is reflected: it sees the
 // geometry above the water, marched through the mirror view, or else the sky.
@@ -319,8 +319,12 @@ void main() {
     vec3 world = at.xyz;
     vec3 world_normal = imageLoad(water_surface[1], pixel).xyz;
 #ifdef FLOOR
-    // The floor: the same fragments, one shaded map read, the frame written.
-    colour = vec4(tone_map(textureLod(shaded_maps[0], fract(world.xz), 0.0).rgb), 1.0);
+    // The floor: the same fragments, a diffuse and a caustic map's texel read, the frame
+    // written.
+    ivec2 texel = ivec2(fract(world.xz) * float(frame.counts.w));
+    vec4 d = texelFetch(diffuse_maps[0], texel, 0);
+    float ic = texelFetch(caustic_maps[0], texel, 0).r;
+    colour = vec4(tone_map(ic * d.rgb), 1.0);
     return;
 #endif
     vec3 n = normalize(world_normal);
@@ -356,9 +360,9 @@ void main() {
 #endif
     other_objects &= met;
     flat_objects &= met;
-    vec3 seen = frame.deep.rgb;
     float closest = 1e30;
     uint nearest = 0u;
+    vec2 nearest_uv = vec2(0.0);
     for (uint m = flat_objects; m != 0u; m &= m - 1u) {
         uint o = findLSB(m);
         vec2 uv;
@@ -366,7 +370,7 @@ void main() {
         if (nearer(s, o, closest, nearest)) {
             closest = s;
             nearest = o;
-            seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
+            nearest_uv = uv;
         }
     }
     for (uint m = other_objects; m != 0u; m &= m - 1u) {
@@ -376,11 +380,25 @@ void main() {
         if (nearer(s, o, closest, nearest)) {
             closest = s;
             nearest = o;
-            seen = textureLod(shaded_maps[o], uv, 0.0).rgb;
+            nearest_uv = uv;
         }
     }
+    // The object in front shaded (eq. 4) at its hit, once: visited over the objects in
+    // front at some pixel of the subgroup, so that the maps are indexed alike across it.
+    bool hit = closest < 1e30;
+#ifdef NO_SUBGROUPS
+    uint in_front = (1u << frame.counts.y) - 1u;
+#else
+    uint in_front = subgroupOr(hit ? 1u << nearest : 0u);
+#endif
+    vec3 seen = frame.deep.rgb;
+    float path = path_under_water(world.y + closest * r.y);
+    for (uint m = in_front; m != 0u; m &= m - 1u) {
+        uint o = findLSB(m);
+        if (hit && o == nearest) seen = shaded_at(o, nearest_uv, path);
+    }
     // Absorbed along the eye's path under the water, per colour.
-    if (closest < 1e30) seen *= exp(-frame.absorption.rgb * closest);
+    if (hit) seen *= exp(-frame.absorption.rgb * closest);
     if (reflection_on()) {
         // reflect() does not depend on which way n faces.
         float reflectance = fresnel_reflectance(abs(dot(n, i)), eta);

@@ -89,38 +89,37 @@ pub mod binding {
     pub const OBJECTS: u32 = 1;
     pub const WATER_VERTICES: u32 = 2;
     pub const WATER_INDICES: u32 = 3;
-    /// The object maps, `MAX_OBJECTS` each: 32 images, as many as a stage may see on
-    /// some devices (lavapipe's among them).
+    /// The object maps the shaders read, `MAX_OBJECTS` each (the shaded maps are only
+    /// written, and read back).
     pub const DEPTH_TEXTURES: u32 = 4;
     pub const DIFFUSE_MAPS: u32 = 5;
     pub const CAUSTIC_MAPS: u32 = 6;
-    pub const SHADED_MAPS: u32 = 7;
     /// The ripples' ping-pong height fields.
-    pub const RIPPLE_A: u32 = 8;
-    pub const RIPPLE_B: u32 = 9;
+    pub const RIPPLE_A: u32 = 7;
+    pub const RIPPLE_B: u32 = 8;
     /// Light visibility, as storage buffers: the depth maps along the sun in air and
     /// along `t_mean` under the water, every object's visibility map, and the sunlit
     /// share of each water triangle.
-    pub const SUN_DEPTH: u32 = 10;
-    pub const UNDER_WATER_DEPTH: u32 = 11;
-    pub const VISIBILITY_MAPS: u32 = 12;
-    pub const WATER_SUNLIT: u32 = 13;
+    pub const SUN_DEPTH: u32 = 9;
+    pub const UNDER_WATER_DEPTH: u32 = 10;
+    pub const VISIBILITY_MAPS: u32 = 11;
+    pub const WATER_SUNLIT: u32 = 12;
     /// The mirror view of the geometry above the water (radiance and distance per
     /// pixel, as half floats), copied out of its image: what reflected eye rays march
     /// through.
-    pub const REFLECTION_VIEW: u32 = 14;
+    pub const REFLECTION_VIEW: u32 = 13;
     /// Per tile of `REFLECTION_TILE` pixels a side of the mirror view, the nearest
     /// surface's distance in it: a reflected ray that stays nearer than that over the
     /// tiles it crosses meets nothing, and is not marched.
-    pub const REFLECTION_TILES: u32 = 15;
+    pub const REFLECTION_TILES: u32 = 14;
     /// The water surface as the camera pass's first step leaves it per pixel: its
     /// world position (w: its depth, 0 where the eye sees no water) and its normal, as
     /// storage images that the refraction step reads.
-    pub const WATER_SURFACE: u32 = 16;
+    pub const WATER_SURFACE: u32 = 15;
     /// Each water triangle's beam (`Beam` in the shaders): its corners, refracted edge
     /// rays and flux, made once per frame for the caustic map's steps.
-    pub const BEAMS: u32 = 17;
-    pub const COUNT: usize = 18;
+    pub const BEAMS: u32 = 16;
+    pub const COUNT: usize = 17;
 }
 
 /// Binding numbers of the set a caustic method owns (`PASS_SET`, `BINDING_*` in the
@@ -181,7 +180,6 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("DEPTH_TEXTURES", binding::DEPTH_TEXTURES),
         ("DIFFUSE_MAPS", binding::DIFFUSE_MAPS),
         ("CAUSTIC_MAPS", binding::CAUSTIC_MAPS),
-        ("SHADED_MAPS", binding::SHADED_MAPS),
         ("RIPPLE_A", binding::RIPPLE_A),
         ("RIPPLE_B", binding::RIPPLE_B),
         ("SUN_DEPTH", binding::SUN_DEPTH),

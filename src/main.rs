@@ -13,7 +13,7 @@ use caustics::bench::{self, sweep};
 use caustics::output;
 use caustics::passes::SlabTest;
 use caustics::passes::caustic_map::ObjectPlanes;
-use caustics::passes::{Renderer, Settings};
+use caustics::passes::{PASSES, Renderer, Settings};
 use caustics::reference::{self, summary::ReferenceSummary};
 use caustics::scene::Scene;
 use caustics::viewer;
@@ -186,7 +186,15 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
                     Some(dir) => {
                         let planes = renderer.fitted_planes(&ctx).transpose()?;
                         let planes = planes.as_deref();
-                        dump_textures(&ctx, &renderer, args, settings, dir, planes, &mut staged)
+                        dump_textures(
+                            &ctx,
+                            &mut renderer,
+                            args,
+                            settings,
+                            dir,
+                            planes,
+                            &mut staged,
+                        )
                     }
                     None => Ok(0),
                 }
@@ -358,8 +366,11 @@ fn render_frame(
             scene.surface.grid_needed()
         );
     }
-    for (name, ms) in timings.passes() {
-        println!("  {name:<16} {ms:9.3} ms");
+    for name in PASSES {
+        match timings.get(name) {
+            Some(ms) => println!("  {name:<16} {ms:9.3} ms"),
+            None => println!("  {name:<16}         - (not in this frame)"),
+        }
     }
     println!(
         "  {:<16} {:9.3} ms (GPU), {cpu_ms:.3} ms (CPU: inputs, recording, GPU, wait)",
@@ -404,7 +415,7 @@ fn print_fitted_planes(planes: &[ObjectPlanes]) {
 /// number of files staged.
 fn dump_textures(
     ctx: &Context,
-    renderer: &Renderer,
+    renderer: &mut Renderer,
     args: &RenderArgs,
     settings: Settings,
     dir: &std::path::Path,

@@ -308,8 +308,9 @@ pub fn read_frame(ctx: &Context, renderer: &Renderer) -> anyhow::Result<image::R
     ImageBuffer::from_raw(e.width, e.height, bytes).context("frame readback has the wrong size")
 }
 
-/// Reads back every object's textures of the last frame.
-pub fn read_object_maps(ctx: &Context, renderer: &Renderer) -> anyhow::Result<Vec<ObjectMaps>> {
+/// Reads back every object's textures of the last frame, its shaded maps written first.
+pub fn read_object_maps(ctx: &Context, renderer: &mut Renderer) -> anyhow::Result<Vec<ObjectMaps>> {
+    renderer.write_shaded_maps(ctx)?;
     use vk::vk::{ImageAspectFlags as A, ImageLayout as L};
     let visibility = ctx.read_buffer(&renderer.light_visibility.visibility)?;
     let visibility: &[f32] = bytemuck::cast_slice(&visibility);

@@ -176,13 +176,12 @@ mod tests {
             error.contains("composite.frag:14:") && error.contains("no_such_variable"),
             "{error}"
         );
-        // Only the broken source's shaders fail: composite.frag, its variant for
-        // caustics off and its floor.
+        // Only the broken source's shaders fail: composite.frag and its floor.
         let from_composite = SHADERS
             .iter()
             .filter(|&&(source, _, _)| source == "composite.frag")
             .count();
-        assert_eq!(from_composite, 3);
+        assert_eq!(from_composite, 2);
         assert_eq!(
             error.lines().filter(|l| l.contains(": error:")).count(),
             from_composite,

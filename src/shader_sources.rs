@@ -18,13 +18,14 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("caustic.frag", &["FITTED_PLANES"], "caustic_fitted.frag"),
     ("fullscreen.vert", &[], "fullscreen.vert"),
     ("composite.frag", &[], "composite.frag"),
-    // Caustics off: every texel lit as under flat water.
-    ("composite.frag", &["UNIFORM_LIGHT"], "composite_uniform.frag"),
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
     ("water_surface.comp", &[], "water_surface.comp"),
     ("water.frag", &[], "water.frag"),
     ("water.frag", &["NO_SUBGROUPS"], "water_no_subgroups.frag"),
+    // Caustics off: every object lit as under flat water.
+    ("water.frag", &["CAUSTICS_OFF"], "water_uniform.frag"),
+    ("water.frag", &["NO_SUBGROUPS", "CAUSTICS_OFF"], "water_no_subgroups_uniform.frag"),
     // The floor (`bench --floor`): each raster pass's fragment shader cut to the writes
     // and reads it cannot do without; `ShaderSet::floor` puts `X.floor.frag` for `X.frag`.
     ("water.frag", &["FLOOR"], "water.floor.frag"),

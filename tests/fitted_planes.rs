@@ -199,7 +199,7 @@ fn planes_of(
         .fitted_planes(&ctx)
         .expect("fitted planes")
         .expect("read back");
-    let maps = caustics::output::read_object_maps(&ctx, &renderer).expect("maps");
+    let maps = caustics::output::read_object_maps(&ctx, &mut renderer).expect("maps");
     renderer.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
     maps.into_iter().map(|m| m.depth).zip(planes).collect()
@@ -333,7 +333,7 @@ fn the_plane_choice_holds_still_while_the_water_moves() {
         for t in times {
             let mut renderer = Renderer::new(&ctx, &scene, settings).expect("renderer");
             renderer.render(&ctx, &scene, t).expect("frame");
-            let maps = caustics::output::read_object_maps(&ctx, &renderer).expect("maps");
+            let maps = caustics::output::read_object_maps(&ctx, &mut renderer).expect("maps");
             let planes = renderer.fitted_planes(&ctx).transpose().expect("planes");
             frames.push((maps, planes));
             renderer.destroy(&ctx);
@@ -528,7 +528,7 @@ fn an_overfull_fitted_list_draws_no_beam_it_does_not_hold() {
             .fitted_planes(ctx)
             .expect("fitted planes")
             .expect("read back");
-        let maps = caustics::output::read_object_maps(ctx, &renderer).expect("maps");
+        let maps = caustics::output::read_object_maps(ctx, &mut renderer).expect("maps");
         renderer.destroy(ctx);
         common::assert_no_validation_errors(ctx);
         (planes, maps)

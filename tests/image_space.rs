@@ -79,7 +79,7 @@ fn two_frames_have_no_validation_errors() {
             "the pass is timed as the caustic map"
         );
     }
-    caustics::output::read_object_maps(&ctx, &renderer).unwrap();
+    caustics::output::read_object_maps(&ctx, &mut renderer).unwrap();
     renderer.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }

@@ -11,7 +11,7 @@ use caustics::passes::{Method, PlaneChoice, Planes, Renderer, Settings, Toggles}
 use caustics::scene::Scene;
 
 /// Every map of every object, and the picture (its bytes), as numbers.
-fn snapshot(ctx: &caustics::vk::Context, renderer: &Renderer) -> Vec<(String, Vec<f32>)> {
+fn snapshot(ctx: &caustics::vk::Context, renderer: &mut Renderer) -> Vec<(String, Vec<f32>)> {
     let mut all = Vec::new();
     for m in output::read_object_maps(ctx, renderer).expect("maps read back") {
         all.push((format!("{} depth", m.name), m.depth.clone()));
@@ -103,7 +103,7 @@ fn kept_textures_give_the_frame_a_fresh_renderer_draws() {
                 let mut r = Renderer::new(&ctx, scene, settings).expect("renderer");
                 r.toggles = toggles;
                 r.render(&ctx, scene, time).expect("frame");
-                let s = snapshot(&ctx, &r);
+                let s = snapshot(&ctx, &mut r);
                 r.destroy(&ctx);
                 s
             };
@@ -120,14 +120,14 @@ fn kept_textures_give_the_frame_a_fresh_renderer_draws() {
                 renderer.kept_static_passes(),
                 "the textures were drawn again"
             );
-            let kept = snapshot(&ctx, &renderer);
+            let kept = snapshot(&ctx, &mut renderer);
             // The camera moves: they are drawn again.
             renderer.render(&ctx, &moved, 1.5).expect("frame");
             assert!(
                 !renderer.kept_static_passes(),
                 "a moved camera kept the textures"
             );
-            let redrawn = snapshot(&ctx, &renderer);
+            let redrawn = snapshot(&ctx, &mut renderer);
             renderer.destroy(&ctx);
             let what = format!("{label}, shadows {shadows}");
             assert_same(&kept, &fresh(&still, 1.5), &format!("{what}, water moved"));

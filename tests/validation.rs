@@ -16,7 +16,7 @@ fn default_frame_has_no_validation_errors() {
     for t in [0.0, 0.5] {
         renderer.render(&ctx, &scene, t).unwrap();
     }
-    caustics::output::read_object_maps(&ctx, &renderer).unwrap();
+    caustics::output::read_object_maps(&ctx, &mut renderer).unwrap();
     renderer.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }

@@ -21,6 +21,15 @@ const SURFACE_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Where the frame waits after the pass: ready to be copied out.
 pub const FRAME_LAYOUT: vk::ImageLayout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
 
+/// How the camera pass lights what it sees.
+#[derive(Clone, Copy, Debug)]
+pub struct Light {
+    /// The sky where nothing else is seen (with reflection on).
+    pub sky: bool,
+    /// The caustic map lights the objects; off, flat water's even light.
+    pub caustics: bool,
+}
+
 /// What the camera pass may draw over the eye's view.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Overlays {
@@ -50,8 +59,11 @@ pub struct CameraPass {
     direct: vk::Pipeline,
     /// The water surface into its two images (compute).
     surface: vk::Pipeline,
-    /// Per pixel that sees water: the refracted (and reflected) eye ray.
+    /// Per pixel that sees water: the refracted (and reflected) eye ray, the object it
+    /// meets shaded by eq. 4 with the caustic map's light.
     refraction: vk::Pipeline,
+    /// The same with caustics off: flat water's even light.
+    refraction_uniform: vk::Pipeline,
     /// The sky where nothing else is seen, with reflection on.
     sky: vk::Pipeline,
     /// An object texture over the whole frame ([`super::debug_view`]).
@@ -150,22 +162,22 @@ impl CameraPass {
         // The refraction and the overlays, over the frame alone.
         let fvs = layout.spirv("fullscreen.vert");
         // Without subgroups every water pixel visits every object.
-        let water_fs = if ctx.info.fragment_subgroups {
-            "water.frag"
+        let subgroups = if ctx.info.fragment_subgroups {
+            ""
         } else {
-            "water_no_subgroups.frag"
+            "_no_subgroups"
         };
-        let rfs = layout.spirv(water_fs);
-        let mut desc = GraphicsPipelineDesc::new(
-            "camera pass: refraction",
-            &fvs,
-            &rfs,
-            *refraction_pass,
-            layout.pipeline,
-        );
-        // At the water's depth (`gl_FragDepth`), in front of what was drawn above it.
-        desc.depth_test = true;
-        let refraction = pipeline(&desc)?;
+        let refraction_pipeline = |name: &str, light: &str| {
+            let rfs = layout.spirv(&format!("water{subgroups}{light}.frag"));
+            let mut desc =
+                GraphicsPipelineDesc::new(name, &fvs, &rfs, *refraction_pass, layout.pipeline);
+            // At the water's depth (`gl_FragDepth`), in front of what was drawn above it.
+            desc.depth_test = true;
+            pipeline(&desc)
+        };
+        let refraction = refraction_pipeline("camera pass: refraction", "")?;
+        let refraction_uniform =
+            refraction_pipeline("camera pass: refraction, uniform light", "_uniform")?;
         let (wvs, wire_fs) = (layout.spirv("water.vert"), layout.spirv("wireframe.frag"));
         let wireframe = if ctx.info.wireframe {
             let mut desc = GraphicsPipelineDesc::new(
@@ -237,6 +249,7 @@ impl CameraPass {
             direct: direct.keep(),
             surface: surface.keep(),
             refraction: refraction.keep(),
+            refraction_uniform: refraction_uniform.keep(),
             sky: sky.keep(),
             debug: debug.keep(),
             wireframe: wireframe.keep(),
@@ -255,15 +268,17 @@ impl CameraPass {
 
     /// The eye's view: the water surface into its images, geometry above the water,
     /// then (`sky`) the sky where nothing else was drawn; then the refraction at every
-    /// pixel that sees water in front of them, and the overlays.
+    /// pixel that sees water in front of them (objects lit by the caustic map, or with
+    /// `caustics` off evenly), and the overlays.
     pub fn record(
         &self,
         f: &mut FrameRecorder<'_>,
         meshes: &[GpuMesh],
         water: WaterMesh<'_>,
-        sky: bool,
+        light: Light,
         overlays: Overlays,
     ) {
+        let Light { sky, caustics } = light;
         let Overlays {
             wireframe,
             debug_view,
@@ -319,7 +334,12 @@ impl CameraPass {
             &[],
         );
         f.begin(&format!("{}: refraction", Self::NAME), f.info.fine);
-        f.bind(self.refraction, 0, 0);
+        let refraction = if caustics {
+            self.refraction
+        } else {
+            self.refraction_uniform
+        };
+        f.bind(refraction, 0, 0);
         f.rec.draw(3);
         f.end();
         if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
@@ -353,6 +373,7 @@ impl CameraPass {
         }
         ctx.destroy_pipeline(self.debug);
         ctx.destroy_pipeline(self.sky);
+        ctx.destroy_pipeline(self.refraction_uniform);
         ctx.destroy_pipeline(self.refraction);
         ctx.destroy_pipeline(self.surface);
         ctx.destroy_pipeline(self.direct);

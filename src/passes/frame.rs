@@ -44,7 +44,6 @@ pub(super) const BINDINGS: [(vk::DescriptorType, u32); binding::COUNT] = {
     all[binding::DEPTH_TEXTURES as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
     all[binding::DIFFUSE_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
     all[binding::CAUSTIC_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
-    all[binding::SHADED_MAPS as usize] = (D::COMBINED_IMAGE_SAMPLER, per_object);
     all[binding::WATER_SURFACE as usize] = (D::STORAGE_IMAGE, 2);
     all
 };

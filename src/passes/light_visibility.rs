@@ -18,9 +18,9 @@
 //!   the first in its slab.
 //!
 //! The shaders read both depth maps and the visibility maps as storage buffers (each
-//! depth map is copied out of its depth image after it is drawn): the four per-object
-//! image arrays of the frame already take the 32 images a stage may see on some
-//! devices (lavapipe corrupts its memory past them).
+//! depth map is copied out of its depth image after it is drawn): the per-object image
+//! arrays of the frame take 24 of the 32 images a stage may see on some devices
+//! (lavapipe corrupts its memory past them), and the light's maps would need more.
 //!
 //! The approximation: under the water every beam is taken to travel along `t_mean`,
 //! where the waves tilt each beam's own direction by a few degrees; a shadow's edge is

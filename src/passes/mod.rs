@@ -8,7 +8,9 @@
 //!    object's visibility map;
 //! 2. [`caustic_map`]: beams of every water triangle through every reference plane (or,
 //!    with [`Method::ImageSpace`], to where their light rays meet the depth texture);
-//! 3. [`composite`]: eq. 4 into each object's shaded map;
+//! 3. [`composite`]: eq. 4, `I_o = I_c * I_d + I_a`; the camera pass evaluates it at
+//!    each pixel's hit, and the composite writes it per texel into each object's shaded
+//!    map only when that is read back (`Renderer::write_shaded_maps`);
 //! 4. [`camera`]: the eye's view through the water; before it, [`reflection`] (not in
 //!    the paper): the mirror view of the geometry above the water, which the water's
 //!    reflected eye rays march through.

@@ -3,13 +3,13 @@
 //! In the frame's order, who writes and who reads them:
 //! - **depth texture** (`z'` along `v_r`, and with the stencil slab test each texel's slab
 //!   index): written by [`super::object_textures`]; read by [`super::caustic_map`] (slab
-//!   test, or the image-space march), [`super::composite`] and [`super::camera`];
+//!   test, or the image-space march) and [`super::camera`];
 //! - **diffuse map** (`I_d`, and `I_a` in alpha): written by [`super::object_textures`];
-//!   read by [`super::composite`];
+//!   read by [`super::camera`], which evaluates eq. 4 where the eye sees the object;
 //! - **caustic map** (`I_c`, and flux per unit plane area): written by
-//!   [`super::caustic_map`]; read by [`super::composite`];
-//! - **shaded map** (`I_o`, eq. 4): written by [`super::composite`]; read by
-//!   [`super::camera`].
+//!   [`super::caustic_map`]; read by [`super::camera`];
+//! - **shaded map** (`I_o`, eq. 4 per texel): written by [`super::composite`] when it is
+//!   read back (`--dump`, the tests); no pass reads it.
 //!
 //! Each pass keeps only its own framebuffers over these images.
 

@@ -104,7 +104,6 @@ pub struct Renderer {
     pub toggles: Toggles,
     layout: Layout,
     nearest: vk::Sampler,
-    linear: vk::Sampler,
     water_indices: Buffer,
     water_index_count: u32,
     meshes: Vec<GpuMesh>,
@@ -176,12 +175,9 @@ impl Renderer {
             pipeline: *pipeline,
             shaders: shaders.clone(),
         };
-        let sampler = |filter, name: &str| -> vk::Result<_> {
-            let sampler = ctx.create_sampler(filter, name)?;
-            Ok(Guard::new(sampler, move |s| ctx.destroy_sampler(s)))
-        };
-        let nearest = sampler(vk::Filter::NEAREST, "nearest sampler (depth textures)")?;
-        let linear = sampler(vk::Filter::LINEAR, "linear sampler (maps)")?;
+        // Every object map is read texel by texel (eq. 4 filters its results itself).
+        let nearest = ctx.create_sampler(vk::Filter::NEAREST, "nearest sampler (object maps)")?;
+        let nearest = Guard::new(nearest, |s| ctx.destroy_sampler(s));
 
         let water_mesh = scene.surface.mesh(settings.water_grid, 0.0);
         let water_indices = ctx.create_buffer_with_data(
@@ -291,7 +287,6 @@ impl Renderer {
                 shaders: layout.shaders,
             },
             nearest: nearest.keep(),
-            linear: linear.keep(),
             water_indices: water_indices.keep(),
             water_index_count: water_mesh.indices.len() as u32,
             meshes: meshes.keep(),
@@ -358,11 +353,6 @@ impl Renderer {
                     binding::CAUSTIC_MAPS,
                     self.nearest,
                     fill(views(|m| &m.caustic), read_only),
-                ),
-                DescriptorWrite::Images(
-                    binding::SHADED_MAPS,
-                    self.linear,
-                    fill(views(|m| &m.shaded), read_only),
                 ),
                 DescriptorWrite::Storage(binding::RIPPLE_A, &self.ripples.fields[0]),
                 DescriptorWrite::Storage(binding::RIPPLE_B, &self.ripples.fields[1]),
@@ -528,6 +518,48 @@ impl Renderer {
             .ok_or_else(|| anyhow::anyhow!("the frame was not submitted"))
     }
 
+    /// Step 3 into every object's shaded map, for the last frame rendered: eq. 4 per
+    /// texel, as the camera pass evaluates it at each pixel's hit. The frame itself
+    /// does not write the shaded maps; what reads them (`--dump`, the tests) asks for
+    /// them here. Waits for the frames in flight and for the maps.
+    pub fn write_shaded_maps(&mut self, ctx: &Context) -> anyhow::Result<()> {
+        self.finish(ctx)?;
+        let last = (self.next_slot + self.slots.len() - 1) % self.slots.len();
+        let grid = self.settings.water_grid;
+        // The composite draws no water and clears to black: the sky is not read.
+        let info = FrameInfo {
+            names: &self.names,
+            planes: self.settings.planes,
+            water_vertices: grid * grid,
+            water_triangles: self.water_index_count / 3,
+            sky: [0.0; 4],
+            fine: false,
+        };
+        let FrameSlot {
+            timestamps, set, ..
+        } = &mut self.slots[last];
+        let (composite, meshes, maps, layout) = (
+            &self.composite,
+            &self.meshes,
+            &self.maps,
+            self.layout.pipeline,
+        );
+        ctx.submit_and_wait(|cmd| {
+            let mut f = FrameRecorder {
+                rec: Recorder::new(ctx, cmd),
+                info: &info,
+                layout,
+                set: *set,
+                scopes: timestamps,
+            };
+            f.begin(Composite::NAME, false);
+            composite.record(&mut f, meshes, maps);
+            f.end();
+            Ok(())
+        })?;
+        Ok(())
+    }
+
     /// The whole frame, in the paper's order; with `keep`, the object textures and the
     /// light's depth and visibility maps are those the last frame left (its inputs but
     /// the water were the same).
@@ -578,11 +610,6 @@ impl Renderer {
         self.caustic_map.record(&mut f, &self.maps, keep);
         f.end();
 
-        f.begin(Composite::NAME, true);
-        self.composite
-            .record(&mut f, &self.meshes, &self.maps, self.toggles.caustics);
-        f.end();
-
         // The mirror view depends on the eye, the sun and the objects only.
         if self.toggles.reflection {
             f.begin(Reflection::NAME, true);
@@ -602,7 +629,10 @@ impl Renderer {
                 index_count: self.water_index_count,
                 rippled: self.ripples.active(),
             },
-            self.toggles.reflection,
+            camera::Light {
+                sky: self.toggles.reflection,
+                caustics: self.toggles.caustics,
+            },
             camera::Overlays {
                 wireframe: self.toggles.wireframe,
                 debug_view: self
@@ -695,7 +725,6 @@ impl Renderer {
             m.destroy(ctx);
         }
         ctx.destroy_buffer(self.water_indices);
-        ctx.destroy_sampler(self.linear);
         ctx.destroy_sampler(self.nearest);
         ctx.destroy_pipeline_layout(self.layout.pipeline);
         ctx.destroy_descriptor_pool(self.layout.pool);

@@ -241,7 +241,7 @@ impl Settings {
 /// Steps of the picture the viewer turns on and off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Toggles {
-    /// Off: the composite lights objects as flat water would, evenly (`glsl/composite.frag`).
+    /// Off: eq. 4 lights objects as flat water would, evenly (`eq4` in `glsl/common.glsl`).
     pub caustics: bool,
     /// Off: eye rays go straight through the water surface.
     pub refraction: bool,

@@ -196,7 +196,7 @@ fn one_or_three<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f32; 3], D::E
 
 impl WaterDesc {
     /// The absorption the caustic maps carry along each beam: green's (the renderer
-    /// turns it into red's and blue's per texel, `glsl/composite.frag`).
+    /// turns it into red's and blue's, `eq4` in `glsl/common.glsl`).
     pub fn map_absorption(&self) -> f32 {
         self.absorption[1]
     }

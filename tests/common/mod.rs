@@ -134,7 +134,7 @@ pub fn render_with(
     renderer.toggles = toggles;
     renderer.render(ctx, scene, time).expect("frame renders");
     let image = output::read_frame(ctx, &renderer).expect("frame reads back");
-    let maps = output::read_object_maps(ctx, &renderer).expect("textures read back");
+    let maps = output::read_object_maps(ctx, &mut renderer).expect("textures read back");
     renderer.destroy(ctx);
     assert_no_validation_errors(ctx);
     Frame {

@@ -332,8 +332,9 @@ bool caustics_on() {
 }
 bool refraction_on() { return frame.toggles.y != 0u; }
 bool shadows_on() { return frame.toggles.z != 0u; }
-// The fitted planes' beam lists take every water triangle for every leaf (tests check
-// the lists' culling against it).
+// The fitted planes' beam lists take every water triangle for every leaf and layer,
+// whatever the quadtree's nodes under its beam hold (tests check the lists' culling
+// against it).
 bool full_walk() { return frame.toggles.w != 0u; }
 bool reflection_on() { return frame.reflection.x > 0.5; }
 

@@ -136,10 +136,12 @@ ivec4 water_cells(ObjectFrame f, PlaneNode n, ivec4 r, uint cells, vec3 normal, 
 }
 
 // Whether a beam over texels lo..hi (widened by MARGIN) of object o's leaf rect r can
-// land on surface in the slab `range` of one of the leaf's layers (layer_plane): whether
-// a node under it holds depths in that slab, of the finest level (at most `levels`) at
-// which at most 4 x 4 nodes cover the beam. (A curved body sliced whole: each beam is
-// drawn only on the layers under it, as the even planes' slab tiles keep theirs.)
+// land on surface in the slab `range` of one of the leaf's layers (layer_plane; every
+// depth for a leaf without layers): whether a node under it holds depths in that slab,
+// of the finest level (at most `levels`) at which at most 4 x 4 nodes cover the beam.
+// A curved body sliced whole: each beam is drawn only on the layers under it, as the
+// even planes' slab tiles keep theirs; a flat one: only where it has texels (an oblique
+// floor or a wall fills half its texture or less).
 bool slab_under(uint o, vec2 range, uint levels, vec2 lo, vec2 hi, ivec4 r) {
     vec2 a = max(lo - MARGIN, vec2(r.xy));
     vec2 b = min(hi + MARGIN, vec2(r.zw) - 0.5);
@@ -230,7 +232,7 @@ void main() {
                  t2 = to_texture(f, q[2]).xy * size;
             vec2 lo = min(min(t0, t1), t2), hi = max(max(t0, t1), t2);
             if (!touches(lo, hi, r)) continue;
-            if (layers >= 2u && !slab_under(o, range, levels, lo, hi, r)) continue;
+            if (!full_walk() && !slab_under(o, range, levels, lo, hi, r)) continue;
             // The leaf's slot, and its layer in the high half.
             uint leaf = gl_WorkGroupID.x | (l << 16) | (layers == 0u ? LEAF_ON_SURFACE : 0u);
             // Beams met wholly below the water on one side of the list (counted in z),

@@ -403,8 +403,9 @@ fn wide_beams_of_a_coarse_grid_all_find_room() {
     }
 }
 
-/// Each leaf's beam list takes only the water cells its light can come from
-/// (`glsl/fitted_beams.comp`), and with even planes a flat object's beams go only to
+/// Each leaf's beam list takes only the water cells its light can come from, and of
+/// their beams only those over nodes that hold surface (in the layer's slab, for a
+/// sliced leaf; `glsl/fitted_beams.comp`), and with even planes a flat object's beams go only to
 /// the planes whose slab they can share with its surface (`glsl/beams.comp`); taking
 /// every water triangle for every leaf, and every plane for every beam, instead changes
 /// no caustic map beyond the order of its additions (1e-5 of the map's largest value):

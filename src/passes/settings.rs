@@ -251,7 +251,8 @@ pub struct Toggles {
     /// Off: the paper's model, where nothing shadows the light ([`super::light_visibility`]
     /// is not run).
     pub shadows: bool,
-    /// On: the beam lists cull less: the fitted planes' walk descends into every node
+    /// On: the beam lists cull less: each fitted leaf takes every water triangle, on
+    /// every layer and wherever its texels hold surface or not
     /// (`glsl/fitted_beams.comp`), and even planes take every plane for a flat object
     /// (`narrow_to_surface` in `glsl/beams.comp`); the caustic maps must not change.
     pub full_walk: bool,

@@ -6,11 +6,10 @@
 use std::path::Path;
 use std::process::Command;
 
-const PASSES: [&str; 6] = [
+const PASSES: [&str; 5] = [
     "object textures",
     "light visibility",
     "caustic map",
-    "composite",
     "reflection",
     "camera pass",
 ];
@@ -117,7 +116,6 @@ fn bench_writes_results_and_charts() {
         "object_textures",
         "light_visibility",
         "caustic_map",
-        "composite",
         "reflection",
         "camera_pass",
         "gpu_frame",
@@ -196,7 +194,7 @@ fn bench_writes_results_and_charts() {
             "light visibility: water",
             "caustic map: teapot",
             "caustic map: beam lists",
-            "composite: pool",
+            "camera pass: water surface",
         ] {
             assert!(scopes.contains_key(scope), "no fine timing for {scope}");
         }
@@ -296,7 +294,7 @@ fn bench_floor_measures_each_point_again_at_its_floor() {
             assert_eq!(csv.get(point, name), csv.get(floor, name), "{name}");
         }
         for row in [point, floor] {
-            for pass in ["caustic_map", "composite", "camera_pass"] {
+            for pass in ["caustic_map", "camera_pass"] {
                 let ms = csv.number(row, &format!("{pass}_median_ms"));
                 assert!(ms > 0.0, "{pass}: {ms} ms");
             }

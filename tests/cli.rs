@@ -168,7 +168,7 @@ fn render_writes_the_frame_and_every_texture() {
         "object textures",
         "light visibility",
         "caustic map",
-        "composite",
+        "reflection",
         "camera pass",
     ] {
         assert!(

@@ -193,7 +193,7 @@ fn check_analytic(method: Method, planes: u32) {
     );
 }
 
-/// Caustics off (the composite's own pipeline, `composite_uniform.frag`) lights the
+/// Caustics off (eq. 4's flat-water light, `eq4` in `glsl/common.glsl`) lights the
 /// floor under focusing waves as flat water lights it with caustics on: the same shaded
 /// texels, without the waves' pattern. Checked inside the flat water's lit footprint,
 /// where its caustic map is within 1% of the analytic irradiance (above), to two steps
@@ -241,4 +241,89 @@ fn caustics_off_lights_the_floor_as_flat_water_does() {
         cv < 1e-3,
         "caustics off must light the floor evenly (std/mean {cv})"
     );
+}
+
+/// A 1.2 m floor 1 m under 2 m of water, seen straight down (`WAVES`: the water's waves).
+const FLOOR_UNDER_WATER: &str = r#"
+[camera]
+eye = [0.0, 6.0, 0.0]
+target = [0.0, -1.0, 0.0]
+fov_y_deg = 25.0
+
+[light]
+direction = [0.3, -1.0, 0.2]
+irradiance = 1.0
+ambient = 0.1
+
+[water]
+size = [2.0, 2.0]
+eta = 1.333
+absorption = 0.0
+fresnel = false
+WAVES
+
+[[objects]]
+name = "floor"
+shape = { kind = "plane", size = [1.2, 1.2] }
+position = [0.0, -1.0, 0.0]
+albedo = [0.8, 0.8, 0.8]
+"#;
+
+/// The camera pass's caustics-off variant (`water_uniform.frag`) draws the pixels that
+/// flat water lights with caustics on, where eq. 4 evaluated per pixel takes `I_c` from
+/// the caustic map (within 1% of the analytic irradiance, above): the same flat,
+/// non-absorbing water, so that only the light's source differs. Compared where the
+/// eye sees the floor through the water (in the frame's middle half, the pixels
+/// brighter than the midpoint between the frame's darkest and brightest, with their
+/// neighbours two pixels away: the floor but its edges). Bound: 0.5/255
+/// on average and 2/255 at any pixel, for the 1% (about 1/255 at this exposure) and the
+/// sRGB rounding.
+#[test]
+fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
+    let ctx = common::context();
+    let settings = Settings {
+        size: [128, 128],
+        ..settings(Method::Planes, 1)
+    };
+    // A floor smaller than the water and inside the lit footprint: every pixel that
+    // sees it sees it through the water.
+    let flat = common::scene(&FLOOR_UNDER_WATER.replace("WAVES", ""));
+    let on = common::render(&ctx, &flat, settings, 0.0);
+    let off = Toggles {
+        caustics: false,
+        ..Toggles::default()
+    };
+    let uniform = common::render_with(&ctx, &flat, settings, 0.0, off);
+    let (w, h) = on.image.dimensions();
+    let green = |x: u32, y: u32| on.image.get_pixel(x, y)[1];
+    let (lo, hi) = on
+        .image
+        .pixels()
+        .fold((255, 0), |(lo, hi), p| (p[1].min(lo), p[1].max(hi)));
+    let mid = ((lo as u32 + hi as u32) / 2) as u8;
+    let lit = |x: u32, y: u32| green(x, y) > mid;
+    let (mut sum, mut compared, mut worst) = (0u64, 0u64, 0u8);
+    // The middle half of the frame sees the water (the floor spans about its middle
+    // 40%); around the water the frame sees the sky.
+    for y in h / 4..3 * h / 4 {
+        for x in w / 4..3 * w / 4 {
+            if !(lit(x, y) && lit(x - 2, y) && lit(x + 2, y) && lit(x, y - 2) && lit(x, y + 2)) {
+                continue;
+            }
+            let (a, b) = (on.image.get_pixel(x, y), uniform.image.get_pixel(x, y));
+            for c in 0..3 {
+                let d = a[c].abs_diff(b[c]);
+                sum += d as u64;
+                worst = worst.max(d);
+            }
+            compared += 1;
+        }
+    }
+    let mean = sum as f64 / (3 * compared.max(1)) as f64;
+    println!(
+        "{compared} lit pixels: caustics off against on under flat water, mean {mean:.3}/255, worst {worst}/255"
+    );
+    assert!(compared > 2000, "lit floor too small: {compared} pixels");
+    assert!(mean < 0.5, "mean difference {mean}/255");
+    assert!(worst <= 2, "a pixel off by {worst}/255");
 }

@@ -93,7 +93,6 @@ fn capture_has_labelled_passes_with_draws() {
         "object textures",
         "light visibility",
         "caustic map",
-        "composite",
         "reflection",
         "camera pass",
     ];
@@ -101,7 +100,7 @@ fn capture_has_labelled_passes_with_draws() {
         assert!(draws(pass) >= 1, "label \"{pass}\" holds no draw:\n{json}");
     }
     for object in ["pool", "teapot"] {
-        for pass in ["object textures", "caustic map", "composite"] {
+        for pass in ["object textures", "caustic map"] {
             let name = format!("{pass}: {object}");
             assert!(draws(&name) >= 1, "label \"{name}\" holds no draw:\n{json}");
         }

@@ -1,5 +1,5 @@
 //! Water colour: absorption per colour along the sunlight's path (the caustic map
-//! carries green's, the composite turns it into red's and blue's) and along the eye's,
+//! carries green's, eq. 4 turns it into red's and blue's) and along the eye's,
 //! against the analytic value under flat water and against the reference, which
 //! absorbs each photon and eye ray along its own path.
 

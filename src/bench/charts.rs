@@ -25,7 +25,6 @@ const PASS_COLOURS: [RGBColor; PASSES.len()] = [
     RGBColor(51, 153, 255),
     RGBColor(130, 90, 210),
     RGBColor(255, 190, 40),
-    RGBColor(90, 200, 90),
     RGBColor(70, 200, 200),
     RGBColor(220, 90, 200),
 ];

@@ -301,9 +301,6 @@ struct CsvRow<'a> {
     caustic_map_median_ms: f64,
     caustic_map_p5_ms: f64,
     caustic_map_p95_ms: f64,
-    composite_median_ms: f64,
-    composite_p5_ms: f64,
-    composite_p95_ms: f64,
     reflection_median_ms: f64,
     reflection_p5_ms: f64,
     reflection_p95_ms: f64,
@@ -581,7 +578,7 @@ fn write_csv(
     for m in results {
         let s = m.config.settings;
         let p = |name: &str| m.passes.get(name).copied().unwrap_or_default();
-        let [ot, lv, cm, co, rf, cp] = PASSES.map(p);
+        let [ot, lv, cm, rf, cp] = PASSES.map(p);
         let fitted = m.fitted_planes.as_deref().map(FittedRecord::totals);
         w.serialize(CsvRow {
             device: &device.device,
@@ -612,9 +609,6 @@ fn write_csv(
             caustic_map_median_ms: cm.median,
             caustic_map_p5_ms: cm.p5,
             caustic_map_p95_ms: cm.p95,
-            composite_median_ms: co.median,
-            composite_p5_ms: co.p5,
-            composite_p95_ms: co.p95,
             reflection_median_ms: rf.median,
             reflection_p5_ms: rf.p5,
             reflection_p95_ms: rf.p95,
@@ -644,7 +638,7 @@ fn write_csv(
 /// rate, GPU frame time and the median of each of [`PASSES`], and memory.
 pub fn summary(results: &[Measurement]) -> String {
     let mut out = format!(
-        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
+        "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10}\n",
         "method",
         "planes",
         "tol px",
@@ -661,7 +655,6 @@ pub fn summary(results: &[Measurement]) -> String {
         "objects",
         "light",
         "caustic",
-        "compos.",
         "reflect.",
         "camera",
         "tex MiB",
@@ -670,13 +663,13 @@ pub fn summary(results: &[Measurement]) -> String {
     let or_dash = |v: Option<String>| v.unwrap_or_else(|| "-".to_string());
     for m in results {
         let s = m.config.settings;
-        let [ot, lv, cm, co, rf, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
+        let [ot, lv, cm, rf, cp] = PASSES.map(|p| m.passes.get(p).map_or(0.0, |s| s.median));
         let chosen = m
             .fitted_planes
             .as_deref()
             .map(|f| FittedRecord::totals(f).0.to_string());
         out.push_str(&format!(
-            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
+            "{:>11} {:>6} {:>6} {:>6} {:>6} {:>9} {:>7} {:>5} {:>4} {:>7} {:>5} {:>8.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.1} {:>10}\n",
             s.method.name(),
             s.plane_setting().to_string(),
             or_dash(s.fitted.map(|f| f.tolerance.to_string())),
@@ -693,7 +686,6 @@ pub fn summary(results: &[Measurement]) -> String {
             ot,
             lv,
             cm,
-            co,
             rf,
             cp,
             m.texture_bytes as f64 / (1 << 20) as f64,
@@ -793,7 +785,7 @@ mod tests {
             scopes: BTreeMap::new(),
             per_frame: vec![FrameRecord {
                 gpu_frame_ms: 20.0,
-                passes_ms: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+                passes_ms: [1.0, 2.0, 3.0, 4.0, 5.0],
                 cpu_frame_ms: 21.0,
             }],
         }

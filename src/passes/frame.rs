@@ -208,13 +208,12 @@ impl FrameTimings {
     }
 }
 
-/// The paper's steps, light visibility and reflection, in the frame's order, as scopes
-/// and labels name them.
-pub const PASSES: [&str; 6] = [
+/// The frame's passes, in its order, as scopes and labels name them: the paper's steps
+/// (step 3, eq. 4, runs inside the camera pass), light visibility and reflection.
+pub const PASSES: [&str; 5] = [
     ObjectTextures::NAME,
     LightVisibility::NAME,
     CausticMap::NAME,
-    Composite::NAME,
     Reflection::NAME,
     CameraPass::NAME,
 ];
@@ -224,14 +223,20 @@ const PASS_COLOURS: [[f32; 4]; PASSES.len()] = [
     [0.2, 0.6, 1.0, 1.0],
     [0.45, 0.3, 0.8, 1.0],
     [1.0, 0.85, 0.2, 1.0],
-    [0.4, 0.9, 0.4, 1.0],
     [0.3, 0.85, 0.85, 1.0],
     [0.9, 0.4, 0.8, 1.0],
 ];
 
+/// The composite's label colour (it runs outside the frame, when the shaded maps are read
+/// back).
+const COMPOSITE_COLOUR: [f32; 4] = [0.4, 0.9, 0.4, 1.0];
+
 /// The colour of a scope: its pass's (the name's part before the first `:`), or grey.
 fn label_colour(scope: &str) -> [f32; 4] {
     let pass = scope.split(':').next().unwrap_or(scope);
+    if pass == Composite::NAME {
+        return COMPOSITE_COLOUR;
+    }
     PASSES
         .iter()
         .position(|p| *p == pass)

@@ -106,7 +106,6 @@ const PASS_COLOURS: [egui::Color32; PASSES.len()] = [
     egui::Color32::from_rgb(230, 160, 60),
     egui::Color32::from_rgb(160, 120, 240),
     egui::Color32::from_rgb(90, 200, 250),
-    egui::Color32::from_rgb(140, 220, 120),
     egui::Color32::from_rgb(80, 210, 200),
     egui::Color32::from_rgb(230, 110, 200),
 ];

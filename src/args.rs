@@ -199,7 +199,7 @@ pub struct BenchArgs {
     pub texture_size: Vec<u32>,
     /// Water grids (vertices per side) to sweep, and `auto`: as many as the scene's
     /// waves and lenses need.
-    #[arg(long, value_name = "G|auto,..", value_delimiter = ',', default_value = "128",
+    #[arg(long, value_name = "G|auto,..", value_delimiter = ',', default_value = "auto",
           value_parser = parse_water_grid)]
     pub water_grid: Vec<WaterGrid>,
     /// Object counts to sweep: the scene's objects, the last one repeated or dropped.
@@ -275,7 +275,7 @@ pub struct FrameArgs {
     /// each), or `auto`: as many as the scene's waves and lenses need (the default
     /// scene's grid error at its 128 vertices, 8 cells on the shortest wave, 96 across
     /// the smallest lens; 64 to 512).
-    #[arg(long, value_name = "G|auto", default_value_t = WaterGrid::Vertices(Settings::default().water_grid),
+    #[arg(long, value_name = "G|auto", default_value_t = WaterGrid::Auto,
           value_parser = parse_water_grid)]
     pub water_grid: WaterGrid,
     /// The paper's picture: the water reflects nothing (with the scene's `fresnel`, a
@@ -937,7 +937,11 @@ mod tests {
                 &["render", "--scene", oblique, "--water-grid", "auto"][..],
                 160,
             ),
-            (&["render", "--scene", oblique][..], 128),
+            (&["render", "--scene", oblique][..], 160),
+            (
+                &["render", "--scene", oblique, "--water-grid", "128"][..],
+                128,
+            ),
         ] {
             let Command::Render(a) = command(args) else {
                 panic!("{args:?}")

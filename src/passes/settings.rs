@@ -144,7 +144,8 @@ pub struct Settings {
     pub size: [u32; 2],
     /// Width and height of every object texture.
     pub texture_size: u32,
-    /// Water vertices per side.
+    /// Water vertices per side (the default's 128 is what the command line's `auto`
+    /// gives the default scene).
     pub water_grid: u32,
 }
 

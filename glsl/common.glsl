@@ -321,11 +321,13 @@ layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }
 // Whether the caustic map lights the objects (else flat water's even light does, eq4):
-// the frame's toggle, or fixed when compiled (CAUSTICS_OFF, the camera pass's variant
-// for it), since lavapipe runs both sides of a branch.
+// the frame's toggle, or fixed when compiled (CAUSTICS_ON or CAUSTICS_OFF: the camera
+// pass's two variants), since lavapipe runs both sides of a branch.
 bool caustics_on() {
-#ifdef CAUSTICS_OFF
+#if defined(CAUSTICS_OFF)
     return false;
+#elif defined(CAUSTICS_ON)
+    return true;
 #else
     return frame.toggles.x != 0u;
 #endif

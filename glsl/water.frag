@@ -13,6 +13,11 @@
 #ifndef NO_SUBGROUPS
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #endif
+// The caustic map's light, unless this is the variant for caustics off: fixed here, so
+// that eq. 4 runs one side only.
+#ifndef CAUSTICS_OFF
+#define CAUSTICS_ON
+#endif
 #include "common.glsl"
 
 // The water surface per pixel (`water_surface.comp`): world position (w: its depth, 0

@@ -300,9 +300,10 @@ fn no_display_is_a_clear_error_and_the_bare_command_renders_headless() {
 }
 
 /// `--view caustic:teapot` shows the teapot's caustic map instead of the frame: the
-/// screenshot differs from the normal frame and is not blank (several distinct values).
+/// screenshot differs from the normal frame and is not blank (several distinct values);
+/// `--view shaded:teapot` its shaded map, which differs from the caustic map's view.
 #[test]
-fn debug_view_shows_the_caustic_map() {
+fn debug_view_shows_the_caustic_and_shaded_maps() {
     let x = Xvfb::start();
     let dir = temp_dir("view-debug");
     let run = |view: &str, file: &str| {
@@ -342,6 +343,27 @@ fn debug_view_shows_the_caustic_map() {
     assert!(
         values.len() > 16,
         "the caustic view is (nearly) blank: {} distinct values",
+        values.len()
+    );
+    // The shaded map's view evaluates eq. 4 per texel (`shaded_texel`, which the
+    // composite writes the shaded maps with): the caustic map's light in the diffuse
+    // map's colours, so not the caustic view's greys, and not blank.
+    let shaded = run("shaded:teapot", "shaded.png");
+    let coloured = caustic
+        .pixels()
+        .zip(shaded.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        coloured > 192 * 160 / 8,
+        "the shaded view looks like the caustic view: {coloured} pixels differ"
+    );
+    let mut values: Vec<u8> = shaded.pixels().map(|p| p[0]).collect();
+    values.sort_unstable();
+    values.dedup();
+    assert!(
+        values.len() > 16,
+        "the shaded view is (nearly) blank: {} distinct values",
         values.len()
     );
 

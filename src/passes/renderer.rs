@@ -524,6 +524,11 @@ impl Renderer {
     /// them here. Waits for the frames in flight and for the maps.
     pub fn write_shaded_maps(&mut self, ctx: &Context) -> anyhow::Result<()> {
         self.finish(ctx)?;
+        // The last slot's uniforms are that frame's only once it was recorded.
+        anyhow::ensure!(
+            self.static_inputs.is_some(),
+            "no frame was rendered to shade the maps of"
+        );
         let last = (self.next_slot + self.slots.len() - 1) % self.slots.len();
         let grid = self.settings.water_grid;
         // The composite draws no water and clears to black: the sky is not read.

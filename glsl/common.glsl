@@ -29,9 +29,10 @@ layout(set = 0, binding = BINDING_FRAME, std140) uniform Frame {
     vec4 sky;      // rgb: sky colour, w: exposure
     vec4 deep;     // rgb: colour of water where no object is hit, w: highest water height
     uvec4 counts;  // x: planes N, y: objects, z: water triangles, w: object texture size
-    uvec4 toggles; // x: caustics on (1) or flat-water light (0; no shader reads it: it
-                   // picks the composite's pipeline), y: refraction on (1) or off (0),
-                   // z: light visibility (shadows) on (1) or the paper's model (0)
+    uvec4 toggles; // x: caustics on (1) or flat-water light (0; the composite and the
+                   // debug view read it, the camera pass has a variant for each), y:
+                   // refraction on (1) or off (0), z: light visibility (shadows) on (1)
+                   // or the paper's model (0), w: the full walk (full_walk)
     LightFrame sun;          // along L, over the water and what stands above it
     LightFrame under_water;  // along t_mean, over every object under the water
     mat4 inverse_view_proj;  // clip space back to the world
@@ -679,8 +680,9 @@ vec3 shade_in_air(ObjectFrame f, vec3 p, vec3 n) {
 }
 
 // Step 3, paper eq. 4: I_o = I_c * I_d + I_a at texel `texel` of object o, with
-// I_d = albedo * cos and I_a = albedo * ambient, in units of E0; `path`: the texel's
-// path under flat water, from its surface up along t_mean to the rest level. The caustic
+// I_d = albedo * cos and I_a = albedo * ambient, in units of E0; `path`: the surface's
+// path under flat water, from its point up along t_mean to the rest level (the texel's
+// own in the shaded map, the eye ray's hit in the camera pass). The caustic
 // map's I_c (`ic`) carries green's absorption along each beam; red and blue take theirs
 // here, over `path`. Beams reach a texel along paths that differ from it by the waves'
 // height and tilt (a few cm), so red is off by about (K_r - K_g) times that (README,
@@ -719,13 +721,16 @@ vec3 shaded_texel(uint o, ivec2 texel) {
 // water: the four texels around uv shaded and weighted as a linear sampler weighs them
 // (clamped at the edges), so that eq. 4 is evaluated only where the eye sees it.
 vec3 shaded_at(uint o, vec2 uv, float path) {
+    float size = float(frame.counts.w);
     int last = int(frame.counts.w) - 1;
-    vec2 f = uv * float(frame.counts.w) - 0.5;
+    vec2 f = uv * size - 0.5;
     vec2 w = fract(f);
     ivec2 lo = clamp(ivec2(floor(f)), ivec2(0), ivec2(last));
     ivec2 hi = clamp(ivec2(floor(f)) + 1, ivec2(0), ivec2(last));
-    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv.
-    vec4 ic = textureGather(caustic_maps[o], uv, 0);
+    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv:
+    // gathered at their shared corner, so that the sampler's sub-texel rounding picks
+    // the same four as lo and hi.
+    vec4 ic = textureGather(caustic_maps[o], (floor(f) + 1.0) / size, 0);
     vec3 below = mix(eq4(o, lo, ic.w, path), eq4(o, ivec2(hi.x, lo.y), ic.z, path), w.x);
     vec3 above = mix(eq4(o, ivec2(lo.x, hi.y), ic.x, path), eq4(o, hi, ic.y, path), w.x);
     return mix(below, above, w.y);

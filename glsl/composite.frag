@@ -11,12 +11,6 @@ layout(location = 0) out vec4 shaded;
 void main() {
     uint o = pc.indices.x;
     ivec2 texel = ivec2(gl_FragCoord.xy);
-#ifdef FLOOR
-    // The floor: the two maps read, the shaded map written.
-    vec4 d = texelFetch(diffuse_maps[o], texel, 0);
-    float ic = texelFetch(caustic_maps[o], texel, 0).r;
-    shaded = vec4(ic * d.rgb, 1.0);
-    return;
-#endif
+
     shaded = vec4(shaded_texel(o, texel), 1.0);
 }

@@ -1,6 +1,6 @@
 #version 450
-// Diffuse map: albedo in rgb, the cosine max(0, n . -t_mean) in alpha, so that the
-// composite can form both I_d = albedo * cos and the ambient term albedo * I_a.
+// Diffuse map: albedo in rgb, the cosine max(0, n . -t_mean) in alpha, so that
+// eq. 4 can form both I_d = albedo * cos and the ambient term albedo * I_a.
 // With stencil export, the texel's slab index goes to stencil for the caustic pass.
 #ifdef STENCIL_EXPORT
 #extension GL_ARB_shader_stencil_export : require

@@ -138,15 +138,14 @@ mod tests {
                 None => assert!(floor.get(name) == built_in.get(name), "{name} changed"),
             }
         }
-        // Each raster pass's fragment shaders: refraction (with and without subgroups),
-        // the caustic map's three slab tests, the composite.
+        // Each raster pass's fragment shaders: refraction (with and without subgroups)
+        // and the caustic map's three slab tests.
         for name in [
             "water.frag",
             "water_no_subgroups.frag",
             "caustic.frag",
             "caustic_discard.frag",
             "caustic_fitted.frag",
-            "composite.frag",
         ] {
             assert!(replaced.contains(&name), "{name} has no floor");
         }
@@ -176,12 +175,12 @@ mod tests {
             error.contains("composite.frag:14:") && error.contains("no_such_variable"),
             "{error}"
         );
-        // Only the broken source's shaders fail: composite.frag and its floor.
+        // Only the broken source's shader fails: composite.frag.
         let from_composite = SHADERS
             .iter()
             .filter(|&&(source, _, _)| source == "composite.frag")
             .count();
-        assert_eq!(from_composite, 2);
+        assert_eq!(from_composite, 1);
         assert_eq!(
             error.lines().filter(|l| l.contains(": error:")).count(),
             from_composite,

@@ -33,7 +33,6 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("caustic.frag", &["FLOOR"], "caustic.floor.frag"),
     ("caustic.frag", &["SLAB_DISCARD", "FLOOR"], "caustic_discard.floor.frag"),
     ("caustic.frag", &["FITTED_PLANES", "FLOOR"], "caustic_fitted.floor.frag"),
-    ("composite.frag", &["FLOOR"], "composite.floor.frag"),
     ("wireframe.frag", &[], "wireframe.frag"),
     ("direct.vert", &[], "direct.vert"),
     ("direct.frag", &[], "direct.frag"),

@@ -171,11 +171,19 @@ fn render_writes_the_frame_and_every_texture() {
         "reflection",
         "camera pass",
     ] {
-        assert!(
-            stdout.contains(pass),
-            "per-pass time of {pass} missing:\n{stdout}"
-        );
+        // "  caustic map       12.345 ms": the pass ran and was timed.
+        let timed = stdout.lines().any(|l| {
+            l.trim_start()
+                .strip_prefix(pass)
+                .and_then(|rest| rest.trim().strip_suffix(" ms"))
+                .is_some_and(|ms| ms.trim().parse::<f64>().is_ok_and(|ms| ms >= 0.0))
+        });
+        assert!(timed, "no per-pass time of {pass}:\n{stdout}");
     }
+    assert!(
+        !stdout.contains("not in this frame"),
+        "a pass did not run:\n{stdout}"
+    );
     // 16 vertices over the default's 4 m put about one cell on its shortest wave.
     assert!(
         stdout.contains(

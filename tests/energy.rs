@@ -277,7 +277,9 @@ albedo = [0.8, 0.8, 0.8]
 /// brighter than the midpoint between the frame's darkest and brightest, with their
 /// neighbours two pixels away: the floor but its edges). Bound: 0.5/255
 /// on average and 2/255 at any pixel, for the 1% (about 1/255 at this exposure) and the
-/// sRGB rounding.
+/// sRGB rounding. Under focusing waves the same pixels must then differ between the
+/// two (by more than 8/255 on average; measured 41), so that a frame that ignored the
+/// toggle fails.
 #[test]
 fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
     let ctx = common::context();
@@ -303,6 +305,7 @@ fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
     let mid = ((lo as u32 + hi as u32) / 2) as u8;
     let lit = |x: u32, y: u32| green(x, y) > mid;
     let (mut sum, mut compared, mut worst) = (0u64, 0u64, 0u8);
+    let mut floor_pixels = Vec::new();
     // The middle half of the frame sees the water (the floor spans about its middle
     // 40%); around the water the frame sees the sky.
     for y in h / 4..3 * h / 4 {
@@ -310,6 +313,7 @@ fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
             if !(lit(x, y) && lit(x - 2, y) && lit(x + 2, y) && lit(x, y - 2) && lit(x, y + 2)) {
                 continue;
             }
+            floor_pixels.push((x, y));
             let (a, b) = (on.image.get_pixel(x, y), uniform.image.get_pixel(x, y));
             for c in 0..3 {
                 let d = a[c].abs_diff(b[c]);
@@ -326,4 +330,24 @@ fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
     assert!(compared > 2000, "lit floor too small: {compared} pixels");
     assert!(mean < 0.5, "mean difference {mean}/255");
     assert!(worst <= 2, "a pixel off by {worst}/255");
+
+    // Under focusing waves the toggle must pick the variant: the waves' pattern with
+    // caustics on, flat water's even light with caustics off, so the two frames differ
+    // over the floor (through the same waves), where under flat water they are equal.
+    let waves = common::scene(&FLOOR_UNDER_WATER.replace("WAVES", common::FOCUSING_WAVES));
+    let patterned = common::render(&ctx, &waves, settings, 0.0);
+    let even = common::render_with(&ctx, &waves, settings, 0.0, off);
+    let apart = floor_pixels
+        .iter()
+        .map(|&(x, y)| {
+            let (a, b) = (patterned.image.get_pixel(x, y), even.image.get_pixel(x, y));
+            (0..3).map(|c| a[c].abs_diff(b[c]) as f64).sum::<f64>() / 3.0
+        })
+        .sum::<f64>()
+        / floor_pixels.len() as f64;
+    println!("under waves, caustics on against off over the floor: mean {apart:.1}/255");
+    assert!(
+        apart > 8.0,
+        "caustics on and off draw the floor alike under waves ({apart}/255)"
+    );
 }

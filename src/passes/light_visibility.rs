@@ -326,7 +326,7 @@ impl LightVisibility {
                 f.end();
             }
         }
-        // The water's shares and the visibility maps, for the caustic map and composite.
+        // The water's shares and the visibility maps, for the caustic map and eq. 4.
         f.rec
             .memory_barrier(S::COMPUTE_SHADER, A::SHADER_WRITE, shaders, A::SHADER_READ);
     }

@@ -521,7 +521,8 @@ impl Renderer {
     /// Step 3 into every object's shaded map, for the last frame rendered: eq. 4 per
     /// texel, as the camera pass evaluates it at each pixel's hit. The frame itself
     /// does not write the shaded maps; what reads them (`--dump`, the tests) asks for
-    /// them here. Waits for the frames in flight and for the maps.
+    /// them here. Waits for the frames in flight (their timings are dropped: call it
+    /// after `render` or `finish`) and for the maps.
     pub fn write_shaded_maps(&mut self, ctx: &Context) -> anyhow::Result<()> {
         self.finish(ctx)?;
         // The last slot's uniforms are that frame's only once it was recorded.

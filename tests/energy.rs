@@ -243,31 +243,11 @@ fn caustics_off_lights_the_floor_as_flat_water_does() {
     );
 }
 
-/// A 1.2 m floor 1 m under 2 m of water, seen straight down (`WAVES`: the water's waves).
-const FLOOR_UNDER_WATER: &str = r#"
-[camera]
-eye = [0.0, 6.0, 0.0]
-target = [0.0, -1.0, 0.0]
-fov_y_deg = 25.0
-
-[light]
-direction = [0.3, -1.0, 0.2]
-irradiance = 1.0
-ambient = 0.1
-
-[water]
-size = [2.0, 2.0]
-eta = 1.333
-absorption = 0.0
-fresnel = false
-WAVES
-
-[[objects]]
-name = "floor"
-shape = { kind = "plane", size = [1.2, 1.2] }
-position = [0.0, -1.0, 0.0]
-albedo = [0.8, 0.8, 0.8]
-"#;
+/// A 1.2 m floor 1 m under 2 m of clear water with `waves`, seen straight down at 25
+/// degrees: inside the refracted sun's footprint, and seen only through the water.
+fn floor_under_water(waves: &str) -> caustics::scene::Scene {
+    common::floor_scene_with(waves, 0.0, 1.2, 25.0)
+}
 
 /// The camera pass's caustics-off variant (`water_uniform.frag`) draws the pixels that
 /// flat water lights with caustics on, where eq. 4 evaluated per pixel takes `I_c` from
@@ -289,7 +269,7 @@ fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
     };
     // A floor smaller than the water and inside the lit footprint: every pixel that
     // sees it sees it through the water.
-    let flat = common::scene(&FLOOR_UNDER_WATER.replace("WAVES", ""));
+    let flat = floor_under_water("");
     let on = common::render(&ctx, &flat, settings, 0.0);
     let off = Toggles {
         caustics: false,
@@ -334,7 +314,7 @@ fn caustics_off_draws_the_lit_floor_as_flat_water_does() {
     // Under focusing waves the toggle must pick the variant: the waves' pattern with
     // caustics on, flat water's even light with caustics off, so the two frames differ
     // over the floor (through the same waves), where under flat water they are equal.
-    let waves = common::scene(&FLOOR_UNDER_WATER.replace("WAVES", common::FOCUSING_WAVES));
+    let waves = floor_under_water(common::FOCUSING_WAVES);
     let patterned = common::render(&ctx, &waves, settings, 0.0);
     let even = common::render_with(&ctx, &waves, settings, 0.0, off);
     let apart = floor_pixels

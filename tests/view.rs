@@ -326,46 +326,36 @@ fn debug_view_shows_the_caustic_and_shaded_maps() {
         assert_ok(&caustics(&args, Some(&x.display), &dir), view);
         load(&dir.join(file))
     };
+    // `view` shows a map that differs from `other` at more than `least` pixels, and is
+    // not (nearly) blank: more than 16 distinct red values.
+    let shows = |view: &str, other: &image::RgbaImage, least: usize| {
+        let file = format!("{}.png", view.replace(':', "-"));
+        let shown = run(view, &file);
+        let differing = shown
+            .pixels()
+            .zip(other.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(
+            differing > least,
+            "the {view} view looks like the one before: {differing} pixels differ"
+        );
+        let mut values: Vec<u8> = shown.pixels().map(|p| p[0]).collect();
+        values.sort_unstable();
+        values.dedup();
+        assert!(
+            values.len() > 16,
+            "the {view} view is (nearly) blank: {} distinct values",
+            values.len()
+        );
+        shown
+    };
     let frame = run("frame", "frame.png");
-    let caustic = run("caustic:teapot", "caustic.png");
-    let differing = frame
-        .pixels()
-        .zip(caustic.pixels())
-        .filter(|(a, b)| a != b)
-        .count();
-    assert!(
-        differing > 192 * 160 / 4,
-        "the caustic view looks like the frame: {differing} pixels differ"
-    );
-    let mut values: Vec<u8> = caustic.pixels().map(|p| p[0]).collect();
-    values.sort_unstable();
-    values.dedup();
-    assert!(
-        values.len() > 16,
-        "the caustic view is (nearly) blank: {} distinct values",
-        values.len()
-    );
+    let caustic = shows("caustic:teapot", &frame, 192 * 160 / 4);
     // The shaded map's view evaluates eq. 4 per texel (`shaded_texel`, which the
     // composite writes the shaded maps with): the caustic map's light in the diffuse
-    // map's colours, so not the caustic view's greys, and not blank.
-    let shaded = run("shaded:teapot", "shaded.png");
-    let coloured = caustic
-        .pixels()
-        .zip(shaded.pixels())
-        .filter(|(a, b)| a != b)
-        .count();
-    assert!(
-        coloured > 192 * 160 / 8,
-        "the shaded view looks like the caustic view: {coloured} pixels differ"
-    );
-    let mut values: Vec<u8> = shaded.pixels().map(|p| p[0]).collect();
-    values.sort_unstable();
-    values.dedup();
-    assert!(
-        values.len() > 16,
-        "the shaded view is (nearly) blank: {} distinct values",
-        values.len()
-    );
+    // map's colours, so not the caustic view's greys.
+    shows("shaded:teapot", &caustic, 192 * 160 / 8);
 
     let bad = caustics(
         &["view", "--view", "caustic:kettle"],

@@ -202,12 +202,18 @@ pub fn default_with_waves(waves: &str) -> Scene {
 /// `[[water.waves]]` tables) and absorption `absorption`, seen from straight above:
 /// every beam lands on the floor, and the floor faces the refracted viewing ray.
 pub fn floor_scene(waves: &str, absorption: f32) -> Scene {
+    floor_scene_with(waves, absorption, 8.0, 40.0)
+}
+
+/// [`floor_scene`] with a floor `floor` metres square, seen with a vertical field of
+/// view of `fov_y_deg` degrees.
+pub fn floor_scene_with(waves: &str, absorption: f32, floor: f32, fov_y_deg: f32) -> Scene {
     scene(&format!(
         r#"
 [camera]
 eye = [0.0, 6.0, 0.0]
 target = [0.0, -1.0, 0.0]
-fov_y_deg = 40.0
+fov_y_deg = {fov_y_deg:?}
 
 [light]
 direction = [0.3, -1.0, 0.2]
@@ -223,7 +229,7 @@ fresnel = false
 
 [[objects]]
 name = "floor"
-shape = {{ kind = "plane", size = [8.0, 8.0] }}
+shape = {{ kind = "plane", size = [{floor:?}, {floor:?}] }}
 position = [0.0, -1.0, 0.0]
 albedo = [0.8, 0.8, 0.8]
 "#

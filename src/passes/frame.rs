@@ -119,6 +119,11 @@ impl FrameRecorder<'_> {
         self.rec.push_constants(pass.pipeline, &indices);
     }
 
+    /// New push-constant indices for the pipeline bound last with `pass`'s layout.
+    pub fn push_with(&self, pass: &PassSet, indices: [u32; 4]) {
+        self.rec.push_constants(pass.pipeline, &indices);
+    }
+
     /// As [`FrameRecorder::bind_compute_with`], for a graphics `pipeline`.
     pub fn bind_with(&self, pass: &PassSet, pipeline: vk::Pipeline, indices: [u32; 4]) {
         self.rec

@@ -197,8 +197,12 @@ impl Planes {
                     let to = (from + PLANE_BATCH).min(end) - 1;
                     f.begin(&format!("{object}: planes {from}-{to}"), f.info.fine);
                     for (pipeline, clipped) in [(self.draw, false), (self.draw_clipped, true)] {
+                        // Bound once: between planes only the plane index changes (a
+                        // pipeline and its descriptor sets bound again cost a software
+                        // driver more than a nearly empty draw).
+                        f.bind_with(&self.set, pipeline, [o as u32, from, first, capacity]);
                         for k in from..=to {
-                            f.bind_with(&self.set, pipeline, [o as u32, k, first, capacity]);
+                            f.push_with(&self.set, [o as u32, k, first, capacity]);
                             if self.stencil {
                                 f.rec.set_stencil_reference(k);
                             }

@@ -61,6 +61,17 @@ readonly
 #endif
 layout(set = 0, binding = BINDING_WATER_VERTICES, std430) buffer WaterVertices { vec4 water_vertices[]; };
 layout(set = 0, binding = BINDING_WATER_INDICES, std430) readonly buffer WaterIndices { uint water_indices[]; };
+
+// The box the water surface lies in: over the water's size (the grid is centred on the
+// origin, its first vertex at the (-x, -z) corner), between its lowest and highest
+// heights, with `rippled` RIPPLE_HEIGHT beyond them, and 0.1 mm to spare.
+void water_box(bool rippled, out vec3 lower, out vec3 upper) {
+    vec2 size = -2.0 * water_vertices[0].xz;
+    float margin = rippled ? RIPPLE_HEIGHT : 0.0;
+    float lo = frame.water.w - margin - 1e-4, hi = frame.deep.w + margin + 1e-4;
+    lower = vec3(-0.5 * size.x, lo, -0.5 * size.y);
+    upper = vec3(0.5 * size.x, hi, 0.5 * size.y);
+}
 layout(set = 0, binding = BINDING_DEPTH_TEXTURES) uniform sampler2D depth_textures[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_DIFFUSE_MAPS) uniform sampler2D diffuse_maps[MAX_OBJECTS];
 layout(set = 0, binding = BINDING_CAUSTIC_MAPS) uniform sampler2D caustic_maps[MAX_OBJECTS];

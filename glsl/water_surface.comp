@@ -52,13 +52,11 @@ bool meet_water(ivec2 pixel, out vec3 world, out vec3 world_normal, out float de
     uint g = cells + 1u;
     vec2 size = -2.0 * water_vertices[0].xz;
     vec2 cell = size / float(cells);
-    float margin = pc.indices.x != 0u ? RIPPLE_HEIGHT : 0.0;
-    float lo = frame.water.w - margin - 1e-4, hi = frame.deep.w + margin + 1e-4;
 
     // The ray's span between the near plane (s = 0) and the far plane (s = 1) where it
     // lies over the water and between its lowest and highest heights.
-    vec3 lower = vec3(-0.5 * size.x, lo, -0.5 * size.y);
-    vec3 upper = vec3(0.5 * size.x, hi, 0.5 * size.y);
+    vec3 lower, upper;
+    water_box(pc.indices.x != 0u, lower, upper);
     // A ray parallel to two sides of the box lies between them or meets nothing.
     vec3 towards = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
     vec3 at_lower = (lower - e) / towards, at_upper = (upper - e) / towards;

@@ -20,6 +20,7 @@ pub const SHADERS: &[(&str, &[&str], &str)] = &[
     ("composite.frag", &[], "composite.frag"),
     ("debug_view.frag", &[], "debug_view.frag"),
     ("water.vert", &[], "water.vert"),
+    ("water_box.vert", &[], "water_box.vert"),
     ("water_surface.comp", &[], "water_surface.comp"),
     ("water.frag", &[], "water.frag"),
     ("water.frag", &["NO_SUBGROUPS"], "water_no_subgroups.frag"),

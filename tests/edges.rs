@@ -263,14 +263,14 @@ fn a_plate_at_the_water_level_is_seen_whole() {
     }
 }
 
-/// Water only, under steep crossing waves (crests 9 cm high, 0.5 m apart), seen from an
-/// eye 30 cm above it, looking across: eye rays cross many of the grid's cells before
+/// Water only, under steep crossing waves (crests 9 cm high, 0.5 m apart), seen from
+/// `eye`, low above it, looking across: eye rays cross many of the grid's cells before
 /// they meet it, and crests hide the troughs behind them.
-fn grazing_eye_scene() -> Scene {
-    common::scene(
+fn grazing_eye_scene(eye: [f32; 3]) -> Scene {
+    common::scene(&format!(
         r#"
 [camera]
-eye = [0.0, 0.3, 1.4]
+eye = {eye:?}
 target = [0.0, 0.0, -1.0]
 fov_y_deg = 40.0
 
@@ -290,8 +290,8 @@ direction = [0.2, 1.0]
 amplitude = 0.04
 wavelength = 0.37
 direction = [1.0, -0.3]
-"#,
-    )
+"#
+    ))
 }
 
 /// Distance along `d` from `e` to triangle `t`, if the ray meets it; the barycentric
@@ -318,10 +318,23 @@ fn ray_triangle(e: DVec3, d: DVec3, t: [DVec3; 3]) -> Option<(f64, f64, f64)> {
 /// there, or the clear colour where it misses. Against the same rays met with every
 /// triangle on the CPU, from a grazing eye over steep waves, every pixel agrees to
 /// 2/255 but those whose ray passes within rounding of a crest's outline or the water's
-/// edge (at most one in 500; measured: 3 of 12 288).
+/// edge (at most one in 500; measured: none of 12 288 from each eye below).
+///
+/// The refraction is drawn over the faces of the water's box that face the eye, or over
+/// the whole frame where the eye is inside that box or the box reaches behind the near
+/// plane. Three eyes take those paths: beyond the water's edge (the faces), over the
+/// water with the box reaching behind it (the whole frame), and below the crests'
+/// height, inside the box (the whole frame; drawn over the faces instead, 7 285 of its
+/// pixels went wrong).
 #[test]
 fn a_grazing_eye_sees_the_water_mesh_s_first_crest() {
-    let scene = grazing_eye_scene();
+    for eye in [[0.0, 0.3, 1.4], [0.0, 0.3, 0.9], [0.0, 0.06, 0.9]] {
+        eye_rays_meet_the_water_mesh(eye);
+    }
+}
+
+fn eye_rays_meet_the_water_mesh(eye: [f32; 3]) {
+    let scene = grazing_eye_scene(eye);
     let settings = Settings {
         size: [128, 96],
         water_grid: 48,
@@ -382,14 +395,14 @@ fn a_grazing_eye_sees_the_water_mesh_s_first_crest() {
     }
     let pixels = (w * h) as usize;
     println!(
-        "{water} of {pixels} pixels see water; {wrong} differ from the CPU's rays (worst water pixel {worst}/255)"
+        "eye {eye:?}: {water} of {pixels} pixels see water; {wrong} differ from the CPU's rays (worst water pixel {worst}/255)"
     );
     assert!(
         water > pixels / 3 && water < pixels,
-        "{water} of {pixels} pixels see water"
+        "eye {eye:?}: {water} of {pixels} pixels see water"
     );
     assert!(
         wrong <= pixels / 500,
-        "{wrong} pixels differ from the mesh the CPU's rays meet"
+        "eye {eye:?}: {wrong} pixels differ from the mesh the CPU's rays meet"
     );
 }

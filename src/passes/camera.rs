@@ -5,7 +5,10 @@
 //! blocks their edges leave partly empty. Geometry above the water is drawn directly.
 //! Then, in a render pass of its own, each pixel that sees water in front of that
 //! geometry (the depth test, at the water's depth) refracts the eye ray and marches it
-//! through every object's reference planes (`glsl/water.frag`).
+//! through every object's reference planes (`glsl/water.frag`). That draw covers only
+//! the faces of the water's box that face the eye (`glsl/water_box.vert`): a software
+//! rasteriser runs a fragment shader's every branch for each group of fragments, so
+//! pixels that cannot see water would pay for the whole refraction to discard it.
 
 use crate::vk::{
     self, AttachmentDesc, Buffer, Clear, Context, GraphicsPipelineDesc, Guard, Image, ImageDesc,
@@ -167,10 +170,12 @@ impl CameraPass {
         } else {
             "_no_subgroups"
         };
+        // Over the water's box as the eye sees it (`glsl/water_box.vert`).
+        let bvs = layout.spirv("water_box.vert");
         let refraction_pipeline = |name: &str, light: &str| {
             let rfs = layout.spirv(&format!("water{subgroups}{light}.frag"));
             let mut desc =
-                GraphicsPipelineDesc::new(name, &fvs, &rfs, *refraction_pass, layout.pipeline);
+                GraphicsPipelineDesc::new(name, &bvs, &rfs, *refraction_pass, layout.pipeline);
             // At the water's depth (`gl_FragDepth`), in front of what was drawn above it.
             desc.depth_test = true;
             pipeline(&desc)
@@ -267,9 +272,9 @@ impl CameraPass {
     }
 
     /// The eye's view: the water surface into its images, geometry above the water,
-    /// then (`sky`) the sky where nothing else was drawn; then the refraction at every
-    /// pixel that sees water in front of them (objects lit by the caustic map, or with
-    /// `caustics` off evenly), and the overlays.
+    /// then (`sky`) the sky where nothing else was drawn; then the refraction over the
+    /// water's box, at every pixel that sees water in front of them (objects lit by the
+    /// caustic map, or with `caustics` off evenly), and the overlays.
     pub fn record(
         &self,
         f: &mut FrameRecorder<'_>,
@@ -339,8 +344,9 @@ impl CameraPass {
         } else {
             self.refraction_uniform
         };
-        f.bind(refraction, 0, 0);
-        f.rec.draw(3);
+        f.bind(refraction, u32::from(water.rippled), 0);
+        // The faces of the water's box: six, two triangles each.
+        f.rec.draw(36);
         f.end();
         if let Some(wire) = self.wireframe.filter(|_| wireframe && debug_view.is_none()) {
             f.begin(&format!("{}: water wireframe", Self::NAME), false);

@@ -805,7 +805,7 @@ fn mitsuba_scene(json: &ExportFrame<'_>, scene: &Scene) -> String {
         target: json.camera.target,
         up: json.camera.up,
         fov_y_deg: json.camera.fov_y_deg,
-        clip: [crate::scene::NEAR_PLANE, crate::scene::FAR_PLANE],
+        clip: [crate::scene::NEAR_PLANE, scene.far_plane()],
         light_direction: json.light.direction,
         irradiance: json.light.irradiance_e0,
         ambient: json.light.ambient,

@@ -406,3 +406,43 @@ fn eye_rays_meet_the_water_mesh(eye: [f32; 3]) {
         "eye {eye:?}: {wrong} pixels differ from the mesh the CPU's rays meet"
     );
 }
+
+/// Scene coordinates reach 1000 m. From an eye about 700 m from a 4 m pool, its
+/// water fills a few hundred pixels of a narrow view: the far plane reaches past the
+/// scene (Scene::far_plane), where a fixed 100 m left the frame empty.
+#[test]
+fn a_camera_hundreds_of_metres_away_sees_the_water() {
+    let scene = common::scene(
+        r#"
+[camera]
+eye = [400.0, 300.0, 500.0]
+target = [0.0, 0.0, 0.0]
+fov_y_deg = 2.0
+
+[light]
+direction = [0.35, -1.0, 0.3]
+
+[water]
+size = [4.0, 4.0]
+
+[[water.waves]]
+amplitude = 0.02
+wavelength = 0.6
+direction = [1.0, 0.2]
+"#,
+    );
+    let settings = Settings {
+        size: [128, 128],
+        water_grid: 24,
+        ..settings(Method::Planes, 1)
+    };
+    let frame = common::render(&common::context(), &scene, settings, 0.5);
+    let background = frame.image.get_pixel(0, 0).0;
+    let water = frame.image.pixels().filter(|p| p.0 != background).count();
+    println!("{water} of {} pixels see the water", 128 * 128);
+    // The pool is about 21 pixels across at this distance, foreshortened to about 9.
+    assert!(
+        (50..1000).contains(&water),
+        "{water} pixels differ from the background"
+    );
+}

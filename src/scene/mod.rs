@@ -22,7 +22,8 @@ pub use water::{Lens, Surface, Wave};
 /// The default scene's text, embedded so that `caustics render` needs no file.
 pub const DEFAULT_SCENE: &str = include_str!("../../assets/default.toml");
 
-/// The camera's near and far planes, metres.
+/// The camera's near plane, and its far plane unless the scene reaches further
+/// ([`Scene::far_plane`]), metres.
 pub const NEAR_PLANE: f32 = 0.05;
 pub const FAR_PLANE: f32 = 100.0;
 
@@ -421,6 +422,35 @@ impl Scene {
         }
     }
 
+    /// The camera's far plane: [`FAR_PLANE`], or a quarter beyond the farthest corner of
+    /// the water's box (over its heights) and of every object's bounds, where the scene
+    /// reaches further from the eye: scene coordinates go to 1000 m, and a camera
+    /// hundreds of metres from the water must still see it.
+    pub fn far_plane(&self) -> f32 {
+        let eye = Vec3::from(self.desc.camera.eye);
+        let [w, l] = self.desc.water.size;
+        let water = Aabb {
+            min: Vec3::new(-0.5 * w, self.surface.lowest(), -0.5 * l),
+            max: Vec3::new(0.5 * w, self.surface.highest(), 0.5 * l),
+        };
+        let boxes =
+            std::iter::once(water).chain(self.objects.iter().filter_map(|o| o.mesh.bounds()));
+        let reach = boxes
+            .flat_map(|b| {
+                (0..8).map(move |i| {
+                    let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
+                    Vec3::new(
+                        pick(1, b.min.x, b.max.x),
+                        pick(2, b.min.y, b.max.y),
+                        pick(4, b.min.z, b.max.z),
+                    )
+                })
+            })
+            .map(|corner| corner.distance(eye))
+            .fold(0.0, f32::max);
+        FAR_PLANE.max(1.25 * reach)
+    }
+
     pub fn camera(&self, width: u32, height: u32) -> Camera {
         let c = &self.desc.camera;
         let eye = Vec3::from(c.eye);
@@ -430,7 +460,7 @@ impl Scene {
             c.fov_y_deg.to_radians(),
             width as f32 / height.max(1) as f32,
             NEAR_PLANE,
-            FAR_PLANE,
+            self.far_plane(),
         );
         // Vulkan's framebuffer y points down.
         proj.y_axis.y *= -1.0;

@@ -31,9 +31,12 @@ layout(location = 0) out vec4 colour;
 // else the nearest texel's, picked from the same four.
 float surface_depth(uint o, vec2 uv) {
     float size = float(frame.counts.w);
-    vec2 w = fract(uv * size - 0.5);
-    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv.
-    vec4 g = textureGather(depth_textures[o], uv, 0);
+    vec2 f = uv * size - 0.5;
+    vec2 w = fract(f);
+    // x: (i, j+1), y: (i+1, j+1), z: (i+1, j), w: (i, j), of the four texels around uv:
+    // gathered at their shared corner, so that the sampler's sub-texel rounding picks
+    // the four that w weighs (as shaded_at does).
+    vec4 g = textureGather(depth_textures[o], (floor(f) + 1.0) / size, 0);
     if (max(max(g.x, g.y), max(g.z, g.w)) >= 1.0) {
         vec2 row = w.y >= 0.5 ? g.xy : g.wz;
         return w.x >= 0.5 ? row.y : row.x;

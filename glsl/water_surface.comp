@@ -46,17 +46,17 @@ bool meet_water(ivec2 pixel, out vec3 world, out vec3 world_normal, out float de
     vec3 e = near.xyz / near.w;
     vec3 d = far.xyz / far.w - e;
 
-    // The grid (water_mesh in src/scene/water.rs): g x g vertices over the water's
-    // size, centred on the origin, the first at its (-x, -z) corner.
+    // The grid (water_mesh in src/scene/water.rs): g x g vertices over the water's box
+    // across, centred on the origin, the first at its (-x, -z) corner.
+    vec3 lower, upper;
+    water_box(pc.indices.x != 0u, lower, upper);
     uint cells = uint(sqrt(float(frame.counts.z / 2u)) + 0.5);
     uint g = cells + 1u;
-    vec2 size = -2.0 * water_vertices[0].xz;
+    vec2 size = upper.xz - lower.xz;
     vec2 cell = size / float(cells);
 
     // The ray's span between the near plane (s = 0) and the far plane (s = 1) where it
     // lies over the water and between its lowest and highest heights.
-    vec3 lower, upper;
-    water_box(pc.indices.x != 0u, lower, upper);
     // A ray parallel to two sides of the box lies between them or meets nothing.
     vec3 towards = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
     vec3 at_lower = (lower - e) / towards, at_upper = (upper - e) / towards;

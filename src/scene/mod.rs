@@ -286,6 +286,8 @@ pub struct Scene {
     /// The highest point of any object (minus infinity without objects): how far up the
     /// water's reflected rays can meet anything.
     pub highest_point: f32,
+    /// The box around every object (none without objects), for the far plane.
+    pub object_bounds: Option<Aabb>,
 }
 
 /// The camera, resolved for one output size.
@@ -393,15 +395,19 @@ impl Scene {
                 });
             }
         }
-        let highest_point = objects
+        let object_bounds = objects
             .iter()
-            .flat_map(|o| o.mesh.positions.iter().map(|p| p.y))
-            .fold(f32::NEG_INFINITY, f32::max);
+            .filter_map(|o| o.mesh.bounds())
+            .reduce(|a, b| Aabb {
+                min: a.min.min(b.min),
+                max: a.max.max(b.max),
+            });
         Ok(Scene {
             desc,
             objects,
             surface,
-            highest_point,
+            highest_point: object_bounds.map_or(f32::NEG_INFINITY, |b| b.max.y),
+            object_bounds,
         })
     }
 
@@ -423,7 +429,7 @@ impl Scene {
     }
 
     /// The camera's far plane: [`FAR_PLANE`], or a quarter beyond the farthest corner of
-    /// the water's box (over its heights) and of every object's bounds, where the scene
+    /// the water's box (over its heights) and of the objects' bounds, where the scene
     /// reaches further from the eye: scene coordinates go to 1000 m, and a camera
     /// hundreds of metres from the water must still see it.
     pub fn far_plane(&self) -> f32 {
@@ -433,22 +439,14 @@ impl Scene {
             min: Vec3::new(-0.5 * w, self.surface.lowest(), -0.5 * l),
             max: Vec3::new(0.5 * w, self.surface.highest(), 0.5 * l),
         };
-        let boxes =
-            std::iter::once(water).chain(self.objects.iter().filter_map(|o| o.mesh.bounds()));
-        let reach = boxes
-            .flat_map(|b| {
-                (0..8).map(move |i| {
-                    let pick = |bit: u32, lo: f32, hi: f32| if i & bit == 0 { lo } else { hi };
-                    Vec3::new(
-                        pick(1, b.min.x, b.max.x),
-                        pick(2, b.min.y, b.max.y),
-                        pick(4, b.min.z, b.max.z),
-                    )
-                })
-            })
-            .map(|corner| corner.distance(eye))
-            .fold(0.0, f32::max);
-        FAR_PLANE.max(1.25 * reach)
+        // A box's farthest corner from the eye: on each axis the farther of its two sides.
+        let reach = |b: &Aabb| (eye - b.min).abs().max((eye - b.max).abs()).length();
+        let farthest = self
+            .object_bounds
+            .iter()
+            .map(reach)
+            .fold(reach(&water), f32::max);
+        FAR_PLANE.max(1.25 * farthest)
     }
 
     pub fn camera(&self, width: u32, height: u32) -> Camera {

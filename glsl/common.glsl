@@ -136,7 +136,11 @@ layout(set = PASS_SET, binding = BINDING_BEAM_LISTS, std430) BEAM_ACCESS buffer 
 layout(set = PASS_SET, binding = BINDING_BEAM_DRAWS, std430) BEAM_ACCESS buffer BeamDraws { uvec4 beam_draws[]; };
 #endif
 #ifdef FITTED_PLANES
-// Fitted planes' own set (fitted.rs). Per object, a quadtree over its depth texture:
+#define PLANE_FIT
+#endif
+#ifdef PLANE_FIT
+// The fitted planes' choice (fitted.rs, PlaneFit), bound first in the set of each method
+// that uses it. Per object, a quadtree over its depth texture:
 // level l has 2^l x 2^l nodes, and each node holds the least-squares plane
 // z' = c + a u + b w of the surface texels in it (u, w: the texel centre across the
 // node, -1 to 1) and the plane's worst depth residual there. fit_planes.comp builds it
@@ -161,12 +165,14 @@ const uint NODE_LEAF = 2u;   // a fitted plane: its texels' beams are drawn on i
 readonly
 #endif
 layout(set = PASS_SET, binding = BINDING_PLANE_NODES, std430) buffer PlaneNodes { PlaneNode nodes[]; };
+#ifdef FITTED_PLANES
 // Per object, the listed beams (water triangle, maybe with CLIPPED_HALF; leaf) on the
 // two sides of its list, capacity (pc.indices.w) entries each (fitted_list_side): those
 // met wholly below the water, and the clipped ones (see clipped_list_entry); and the
 // indirect draws of the two sides, at o and MAX_OBJECTS + o.
 layout(set = PASS_SET, binding = BINDING_FITTED_BEAMS, std430) BEAM_ACCESS buffer FittedBeams { uvec2 fitted_beams[]; };
 layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffer FittedDraws { uvec4 fitted_draws[]; };
+#endif
 // Per object: x leaves, y the worst leaf's error in texels (float bits), z beams listed,
 // w beams dropped for want of room (while the lists are made, z and w count the two
 // sides of the list). Then, over all objects: where the refracted light
@@ -174,8 +180,10 @@ layout(set = PASS_SET, binding = BINDING_FITTED_DRAWS, std430) BEAM_ACCESS buffe
 // slope t.xz / -t.y and of the water's height), the beam lists' dispatch (a leaf a
 // workgroup), the leaf keys' draw (a rect a leaf), each leaf's planes (the beam
 // lists write them, normal and depth, at slot * FIT_MAX_LAYERS + layer, so that the
-// beams' draw reads one plane a vertex, not the leaf's node) and the leaves chosen
-// (nodes, object o's from o * FIT_NODES), by slot.
+// beams' draw reads one plane a vertex, not the leaf's node); per object, the depths
+// z' its planes lie at, nearest first (march_depths, march_counts: image-space caustic
+// mapping marches its rays there); and the leaves chosen (nodes, object o's from
+// o * FIT_NODES), by slot.
 #ifndef WRITES_PLANE_STATS
 readonly
 #endif
@@ -185,6 +193,8 @@ layout(set = PASS_SET, binding = BINDING_PLANE_STATS, std430) buffer PlaneStats 
     uvec4 list_dispatch;
     uvec4 key_draw;
     vec4 leaf_planes[MAX_PLANE_BUDGET * FIT_MAX_LAYERS];
+    float march_depths[MAX_OBJECTS * MARCH_DEPTHS];
+    uint march_counts[MAX_OBJECTS];
     uint fitted_leaves[];
 };
 // Where side `clipped` of object o's fitted beam list starts.

@@ -11,7 +11,8 @@
 //   the leaf whose step takes the most error off the most texels per plane takes it: a
 //   split into its children, or one more plane across v_r (layer_plane), whichever
 //   takes more off per plane (a finest leaf can only be sliced). Each leaf lies on its
-//   fitted plane or on one or more across v_r, whichever errs less;
+//   fitted plane or on one or more across v_r, whichever errs less; then each object's
+//   march depths, where its planes lie (image-space caustic mapping marches there);
 // - FIT_RESET: each frame, whether the planes were chosen anew or kept (the depth
 //   textures were), the counters the beam lists fill and the light's bounds;
 // - FIT_DRAWS: per object, the indirect draws of its beam list's two sides
@@ -246,6 +247,50 @@ void put(uint i, uint node, uint levels, float tolerance) {
     frontier_error[i] = priority(node, cost, after, tolerance);
 }
 
+// Object o's march depths (march_depths, march_counts): the depths z' its leaves' planes
+// lie at, nearest first, for image-space caustic mapping's march. A sliced leaf gives
+// its planes across v_r and the far end of its depth range, a leaf on its fitted plane
+// the far end alone (a ray over it crosses the plane once: one sample behind it
+// brackets the crossing). Depths within MARCH_MERGE of one taken are one sample. Past
+// MARCH_DEPTHS of them, as many evenly over the object's surface, to its far end.
+const float MARCH_MERGE = 1e-4;
+
+void put_march_depths(uint o, uint leaves) {
+    uint base = o * MARCH_DEPTHS;
+    uint m = 0u;
+    bool full = false;
+    for (uint i = 0u; i < leaves && !full; ++i) {
+        uint node = frontier[i];
+        if (node / FIT_NODES != o) continue;
+        PlaneNode n = nodes[node];
+        uint layers = uint(n.m1.w);
+        float step = (n.m2.w - n.m2.z) / float(max(layers, 1u));
+        for (uint k = 0u; k <= layers && !full; ++k) {
+            float z = k < layers ? n.m2.z + (float(k) + 0.5) * step : n.m2.w;
+            uint j = 0u;
+            while (j < m && march_depths[base + j] < z) ++j;
+            bool taken = (j < m && march_depths[base + j] - z < MARCH_MERGE)
+                || (j > 0u && z - march_depths[base + j - 1u] < MARCH_MERGE);
+            if (taken) continue;
+            if (m == MARCH_DEPTHS) {
+                full = true;
+                continue;
+            }
+            for (uint q = m; q > j; --q) march_depths[base + q] = march_depths[base + q - 1u];
+            march_depths[base + j] = z;
+            m++;
+        }
+    }
+    if (full) {
+        PlaneNode root = nodes[o * FIT_NODES];
+        for (uint k = 0u; k < MARCH_DEPTHS; ++k) {
+            float at = float(k + 1u) / float(MARCH_DEPTHS);
+            march_depths[base + k] = mix(root.m2.z, root.m2.w, at);
+        }
+    }
+    march_counts[o] = m;
+}
+
 void main() {
     if (gl_LocalInvocationIndex != 0u) return;
     uint budget = min(pc.indices.y, MAX_PLANE_BUDGET);
@@ -310,6 +355,7 @@ void main() {
         plane_stats[o].x += max(uint(nodes[node].m1.w), 1u);
         plane_stats[o].y = max(plane_stats[o].y, floatBitsToUint(nodes[node].fit.w));
     }
+    for (uint o = 0u; o < frame.counts.y; ++o) put_march_depths(o, count);
     list_dispatch = uvec4(count, FIT_LIST_CHUNKS, 1u, 0u);
     key_draw = uvec4(6u * count, 1u, 0u, 0u);
 }

@@ -4,8 +4,9 @@
 // surface, found by marching the ray through the object's depth texture.
 //
 // The march shares the planes method's knob: it samples the ray at the reference planes'
-// depths z'_k = (k + 1/2) / N inside the object's box, then at the point where the ray
-// leaves the box. The first sample whose z' lies at or behind the depth texture's value
+// depths z'_k = (k + 1/2) / N inside the object's box (with fitted planes, at the depths
+// the object's fitted planes lie at), then at the point where the ray leaves the box.
+// The first sample whose z' lies at or behind the depth texture's value
 // D(x', y') (where D < 1: surface present) is bracketed with the previous sample (the
 // box entry for the first one), a fixed 6-step bisection refines it, and a last secant
 // step puts the hit where the ray's depth meets the depth texture's between the final
@@ -17,9 +18,11 @@
 // shows in front). With the hit goes the surface's normal there, from the depth texture's
 // differences: once per vertex, for all the triangles that share it.
 // pc.indices: (object, water vertices, first object of the batch the hits hold, whether
-// a flat object's rays meet its plane instead: with fitted planes).
+// the planes are fitted: the march samples their depths, and a flat object's rays meet
+// its plane instead).
 #define WRITES_HITS
 #define IMAGE_SPACE_METHOD
+#define PLANE_FIT
 #include "common.glsl"
 
 layout(local_size_x = 256) in;
@@ -41,10 +44,20 @@ bool behind_surface(uint o, ObjectFrame f, vec3 origin, vec3 r, float s) {
     return gap(o, f, origin, r, s) >= 0.0;
 }
 
+// The march's samples: with fitted planes (pc.indices.w), object o's march depths, the
+// depths its planes lie at (fit_planes.comp); else the reference planes' depths.
+bool at_fitted_depths() { return pc.indices.w != 0u; }
+
+uint depth_samples(uint o) { return at_fitted_depths() ? march_counts[o] : planes(); }
+
+float depth_sample(uint o, uint k, uint n) {
+    return at_fitted_depths() ? march_depths[o * MARCH_DEPTHS + k] : plane_depth(k, n);
+}
+
 // Distance along r to the first surface of object o, or -1.
 float march(uint o, vec3 origin, vec3 r) {
     ObjectFrame f = objects[o];
-    uint n = planes();
+    uint n = depth_samples(o);
     float dz = dot(r, f.v.xyz);
     if (dz < 1e-4) return -1.0;
     float z0 = dot(origin, f.v.xyz);
@@ -66,7 +79,8 @@ float march(uint o, vec3 origin, vec3 r) {
     if (!(enter < leave)) return -1.0;
     // Planes after the entry, then the exit.
     float z_enter = (o3.z + enter * dz) / f.extent.z;
-    uint first = uint(clamp(ceil(z_enter * float(n) - 0.5), 0.0, float(n)));
+    // Even depths start at the first past the entry; fitted ones skip those before it.
+    uint first = at_fitted_depths() ? 0u : uint(clamp(ceil(z_enter * float(n) - 0.5), 0.0, float(n)));
     float before = enter;
     float gap_before = gap(o, f, origin, r, enter);
     // The first interval in which the ray passes from over the surface, in front of it,
@@ -79,7 +93,7 @@ float march(uint o, vec3 origin, vec3 r) {
     float lo = -1.0;
     float hi = -1.0;
     for (uint k = first; k <= n; ++k) {
-        float s = k < n ? (plane_depth(k, n) * f.extent.z - o3.z) / dz : leave;
+        float s = k < n ? (depth_sample(o, k, n) * f.extent.z - o3.z) / dz : leave;
         if (s < before) continue;
         s = min(s, leave);
         float g = gap(o, f, origin, r, s);

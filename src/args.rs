@@ -113,8 +113,8 @@ pub struct AccuracyArgs {
     #[command(flatten)]
     pub frame: FrameArgs,
     /// Planes to sweep: even plane counts (for the image-space method: march samples),
-    /// and auto (fitted planes, at each --plane-tolerance; image-space marches 8
-    /// samples).
+    /// and auto (fitted planes, at each --plane-tolerance; image-space marches at their
+    /// depths).
     #[arg(
         long,
         short = 'n',

@@ -43,6 +43,10 @@ pub const FIT_MAX_LAYERS: u32 = 16;
 /// `FIT_MAX_LEVELS`).
 pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
 
+/// Most depths image-space caustic mapping marches an object's rays at with fitted
+/// planes (its planes' depths; more fall back to as many evenly over its surface's).
+pub const MARCH_DEPTHS: u32 = 32;
+
 /// Most fitted planes a frame may hold, over all objects (`--plane-budget`): the
 /// choice keeps one frontier entry per plane in workgroup memory, and with budgets over
 /// 512 lavapipe chose wrong planes (cause not found).
@@ -131,14 +135,17 @@ pub mod method_binding {
     pub const SLAB_TILES: u32 = 0;
     pub const BEAM_LISTS: u32 = 1;
     pub const BEAM_DRAWS: u32 = 2;
-    /// Image-space caustic mapping: the hits.
-    pub const HITS: u32 = 0;
-    /// Fitted planes: every object's quadtree of planes, the beam list of each object
-    /// (water triangle and leaf), its indirect draw, and what was chosen per object.
+    /// The fitted planes' choice, first in the set of each method that uses it: every
+    /// object's quadtree of planes and what was chosen per object.
     pub const PLANE_NODES: u32 = 0;
-    pub const FITTED_BEAMS: u32 = 1;
-    pub const FITTED_DRAWS: u32 = 2;
-    pub const PLANE_STATS: u32 = 3;
+    pub const PLANE_STATS: u32 = 1;
+    /// Fitted planes: the beam list of each object (water triangle and leaf) and its
+    /// indirect draws.
+    pub const FITTED_BEAMS: u32 = 2;
+    pub const FITTED_DRAWS: u32 = 3;
+    /// Image-space caustic mapping: the hits, after the choice (which its march reads
+    /// with fitted planes).
+    pub const HITS: u32 = 2;
 }
 
 /// Every shared item as a GLSL macro definition: name and literal.
@@ -162,6 +169,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_NODES".to_string(), uint(FIT_NODES)),
         ("FIT_MAX_LAYERS".to_string(), uint(FIT_MAX_LAYERS)),
         ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
+        ("MARCH_DEPTHS".to_string(), uint(MARCH_DEPTHS)),
         ("FIT_LIST_CHUNKS".to_string(), uint(FIT_LIST_CHUNKS)),
         ("SUN_ANGULAR_RADIUS".to_string(), float(SUN_ANGULAR_RADIUS)),
         ("REFLECTION_STEPS".to_string(), uint(REFLECTION_STEPS)),

@@ -13,7 +13,7 @@ use caustics::bench::{self, sweep};
 use caustics::output;
 use caustics::passes::SlabTest;
 use caustics::passes::caustic_map::ObjectPlanes;
-use caustics::passes::{PASSES, Renderer, Settings};
+use caustics::passes::{Method, PASSES, Renderer, Settings};
 use caustics::reference::{self, summary::ReferenceSummary};
 use caustics::scene::Scene;
 use caustics::viewer;
@@ -378,7 +378,7 @@ fn render_frame(
         timings.frame_ms()
     );
     let planes = renderer.fitted_planes(ctx).transpose()?;
-    print_fitted_planes(planes.as_deref().unwrap_or_default());
+    print_fitted_planes(planes.as_deref().unwrap_or_default(), settings.method);
     match &args.dump {
         Some(dir) => dump_textures(
             ctx,
@@ -393,9 +393,23 @@ fn render_frame(
     }
 }
 
-/// Prints each object's fitted planes (`--planes auto`).
-fn print_fitted_planes(planes: &[ObjectPlanes]) {
+/// Prints each object's fitted planes (`--planes auto`): for image-space caustic
+/// mapping, the depths its march samples there.
+fn print_fitted_planes(planes: &[ObjectPlanes], method: Method) {
     for p in planes {
+        if method == Method::ImageSpace {
+            let (near, far) = match (p.march_depths.first(), p.march_depths.last()) {
+                (Some(near), Some(far)) => (*near, *far),
+                _ => (0.0, 0.0),
+            };
+            println!(
+                "  {:<16} {:3} fitted planes, marched at {} depths, z' {near:.3} to {far:.3}",
+                p.object,
+                p.planes(),
+                p.march_depths.len(),
+            );
+            continue;
+        }
         println!(
             "  {:<16} {:3} fitted planes, worst error {:.2} texels, {} beams listed{}",
             p.object,

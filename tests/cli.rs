@@ -568,7 +568,10 @@ fn accuracy_compares_fitted_planes_per_tolerance() {
         chosen(1),
         chosen(2)
     );
-    for row in [0, 3, 4, 5] {
+    // Image-space caustic mapping marches at the same planes' depths: the same choice,
+    // from the same depth textures.
+    assert_eq!((chosen(4), chosen(5)), (chosen(1), chosen(2)));
+    for row in [0, 3] {
         assert_eq!(col(row, "fitted_planes"), "", "row {row}");
     }
 

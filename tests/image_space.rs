@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::Command;
 
 use caustics::passes::caustic_map::plan_buffers;
-use caustics::passes::{Method, PlaneChoice, Planes, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Renderer, Settings};
 use caustics::vk::Limits;
 
 #[test]
@@ -17,15 +17,17 @@ fn every_target_stays_finite_for_any_sample_count() {
     let ctx = common::context();
     for (water, waves) in [("wavy", common::WAVY), ("steep", common::STEEP_WAVE)] {
         let scene = common::default_with_waves(waves);
-        for planes in [1, 2, 16, 256] {
+        let even = [1, 2, 16, 256].map(Planes::Even);
+        for planes in even.into_iter().chain([Planes::Auto]) {
             let settings = Settings {
                 method: Method::ImageSpace,
-                planes,
-                fitted: None,
                 size: [64, 64],
                 texture_size: 96,
                 water_grid: 24,
-            };
+                ..Settings::default()
+            }
+            .with_planes(planes, PlaneChoice::default());
+            let planes = format!("{planes:?}");
             // Validated: common::render fails on any validation error.
             let frame = common::render(&ctx, &scene, settings, 1.3);
             for m in &frame.maps {
@@ -340,6 +342,120 @@ fn fitted_planes_light_a_flat_floor_alike_in_both_methods() {
     assert!(
         marched > 10.0 * at_plane,
         "the march ({marched}) is as close"
+    );
+}
+
+/// With fitted planes the march samples each object's rays at the depths its planes lie
+/// at: a sliced leaf's planes and the far end of every leaf's depth range, nearest first,
+/// none before its surface or past it. On the default scene the teapot's body is
+/// sliced into 16 planes over its depth range, so its rays are sampled 17 times there
+/// where 8 even samples spread over its whole box; against the finest march (256 even
+/// samples) its caustic map comes closer than at 8 and no farther than at 16 (measured
+/// on lavapipe: 8 samples 31%, 16 samples 14%, fitted 11%; the flat objects meet their
+/// plane and are not compared).
+#[test]
+fn the_march_samples_the_fitted_planes_depths() {
+    let ctx = common::context();
+    let scene = common::default_with_waves(common::WAVY);
+    let base = Settings {
+        method: Method::ImageSpace,
+        size: [32, 32],
+        texture_size: 256,
+        water_grid: 64,
+        ..Settings::default()
+    };
+    let mut renderer = Renderer::new(
+        &ctx,
+        &scene,
+        base.with_planes(Planes::Auto, PlaneChoice::default()),
+    )
+    .expect("renderer");
+    renderer.render(&ctx, &scene, 1.0).expect("frame");
+    let planes = renderer
+        .fitted_planes(&ctx)
+        .expect("image-space marches at fitted planes")
+        .expect("read back");
+    renderer.destroy(&ctx);
+    common::assert_no_validation_errors(&ctx);
+    for p in &planes {
+        let depths = &p.march_depths;
+        let what = format!("{}: {depths:?}", p.object);
+        assert!(
+            depths.windows(2).all(|w| w[0] < w[1]),
+            "not nearest first: {what}"
+        );
+        let Some(near) = p.leaves.iter().map(|l| l.depth_range[0]).reduce(f32::min) else {
+            assert!(depths.is_empty(), "depths without surface: {what}");
+            continue;
+        };
+        let far = p
+            .leaves
+            .iter()
+            .map(|l| l.depth_range[1])
+            .fold(near, f32::max);
+        assert!(
+            depths.iter().all(|&z| (near..=far).contains(&z)),
+            "a depth off the surface's {near}..{far}: {what}"
+        );
+        assert_eq!(depths.last(), Some(&far), "{what}");
+        for leaf in &p.leaves {
+            let [lo, hi] = leaf.depth_range;
+            let step = (hi - lo) / leaf.layers.max(1) as f32;
+            let planes = (0..leaf.layers).map(|k| lo + (k as f32 + 0.5) * step);
+            for z in planes.chain([hi]) {
+                assert!(
+                    depths.iter().any(|d| (d - z).abs() < 1e-4),
+                    "leaf {:?}'s depth {z} is not sampled: {what}",
+                    leaf.rect
+                );
+            }
+        }
+    }
+    let teapot = planes.iter().find(|p| p.object == "teapot").unwrap();
+    assert!(
+        teapot.planes() >= 16,
+        "the teapot's planes: {}",
+        teapot.planes()
+    );
+
+    let map = |planes: Planes| {
+        let frame = common::render(
+            &ctx,
+            &scene,
+            base.with_planes(planes, PlaneChoice::default()),
+            1.0,
+        );
+        common::map(&frame, "teapot")
+            .caustic
+            .iter()
+            .map(|c| c[1] as f64)
+            .collect::<Vec<_>>()
+    };
+    let finest = map(Planes::Even(256));
+    let total: f64 = finest.iter().sum();
+    let error = |planes: Planes| {
+        let m = map(planes);
+        m.iter()
+            .zip(&finest)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / total
+    };
+    let (fitted, eight, sixteen) = (
+        error(Planes::Auto),
+        error(Planes::Even(8)),
+        error(Planes::Even(16)),
+    );
+    println!(
+        "the teapot against 256 samples: fitted {:.1}%, 8 samples {:.1}%, 16 samples {:.1}%",
+        100.0 * fitted,
+        100.0 * eight,
+        100.0 * sixteen
+    );
+    assert!(fitted < eight, "fitted {fitted} against 8 samples' {eight}");
+    assert!(
+        fitted <= 1.1 * sixteen,
+        "fitted {fitted} against 16 samples' {sixteen}"
     );
 }
 

@@ -71,7 +71,7 @@ pub struct Point {
     /// Whether light visibility was on (off: the paper's model).
     pub shadows: bool,
     /// An even count (image-space: march samples), or `auto` (fitted planes; image-space
-    /// then marches [`Planes::AUTO_MARCH_SAMPLES`] samples).
+    /// then marches at their depths).
     #[serde(serialize_with = "bench::serialize_planes")]
     pub planes: Planes,
     /// With fitted planes: their tolerance (texels) and budget.

@@ -97,9 +97,9 @@ pub enum Planes {
 }
 
 impl Planes {
-    /// With fitted planes, the samples of the camera pass's march (and image-space
-    /// caustic mapping's): enough to bracket the surface that the march's last step
-    /// (`on_surface` in `glsl/water.frag`) then finds.
+    /// With fitted planes, the samples of the camera pass's march: enough to bracket the
+    /// surface that the march's last step (`on_surface` in `glsl/water.frag`) then finds.
+    /// (Image-space caustic mapping's march samples the fitted planes' depths.)
     pub const AUTO_MARCH_SAMPLES: u32 = 8;
 }
 
@@ -135,7 +135,7 @@ pub struct Settings {
     pub method: Method,
     /// Number of reference planes `N` per object (with [`Method::ImageSpace`]: samples of
     /// each light ray's march, at the planes' depths). With fitted planes, the samples
-    /// of the camera pass's march (and image-space's).
+    /// of the camera pass's march.
     pub planes: u32,
     /// Fitted planes (`--planes auto`): the planes method's planes chosen per object from
     /// its depth texture ([`PlaneChoice`]) instead of `planes` even ones.

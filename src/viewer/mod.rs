@@ -595,7 +595,7 @@ impl State {
             fps: self.rate.fps,
             frame_ms: self.gpu_ms,
             status: &status,
-            chosen: (live.method == Method::Planes).then_some(&self.chosen[..]),
+            chosen: &self.chosen,
             help: KEY_HELP,
         };
         let (requests, mut output) = self.ui.run(&self.window, &readout, &mut self.controls);
@@ -654,9 +654,7 @@ impl State {
     /// With fitted planes and the UI shown, reads what they chose per object in the
     /// last frame, at most every [`CHOSEN_EVERY`] (the read waits for the device).
     fn refresh_chosen(&mut self) -> anyhow::Result<()> {
-        // Image-space caustic mapping chooses no planes.
         if self.live.planes != Planes::Auto
-            || self.live.method != Method::Planes
             || !self.ui.visible
             || self.chosen_at.is_some_and(|t| t.elapsed() < CHOSEN_EVERY)
         {
@@ -674,6 +672,8 @@ impl State {
                 planes: p.planes() as usize,
                 worst_error: p.worst_error,
                 dropped: p.dropped,
+                march_depths: (self.live.method == Method::ImageSpace)
+                    .then_some(p.march_depths.len()),
             })
             .collect();
         self.chosen_at = Some(Instant::now());

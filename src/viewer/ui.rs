@@ -47,11 +47,20 @@ pub struct ChosenPlanes {
     pub worst_error: f32,
     /// Beams dropped because the object's list was full.
     pub dropped: u32,
+    /// With image-space caustic mapping, the depths its march samples at the planes.
+    pub march_depths: Option<usize>,
 }
 
 impl ChosenPlanes {
-    /// `pool: 12 planes, worst 0.41 px`, with the dropped beams where there are any.
+    /// `pool: 12 planes, worst 0.41 px`, with the dropped beams where there are any;
+    /// `teapot: 16 planes, marched at 17 depths` with image-space caustic mapping.
     pub fn text(&self) -> String {
+        if let Some(depths) = self.march_depths {
+            return format!(
+                "{}: {} planes, marched at {depths} depths",
+                self.object, self.planes
+            );
+        }
         let dropped = if self.dropped > 0 {
             format!(", {} beams dropped", self.dropped)
         } else {
@@ -69,9 +78,8 @@ pub struct Readout<'a> {
     pub fps: f64,
     pub frame_ms: Option<f64>,
     pub status: &'a str,
-    /// With fitted planes, what they chose per object (empty until first read); `None`
-    /// where the method chooses none (image-space caustic mapping).
-    pub chosen: Option<&'a [ChosenPlanes]>,
+    /// With fitted planes, what they chose per object (empty until first read).
+    pub chosen: &'a [ChosenPlanes],
     pub help: &'a str,
 }
 
@@ -242,13 +250,10 @@ impl Ui {
                     }
                     match readout.chosen {
                         _ if !controls.fitted => {}
-                        None => {
-                            ui.label("image-space: no planes to fit, 8 march samples");
-                        }
-                        Some([]) => {
+                        [] => {
                             ui.label("fitted planes: choosing...");
                         }
-                        Some(chosen) => {
+                        chosen => {
                             for c in chosen {
                                 ui.label(c.text());
                             }

@@ -40,20 +40,21 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::gpu_shared::{
-    FIT_MAX_LAYERS, FIT_MAX_LEVELS, FIT_MIN_TEXELS, FIT_NODES, MAX_OBJECTS, MAX_PLANE_BUDGET,
-    method_binding,
+    FIT_MAX_LAYERS, FIT_MAX_LEVELS, FIT_MIN_TEXELS, FIT_NODES, MARCH_DEPTHS, MAX_OBJECTS,
+    MAX_PLANE_BUDGET, method_binding,
 };
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
 use super::{BufferPlan, CausticMap, Targets, groups_2d};
 
-// The set binds the four buffers in this order (`PassSet::new` numbers them from 0).
+// The sets bind the buffers in this order (`PassSet::new` numbers them from 0): the
+// choice's two first, in every set that reads it.
 const _: () = assert!(
     method_binding::PLANE_NODES == 0
-        && method_binding::FITTED_BEAMS == 1
-        && method_binding::FITTED_DRAWS == 2
-        && method_binding::PLANE_STATS == 3
+        && method_binding::PLANE_STATS == 1
+        && method_binding::FITTED_BEAMS == 2
+        && method_binding::FITTED_DRAWS == 3
 );
 
 /// Bytes of one beam-list entry: the water triangle (maybe with `CLIPPED_HALF`) and the
@@ -67,11 +68,15 @@ const ENTRIES_PER_TRIANGLE: u64 = 6;
 
 /// `PlaneStats` of `glsl/common.glsl`: per object its choice (16 bytes), then the light's
 /// bounds (32), the beam lists' dispatch (16), the leaf keys' draw (16), the leaves'
-/// planes (16 bytes a layer) and the leaves (4 bytes each).
+/// planes (16 bytes a layer), per object its march depths (4 bytes each) and their
+/// count (4), and the leaves (4 bytes each).
 const LIST_DISPATCH_OFFSET: u64 = MAX_OBJECTS as u64 * 16 + 32;
 const KEY_DRAW_OFFSET: u64 = LIST_DISPATCH_OFFSET + 16;
 const LEAF_PLANES_BYTES: u64 = MAX_PLANE_BUDGET as u64 * FIT_MAX_LAYERS as u64 * 16;
-const STATS_BYTES: u64 = KEY_DRAW_OFFSET + 16 + LEAF_PLANES_BYTES + MAX_PLANE_BUDGET as u64 * 4;
+const MARCH_DEPTHS_OFFSET: u64 = KEY_DRAW_OFFSET + 16 + LEAF_PLANES_BYTES;
+const MARCH_COUNTS_OFFSET: u64 =
+    MARCH_DEPTHS_OFFSET + (MAX_OBJECTS as u64 * MARCH_DEPTHS as u64) * 4;
+const STATS_BYTES: u64 = MARCH_COUNTS_OFFSET + MAX_OBJECTS as u64 * 4 + MAX_PLANE_BUDGET as u64 * 4;
 
 /// The leaf keys' format (`glsl/leaf_keys.frag`): keys up to `MAX_PLANE_BUDGET` x
 /// `FIT_MAX_LAYERS`, each exact as a 16-bit depth, so that the beams' test `==` holds
@@ -170,9 +175,13 @@ pub struct ObjectPlanes {
     pub leaves: Vec<Leaf>,
     /// The worst leaf's error in texels.
     pub worst_error: f32,
-    /// Beams listed on its planes, and those dropped because the list was full.
+    /// Beams listed on its planes, and those dropped because the list was full (none
+    /// with image-space caustic mapping, which lists no beams).
     pub beams: u32,
     pub dropped: u32,
+    /// The depths `z'` its planes lie at, nearest first: where image-space caustic
+    /// mapping samples its rays' march.
+    pub march_depths: Vec<f32>,
 }
 
 impl ObjectPlanes {
@@ -222,11 +231,198 @@ pub(super) fn plan(
     })
 }
 
-pub(super) struct FittedPlanes {
+/// A buffer read back by [`PlaneFit::read`] or the tests, destroyed unless kept.
+fn storage_buffer<'a>(
+    ctx: &'a Context,
+    bytes: u64,
+    usage: vk::BufferUsageFlags,
+    name: &str,
+) -> vk::Result<Guard<Buffer, impl FnOnce(Buffer) + use<'a>>> {
+    let usage = usage | vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
+    let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
+    Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
+}
+
+/// A compute pipeline on `set`, destroyed unless kept.
+fn compute_pipeline<'a>(
+    ctx: &'a Context,
+    layout: &Layout,
+    set: &PassSet,
+    shader: &str,
+    name: &str,
+) -> vk::Result<Guard<vk::Pipeline, impl FnOnce(vk::Pipeline) + use<'a>>> {
+    let pipeline = ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
+    Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
+}
+
+/// Step 1, the choice: every object's quadtree of planes and the leaves chosen from it,
+/// made whenever the depth textures are drawn anew. Fitted planes draw their beams on
+/// the leaves; image-space caustic mapping marches its rays at their depths.
+pub(super) struct PlaneFit {
     cells: vk::Pipeline,
     merge: vk::Pipeline,
     residual: vk::Pipeline,
     select: vk::Pipeline,
+    /// Per object, its quadtree of planes (`FIT_NODES` nodes).
+    pub(super) nodes: Buffer,
+    /// Per object: leaves, worst error, beams listed and dropped, march depths; then
+    /// the leaves chosen and what the beam lists need of them.
+    pub(super) stats: Buffer,
+    /// Binds the two buffers, for the choice's own pipelines.
+    set: PassSet,
+    choice: PlaneChoice,
+}
+
+impl PlaneFit {
+    pub(super) fn new(ctx: &Context, layout: &Layout, choice: PlaneChoice) -> anyhow::Result<Self> {
+        let none = vk::BufferUsageFlags::empty();
+        let nodes = storage_buffer(
+            ctx,
+            MAX_OBJECTS as u64 * FIT_NODES as u64 * NODE_BYTES,
+            none,
+            "caustic map: fitted plane nodes",
+        )?;
+        let stats = storage_buffer(
+            ctx,
+            STATS_BYTES,
+            vk::BufferUsageFlags::INDIRECT_BUFFER,
+            "caustic map: fitted plane choice",
+        )?;
+        let set = PassSet::new(
+            ctx,
+            layout,
+            &[&nodes, &stats],
+            "caustic map: plane choice bindings",
+        )?;
+        let set = Guard::new(set, |s| s.destroy(ctx));
+        let compute = |shader: &str, name: &str| compute_pipeline(ctx, layout, &set, shader, name);
+        let cells = compute("fit_cells.comp", "caustic map: fit cells")?;
+        let merge = compute("fit_merge.comp", "caustic map: fit merge")?;
+        let residual = compute("fit_residual.comp", "caustic map: fit residuals")?;
+        let select = compute("fit_select.comp", "caustic map: choose planes")?;
+        Ok(Self {
+            cells: cells.keep(),
+            merge: merge.keep(),
+            residual: residual.keep(),
+            select: select.keep(),
+            nodes: nodes.keep(),
+            stats: stats.keep(),
+            set: set.keep(),
+            choice,
+        })
+    }
+
+    /// Builds every object's quadtree from its depth texture (`size` texels a side) and
+    /// chooses the leaves. Earlier readers of the nodes and the choice (the last frame's)
+    /// are done first; the choice is written for compute shaders when it returns.
+    pub(super) fn record(&self, f: &FrameRecorder<'_>, objects: u32, size: u32) {
+        use vk::{AccessFlags as A, PipelineStageFlags as S};
+        let levels = fit_levels(size);
+        let cells = 1u32 << (2 * levels);
+        let compute = |f: &FrameRecorder<'_>| {
+            f.rec.memory_barrier(
+                S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::COMPUTE_SHADER,
+                A::SHADER_READ | A::SHADER_WRITE,
+            )
+        };
+        f.rec.memory_barrier(
+            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+            A::SHADER_WRITE,
+            S::COMPUTE_SHADER,
+            A::SHADER_READ | A::SHADER_WRITE,
+        );
+        f.bind_compute_with(&self.set, self.cells, [0; 4]);
+        f.rec.dispatch(cells.div_ceil(64), objects);
+        compute(f);
+        for l in (0..levels).rev() {
+            f.bind_compute_with(&self.set, self.merge, [0, l, 0, 0]);
+            f.rec.dispatch((objects << (2 * l)).div_ceil(64), 1);
+            compute(f);
+        }
+        f.bind_compute_with(&self.set, self.residual, [0; 4]);
+        f.rec.dispatch(cells.div_ceil(64), objects);
+        compute(f);
+        let tolerance = self.choice.tolerance.to_bits();
+        f.bind_compute_with(
+            &self.set,
+            self.select,
+            [0, self.choice.budget, tolerance, 0],
+        );
+        f.rec.dispatch(1, 1);
+        compute(f);
+    }
+
+    /// The planes of the last frame rendered, per object named in `names` (the device
+    /// must be idle).
+    pub(super) fn read(
+        &self,
+        ctx: &Context,
+        names: &[String],
+        texture_size: u32,
+    ) -> vk::Result<Vec<ObjectPlanes>> {
+        let nodes = ctx.read_buffer(&self.nodes)?;
+        let stats = ctx.read_buffer(&self.stats)?;
+        let nodes: &[GpuPlaneNode] = bytemuck::cast_slice(&nodes);
+        let words: &[u32] = bytemuck::cast_slice(&stats);
+        let stats: &[[u32; 4]] = bytemuck::cast_slice(&stats);
+        let levels = fit_levels(texture_size);
+        let per_object = ((1u32 << (2 * (levels + 1))) - 1) / 3;
+        let word = |offset: u64| (offset / 4) as usize;
+        Ok(names
+            .iter()
+            .enumerate()
+            .map(|(o, name)| {
+                let base = o * FIT_NODES as usize;
+                let leaves = nodes[base..base + per_object as usize]
+                    .iter()
+                    .filter(|n| n.state[0] == NODE_LEAF)
+                    .map(|n| {
+                        let (x, y) = (n.state[3] & 0xffff, n.state[3] >> 16);
+                        Leaf {
+                            level: n.state[2],
+                            rect: node_rect(texture_size, n.state[2], x, y),
+                            plane: [n.fit[0], n.fit[1], n.fit[2]],
+                            depth_range: [n.m2[2], n.m2[3]],
+                            texels: n.m0[0] as u32,
+                            layers: n.m1[3] as u32,
+                            error: n.fit[3],
+                        }
+                    })
+                    .collect();
+                let s = stats[o];
+                let count = words[word(MARCH_COUNTS_OFFSET) + o].min(MARCH_DEPTHS) as usize;
+                let first = word(MARCH_DEPTHS_OFFSET) + o * MARCH_DEPTHS as usize;
+                let march_depths = words[first..first + count]
+                    .iter()
+                    .map(|&b| f32::from_bits(b))
+                    .collect();
+                ObjectPlanes {
+                    object: name.clone(),
+                    leaves,
+                    worst_error: f32::from_bits(s[1]),
+                    beams: s[2] - s[3],
+                    dropped: s[3],
+                    march_depths,
+                }
+            })
+            .collect())
+    }
+
+    pub(super) fn destroy(self, ctx: &Context) {
+        for p in [self.select, self.residual, self.merge, self.cells] {
+            ctx.destroy_pipeline(p);
+        }
+        self.set.destroy(ctx);
+        ctx.destroy_buffer(self.stats);
+        ctx.destroy_buffer(self.nodes);
+    }
+}
+
+pub(super) struct FittedPlanes {
+    /// Step 1: the planes.
+    fit: PlaneFit,
     reset: vk::Pipeline,
     bounds: vk::Pipeline,
     draws_pipeline: vk::Pipeline,
@@ -236,19 +432,15 @@ pub(super) struct FittedPlanes {
     /// it meets partly above, clipped there (`glsl/caustic.vert`).
     draw: vk::Pipeline,
     draw_clipped: vk::Pipeline,
-    /// Per object, its quadtree of planes (`FIT_NODES` nodes).
-    nodes: Buffer,
     /// Per object, the listed (water triangle, leaf) pairs: those met wholly below the
     /// water, then (`capacity` entries on) the clipped ones.
     beams: Buffer,
     /// Per object, the indirect draws of its list's two sides.
     draws: Buffer,
-    /// Per object: leaves, worst error, beams listed and dropped.
-    stats: Buffer,
+    /// The choice's buffers, then the lists and their draws.
     set: PassSet,
     /// List entries per object.
     capacity: u32,
-    choice: PlaneChoice,
     pub(super) plan: BufferPlan,
 }
 
@@ -260,30 +452,22 @@ impl FittedPlanes {
         settings: &Settings,
         plan: BufferPlan,
     ) -> anyhow::Result<Self> {
-        let choice = settings.fitted.unwrap_or_default();
+        let fit = PlaneFit::new(ctx, layout, settings.fitted.unwrap_or_default())?;
+        let fit = Guard::new(fit, |f| f.destroy(ctx));
         let objects = plan.objects_per_batch as u64;
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
-        let buffer = |bytes: u64, usage: vk::BufferUsageFlags, name: &str| -> vk::Result<_> {
-            let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
-            Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
-        };
-        let nodes = buffer(
-            MAX_OBJECTS as u64 * FIT_NODES as u64 * NODE_BYTES,
-            storage,
-            "caustic map: fitted plane nodes",
+        let beams = storage_buffer(
+            ctx,
+            plan.bytes,
+            vk::BufferUsageFlags::empty(),
+            "caustic map: fitted beam lists",
         )?;
-        let beams = buffer(plan.bytes, storage, "caustic map: fitted beam lists")?;
-        let draws = buffer(
+        let draws = storage_buffer(
+            ctx,
             2 * MAX_OBJECTS as u64 * 16,
-            storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
+            vk::BufferUsageFlags::INDIRECT_BUFFER,
             "caustic map: fitted beam draws",
         )?;
-        let stats = buffer(
-            STATS_BYTES,
-            storage | vk::BufferUsageFlags::INDIRECT_BUFFER,
-            "caustic map: fitted plane choice",
-        )?;
-        let buffers = [&*nodes, &*beams, &*draws, &*stats];
+        let buffers = [&fit.nodes, &fit.stats, &*beams, &*draws];
         let set = PassSet::new(ctx, layout, &buffers, "caustic map: fitted planes bindings")?;
         let set = Guard::new(set, |s| s.destroy(ctx));
         // Each texel's leaf key into the depth attachment, colour untouched.
@@ -321,24 +505,13 @@ impl FittedPlanes {
             "caustic map: fitted planes clipped beams pipeline",
         )?;
         let draw = draw("caustic_fitted.vert", "caustic map: fitted planes pipeline")?;
-        let compute = |shader: &str, name: &str| -> vk::Result<_> {
-            let pipeline =
-                ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
-            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
-        };
-        let cells = compute("fit_cells.comp", "caustic map: fit cells")?;
-        let merge = compute("fit_merge.comp", "caustic map: fit merge")?;
-        let residual = compute("fit_residual.comp", "caustic map: fit residuals")?;
-        let select = compute("fit_select.comp", "caustic map: choose planes")?;
+        let compute = |shader: &str, name: &str| compute_pipeline(ctx, layout, &set, shader, name);
         let reset = compute("fit_reset.comp", "caustic map: reset beam counts")?;
         let draws_pipeline = compute("fit_draws.comp", "caustic map: fitted beam draws")?;
         let bounds = compute("fitted_light_bounds.comp", "caustic map: light bounds")?;
         let beams_pipeline = compute("fitted_beams.comp", "caustic map: fitted beam lists")?;
         Ok(Self {
-            cells: cells.keep(),
-            merge: merge.keep(),
-            residual: residual.keep(),
-            select: select.keep(),
+            fit: fit.keep(),
             reset: reset.keep(),
             bounds: bounds.keep(),
             draws_pipeline: draws_pipeline.keep(),
@@ -346,13 +519,10 @@ impl FittedPlanes {
             keys: keys.keep(),
             draw: draw.keep(),
             draw_clipped: draw_clipped.keep(),
-            nodes: nodes.keep(),
             beams: beams.keep(),
             draws: draws.keep(),
-            stats: stats.keep(),
             set: set.keep(),
             capacity: (plan.bytes / objects.max(1) / ENTRY_BYTES / 2) as u32,
-            choice,
             plan,
         })
     }
@@ -369,8 +539,6 @@ impl FittedPlanes {
         let maps = targets.maps;
         let objects = maps.len() as u32;
         let size = maps.first().map_or(0, |m| m.extent().width);
-        let levels = fit_levels(size);
-        let cells = 1u32 << (2 * levels);
         let compute = |f: &FrameRecorder<'_>| {
             f.rec.memory_barrier(
                 S::COMPUTE_SHADER,
@@ -379,35 +547,18 @@ impl FittedPlanes {
                 A::SHADER_READ | A::SHADER_WRITE,
             )
         };
-        // The previous frame's draws and beam lists have read the nodes and lists before they
-        // are written again.
-        f.rec.memory_barrier(
-            S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
-            A::SHADER_WRITE,
-            S::COMPUTE_SHADER,
-            A::SHADER_READ | A::SHADER_WRITE,
-        );
         f.begin(&format!("{}: fitted planes", CausticMap::NAME), f.info.fine);
-        if !keep_planes {
-            f.bind_compute_with(&self.set, self.cells, [0; 4]);
-            f.rec.dispatch(cells.div_ceil(64), objects);
-            compute(f);
-            for l in (0..levels).rev() {
-                f.bind_compute_with(&self.set, self.merge, [0, l, 0, 0]);
-                f.rec.dispatch((objects << (2 * l)).div_ceil(64), 1);
-                compute(f);
-            }
-            f.bind_compute_with(&self.set, self.residual, [0; 4]);
-            f.rec.dispatch(cells.div_ceil(64), objects);
-            compute(f);
-            let tolerance = self.choice.tolerance.to_bits();
-            f.bind_compute_with(
-                &self.set,
-                self.select,
-                [0, self.choice.budget, tolerance, 0],
+        if keep_planes {
+            // The previous frame's draws and beam lists have read the counts before they
+            // are reset.
+            f.rec.memory_barrier(
+                S::VERTEX_SHADER | S::DRAW_INDIRECT | S::COMPUTE_SHADER,
+                A::SHADER_WRITE,
+                S::COMPUTE_SHADER,
+                A::SHADER_READ | A::SHADER_WRITE,
             );
-            f.rec.dispatch(1, 1);
-            compute(f);
+        } else {
+            self.fit.record(f, objects, size);
         }
         f.bind_compute_with(&self.set, self.reset, [0; 4]);
         f.rec.dispatch(1, 1);
@@ -428,7 +579,8 @@ impl FittedPlanes {
         // The water grid's cells a side, two triangles each.
         let cells = ((f.info.water_triangles / 2) as f64).sqrt().round() as u32;
         f.bind_compute_with(&self.set, self.beams_pipeline, [0, cells, 0, self.capacity]);
-        f.rec.dispatch_indirect(&self.stats, LIST_DISPATCH_OFFSET);
+        f.rec
+            .dispatch_indirect(&self.fit.stats, LIST_DISPATCH_OFFSET);
         compute(f);
         f.bind_compute_with(&self.set, self.draws_pipeline, [0, 0, 0, self.capacity]);
         f.rec.dispatch(objects.div_ceil(64), 1);
@@ -446,7 +598,7 @@ impl FittedPlanes {
             targets.begin_fitted(f, o, keep_planes);
             if !keep_planes {
                 f.bind_with(&self.set, self.keys, [o as u32, 0, 0, 0]);
-                f.rec.draw_indirect(&self.stats, KEY_DRAW_OFFSET);
+                f.rec.draw_indirect(&self.fit.stats, KEY_DRAW_OFFSET);
             }
             f.bind_with(&self.set, self.draw, [o as u32, 0, 0, self.capacity]);
             f.rec.draw_indirect(&self.draws, o as u64 * 16);
@@ -462,51 +614,14 @@ impl FittedPlanes {
         }
     }
 
-    /// The planes of the last frame rendered, per object named in `names` (the device
-    /// must be idle).
+    /// The planes of the last frame rendered (see [`PlaneFit::read`]).
     pub(super) fn read(
         &self,
         ctx: &Context,
         names: &[String],
         texture_size: u32,
     ) -> vk::Result<Vec<ObjectPlanes>> {
-        let nodes = ctx.read_buffer(&self.nodes)?;
-        let stats = ctx.read_buffer(&self.stats)?;
-        let nodes: &[GpuPlaneNode] = bytemuck::cast_slice(&nodes);
-        let stats: &[[u32; 4]] = bytemuck::cast_slice(&stats);
-        let levels = fit_levels(texture_size);
-        let per_object = ((1u32 << (2 * (levels + 1))) - 1) / 3;
-        Ok(names
-            .iter()
-            .enumerate()
-            .map(|(o, name)| {
-                let base = o * FIT_NODES as usize;
-                let leaves = nodes[base..base + per_object as usize]
-                    .iter()
-                    .filter(|n| n.state[0] == NODE_LEAF)
-                    .map(|n| {
-                        let (x, y) = (n.state[3] & 0xffff, n.state[3] >> 16);
-                        Leaf {
-                            level: n.state[2],
-                            rect: node_rect(texture_size, n.state[2], x, y),
-                            plane: [n.fit[0], n.fit[1], n.fit[2]],
-                            depth_range: [n.m2[2], n.m2[3]],
-                            texels: n.m0[0] as u32,
-                            layers: n.m1[3] as u32,
-                            error: n.fit[3],
-                        }
-                    })
-                    .collect();
-                let s = stats[o];
-                ObjectPlanes {
-                    object: name.clone(),
-                    leaves,
-                    worst_error: f32::from_bits(s[1]),
-                    beams: s[2] - s[3],
-                    dropped: s[3],
-                }
-            })
-            .collect())
+        self.fit.read(ctx, names, texture_size)
     }
 
     pub(super) fn destroy(self, ctx: &Context) {
@@ -518,16 +633,13 @@ impl FittedPlanes {
             self.draws_pipeline,
             self.bounds,
             self.reset,
-            self.select,
-            self.residual,
-            self.merge,
-            self.cells,
         ] {
             ctx.destroy_pipeline(p);
         }
         self.set.destroy(ctx);
-        for b in [self.stats, self.draws, self.beams, self.nodes] {
+        for b in [self.draws, self.beams] {
             ctx.destroy_buffer(b);
         }
+        self.fit.destroy(ctx);
     }
 }

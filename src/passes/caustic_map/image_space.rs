@@ -1,16 +1,23 @@
 //! Image-space caustic mapping (Shah et al., Wallace): every water vertex's refracted
 //! light ray marched through each object's depth texture to the surface it meets
-//! first, then one draw of every water triangle at its vertices' hits. It owns its
-//! pipelines, the hit buffer and the set that binds it.
+//! first, then one draw of every water triangle at its vertices' hits. With fitted
+//! planes (`--planes auto`) the march samples the depths the planes are fitted at
+//! (`fitted.rs`'s choice, which it owns and runs). It owns its pipelines, the hit buffer
+//! and the set that binds them.
 
 use crate::gpu_shared::{HIT_BYTES, method_binding};
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
+use super::fitted::{ObjectPlanes, PlaneFit};
 use super::{BufferPlan, CausticMap, Targets};
 
-// The hit buffer is the set's only binding.
-const _: () = assert!(method_binding::HITS == 0);
+// The set binds the choice's buffers, then the hits.
+const _: () = assert!(
+    method_binding::PLANE_NODES == 0
+        && method_binding::PLANE_STATS == 1
+        && method_binding::HITS == 2
+);
 
 /// The batch of objects whose hits fit `cap` bytes.
 pub(super) fn plan(
@@ -44,11 +51,15 @@ pub(super) struct ImageSpace {
     /// Per object of a batch and water vertex, where its light ray meets the surface
     /// (`glsl/image_space_hits.comp`).
     hits: Buffer,
+    /// The fitted planes' choice. Its buffers are bound with or without fitted planes;
+    /// only with them is it made.
+    fit: PlaneFit,
     set: PassSet,
     pub(super) plan: BufferPlan,
-    /// With fitted planes (`--planes auto`), a flat object's rays meet its plane, which
-    /// is its one fitted plane, instead of being marched.
-    flat_at_plane: bool,
+    /// With fitted planes (`--planes auto`): the march samples their depths, and a flat
+    /// object's rays meet its plane, which is its one fitted plane, instead of being
+    /// marched.
+    fitted: bool,
 }
 
 impl ImageSpace {
@@ -57,8 +68,10 @@ impl ImageSpace {
         layout: &Layout,
         render_pass: vk::RenderPass,
         plan: BufferPlan,
-        flat_at_plane: bool,
+        settings: &Settings,
     ) -> anyhow::Result<Self> {
+        let fit = PlaneFit::new(ctx, layout, settings.fitted.unwrap_or_default())?;
+        let fit = Guard::new(fit, |f| f.destroy(ctx));
         let hits = ctx.create_buffer(
             plan.bytes,
             vk::BufferUsageFlags::STORAGE_BUFFER,
@@ -66,7 +79,12 @@ impl ImageSpace {
             "caustic map: image-space hits",
         )?;
         let hits = Guard::new(hits, |b| ctx.destroy_buffer(b));
-        let set = PassSet::new(ctx, layout, &[&hits], "caustic map: image-space bindings")?;
+        let set = PassSet::new(
+            ctx,
+            layout,
+            &[&fit.nodes, &fit.stats, &hits],
+            "caustic map: image-space bindings",
+        )?;
         let set = Guard::new(set, |s| s.destroy(ctx));
         // Additive blending, and fragments at depth 1, the depth texture's clear value,
         // so that `!=` rejects texels where no surface was drawn; no slab test.
@@ -96,19 +114,33 @@ impl ImageSpace {
             hits_pipeline: hits_pipeline.keep(),
             draw: draw.keep(),
             hits: hits.keep(),
+            fit: fit.keep(),
             set: set.keep(),
             plan,
-            flat_at_plane,
+            fitted: settings.fitted.is_some(),
         })
     }
 
-    /// Image-space caustic mapping: per batch of objects, every vertex's ray hit, then
-    /// per object one draw of every water triangle at its vertices' hits.
-    pub(super) fn record(&self, f: &mut FrameRecorder<'_>, targets: &Targets<'_>) {
+    /// Image-space caustic mapping: with fitted planes, the frame's planes (with
+    /// `keep_planes`, the last frame's: the depth textures are the same); then per batch
+    /// of objects, every vertex's ray hit, then per object one draw of every water
+    /// triangle at its vertices' hits.
+    pub(super) fn record(
+        &self,
+        f: &mut FrameRecorder<'_>,
+        targets: &Targets<'_>,
+        keep_planes: bool,
+    ) {
         let maps = targets.maps;
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let vertices = f.info.water_vertices;
         let objects = maps.len() as u32;
+        if self.fitted && !keep_planes {
+            f.begin(&format!("{}: fitted planes", CausticMap::NAME), f.info.fine);
+            let size = maps.first().map_or(0, |m| m.extent().width);
+            self.fit.record(f, objects, size);
+            f.end();
+        }
         for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
             let last = (first + self.plan.objects_per_batch).min(objects);
             // Earlier draws (the previous frame's, or batch's) have read the hits, and
@@ -124,12 +156,8 @@ impl ImageSpace {
                 f.info.fine,
             );
             for o in first..last {
-                let at_plane = u32::from(self.flat_at_plane);
-                f.bind_compute_with(
-                    &self.set,
-                    self.hits_pipeline,
-                    [o, vertices, first, at_plane],
-                );
+                let fitted = u32::from(self.fitted);
+                f.bind_compute_with(&self.set, self.hits_pipeline, [o, vertices, first, fitted]);
                 f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
             }
             f.end();
@@ -151,10 +179,22 @@ impl ImageSpace {
         }
     }
 
+    /// With fitted planes, the planes of the last frame rendered, whose depths the march
+    /// sampled (see [`PlaneFit::read`]).
+    pub(super) fn read(
+        &self,
+        ctx: &Context,
+        names: &[String],
+        texture_size: u32,
+    ) -> Option<vk::Result<Vec<ObjectPlanes>>> {
+        self.fitted.then(|| self.fit.read(ctx, names, texture_size))
+    }
+
     pub(super) fn destroy(self, ctx: &Context) {
         ctx.destroy_pipeline(self.hits_pipeline);
         ctx.destroy_pipeline(self.draw);
         self.set.destroy(ctx);
         ctx.destroy_buffer(self.hits);
+        self.fit.destroy(ctx);
     }
 }

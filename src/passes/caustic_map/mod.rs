@@ -102,10 +102,10 @@ fn groups_2d(limits: &vk::Limits, groups: u32) -> (u32, u32) {
 
 /// The method a renderer is built for, with what it owns.
 enum MethodPass {
-    // Boxed: it holds three buffers to image-space's one.
+    // Boxed: each holds several buffers and pipelines.
     Planes(Box<planes::Planes>),
     Fitted(Box<fitted::FittedPlanes>),
-    ImageSpace(image_space::ImageSpace),
+    ImageSpace(Box<image_space::ImageSpace>),
 }
 
 impl MethodPass {
@@ -113,7 +113,7 @@ impl MethodPass {
         match self {
             MethodPass::Planes(m) => (*m).destroy(ctx),
             MethodPass::Fitted(m) => (*m).destroy(ctx),
-            MethodPass::ImageSpace(m) => m.destroy(ctx),
+            MethodPass::ImageSpace(m) => (*m).destroy(ctx),
         }
     }
 }
@@ -301,13 +301,9 @@ impl CausticMap {
                     stencil,
                     plan,
                 )?)),
-                Method::ImageSpace => MethodPass::ImageSpace(image_space::ImageSpace::new(
-                    ctx,
-                    layout,
-                    *render_pass,
-                    plan,
-                    settings.fitted.is_some(),
-                )?),
+                Method::ImageSpace => MethodPass::ImageSpace(Box::new(
+                    image_space::ImageSpace::new(ctx, layout, *render_pass, plan, settings)?,
+                )),
             };
         let method = Guard::new(method, |m| m.destroy(ctx));
         let framebuffers = GpuObjectMaps::framebuffers(
@@ -352,7 +348,8 @@ impl CausticMap {
     ) -> Option<vk::Result<Vec<ObjectPlanes>>> {
         match &self.method {
             MethodPass::Fitted(m) => Some(m.read(ctx, names, texture_size)),
-            _ => None,
+            MethodPass::ImageSpace(m) => m.read(ctx, names, texture_size),
+            MethodPass::Planes(_) => None,
         }
     }
 
@@ -365,7 +362,7 @@ impl CausticMap {
         match &self.method {
             MethodPass::Planes(m) => m.record(f, &targets, keep_planes),
             MethodPass::Fitted(m) => m.record(f, &targets, keep_planes),
-            MethodPass::ImageSpace(m) => m.record(f, &targets),
+            MethodPass::ImageSpace(m) => m.record(f, &targets, keep_planes),
         }
     }
 

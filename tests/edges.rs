@@ -34,8 +34,9 @@ fn relative_l1(a: &[[f32; 2]], b: &[[f32; 2]]) -> f64 {
 }
 
 /// A device whose storage buffers are small: the planes method lists its beams a few
-/// planes at a time, image-space caustic mapping marches one object at a time. The
-/// caustic maps are those of one batch, up to the order of the additions (1e-5).
+/// planes at a time, image-space caustic mapping marches one object at a time (also at
+/// fitted planes' depths, chosen once for all objects). The caustic maps are those of
+/// one batch, up to the order of the additions (1e-5).
 #[test]
 fn buffers_split_into_batches_draw_the_same_caustic_maps() {
     let whole = common::context();
@@ -43,15 +44,18 @@ fn buffers_split_into_batches_draw_the_same_caustic_maps() {
     let scene = common::default_with_waves(common::WAVY);
     let objects = scene.objects.len() as u64;
     let triangles = 2 * 63u64 * 63;
-    for (method, limit) in [
+    let even = Planes::Even(16);
+    for (method, planes, limit) in [
         // Three planes of beam lists for every object (two 4-byte entries a triangle):
         // 16 planes in six batches.
-        (Method::Planes, 3 * objects * triangles * 2 * 4),
+        (Method::Planes, even, 3 * objects * triangles * 2 * 4),
         // One object's hits (a hit and a normal per water vertex).
-        (Method::ImageSpace, 64 * 64 * 32),
+        (Method::ImageSpace, even, 64 * 64 * 32),
+        (Method::ImageSpace, Planes::Auto, 64 * 64 * 32),
     ] {
         small.info.limits.max_storage_buffer_range = limit;
-        let s = settings(method, 16);
+        let s = settings(method, 16).with_planes(planes, PlaneChoice::default());
+        let method = format!("{method} {}", s.planes_label());
         let plan = caustics::passes::caustic_map::plan_buffers(&small.info.limits, 2, &s).unwrap();
         assert!(
             plan.planes_per_batch < 16 || plan.objects_per_batch < 2,
@@ -76,11 +80,12 @@ fn a_scene_with_nothing_under_the_water_renders_cleanly() {
     let text = caustics::scene::DEFAULT_SCENE;
     let scene = common::scene(&text[..text.find("[[objects]]").unwrap()]);
     assert!(scene.objects.is_empty());
-    let fitted = settings(Method::Planes, 4).with_planes(Planes::Auto, PlaneChoice::default());
+    let fitted =
+        Method::ALL.map(|m| settings(m, 4).with_planes(Planes::Auto, PlaneChoice::default()));
     for s in Method::ALL
         .map(|m| settings(m, 4))
         .into_iter()
-        .chain([fitted])
+        .chain(fitted)
     {
         let method = format!("{} {}", s.method, s.planes_label());
         let frame = common::render(&ctx, &scene, s, 1.0);

@@ -1,10 +1,11 @@
-//! Where such methods fail: one plane or 256, fitted planes at any tolerance, flat water,
-//! waves, and a steep wave that focuses inside the teapot. Every target must stay finite (no NaN, no Inf), and the
-//! caustic map must keep its flux finite and positive.
+//! Where such methods fail, for both caustic methods: one plane or 256, fitted planes at
+//! any tolerance, flat water, waves, and a steep wave that focuses inside the teapot.
+//! Every target must stay finite (no NaN, no Inf), and the caustic map must keep its
+//! flux finite and positive.
 
 mod common;
 
-use caustics::passes::{PlaneChoice, Planes, Settings};
+use caustics::passes::{Method, PlaneChoice, Planes, Settings};
 
 #[test]
 fn every_target_stays_finite_for_any_plane_count_and_water() {
@@ -24,15 +25,17 @@ fn every_target_stays_finite_for_any_plane_count_and_water() {
             };
             (Planes::Auto, choice)
         });
-        for (planes, choice) in even.into_iter().chain(fitted) {
+        let points = even.into_iter().chain(fitted);
+        for ((planes, choice), method) in points.flat_map(|p| Method::ALL.map(|m| (p, m))) {
             let settings = Settings {
+                method,
                 size: [64, 64],
                 texture_size: 96,
                 water_grid: 24,
                 ..Settings::default()
             }
             .with_planes(planes, choice);
-            let planes = settings.planes_label();
+            let planes = format!("{method} {}", settings.planes_label());
             let frame = common::render(&ctx, &scene, settings, 1.3);
             for m in &frame.maps {
                 let what = format!("{water} water, {planes} planes, {}", m.name);

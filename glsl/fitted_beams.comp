@@ -17,22 +17,56 @@
 layout(local_size_x = 64) in;
 
 #ifdef LIGHT_BOUNDS
+// The workgroup's least and greatest keys, gathered here first: one invocation in 64 then
+// meets the frame's bounds with atomics (every invocation's atomics on the same six
+// words took about a third of the beam lists' time on lavapipe).
+shared uvec3 least[64];
+shared uvec3 greatest[64];
+
 void main() {
     uint i = gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x
         + gl_GlobalInvocationID.x;
-    if (i >= pc.indices.y) return;
-    vec3 p = water_vertices[2u * i].xyz;
-    vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
-    // A ray almost along the water has a slope of up to 1e6: every leaf then takes
-    // about the whole water (water_cells clamps its box to it).
-    vec2 m = t.xz / max(-t.y, 1e-6);
-    uvec3 key = uvec3(order_key(m.x), order_key(m.y), order_key(p.y));
-    atomicMin(light_bounds[0].x, key.x);
-    atomicMin(light_bounds[0].y, key.y);
-    atomicMin(light_bounds[0].z, key.z);
-    atomicMax(light_bounds[1].x, key.x);
-    atomicMax(light_bounds[1].y, key.y);
-    atomicMax(light_bounds[1].z, key.z);
+    uvec3 key_lo = uvec3(0xffffffffu);
+    uvec3 key_hi = uvec3(0u);
+    if (i < pc.indices.y) {
+        vec3 p = water_vertices[2u * i].xyz;
+        vec3 t = refract(frame.light.xyz, water_vertices[2u * i + 1u].xyz, 1.0 / frame.water.x);
+        // A ray almost along the water has a slope of up to 1e6: every leaf then takes
+        // about the whole water (water_cells clamps its box to it).
+        vec2 m = t.xz / max(-t.y, 1e-6);
+        key_lo = uvec3(order_key(m.x), order_key(m.y), order_key(p.y));
+        key_hi = key_lo;
+    }
+    uint l = gl_LocalInvocationIndex;
+    least[l] = key_lo;
+    greatest[l] = key_hi;
+    barrier();
+    // Eight invocations gather eight keys each, then the first gathers theirs.
+    if (l < 8u) {
+        for (uint k = 1u; k < 8u; ++k) {
+            key_lo = min(key_lo, least[8u * l + k]);
+            key_hi = max(key_hi, greatest[8u * l + k]);
+        }
+        key_lo = min(key_lo, least[8u * l]);
+        key_hi = max(key_hi, greatest[8u * l]);
+    }
+    barrier();
+    if (l < 8u) {
+        least[l] = key_lo;
+        greatest[l] = key_hi;
+    }
+    barrier();
+    if (l != 0u) return;
+    for (uint k = 1u; k < 8u; ++k) {
+        key_lo = min(key_lo, least[k]);
+        key_hi = max(key_hi, greatest[k]);
+    }
+    atomicMin(light_bounds[0].x, key_lo.x);
+    atomicMin(light_bounds[0].y, key_lo.y);
+    atomicMin(light_bounds[0].z, key_lo.z);
+    atomicMax(light_bounds[1].x, key_hi.x);
+    atomicMax(light_bounds[1].y, key_hi.y);
+    atomicMax(light_bounds[1].z, key_hi.z);
 }
 #else
 

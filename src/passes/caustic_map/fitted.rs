@@ -312,6 +312,13 @@ impl PlaneFit {
         })
     }
 
+    /// A buffer the size of the choice's, for a set that binds the choice where none is
+    /// made (image-space caustic mapping at even samples).
+    pub(super) fn placeholder(ctx: &Context, name: &str) -> vk::Result<Buffer> {
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        ctx.create_buffer(STATS_BYTES, usage, MemoryLocation::GpuOnly, name)
+    }
+
     /// Builds every object's quadtree from its depth texture (`size` texels a side) and
     /// chooses the leaves. Earlier readers of the nodes and the choice (the last frame's)
     /// are done first; the choice is written for compute shaders when it returns.

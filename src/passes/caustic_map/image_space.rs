@@ -45,21 +45,58 @@ pub(super) fn plan(
     })
 }
 
+/// What the march's set binds first: the fitted planes' choice, or in its place a
+/// buffer of its size (the march's shader declares the choice, and reads it only with
+/// fitted planes).
+enum Choice {
+    Fitted(PlaneFit),
+    Even(Buffer),
+}
+
+impl Choice {
+    fn new(ctx: &Context, layout: &Layout, settings: &Settings) -> anyhow::Result<Self> {
+        Ok(match settings.fitted {
+            Some(choice) => Choice::Fitted(PlaneFit::new(ctx, layout, choice)?),
+            None => Choice::Even(PlaneFit::placeholder(
+                ctx,
+                "caustic map: image-space even samples, no plane choice",
+            )?),
+        })
+    }
+
+    /// The set's first two buffers, at `PLANE_NODES` and `PLANE_STATS`.
+    fn buffers(&self) -> [&Buffer; 2] {
+        match self {
+            Choice::Fitted(fit) => [&fit.nodes, &fit.stats],
+            Choice::Even(b) => [b, b],
+        }
+    }
+
+    fn fit(&self) -> Option<&PlaneFit> {
+        match self {
+            Choice::Fitted(fit) => Some(fit),
+            Choice::Even(_) => None,
+        }
+    }
+
+    fn destroy(self, ctx: &Context) {
+        match self {
+            Choice::Fitted(fit) => fit.destroy(ctx),
+            Choice::Even(b) => ctx.destroy_buffer(b),
+        }
+    }
+}
+
 pub(super) struct ImageSpace {
     hits_pipeline: vk::Pipeline,
     draw: vk::Pipeline,
     /// Per object of a batch and water vertex, where its light ray meets the surface
     /// (`glsl/image_space_hits.comp`).
     hits: Buffer,
-    /// The fitted planes' choice. Its buffers are bound with or without fitted planes;
-    /// only with them is it made.
-    fit: PlaneFit,
+    /// With fitted planes, their choice, whose depths the march samples.
+    choice: Choice,
     set: PassSet,
     pub(super) plan: BufferPlan,
-    /// With fitted planes (`--planes auto`): the march samples their depths, and a flat
-    /// object's rays meet its plane, which is its one fitted plane, instead of being
-    /// marched.
-    fitted: bool,
 }
 
 impl ImageSpace {
@@ -70,8 +107,8 @@ impl ImageSpace {
         plan: BufferPlan,
         settings: &Settings,
     ) -> anyhow::Result<Self> {
-        let fit = PlaneFit::new(ctx, layout, settings.fitted.unwrap_or_default())?;
-        let fit = Guard::new(fit, |f| f.destroy(ctx));
+        let choice = Choice::new(ctx, layout, settings)?;
+        let choice = Guard::new(choice, |c| c.destroy(ctx));
         let hits = ctx.create_buffer(
             plan.bytes,
             vk::BufferUsageFlags::STORAGE_BUFFER,
@@ -82,7 +119,7 @@ impl ImageSpace {
         let set = PassSet::new(
             ctx,
             layout,
-            &[&fit.nodes, &fit.stats, &hits],
+            &[choice.buffers()[0], choice.buffers()[1], &*hits],
             "caustic map: image-space bindings",
         )?;
         let set = Guard::new(set, |s| s.destroy(ctx));
@@ -114,10 +151,9 @@ impl ImageSpace {
             hits_pipeline: hits_pipeline.keep(),
             draw: draw.keep(),
             hits: hits.keep(),
-            fit: fit.keep(),
+            choice: choice.keep(),
             set: set.keep(),
             plan,
-            fitted: settings.fitted.is_some(),
         })
     }
 
@@ -135,10 +171,10 @@ impl ImageSpace {
         use vk::{AccessFlags as A, PipelineStageFlags as S};
         let vertices = f.info.water_vertices;
         let objects = maps.len() as u32;
-        if self.fitted && !keep_planes {
+        if let Some(fit) = self.choice.fit().filter(|_| !keep_planes) {
             f.begin(&format!("{}: fitted planes", CausticMap::NAME), f.info.fine);
             let size = maps.first().map_or(0, |m| m.extent().width);
-            self.fit.record(f, objects, size);
+            fit.record(f, objects, size);
             f.end();
         }
         for first in (0..objects).step_by(self.plan.objects_per_batch as usize) {
@@ -156,7 +192,7 @@ impl ImageSpace {
                 f.info.fine,
             );
             for o in first..last {
-                let fitted = u32::from(self.fitted);
+                let fitted = u32::from(self.choice.fit().is_some());
                 f.bind_compute_with(&self.set, self.hits_pipeline, [o, vertices, first, fitted]);
                 f.rec.dispatch(vertices.div_ceil(256).max(1), 1);
             }
@@ -187,7 +223,9 @@ impl ImageSpace {
         names: &[String],
         texture_size: u32,
     ) -> Option<vk::Result<Vec<ObjectPlanes>>> {
-        self.fitted.then(|| self.fit.read(ctx, names, texture_size))
+        self.choice
+            .fit()
+            .map(|fit| fit.read(ctx, names, texture_size))
     }
 
     pub(super) fn destroy(self, ctx: &Context) {
@@ -195,6 +233,6 @@ impl ImageSpace {
         ctx.destroy_pipeline(self.draw);
         self.set.destroy(ctx);
         ctx.destroy_buffer(self.hits);
-        self.fit.destroy(ctx);
+        self.choice.destroy(ctx);
     }
 }

@@ -329,7 +329,7 @@ struct Hit {
     vec4 normal;  // xyz: surface normal at the hit
 };
 #ifdef IMAGE_SPACE_METHOD
-// Image-space caustic mapping's own set.
+// Image-space caustic mapping's own set, after the plane choice's two buffers.
 #ifndef WRITES_HITS
 readonly
 #endif
@@ -338,7 +338,8 @@ layout(set = PASS_SET, binding = BINDING_HITS, std430) buffer Hits { Hit hits[];
 
 // x: object index, y: reference plane k (image-space caustic mapping: water vertices),
 // z and w: the planes method's batch of beam lists (its first plane and its capacity;
-// image-space: the batch's first object, whose hits come first in the hit buffer).
+// image-space: the batch's first object, whose hits come first in the hit buffer, and
+// whether the planes are fitted).
 layout(push_constant) uniform Push { uvec4 indices; } pc;
 
 uint planes() { return frame.counts.x; }

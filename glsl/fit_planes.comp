@@ -251,42 +251,56 @@ void put(uint i, uint node, uint levels, float tolerance) {
 // lie at, nearest first, for image-space caustic mapping's march. A sliced leaf gives
 // its planes across v_r and the far end of its depth range, a leaf on its fitted plane
 // the far end alone (a ray over it crosses the plane once: one sample behind it
-// brackets the crossing). Depths within MARCH_MERGE of one taken are one sample. Past
-// MARCH_DEPTHS of them, as many evenly over the object's surface, to its far end.
+// brackets the crossing). Depths within MARCH_MERGE of one taken are one sample. An
+// object marched at fewer than AUTO_MARCH_SAMPLES (leaves on fitted planes, each one
+// depth) also takes that many evenly over its surface's depths: between two far ends a
+// ray may pass behind a thin part unseen, and no object is sampled by fewer depths
+// than the camera pass's march takes with fitted planes. A flat object is met at its
+// plane, not marched, and keeps its one. Past MARCH_DEPTHS of them, as many evenly
+// over the object's surface, to its far end.
 const float MARCH_MERGE = 1e-4;
+
+// Puts z among object `base`'s m depths, nearest first, unless one within MARCH_MERGE
+// is there; false where it would be one past MARCH_DEPTHS.
+bool put_march_depth(uint base, inout uint m, float z) {
+    uint j = 0u;
+    while (j < m && march_depths[base + j] < z) ++j;
+    bool taken = (j < m && march_depths[base + j] - z < MARCH_MERGE)
+        || (j > 0u && z - march_depths[base + j - 1u] < MARCH_MERGE);
+    if (taken) return true;
+    if (m == MARCH_DEPTHS) return false;
+    for (uint q = m; q > j; --q) march_depths[base + q] = march_depths[base + q - 1u];
+    march_depths[base + j] = z;
+    m++;
+    return true;
+}
 
 void put_march_depths(uint o, uint leaves) {
     uint base = o * MARCH_DEPTHS;
     uint m = 0u;
-    bool full = false;
-    for (uint i = 0u; i < leaves && !full; ++i) {
+    bool fits = true;
+    for (uint i = 0u; i < leaves && fits; ++i) {
         uint node = frontier[i];
         if (node / FIT_NODES != o) continue;
         PlaneNode n = nodes[node];
         uint layers = uint(n.m1.w);
         float step = (n.m2.w - n.m2.z) / float(max(layers, 1u));
-        for (uint k = 0u; k <= layers && !full; ++k) {
-            float z = k < layers ? n.m2.z + (float(k) + 0.5) * step : n.m2.w;
-            uint j = 0u;
-            while (j < m && march_depths[base + j] < z) ++j;
-            bool taken = (j < m && march_depths[base + j] - z < MARCH_MERGE)
-                || (j > 0u && z - march_depths[base + j - 1u] < MARCH_MERGE);
-            if (taken) continue;
-            if (m == MARCH_DEPTHS) {
-                full = true;
-                continue;
-            }
-            for (uint q = m; q > j; --q) march_depths[base + q] = march_depths[base + q - 1u];
-            march_depths[base + j] = z;
-            m++;
+        for (uint k = 0u; k <= layers && fits; ++k) {
+            fits = put_march_depth(base, m, k < layers ? n.m2.z + (float(k) + 0.5) * step : n.m2.w);
         }
     }
-    if (full) {
-        PlaneNode root = nodes[o * FIT_NODES];
-        for (uint k = 0u; k < MARCH_DEPTHS; ++k) {
-            float at = float(k + 1u) / float(MARCH_DEPTHS);
-            march_depths[base + k] = mix(root.m2.z, root.m2.w, at);
+    PlaneNode root = nodes[o * FIT_NODES];
+    bool in_one_plane = dot(objects[o].plane.xyz, objects[o].plane.xyz) > 0.5;
+    if (fits && m > 0u && m < AUTO_MARCH_SAMPLES && !in_one_plane) {
+        for (uint k = 1u; k <= AUTO_MARCH_SAMPLES; ++k) {
+            put_march_depth(base, m, mix(root.m2.z, root.m2.w, float(k) / float(AUTO_MARCH_SAMPLES)));
         }
+    }
+    if (!fits) {
+        for (uint k = 0u; k < MARCH_DEPTHS; ++k) {
+            march_depths[base + k] = mix(root.m2.z, root.m2.w, float(k + 1u) / float(MARCH_DEPTHS));
+        }
+        m = MARCH_DEPTHS;
     }
     march_counts[o] = m;
 }
@@ -299,7 +313,8 @@ void main() {
     uint count = 0u;
     uint planes = 0u;
     for (uint o = 0u; o < frame.counts.y; ++o) {
-        plane_stats[o].xy = uvec2(0u);
+        // Beams listed (z, w) are counted anew by the beam lists; none without them.
+        plane_stats[o] = uvec4(0u);
         uint root = o * FIT_NODES;
         if (nodes[root].m0.x > 0.0) {
             put(count++, root, levels, tolerance);

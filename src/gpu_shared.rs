@@ -43,6 +43,10 @@ pub const FIT_MAX_LAYERS: u32 = 16;
 /// `FIT_MAX_LEVELS`).
 pub const FIT_NODES: u32 = ((1 << (2 * (FIT_MAX_LEVELS + 1))) - 1) / 3;
 
+/// With fitted planes, the samples of the camera pass's march, and the fewest depths
+/// image-space caustic mapping marches an object at (a flat object's aside).
+pub const AUTO_MARCH_SAMPLES: u32 = 8;
+
 /// Most depths image-space caustic mapping marches an object's rays at with fitted
 /// planes (its planes' depths; more fall back to as many evenly over its surface's).
 pub const MARCH_DEPTHS: u32 = 32;
@@ -170,6 +174,7 @@ pub fn macro_definitions() -> Vec<(String, String)> {
         ("FIT_MAX_LAYERS".to_string(), uint(FIT_MAX_LAYERS)),
         ("MAX_PLANE_BUDGET".to_string(), uint(MAX_PLANE_BUDGET)),
         ("MARCH_DEPTHS".to_string(), uint(MARCH_DEPTHS)),
+        ("AUTO_MARCH_SAMPLES".to_string(), uint(AUTO_MARCH_SAMPLES)),
         ("FIT_LIST_CHUNKS".to_string(), uint(FIT_LIST_CHUNKS)),
         ("SUN_ANGULAR_RADIUS".to_string(), float(SUN_ANGULAR_RADIUS)),
         ("REFLECTION_STEPS".to_string(), uint(REFLECTION_STEPS)),

@@ -378,7 +378,11 @@ fn render_frame(
         timings.frame_ms()
     );
     let planes = renderer.fitted_planes(ctx).transpose()?;
-    print_fitted_planes(planes.as_deref().unwrap_or_default(), settings.method);
+    print_fitted_planes(
+        planes.as_deref().unwrap_or_default(),
+        settings.method,
+        scene,
+    );
     match &args.dump {
         Some(dir) => dump_textures(
             ctx,
@@ -393,20 +397,24 @@ fn render_frame(
     }
 }
 
-/// Prints each object's fitted planes (`--planes auto`): for image-space caustic
-/// mapping, the depths its march samples there.
-fn print_fitted_planes(planes: &[ObjectPlanes], method: Method) {
-    for p in planes {
+/// Prints each object's fitted planes (`--planes auto`, in `scene`'s object order): for
+/// image-space caustic mapping, the depths its march samples there.
+fn print_fitted_planes(planes: &[ObjectPlanes], method: Method, scene: &Scene) {
+    for (p, object) in planes.iter().zip(&scene.objects) {
         if method == Method::ImageSpace {
-            let (near, far) = match (p.march_depths.first(), p.march_depths.last()) {
-                (Some(near), Some(far)) => (*near, *far),
-                _ => (0.0, 0.0),
+            let marched = match (p.march_depths.first(), p.march_depths.last()) {
+                _ if p.leaves.is_empty() => "no surface".to_string(),
+                _ if object.plane.is_some() => "met at its plane, not marched".to_string(),
+                (Some(near), Some(far)) => format!(
+                    "marched at {} depths, z' {near:.3} to {far:.3}",
+                    p.march_depths.len()
+                ),
+                _ => "no surface".to_string(),
             };
             println!(
-                "  {:<16} {:3} fitted planes, marched at {} depths, z' {near:.3} to {far:.3}",
+                "  {:<16} {:3} fitted planes, {marched}",
                 p.object,
-                p.planes(),
-                p.march_depths.len(),
+                p.planes()
             );
             continue;
         }

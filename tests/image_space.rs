@@ -345,10 +345,133 @@ fn fitted_planes_light_a_flat_floor_alike_in_both_methods() {
     );
 }
 
+/// Renders `scene` once with image-space caustic mapping at fitted planes; what each
+/// object's planes were, and whether it lies in one plane.
+fn marched_planes(
+    ctx: &caustics::vk::Context,
+    scene: &caustics::scene::Scene,
+    base: Settings,
+    tolerance: f32,
+) -> Vec<(caustics::passes::caustic_map::ObjectPlanes, bool)> {
+    let choice = PlaneChoice {
+        tolerance,
+        ..PlaneChoice::default()
+    };
+    let settings = base.with_planes(Planes::Auto, choice);
+    let mut renderer = Renderer::new(ctx, scene, settings).expect("renderer");
+    renderer.render(ctx, scene, 1.0).expect("frame");
+    let planes = renderer
+        .fitted_planes(ctx)
+        .expect("image-space marches at fitted planes")
+        .expect("read back");
+    renderer.destroy(ctx);
+    common::assert_no_validation_errors(ctx);
+    let flat = scene.objects.iter().map(|o| o.plane.is_some());
+    planes.into_iter().zip(flat).collect()
+}
+
+/// The march depths the module docs of `glsl/fit_planes.comp` (`put_march_depths`)
+/// give an object: its leaves' planes across `v_r` and their far ends, at least 8 over
+/// its surface unless it lies in one plane, and past 32 of them, 32 evenly to its far
+/// end. Depths within 1e-4 are one; which one stays depends on the order the leaves
+/// are visited in, so the comparison below allows twice that.
+fn expected_march_depths(p: &caustics::passes::caustic_map::ObjectPlanes, flat: bool) -> Vec<f32> {
+    const MERGE: f32 = 1e-4;
+    let put = |depths: &mut Vec<f32>, z: f32| {
+        if depths.iter().all(|d| (d - z).abs() >= MERGE) {
+            depths.push(z);
+        }
+    };
+    let mut depths = Vec::new();
+    for leaf in &p.leaves {
+        let [lo, hi] = leaf.depth_range;
+        let step = (hi - lo) / leaf.layers.max(1) as f32;
+        for z in (0..leaf.layers)
+            .map(|k| lo + (k as f32 + 0.5) * step)
+            .chain([hi])
+        {
+            put(&mut depths, z);
+        }
+    }
+    let near = p
+        .leaves
+        .iter()
+        .map(|l| l.depth_range[0])
+        .fold(f32::MAX, f32::min);
+    let far = p
+        .leaves
+        .iter()
+        .map(|l| l.depth_range[1])
+        .fold(f32::MIN, f32::max);
+    let evenly = |n: u32, k: u32| near + (far - near) * k as f32 / n as f32;
+    if depths.len() > 32 {
+        return (1..=32).map(|k| evenly(32, k)).collect();
+    }
+    if !depths.is_empty() && depths.len() < 8 && !flat {
+        for k in 1..=8 {
+            put(&mut depths, evenly(8, k));
+        }
+    }
+    depths.sort_by(f32::total_cmp);
+    depths
+}
+
+/// The default scene's water, sun and camera over one object, `name`, from OBJ text.
+fn scene_with_obj(name: &str, obj: &str) -> caustics::scene::Scene {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("object.obj"), obj).unwrap();
+    let text = caustics::scene::DEFAULT_SCENE;
+    let scene = format!(
+        "{}[[objects]]\nname = \"{name}\"\nshape = {{ kind = \"obj\", path = \"object.obj\" }}\nalbedo = [0.6, 0.6, 0.6]\n",
+        &text[..text.find("[[objects]]").unwrap()]
+    );
+    let path = dir.path().join("scene.toml");
+    std::fs::write(&path, scene).unwrap();
+    caustics::scene::Scene::load(&path).unwrap()
+}
+
+/// `n x n` small quads scattered over the pool's floor at different heights and tilts:
+/// each lies in a plane of its own, and together in none.
+fn scattered_quads(n: u32) -> caustics::scene::Scene {
+    let mut obj = String::new();
+    let mut faces = String::new();
+    for i in 0..n * n {
+        let (x, z) = ((i % n) as f32, (i / n) as f32);
+        let centre = [
+            -1.2 + 2.4 * (x + 0.5) / n as f32,
+            -1.2 + 2.4 * (z + 0.5) / n as f32,
+        ];
+        let height = -1.45 + 0.9 * ((i * 7919) % 97) as f32 / 97.0;
+        let tilt = 0.6 * (((i * 104_729) % 89) as f32 / 89.0 - 0.5);
+        let half = 0.9 / n as f32;
+        for (dx, dz) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let y = height + tilt * dx * half;
+            obj += &format!(
+                "v {} {y} {}\n",
+                centre[0] + dx * half,
+                centre[1] + dz * half
+            );
+        }
+        let v = 4 * i + 1;
+        faces += &format!("f {} {} {} {}\n", v, v + 3, v + 2, v + 1);
+    }
+    scene_with_obj("quads", &(obj + &faces))
+}
+
+/// A low ridge across the floor: two planes meeting, in no one plane together.
+fn ridge() -> caustics::scene::Scene {
+    let obj = "v -1.2 -1.45 -1.2\nv 0 -1.2 -1.2\nv 1.2 -1.45 -1.2\n\
+               v -1.2 -1.45 1.2\nv 0 -1.2 1.2\nv 1.2 -1.45 1.2\n\
+               f 1 4 5 2\nf 2 5 6 3\n";
+    scene_with_obj("ridge", obj)
+}
+
 /// With fitted planes the march samples each object's rays at the depths its planes lie
 /// at: a sliced leaf's planes and the far end of every leaf's depth range, nearest first,
-/// none before its surface or past it. On the default scene the teapot's body is
-/// sliced into 16 planes over its depth range, so its rays are sampled 17 times there
+/// none before its surface or past it; at least 8 for an object not in one plane (a
+/// ridge whose planes give fewer), and 32 evenly where its planes give more (quads
+/// scattered at many depths). On the default scene the teapot's body
+/// is sliced into 16 planes over its depth range, so its rays are sampled 17 times there
 /// where 8 even samples spread over its whole box; against the finest march (256 even
 /// samples) its caustic map comes closer than at 8 and no farther than at 16 (measured
 /// on lavapipe: 8 samples 31%, 16 samples 14%, fitted 11%; the flat objects meet their
@@ -364,54 +487,46 @@ fn the_march_samples_the_fitted_planes_depths() {
         water_grid: 64,
         ..Settings::default()
     };
-    let mut renderer = Renderer::new(
-        &ctx,
-        &scene,
-        base.with_planes(Planes::Auto, PlaneChoice::default()),
-    )
-    .expect("renderer");
-    renderer.render(&ctx, &scene, 1.0).expect("frame");
-    let planes = renderer
-        .fitted_planes(&ctx)
-        .expect("image-space marches at fitted planes")
-        .expect("read back");
-    renderer.destroy(&ctx);
-    common::assert_no_validation_errors(&ctx);
-    for p in &planes {
-        let depths = &p.march_depths;
-        let what = format!("{}: {depths:?}", p.object);
-        assert!(
-            depths.windows(2).all(|w| w[0] < w[1]),
-            "not nearest first: {what}"
-        );
-        let Some(near) = p.leaves.iter().map(|l| l.depth_range[0]).reduce(f32::min) else {
-            assert!(depths.is_empty(), "depths without surface: {what}");
-            continue;
-        };
-        let far = p
-            .leaves
-            .iter()
-            .map(|l| l.depth_range[1])
-            .fold(near, f32::max);
-        assert!(
-            depths.iter().all(|&z| (near..=far).contains(&z)),
-            "a depth off the surface's {near}..{far}: {what}"
-        );
-        assert_eq!(depths.last(), Some(&far), "{what}");
-        for leaf in &p.leaves {
-            let [lo, hi] = leaf.depth_range;
-            let step = (hi - lo) / leaf.layers.max(1) as f32;
-            let planes = (0..leaf.layers).map(|k| lo + (k as f32 + 0.5) * step);
-            for z in planes.chain([hi]) {
-                assert!(
-                    depths.iter().any(|d| (d - z).abs() < 1e-4),
-                    "leaf {:?}'s depth {z} is not sampled: {what}",
-                    leaf.rect
-                );
+    let mut counts = Vec::new();
+    // The ridge at a tolerance its two planes meet in one leaf or two.
+    for (what, scene, tolerance) in [
+        ("default", common::default_with_waves(common::WAVY), 0.5),
+        ("ridge", ridge(), 64.0),
+        ("quads", scattered_quads(6), 0.5),
+    ] {
+        for (p, flat) in marched_planes(&ctx, &scene, base, tolerance) {
+            let depths = &p.march_depths;
+            let what = format!("{what}, {}: {depths:?}", p.object);
+            assert!(
+                depths.windows(2).all(|w| w[0] < w[1]),
+                "not nearest first: {what}"
+            );
+            let expected = expected_march_depths(&p, flat);
+            assert_eq!(
+                depths.len(),
+                expected.len(),
+                "{what}, expected {expected:?}"
+            );
+            for (d, e) in depths.iter().zip(&expected) {
+                assert!((d - e).abs() < 2e-4, "{what}, expected {expected:?}");
             }
+            let sliced = p.leaves.iter().filter(|l| l.layers > 0).count();
+            println!(
+                "{what}: {} leaves ({sliced} sliced), {} depths",
+                p.leaves.len(),
+                depths.len()
+            );
+            counts.push((what, depths.len()));
         }
     }
-    let teapot = planes.iter().find(|p| p.object == "teapot").unwrap();
+    // Both rules are reached: the ridge's planes give fewer than 8 depths, the quads'
+    // more than 32.
+    let count = |name: &str| counts.iter().find(|(w, _)| w.starts_with(name)).unwrap().1;
+    assert!((8..=12).contains(&count("ridge")), "{counts:?}");
+    assert_eq!(count("quads"), 32, "{counts:?}");
+
+    let planes = marched_planes(&ctx, &scene, base, 0.5);
+    let teapot = &planes.iter().find(|(p, _)| p.object == "teapot").unwrap().0;
     assert!(
         teapot.planes() >= 16,
         "the teapot's planes: {}",

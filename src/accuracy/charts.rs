@@ -4,7 +4,7 @@
 //!   light visibility setting (without shadows: dashed, hollow dots), the reference's
 //!   noise floor dashed grey; fitted planes (`auto`) one series per tolerance: a square
 //!   at the planes per object they chose, tagged with the tolerance, and a dashed line
-//!   across at their error (image-space with `auto` chooses no planes: the line alone);
+//!   across at their error (image-space with `auto` marches at the planes it chose);
 //! - `pareto`: caustic-map and picture error against GPU frame time, every point
 //!   labelled with its plane count (fitted: a square tagged with its tolerance), the
 //!   points no other beats in both joined (the Pareto front, fitted points included);
@@ -194,7 +194,7 @@ fn by_series(report: &Report) -> Vec<(Series, Vec<&Point>)> {
 }
 
 /// Where a point sits on the plane axis: its even count, or the planes per object its
-/// fitted planes chose (none where they chose none: image-space caustic mapping).
+/// fitted planes chose (none where none were read back).
 fn plane_x(p: &Point) -> Option<f64> {
     match p.planes {
         Planes::Even(n) => Some(n as f64),
@@ -652,7 +652,7 @@ mod tests {
             planes: Planes::Auto,
             plane_tolerance: Some(tolerance),
             plane_budget: Some(256),
-            fitted_planes: (method == Method::Planes).then_some(records),
+            fitted_planes: Some(records),
             ..point(method, true, 1)
         }
     }
@@ -713,7 +713,7 @@ mod tests {
             fitted(Method::Planes, 0.5, &[3, 4]),
             point(Method::Planes, true, 1),
             fitted(Method::Planes, 2.0, &[1, 1]),
-            fitted(Method::ImageSpace, 0.5, &[]),
+            fitted(Method::ImageSpace, 0.5, &[2, 2]),
         ];
         // The fitted point at 0.5 px is both the fastest and the most accurate.
         let measured = [(4.0, 0.3), (1.0, 0.1), (2.0, 0.9), (3.0, 0.5), (5.0, 0.2)];
@@ -738,7 +738,7 @@ mod tests {
         assert_eq!(tags, ["1", "auto 0.5", "auto 2", "auto 0.5"]);
         // Placed at the planes per object chosen, never at the march samples.
         let xs: Vec<Option<f64>> = report.points.iter().map(plane_x).collect();
-        assert_eq!(xs, [Some(4.0), Some(3.5), Some(1.0), Some(1.0), None]);
+        assert_eq!(xs, [Some(4.0), Some(3.5), Some(1.0), Some(1.0), Some(2.0)]);
         assert_eq!(
             pareto_front(&pareto_points(&report, Quantity::Caustic)),
             [1],

@@ -198,7 +198,7 @@ fn series(results: &[Measurement]) -> Vec<Group<'_>> {
 }
 
 /// Where a fitted point sits on the plane axis: the planes per object it chose (none
-/// where it chose none: image-space caustic mapping, or even planes).
+/// for even planes, or where none were read back).
 fn fitted_x(m: &Measurement) -> Option<f64> {
     m.config.settings.fitted?;
     m.fitted_planes
@@ -646,7 +646,6 @@ mod tests {
     fn fitted_points_are_their_own_series_at_the_planes_they_chose() {
         let mut image_space = fitted_measurement(2.0);
         image_space.config.settings.method = Method::ImageSpace;
-        image_space.fitted_planes = None;
         let results = [even(4), fitted_measurement(0.5), even(1), image_space];
         let groups = series(&results);
         assert_eq!(groups.len(), 2);
@@ -656,9 +655,10 @@ mod tests {
         assert_eq!(planes(&groups[0].even), [1, 4]);
         assert_eq!(groups[0].fitted.len(), 1);
         assert!(groups[1].even.is_empty() && groups[1].fitted.len() == 1);
-        // 7 planes over 2 objects, not the camera pass's 8 march samples.
+        // 7 planes over 2 objects, not the camera pass's 8 march samples; image-space
+        // at the planes whose depths it marched.
         assert_eq!(fitted_x(groups[0].fitted[0]), Some(3.5));
-        assert_eq!(fitted_x(groups[1].fitted[0]), None);
+        assert_eq!(fitted_x(groups[1].fitted[0]), Some(3.5));
         assert_eq!(fitted_x(&results[0]), None);
         assert_eq!(fitted_tag(&results[1]), "auto 0.5 px");
         assert!(

@@ -99,8 +99,9 @@ pub enum Planes {
 impl Planes {
     /// With fitted planes, the samples of the camera pass's march: enough to bracket the
     /// surface that the march's last step (`on_surface` in `glsl/water.frag`) then finds.
-    /// (Image-space caustic mapping's march samples the fitted planes' depths.)
-    pub const AUTO_MARCH_SAMPLES: u32 = 8;
+    /// (Image-space caustic mapping's march samples the fitted planes' depths, at least
+    /// this many.)
+    pub const AUTO_MARCH_SAMPLES: u32 = crate::gpu_shared::AUTO_MARCH_SAMPLES;
 }
 
 impl std::fmt::Display for Planes {

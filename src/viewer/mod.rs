@@ -200,6 +200,8 @@ struct State {
     /// What fitted planes chose per object when last read, and when.
     chosen: Vec<ui::ChosenPlanes>,
     chosen_at: Option<Instant>,
+    /// Per object, whether it lies in one plane (image-space meets it there unmarched).
+    flat: Vec<bool>,
 }
 
 impl ApplicationHandler for App {
@@ -373,6 +375,12 @@ impl State {
             live,
             chosen: Vec::new(),
             chosen_at: None,
+            flat: opts
+                .scene
+                .objects
+                .iter()
+                .map(|o| o.plane.is_some())
+                .collect(),
             pointer: input::Pointer::default(),
             pending: Pending {
                 ripples: opts.ripples.clone(),
@@ -664,16 +672,17 @@ impl State {
             return Ok(());
         };
         let planes = renderer.fitted_planes(&self.ctx).transpose()?;
+        let marched = self.live.method == Method::ImageSpace;
         self.chosen = planes
             .iter()
             .flatten()
-            .map(|p| ui::ChosenPlanes {
+            .zip(&self.flat)
+            .map(|(p, &flat)| ui::ChosenPlanes {
                 object: p.object.clone(),
                 planes: p.planes() as usize,
                 worst_error: p.worst_error,
                 dropped: p.dropped,
-                march_depths: (self.live.method == Method::ImageSpace)
-                    .then_some(p.march_depths.len()),
+                march_depths: (marched && !flat).then_some(p.march_depths.len()),
             })
             .collect();
         self.chosen_at = Some(Instant::now());

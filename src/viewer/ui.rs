@@ -47,7 +47,8 @@ pub struct ChosenPlanes {
     pub worst_error: f32,
     /// Beams dropped because the object's list was full.
     pub dropped: u32,
-    /// With image-space caustic mapping, the depths its march samples at the planes.
+    /// With image-space caustic mapping, the depths its march samples at the planes (an
+    /// object in one plane is met there, not marched).
     pub march_depths: Option<usize>,
 }
 

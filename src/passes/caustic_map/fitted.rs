@@ -34,8 +34,11 @@
 //!    cross-section on that plane, and the depth test `==` keeps the beam to its leaf's
 //!    texels. The leaves tile the texture, so every texel is lit by one plane.
 //!
-//! Nothing is read back within the frame; [`FittedPlanes::read`] reads the choice after
-//! it, for `render`'s report, `--dump` and the viewer.
+//! Image-space caustic mapping makes the same choice (step 1, [`PlaneFit`]) and marches
+//! its rays at the depths of each object's planes.
+//!
+//! Nothing is read back within the frame; [`PlaneFit::read`] reads the choice after it,
+//! for `render`'s report, `--dump` and the viewer.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -77,6 +80,8 @@ const MARCH_DEPTHS_OFFSET: u64 = KEY_DRAW_OFFSET + 16 + LEAF_PLANES_BYTES;
 const MARCH_COUNTS_OFFSET: u64 =
     MARCH_DEPTHS_OFFSET + (MAX_OBJECTS as u64 * MARCH_DEPTHS as u64) * 4;
 const STATS_BYTES: u64 = MARCH_COUNTS_OFFSET + MAX_OBJECTS as u64 * 4 + MAX_PLANE_BUDGET as u64 * 4;
+// `PlaneFit::read` reads the buffer as `uvec4`s.
+const _: () = assert!(STATS_BYTES.is_multiple_of(16));
 
 /// The leaf keys' format (`glsl/leaf_keys.frag`): keys up to `MAX_PLANE_BUDGET` x
 /// `FIT_MAX_LAYERS`, each exact as a 16-bit depth, so that the beams' test `==` holds

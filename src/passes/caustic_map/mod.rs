@@ -26,8 +26,9 @@
 //! 1. `image-space hits` (compute, `glsl/image_space_hits.comp`): per object, every water
 //!    vertex's refracted light ray is marched through the depth texture to the first
 //!    point behind its surface: samples at the `N` reference planes' depths (the two
-//!    methods share the knob), the first one behind the surface bracketed with the one
-//!    before and refined by bisection;
+//!    methods share the knob; with fitted planes, at the depths their choice put each
+//!    object's planes), the first one behind the surface bracketed with the one before
+//!    and refined by bisection;
 //! 2. per object, one draw of every water triangle at its vertices' hit points
 //!    (`glsl/image_space.vert`), with the same eq. 3 corners and one-texel splats
 //!    (`caustic_corner` in `glsl/common.glsl`), and no slab test: the depth test alone

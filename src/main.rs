@@ -403,8 +403,9 @@ fn print_fitted_planes(planes: &[ObjectPlanes], method: Method, scene: &Scene) {
     for (p, object) in planes.iter().zip(&scene.objects) {
         if method == Method::ImageSpace {
             let marched = match (p.march_depths.first(), p.march_depths.last()) {
-                _ if p.leaves.is_empty() => "no surface".to_string(),
-                _ if object.plane.is_some() => "met at its plane, not marched".to_string(),
+                _ if object.plane.is_some() && !p.leaves.is_empty() => {
+                    "met at its plane, not marched".to_string()
+                }
                 (Some(near), Some(far)) => format!(
                     "marched at {} depths, z' {near:.3} to {far:.3}",
                     p.march_depths.len()

@@ -49,7 +49,7 @@ use crate::gpu_shared::{
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
-use super::{BufferPlan, CausticMap, Targets, groups_2d};
+use super::{BufferPlan, CausticMap, Targets, compute_pipeline, groups_2d};
 
 // The sets bind the buffers in this order (`PassSet::new` numbers them from 0): the
 // choice's two first, in every set that reads it.
@@ -246,18 +246,6 @@ fn storage_buffer<'a>(
     let usage = usage | vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
     let buffer = ctx.create_buffer(bytes, usage, MemoryLocation::GpuOnly, name)?;
     Ok(Guard::new(buffer, move |b| ctx.destroy_buffer(b)))
-}
-
-/// A compute pipeline on `set`, destroyed unless kept.
-fn compute_pipeline<'a>(
-    ctx: &'a Context,
-    layout: &Layout,
-    set: &PassSet,
-    shader: &str,
-    name: &str,
-) -> vk::Result<Guard<vk::Pipeline, impl FnOnce(vk::Pipeline) + use<'a>>> {
-    let pipeline = ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
-    Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
 }
 
 /// Step 1, the choice: every object's quadtree of planes and the leaves chosen from it,

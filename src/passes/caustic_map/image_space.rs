@@ -10,7 +10,7 @@ use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
 use super::fitted::{ObjectPlanes, PlaneFit};
-use super::{BufferPlan, CausticMap, Targets};
+use super::{BufferPlan, CausticMap, Targets, compute_pipeline};
 
 // The set binds the choice's buffers, then the hits.
 const _: () = assert!(
@@ -116,10 +116,11 @@ impl ImageSpace {
             "caustic map: image-space hits",
         )?;
         let hits = Guard::new(hits, |b| ctx.destroy_buffer(b));
+        let [nodes, stats] = choice.buffers();
         let set = PassSet::new(
             ctx,
             layout,
-            &[choice.buffers()[0], choice.buffers()[1], &*hits],
+            &[nodes, stats, &*hits],
             "caustic map: image-space bindings",
         )?;
         let set = Guard::new(set, |s| s.destroy(ctx));
@@ -141,12 +142,13 @@ impl ImageSpace {
         desc.depth_compare = vk::CompareOp::NOT_EQUAL;
         let draw = ctx.create_graphics_pipeline(&desc)?;
         let draw = Guard::new(draw, |p| ctx.destroy_pipeline(p));
-        let hits_pipeline = ctx.create_compute_pipeline(
-            &layout.spirv("image_space_hits.comp"),
-            set.pipeline,
+        let hits_pipeline = compute_pipeline(
+            ctx,
+            layout,
+            &set,
+            "image_space_hits.comp",
             "caustic map: image-space hits",
         )?;
-        let hits_pipeline = Guard::new(hits_pipeline, |p| ctx.destroy_pipeline(p));
         Ok(Self {
             hits_pipeline: hits_pipeline.keep(),
             draw: draw.keep(),

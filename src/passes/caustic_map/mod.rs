@@ -57,7 +57,7 @@ use crate::vk::{
 };
 
 use super::object_maps::{CAUSTIC_FORMAT, GpuObjectMaps};
-use super::{FrameRecorder, Layout, Method, Settings, SlabTest};
+use super::{FrameRecorder, Layout, Method, PassSet, Settings, SlabTest};
 
 /// Planes per labelled (and, with `--fine`, timed) batch.
 pub const PLANE_BATCH: u32 = 8;
@@ -92,6 +92,18 @@ pub fn plan_buffers(
         Method::Planes => planes::plan(limits, cap, objects, settings),
         Method::ImageSpace => image_space::plan(limits, cap, objects, settings),
     }
+}
+
+/// A compute pipeline on a method's own set, destroyed unless kept.
+pub(super) fn compute_pipeline<'a>(
+    ctx: &'a Context,
+    layout: &Layout,
+    set: &PassSet,
+    shader: &str,
+    name: &str,
+) -> vk::Result<Guard<vk::Pipeline, impl FnOnce(vk::Pipeline) + use<'a>>> {
+    let pipeline = ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
+    Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
 }
 
 /// Work groups `(x, y)` covering `groups` one-dimensional groups within the device's

@@ -8,7 +8,7 @@ use crate::passes::object_maps::GpuObjectMaps;
 use crate::passes::{FrameRecorder, Layout, PassSet, Settings};
 use crate::vk::{self, Blend, Buffer, Context, GraphicsPipelineDesc, Guard, MemoryLocation};
 
-use super::{BufferPlan, CausticMap, PLANE_BATCH, Targets, groups_2d};
+use super::{BufferPlan, CausticMap, PLANE_BATCH, Targets, compute_pipeline, groups_2d};
 
 // The set binds the three buffers in this order (`PassSet::new` numbers them from 0).
 const _: () = assert!(
@@ -148,11 +148,7 @@ impl Planes {
             "caustic map: clipped beams pipeline",
         )?;
         let draw = draw("caustic.vert", "caustic map: pipeline")?;
-        let compute = |shader: &str, name: &str| -> vk::Result<_> {
-            let pipeline =
-                ctx.create_compute_pipeline(&layout.spirv(shader), set.pipeline, name)?;
-            Ok(Guard::new(pipeline, move |p| ctx.destroy_pipeline(p)))
-        };
+        let compute = |shader: &str, name: &str| compute_pipeline(ctx, layout, &set, shader, name);
         let tiles = compute("slab_tiles.comp", "caustic map: slab tiles")?;
         let beams = compute("beams.comp", "caustic map: beam lists")?;
         Ok(Self {

@@ -44,7 +44,7 @@
 //! by every later step instead of each working it out again), the caustic map's render
 //! passes and the framebuffers over each object's caustic map. Each method (`planes.rs`,
 //! `image_space.rs`) owns its pipelines and buffers, and binds its buffers as a set of
-//! its own ([`PassSet`](super::PassSet)) beside the frame's.
+//! its own ([`PassSet`]) beside the frame's.
 
 mod fitted;
 mod image_space;
